@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.16)
+# C is required: Debian's PCL config pulls in VTK, whose MPI target needs the C language.
+project(pss VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PSS_BUILD_TESTS "Build the unit tests" ON)
+option(PSS_BUILD_APPS "Build the command-line tools" ON)
+option(PSS_BUILD_BENCH "Build the benchmarks" ON)
+option(PSS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PSS_USE_CCACHE "Use ccache when available" ON)
+
+if(PSS_USE_CCACHE)
+  find_program(PSS_CCACHE ccache)
+  if(PSS_CCACHE)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${PSS_CCACHE})
+  endif()
+endif()
+
+find_package(PCL 1.13 REQUIRED COMPONENTS common search kdtree surface io features)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+if(PSS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(PssModule)
+include(GNUInstallDirs)
+
+add_subdirectory(modules/common)
+add_subdirectory(modules/surface)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/io/src/cloud_io.cpp)
+  add_subdirectory(modules/io)
+endif()
+
+if(PSS_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(PSS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(PSS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+
+# Install and export, so that find_package(pss) + target_link_libraries(app pss::surface) work.
+include(CMakePackageConfigHelpers)
+install(EXPORT pssTargets NAMESPACE pss:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pss)
+configure_package_config_file(cmake/pssConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/pssConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pss)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pssConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pssConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/pssConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pss)

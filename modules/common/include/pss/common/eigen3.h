@@ -1,0 +1,27 @@
+#pragma once
+/** \file eigen3.h
+ *  \brief 3x3 symmetric eigen decomposition and helpers (math.md sections 2 and 5). */
+#include <Eigen/Core>
+
+namespace pss {
+
+/** \brief Eigen decomposition of a symmetric 3x3 matrix, eigenvalues ascending. */
+struct SymmetricEigen3 {
+  Eigen::Vector3d values;   ///< lambda_0 <= lambda_1 <= lambda_2
+  Eigen::Matrix3d vectors;  ///< column k is the unit eigenvector of values(k)
+};
+
+/** \brief Decomposes a symmetric 3x3 matrix (only the lower triangle is read).
+ *
+ *  Uses Eigen's iterative tridiagonal QR (accurate to machine precision also for nearly
+ *  repeated eigenvalues, where the closed form loses digits); about 0.3 us per call. */
+SymmetricEigen3 eigenSymmetric3(const Eigen::Matrix3d& m);
+
+/** \brief Derivative of eigenvector k of a symmetric matrix M along a perturbation dM:
+ *  sum_{l != k} e_l e_l^T dM e_k / (lambda_k - lambda_l) (math.md section 5). */
+Eigen::Vector3d eigenvectorDerivative(const SymmetricEigen3& eig, int k, const Eigen::Matrix3d& dM);
+
+/** \brief Two unit vectors completing \a n (unit) to a right-handed orthonormal frame. */
+void orthonormalFrame(const Eigen::Vector3d& n, Eigen::Vector3d& t1, Eigen::Vector3d& t2);
+
+}  // namespace pss

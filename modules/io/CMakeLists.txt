@@ -1,0 +1,5 @@
+pss_add_module(io
+  SOURCES
+    src/cloud_io.cpp
+  DEPS pss::common
+  PCL_LIBS ${PCL_IO_LIBRARIES})

@@ -1,0 +1,151 @@
+#pragma once
+#include <pss/surface/pss_projection.h>
+
+#include <pss/common/exceptions.h>
+#include <pss/common/neighborhood.h>
+#include <pss/surface/cloud_samples.h>
+
+#include <pcl/console/print.h>
+
+#include <omp.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace pss {
+
+template <typename PointInT>
+std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
+  SampleExtraction ex;
+  const bool own = hasOwnSupport<PointInT>() && options_.use_point_supports && radius_ <= 0.0 && k_ <= 0;
+  // All input points are samples (indices select the points to project, as in PCL's MLS).
+  SurfaceSamples samples = samplesFromCloud(*input_, nullptr, ex, own);
+  skipped_ = ex.skipped;
+  if (samples.positions.empty())
+    throw InvalidInputError("PSSProjection::process: the input cloud has no finite point (" +
+                            std::to_string(input_->size()) + " points)");
+  if (!own) {
+    if (radius_ > 0.0 && std::isfinite(radius_)) {
+      samples.mode = SupportMode::Global;
+      samples.radius = radius_;
+    } else if (k_ > 0) {
+      if (k_ < 3)
+        throw InvalidInputError("PSSProjection::process: k = " + std::to_string(k_) + " must be at least 3");
+      if (!(options_.radius_scale > 0.0))
+        throw InvalidInputError("PSSProjection::process: radius_scale must be positive");
+      pcl::PointCloud<PointInT> finite;
+      finite.reserve(ex.kept.size());
+      for (int i : ex.kept) finite.push_back((*input_)[i]);
+      if (static_cast<int>(finite.size()) <= k_)
+        throw InvalidInputError("PSSProjection::process: k = " + std::to_string(k_) + " needs more than k finite points, got " +
+                                std::to_string(finite.size()));
+      const std::vector<double> dk = kthNeighborDistances(finite, k_, search_, options_.threads);
+      samples.mode = SupportMode::PerPoint;
+      samples.radii.resize(dk.size());
+      for (std::size_t i = 0; i < dk.size(); ++i) samples.radii[i] = options_.radius_scale * dk[i];
+      // Duplicated points give d_k = 0: fall back to the median radius for those.
+      std::vector<double> sorted(samples.radii);
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double med = sorted[sorted.size() / 2];
+      if (!(med > 0.0))
+        throw InvalidInputError("PSSProjection::process: more than half of the points coincide with their k = " +
+                                std::to_string(k_) + " nearest neighbours");
+      for (double& r : samples.radii)
+        if (!(r > 0.0)) r = med;
+    } else {
+      throw InvalidInputError("PSSProjection::process: search radius = " + std::to_string(radius_) +
+                              " and k = " + std::to_string(k_) + "; set a positive radius or k >= 3");
+    }
+  }
+  return std::make_shared<PointSetSurface>(samples, options_.surface);
+}
+
+template <typename PointInT>
+void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
+  auto surface = buildSurface();
+  surface_ = surface;
+
+  // Query points: the separate query cloud, or the input's indexed points.
+  const bool separate = static_cast<bool>(query_);
+  const std::size_t m = separate ? query_->size() : indices_->size();
+  output.clear();
+  output.resize(m);
+  if (separate) {
+    output.width = query_->width;
+    output.height = query_->height;
+  } else if (fake_indices_ && input_->isOrganized()) {
+    output.width = input_->width;
+    output.height = input_->height;
+  } else {
+    output.width = static_cast<std::uint32_t>(m);
+    output.height = 1;
+  }
+  if (output.width * output.height != m) {
+    output.width = static_cast<std::uint32_t>(m);
+    output.height = 1;
+  }
+  output.header = input_->header;
+  status_.assign(m, PointStatus::InvalidInput);
+  iterations_.assign(m, 0);
+  curvatures_.clear();
+  curvatures_.resize(m);
+  curvatures_.width = output.width;
+  curvatures_.height = output.height;
+
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const ProjectionOptions popt = options_.projection;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const std::int64_t count = static_cast<std::int64_t>(m);
+#pragma omp parallel for schedule(dynamic, 128) num_threads(threads)
+  for (std::int64_t j = 0; j < count; ++j) {
+    Eigen::Vector3d x;
+    if (separate) {
+      const auto& q = (*query_)[j];
+      x = Eigen::Vector3d(q.x, q.y, q.z);
+    } else {
+      const auto& p = (*input_)[(*indices_)[j]];
+      x = Eigen::Vector3d(p.x, p.y, p.z);
+    }
+    pcl::PointNormal& o = output[j];
+    pcl::PrincipalCurvatures& pc = curvatures_[j];
+    const ProjectionResult r = surface->project(x, popt);
+    status_[j] = r.status;
+    iterations_[j] = r.iterations;
+    if (!r.ok()) {
+      o.x = o.y = o.z = nan;
+      o.normal_x = o.normal_y = o.normal_z = nan;
+      o.curvature = nan;
+      pc.principal_curvature_x = pc.principal_curvature_y = pc.principal_curvature_z = nan;
+      pc.pc1 = pc.pc2 = nan;
+      continue;
+    }
+    o.x = static_cast<float>(r.point.x());
+    o.y = static_cast<float>(r.point.y());
+    o.z = static_cast<float>(r.point.z());
+    o.normal_x = static_cast<float>(r.normal.x());
+    o.normal_y = static_cast<float>(r.normal.y());
+    o.normal_z = static_cast<float>(r.normal.z());
+    if (popt.compute_curvature) {
+      o.curvature = static_cast<float>(r.meanCurvature());
+      pc.principal_curvature_x = static_cast<float>(r.direction1.x());
+      pc.principal_curvature_y = static_cast<float>(r.direction1.y());
+      pc.principal_curvature_z = static_cast<float>(r.direction1.z());
+      pc.pc1 = static_cast<float>(r.k1);
+      pc.pc2 = static_cast<float>(r.k2);
+    } else {
+      o.curvature = nan;
+      pc.principal_curvature_x = pc.principal_curvature_y = pc.principal_curvature_z = nan;
+      pc.pc1 = pc.pc2 = nan;
+    }
+  }
+  failed_ = 0;
+  for (PointStatus s : status_)
+    if (s != PointStatus::Ok) ++failed_;
+  output.is_dense = failed_ == 0;
+  curvatures_.is_dense = output.is_dense;
+  if (failed_ > 0)
+    PCL_DEBUG("[pss::PSSProjection::process] %zu of %zu points failed to project\n", failed_, m);
+}
+
+}  // namespace pss

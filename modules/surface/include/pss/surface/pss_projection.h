@@ -1,0 +1,116 @@
+#pragma once
+/** \file pss_projection.h
+ *  \brief PCL adapter: project a cloud (or separate query points) onto its point set surface.
+ *
+ *  Used like pcl::MovingLeastSquares:
+ *  \code
+ *  pss::PSSProjection<pcl::PointXYZ> proj;
+ *  proj.setInputCloud(cloud);
+ *  proj.setSearchRadius(0.05);          // or proj.setKSearch(16) for per-point radii
+ *  pcl::PointCloud<pcl::PointNormal> out;
+ *  proj.process(out);                   // points on the surface, exact normals, mean curvature
+ *  \endcode
+ *  Output: one pcl::PointNormal per query point, in query order (organized inputs stay
+ *  organized); `curvature` holds the mean curvature (k1 + k2) / 2 (positive where the
+ *  surface bends away from the normal). A point that fails is NaN and is_dense is false;
+ *  getStatus() tells why. Results do not depend on the thread count. */
+#include <pss/surface/point_set_surface.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/search.h>
+#include <pcl/surface/processing.h>
+
+#include <memory>
+#include <vector>
+
+namespace pss {
+
+/** \brief Options of PSSProjection beyond PCL's standard knobs. */
+struct PSSProjectionOptions {
+  SurfaceOptions surface;        ///< the surface definition (kernel, normals, off-center limit)
+  ProjectionOptions projection;  ///< operator, tolerance, iterations, normal/curvature output
+  double radius_scale = 1.5;     ///< with setKSearch: h_i = radius_scale x distance to the k-th neighbour
+  int threads = 0;               ///< OpenMP threads, 0 = all (OMP_NUM_THREADS honoured)
+  bool use_point_supports = true;  ///< pss::PointRadius / pss::PointEllipsoid inputs use their own supports
+};
+
+template <typename PointInT>
+class PSSProjection : public pcl::CloudSurfaceProcessing<PointInT, pcl::PointNormal> {
+public:
+  using Ptr = std::shared_ptr<PSSProjection<PointInT>>;
+  using ConstPtr = std::shared_ptr<const PSSProjection<PointInT>>;
+  using PointCloudIn = pcl::PointCloud<PointInT>;
+  using PointCloudOut = pcl::PointCloud<pcl::PointNormal>;
+  using SearchPtr = typename pcl::search::Search<PointInT>::Ptr;
+  using QueryCloud = pcl::PointCloud<pcl::PointXYZ>;
+
+  PSSProjection() = default;
+  ~PSSProjection() override = default;
+
+  /** \brief Search used for the k-nearest-neighbour radii (a KdTree when none is set). */
+  void setSearchMethod(const SearchPtr& search) { search_ = search; }
+  SearchPtr getSearchMethod() const { return search_; }
+
+  /** \brief Global support radius h (eq. 8.1). Clears any k set before. */
+  void setSearchRadius(double radius) {
+    radius_ = radius;
+    k_ = 0;
+  }
+  double getSearchRadius() const { return radius_; }
+
+  /** \brief Per-point radii h_i = radius_scale x distance to the k-th neighbour (eq. 8.5).
+   *  Clears any radius set before. */
+  void setKSearch(int k) {
+    k_ = k;
+    radius_ = 0.0;
+  }
+  int getKSearch() const { return k_; }
+
+  /** \brief Project these points instead of the input's own (null: the input's). */
+  void setQueryPoints(const typename QueryCloud::ConstPtr& query) { query_ = query; }
+
+  void setOptions(const PSSProjectionOptions& options) { options_ = options; }
+  const PSSProjectionOptions& getOptions() const { return options_; }
+
+  /** \brief The surface built by the last process() call. */
+  std::shared_ptr<const PointSetSurface> getSurface() const { return surface_; }
+  /** \brief Status of every output point of the last process() call. */
+  const std::vector<PointStatus>& getStatus() const { return status_; }
+  /** \brief Iterations of every output point. */
+  const std::vector<int>& getIterations() const { return iterations_; }
+  /** \brief Principal curvatures (pc1 >= pc2) and the direction of pc1, per output point. */
+  const pcl::PointCloud<pcl::PrincipalCurvatures>& getPrincipalCurvatures() const { return curvatures_; }
+  /** \brief Output points that failed (NaN) in the last call, query points that were NaN included. */
+  std::size_t getFailedCount() const { return failed_; }
+  /** \brief Input points skipped as samples because a coordinate or support was not finite. */
+  std::size_t getSkippedInputCount() const { return skipped_; }
+
+protected:
+  void performProcessing(PointCloudOut& output) override;
+
+private:
+  std::shared_ptr<PointSetSurface> buildSurface();
+
+  SearchPtr search_;
+  double radius_ = 0.0;
+  int k_ = 0;
+  typename QueryCloud::ConstPtr query_;
+  PSSProjectionOptions options_;
+  std::shared_ptr<const PointSetSurface> surface_;
+  std::vector<PointStatus> status_;
+  std::vector<int> iterations_;
+  pcl::PointCloud<pcl::PrincipalCurvatures> curvatures_;
+  std::size_t failed_ = 0;
+  std::size_t skipped_ = 0;
+
+  using pcl::PCLBase<PointInT>::input_;
+  using pcl::PCLBase<PointInT>::indices_;
+  using pcl::PCLBase<PointInT>::fake_indices_;
+};
+
+}  // namespace pss
+
+#ifdef PSS_NO_PRECOMPILE
+#include <pss/surface/impl/pss_projection.hpp>
+#endif

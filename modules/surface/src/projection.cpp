@@ -1,0 +1,129 @@
+#include "pss/surface/projection.h"
+
+#include "pss/surface/point_set_surface.h"
+
+#include <pss/common/exceptions.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+
+namespace pss {
+
+ProjectionOperator projectionOperatorFromString(const std::string& name) {
+  std::string s = name;
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (s == "simple") return ProjectionOperator::Simple;
+  if (s == "almost" || s == "almost_orthogonal" || s == "almost-orthogonal") return ProjectionOperator::AlmostOrthogonal;
+  if (s == "orthogonal") return ProjectionOperator::Orthogonal;
+  throw InvalidInputError("projectionOperatorFromString: unknown operator '" + name +
+                          "' (expected simple, almost or orthogonal)");
+}
+
+const char* toString(ProjectionOperator op) {
+  switch (op) {
+    case ProjectionOperator::Simple: return "simple";
+    case ProjectionOperator::AlmostOrthogonal: return "almost";
+    case ProjectionOperator::Orthogonal: return "orthogonal";
+  }
+  return "unknown";
+}
+
+ProjectionResult PointSetSurface::project(const Eigen::Vector3d& x, const ProjectionOptions& options) const {
+  if (!(options.tolerance > 0.0))
+    throw InvalidInputError("PointSetSurface::project: tolerance must be positive");
+  if (options.max_iterations < 1)
+    throw InvalidInputError("PointSetSurface::project: max_iterations = " + std::to_string(options.max_iterations) +
+                            " must be at least 1");
+  ProjectionResult r = projectLocal(x - origin_, options);
+  r.point += origin_;
+  return r;
+}
+
+ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& opt) const {
+  ProjectionResult r;
+  if (!xl.allFinite()) {
+    r.status = PointStatus::InvalidInput;
+    r.point = xl;
+    return r;
+  }
+  const bool orthogonal = opt.method == ProjectionOperator::Orthogonal;
+  Eigen::Vector3d q = xl;
+  bool converged = false;
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    const SurfaceEvaluation e = evaluateLocal(q, orthogonal);
+    r.iterations = it + 1;
+    if (!e.defined()) {
+      r.status = e.status;
+      r.point = q;
+      return r;
+    }
+    const Eigen::Vector3d& n = e.normal;
+    const Eigen::Vector3d& c = e.centroid;  // local coordinates here
+    Eigen::Vector3d next;
+    switch (opt.method) {
+      case ProjectionOperator::Simple:
+        next = q + e.value * n;  // onto the local plane of the moving point [SGP03]
+        break;
+      case ProjectionOperator::Orthogonal: {
+        const double g2 = e.gradient.squaredNorm();
+        if (g2 > 1e-16) {
+          // Newton onto f = 0, then the input point onto the tangent plane there [SPBG04].
+          const Eigen::Vector3d qn = q - e.value * e.gradient / g2;
+          const Eigen::Vector3d nu = e.gradient / std::sqrt(g2);
+          next = xl - nu * nu.dot(xl - qn);
+          break;
+        }
+        next = xl - n * n.dot(xl - c);  // vanishing gradient: fall back to almost-orthogonal
+        break;
+      }
+      case ProjectionOperator::AlmostOrthogonal:
+      default:
+        next = xl - n * n.dot(xl - c);  // the input point onto the plane (c(q), n(q)) [SPBG04 4.2]
+        break;
+    }
+    const double step = (next - q).norm();
+    q = next;
+    if (step < opt.tolerance * e.scale) {
+      converged = true;
+      break;
+    }
+  }
+  r.point = q;
+  const bool need_grad = opt.compute_normal || opt.compute_curvature;
+  const SurfaceEvaluation fin = evaluateLocal(q, need_grad);
+  if (!fin.defined()) {
+    r.status = fin.status;
+    return r;
+  }
+  r.frame_normal = fin.normal;
+  if (need_grad) {
+    const double gn = fin.gradient.norm();
+    if (!(gn > 1e-12)) {
+      r.status = PointStatus::Degenerate;
+      return r;
+    }
+    r.normal = -fin.gradient / gn;  // grad f ~ -n near the surface: orient like n(q)
+  } else {
+    r.normal = fin.normal;
+  }
+  if (opt.compute_curvature) {
+    const SurfaceCurvature k = curvatureLocal(q, fin);
+    if (k.status != PointStatus::Ok) {
+      r.status = k.status;
+      return r;
+    }
+    r.k1 = k.k1;
+    r.k2 = k.k2;
+    r.direction1 = k.direction1;
+    r.direction2 = k.direction2;
+  }
+  if (!converged) {
+    r.status = PointStatus::NoConvergence;
+    return r;
+  }
+  r.status = fin.status;  // Ok, or OffCenter (eq. 8.10)
+  return r;
+}
+
+}  // namespace pss
