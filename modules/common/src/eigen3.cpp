@@ -2,6 +2,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 
 namespace pss {

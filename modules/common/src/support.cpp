@@ -2,6 +2,8 @@
 
 #include "pss/common/point_types.h"
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 
 namespace pss {

@@ -3,6 +3,7 @@
 #include <pss/common/eigen3.h>
 #include <pss/common/exceptions.h>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 
 #include <algorithm>

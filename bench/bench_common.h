@@ -1,0 +1,27 @@
+#pragma once
+// Shared helpers of the benchmark suites: timing, per-run peak memory, data lookup.
+#include <chrono>
+#include <string>
+
+namespace pss {
+namespace bench {
+
+/** Wall-clock seconds since an arbitrary epoch. */
+inline double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+/** Resets the kernel's peak-RSS mark of this process (Linux /proc/self/clear_refs "5"). */
+void resetPeakMemory();
+/** Peak resident set size since the last reset, in MiB (VmHWM). */
+double peakMemoryMiB();
+
+/** The shared data folder (env PSS_SHARED_DATA, else ../shared/data beside the repository),
+ *  or "" when it does not exist. */
+std::string sharedDataDir();
+
+/** Formats a number for a BENCH line ("nan" for NaN). */
+std::string fmt(double v, int precision = 4);
+
+}  // namespace bench
+}  // namespace pss

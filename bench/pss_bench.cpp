@@ -1,0 +1,37 @@
+// pss_bench <suite> [options]: side-by-side benchmarks of PSS against PCL's nearest peers.
+// Each suite prints one "BENCH <suite> ..." result line per case and thread count.
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <string>
+
+namespace pss {
+namespace bench {
+int runProjection(int argc, char** argv);
+}  // namespace bench
+}  // namespace pss
+
+int main(int argc, char** argv) {
+  const std::map<std::string, std::function<int(int, char**)>> suites = {
+      {"projection", pss::bench::runProjection},
+  };
+  if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
+    std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");
+    for (const auto& s : suites) std::printf(" %s", s.first.c_str());
+    std::printf(" all\n  -quick  smaller clouds (a smoke run, not for the record)\n");
+    return argc < 2 ? 1 : 0;
+  }
+  const std::string name = argv[1];
+  if (name == "all") {
+    int rc = 0;
+    for (const auto& s : suites) rc |= s.second(argc - 1, argv + 1);
+    return rc;
+  }
+  auto it = suites.find(name);
+  if (it == suites.end()) {
+    std::fprintf(stderr, "pss_bench: unknown suite '%s' (try -h)\n", name.c_str());
+    return 1;
+  }
+  return it->second(argc - 1, argv + 1);
+}
