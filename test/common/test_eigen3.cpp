@@ -1,0 +1,137 @@
+// Tests of pss/common/eigen3.h: symmetric 3x3 eigen decomposition, eigenvector derivative,
+// orthonormal frames.
+#include <pss/common/eigen3.h>
+
+#include "support/samplers.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+
+namespace {
+
+using pss::test::Rng;
+
+Eigen::Matrix3d randomRotation(Rng& rng) {
+  Eigen::Quaterniond q(rng.normal(), rng.normal(), rng.normal(), rng.normal());
+  q.normalize();
+  return q.toRotationMatrix();
+}
+
+// Symmetric matrix with prescribed eigenvalues in a random frame, so that eigenvalue gaps
+// (and hence the conditioning of the eigenvectors) are controlled.
+Eigen::Matrix3d randomSymmetric(Rng& rng, const Eigen::Vector3d& lambda) {
+  const Eigen::Matrix3d R = randomRotation(rng);
+  return R * lambda.asDiagonal() * R.transpose();
+}
+
+Eigen::Matrix3d randomSymmetric(Rng& rng) {
+  Eigen::Matrix3d a;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) a(i, j) = rng.uniform(-1.0, 1.0);
+  return 0.5 * (a + a.transpose());
+}
+
+TEST(Eigen3, DecompositionOfRandomSymmetricMatrices) {
+  Rng rng(11);
+  for (int t = 0; t < 2000; ++t) {
+    const Eigen::Matrix3d m = randomSymmetric(rng);
+    const pss::SymmetricEigen3 e = pss::eigenSymmetric3(m);
+    const double scale = m.norm();
+    EXPECT_LE(e.values(0), e.values(1));
+    EXPECT_LE(e.values(1), e.values(2));
+    // Backward stable solver: residuals are a few eps * ||M||.
+    EXPECT_LT((e.vectors.transpose() * e.vectors - Eigen::Matrix3d::Identity()).norm(), 1e-13);
+    for (int k = 0; k < 3; ++k)
+      EXPECT_LT((m * e.vectors.col(k) - e.values(k) * e.vectors.col(k)).norm(), 1e-13 * scale);
+    EXPECT_LT((e.vectors * e.values.asDiagonal() * e.vectors.transpose() - m).norm(), 1e-13 * scale);
+    EXPECT_NEAR(e.values.sum(), m.trace(), 1e-13 * scale);
+  }
+}
+
+TEST(Eigen3, PrescribedSpectrumIncludingNearlyRepeated) {
+  Rng rng(12);
+  const Eigen::Vector3d spectra[] = {{1e-3, 1.0, 2.0}, {-1.0, -1.0 + 1e-9, 5.0}, {0.0, 0.0, 1.0},
+                                     {1.0, 1.0, 1.0}, {-3.0, 0.5, 0.5 + 1e-7}, {1e-12, 1e-6, 1.0}};
+  for (const auto& lambda : spectra)
+    for (int t = 0; t < 50; ++t) {
+      const Eigen::Matrix3d m = randomSymmetric(rng, lambda);
+      const pss::SymmetricEigen3 e = pss::eigenSymmetric3(m);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(e.values(k), lambda(k), 1e-14 * lambda.cwiseAbs().maxCoeff());
+      for (int k = 0; k < 3; ++k)
+        EXPECT_LT((m * e.vectors.col(k) - e.values(k) * e.vectors.col(k)).norm(), 1e-14 * lambda.cwiseAbs().maxCoeff());
+    }
+}
+
+TEST(Eigen3, OnlyLowerTriangleIsRead) {
+  Rng rng(13);
+  Eigen::Matrix3d m = randomSymmetric(rng, Eigen::Vector3d(0.1, 0.7, 1.9));
+  const pss::SymmetricEigen3 ref = pss::eigenSymmetric3(m);
+  m(0, 1) = m(0, 2) = m(1, 2) = 1e3;  // garbage in the strict upper triangle
+  const pss::SymmetricEigen3 e = pss::eigenSymmetric3(m);
+  EXPECT_LT((e.values - ref.values).norm(), 1e-14);
+}
+
+// de_k/dt of eig(M + t dM) against central differences, sign-aligned with e_k(0).
+// Eigenvalues are spread by gaps >= 0.3 so the eigenvectors are Lipschitz with constant
+// ||dM|| / gap; with step t = 1e-6 the truncation error is O(t^2 ||dM||^3 / gap^3) ~ 1e-10 and
+// rounding O(eps / t) ~ 1e-10, so 1e-7 relative to ||dM|| / gap is a safe bound.
+TEST(Eigen3, EigenvectorDerivativeMatchesFiniteDifferences) {
+  Rng rng(14);
+  const double t = 1e-6;
+  for (int trial = 0; trial < 500; ++trial) {
+    const double l0 = rng.uniform(-1, 1);
+    const double l1 = l0 + rng.uniform(0.3, 1.0);
+    const double l2 = l1 + rng.uniform(0.3, 1.0);
+    const Eigen::Matrix3d m = randomSymmetric(rng, Eigen::Vector3d(l0, l1, l2));
+    const Eigen::Matrix3d dm = randomSymmetric(rng);
+    const pss::SymmetricEigen3 e = pss::eigenSymmetric3(m);
+    const pss::SymmetricEigen3 ep = pss::eigenSymmetric3(m + t * dm);
+    const pss::SymmetricEigen3 em = pss::eigenSymmetric3(m - t * dm);
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d vp = ep.vectors.col(k), vm = em.vectors.col(k);
+      if (vp.dot(e.vectors.col(k)) < 0) vp = -vp;
+      if (vm.dot(e.vectors.col(k)) < 0) vm = -vm;
+      const Eigen::Vector3d fd = (vp - vm) / (2 * t);
+      const Eigen::Vector3d an = pss::eigenvectorDerivative(e, k, dm);
+      const double bound = 1e-7 * dm.norm() / 0.3;
+      EXPECT_LT((an - fd).norm(), bound) << "trial " << trial << " k " << k;
+      // The derivative of a unit vector is orthogonal to it.
+      EXPECT_NEAR(an.dot(e.vectors.col(k)), 0.0, 1e-13 * an.norm() + 1e-15);
+    }
+  }
+}
+
+// A perturbation that commutes with M (same eigenvectors) does not move them.
+TEST(Eigen3, EigenvectorDerivativeZeroForCommutingPerturbation) {
+  Rng rng(15);
+  const Eigen::Matrix3d R = randomRotation(rng);
+  const Eigen::Matrix3d m = R * Eigen::Vector3d(1, 2, 4).asDiagonal() * R.transpose();
+  const Eigen::Matrix3d dm = R * Eigen::Vector3d(0.3, -0.2, 0.7).asDiagonal() * R.transpose();
+  const pss::SymmetricEigen3 e = pss::eigenSymmetric3(m);
+  for (int k = 0; k < 3; ++k) EXPECT_LT(pss::eigenvectorDerivative(e, k, dm).norm(), 1e-14);
+}
+
+TEST(Eigen3, OrthonormalFrame) {
+  Rng rng(16);
+  std::vector<Eigen::Vector3d> normals = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+                                          Eigen::Vector3d::UnitZ(), -Eigen::Vector3d::UnitZ(),
+                                          Eigen::Vector3d(1, 1, 1).normalized(),
+                                          Eigen::Vector3d(1e-12, 0, 1).normalized()};
+  for (int i = 0; i < 1000; ++i) normals.push_back(Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized());
+  for (const auto& n : normals) {
+    Eigen::Vector3d t1, t2;
+    pss::orthonormalFrame(n, t1, t2);
+    EXPECT_NEAR(t1.norm(), 1.0, 1e-15);
+    EXPECT_NEAR(t2.norm(), 1.0, 1e-15);
+    EXPECT_NEAR(t1.dot(n), 0.0, 1e-15);
+    EXPECT_NEAR(t2.dot(n), 0.0, 1e-15);
+    EXPECT_NEAR(t1.dot(t2), 0.0, 1e-15);
+    // Right-handed: t1 x t2 = n.
+    EXPECT_LT((t1.cross(t2) - n).norm(), 1e-15 * 4);
+  }
+}
+
+}  // namespace
