@@ -1,0 +1,555 @@
+// Checked PCD/PLY reading and atomic writing; explicit instantiations for the library's types.
+#define PCL_NO_PRECOMPILE
+#include <pss/io/cloud_io.h>
+#include <pss/io/impl/cloud_io.hpp>
+
+#include <pss/common/exceptions.h>
+#include <pss/common/point_types.h>
+
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cctype>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace pss {
+namespace io {
+
+namespace {
+
+std::string quoted(const std::string& path) { return "'" + path + "'"; }
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::vector<std::string> tokens(const std::string& line) {
+  std::istringstream in(line);
+  std::vector<std::string> out;
+  std::string t;
+  while (in >> t) out.push_back(t);
+  return out;
+}
+
+bool parseNumber(const std::string& s, double& value) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  value = std::strtod(s.c_str(), &end);
+  return end == s.c_str() + s.size();
+}
+
+bool parseCount(const std::string& s, std::uint64_t& value) {
+  if (s.empty() || !std::isdigit(static_cast<unsigned char>(s[0]))) return false;
+  char* end = nullptr;
+  errno = 0;
+  value = std::strtoull(s.c_str(), &end, 10);
+  return errno == 0 && end == s.c_str() + s.size();
+}
+
+// getline that also strips a Windows line end.
+bool readLine(std::istream& in, std::string& line) {
+  if (!std::getline(in, line)) return false;
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  return true;
+}
+
+bool isBlankOrComment(const std::string& line) {
+  for (char c : line) {
+    if (c == '#') return true;
+    if (!std::isspace(static_cast<unsigned char>(c))) return false;
+  }
+  return true;
+}
+
+// Counts data lines of an ascii body and checks that each has \a values numbers.
+// Stops after \a expected lines. Throws IOError on the first bad line.
+std::uint64_t checkAsciiBody(std::istream& in, std::uint64_t expected, std::size_t values, const std::string& fn,
+                             const std::string& path, const std::string& what) {
+  std::string line;
+  std::uint64_t n = 0;
+  while (n < expected && readLine(in, line)) {
+    if (isBlankOrComment(line)) continue;
+    const std::vector<std::string> t = tokens(line);
+    ++n;
+    if (values > 0 && t.size() != values)
+      throw IOError(fn + ": " + quoted(path) + " is malformed: " + what + " " + std::to_string(n) + " has " +
+                    std::to_string(t.size()) + " values, expected " + std::to_string(values));
+    for (const std::string& s : t) {
+      double v;
+      if (!parseNumber(s, v))
+        throw IOError(fn + ": " + quoted(path) + " is malformed: " + what + " " + std::to_string(n) +
+                      " has the non-numeric value '" + s + "'");
+    }
+  }
+  return n;
+}
+
+// ---------------------------------------------------------------------------------------
+// PCD header check (the format of PCL's pcd_io, v0.6 and v0.7)
+
+struct PcdHeader {
+  std::vector<std::string> fields;
+  std::vector<std::uint64_t> sizes, counts;
+  std::uint64_t width = 0, height = 1, points = 0;
+  bool has_width = false, has_points = false;
+  std::string data;
+  std::uint64_t point_size = 0;
+  std::uint64_t values_per_point = 0;
+};
+
+void checkPcd(const std::string& path, std::uint64_t& declared_points) {
+  const std::string fn = "pss::io::loadCloud";
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IOError(fn + ": cannot open " + quoted(path) + ": " + std::strerror(errno));
+  const std::uint64_t file_size = fs::file_size(path);
+  PcdHeader h;
+  std::string line;
+  bool data_seen = false;
+  bool any_key = false;
+  int line_no = 0;
+  const auto bad = [&](const std::string& msg) {
+    return IOError(fn + ": " + quoted(path) + " is not a valid PCD file: " + msg);
+  };
+  while (readLine(in, line)) {
+    ++line_no;
+    if (isBlankOrComment(line)) continue;
+    const std::vector<std::string> t = tokens(line);
+    const std::string key = t[0];
+    const std::vector<std::string> args(t.begin() + 1, t.end());
+    const auto count = [&](std::uint64_t& v) {
+      if (args.size() != 1 || !parseCount(args[0], v))
+        throw bad(key + " must be a non-negative integer (line " + std::to_string(line_no) + ": '" + line + "')");
+    };
+    if (key == "VERSION" || key == "VIEWPOINT") {
+    } else if (key == "FIELDS" || key == "COLUMNS") {
+      h.fields = args;
+    } else if (key == "SIZE" || key == "COUNT") {
+      std::vector<std::uint64_t>& dst = key == "SIZE" ? h.sizes : h.counts;
+      dst.clear();
+      for (const std::string& a : args) {
+        std::uint64_t v;
+        if (!parseCount(a, v) || v == 0) throw bad(key + " has the invalid entry '" + a + "'");
+        dst.push_back(v);
+      }
+    } else if (key == "TYPE") {
+      for (const std::string& a : args)
+        if (a != "F" && a != "I" && a != "U") throw bad("TYPE has the invalid entry '" + a + "' (expected F, I or U)");
+    } else if (key == "WIDTH") {
+      count(h.width);
+      h.has_width = true;
+    } else if (key == "HEIGHT") {
+      count(h.height);
+    } else if (key == "POINTS") {
+      count(h.points);
+      h.has_points = true;
+    } else if (key == "DATA") {
+      if (args.size() != 1) throw bad("DATA needs one of ascii, binary, binary_compressed");
+      h.data = lower(args[0]);
+      data_seen = true;
+      break;
+    } else {
+      if (!any_key) throw bad("no PCD header (first line '" + line.substr(0, 40) + "')");
+      throw bad("unknown header line " + std::to_string(line_no) + " '" + line.substr(0, 40) + "'");
+    }
+    any_key = true;
+  }
+  if (!any_key) throw bad(file_size == 0 ? "the file is empty" : "no PCD header");
+  if (!data_seen) throw bad("the header has no DATA line (truncated header?)");
+  if (h.fields.empty()) throw bad("the header has no FIELDS");
+  if (h.sizes.size() != h.fields.size())
+    throw bad("SIZE has " + std::to_string(h.sizes.size()) + " entries but FIELDS has " + std::to_string(h.fields.size()));
+  if (h.counts.empty()) h.counts.assign(h.fields.size(), 1);
+  if (h.counts.size() != h.fields.size())
+    throw bad("COUNT has " + std::to_string(h.counts.size()) + " entries but FIELDS has " + std::to_string(h.fields.size()));
+  if (!h.has_width) throw bad("the header has no WIDTH");
+  if (!h.has_points) h.points = h.width * h.height;
+  if (h.width * h.height != h.points)
+    throw bad("WIDTH x HEIGHT (" + std::to_string(h.width) + " x " + std::to_string(h.height) + ") does not match POINTS (" +
+              std::to_string(h.points) + ")");
+  for (std::size_t k = 0; k < h.fields.size(); ++k) {
+    h.point_size += h.sizes[k] * h.counts[k];
+    h.values_per_point += h.counts[k];
+  }
+  declared_points = h.points;
+  const std::streamoff data_offset = in.tellg();
+  const std::uint64_t body = data_offset < 0 ? 0 : file_size - static_cast<std::uint64_t>(data_offset);
+  if (h.data == "ascii") {
+    const std::uint64_t n = checkAsciiBody(in, h.points, h.values_per_point, fn, path, "point");
+    if (n < h.points)
+      throw IOError(fn + ": " + quoted(path) + " is truncated: the header declares " + std::to_string(h.points) +
+                    " points but the file has " + std::to_string(n) + " data lines");
+  } else if (h.data == "binary") {
+    if (body < h.points * h.point_size)
+      throw IOError(fn + ": " + quoted(path) + " is truncated: the header declares " + std::to_string(h.points) +
+                    " points of " + std::to_string(h.point_size) + " bytes (" + std::to_string(h.points * h.point_size) +
+                    " bytes) but the file has " + std::to_string(body) + " bytes of data");
+  } else if (h.data == "binary_compressed") {
+    if (h.points == 0) return;
+    std::uint32_t sizes[2] = {0, 0};
+    if (body < 8 || !in.read(reinterpret_cast<char*>(sizes), 8))
+      throw IOError(fn + ": " + quoted(path) + " is truncated: no compressed data block after the header");
+    if (sizes[1] != h.points * h.point_size)
+      throw IOError(fn + ": " + quoted(path) + " is malformed: the compressed block unpacks to " + std::to_string(sizes[1]) +
+                    " bytes but POINTS x point size is " + std::to_string(h.points * h.point_size));
+    if (body - 8 < sizes[0])
+      throw IOError(fn + ": " + quoted(path) + " is truncated: the compressed block has " + std::to_string(sizes[0]) +
+                    " bytes but the file holds only " + std::to_string(body - 8));
+  } else {
+    throw bad("DATA '" + h.data + "' is not ascii, binary or binary_compressed");
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// PLY header check
+
+std::uint64_t plyTypeSize(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+struct PlyElement {
+  std::string name;
+  std::uint64_t count = 0;
+  std::uint64_t scalar_bytes = 0;
+  std::size_t scalars = 0;
+  bool has_list = false;
+};
+
+void checkPly(const std::string& path, std::uint64_t& declared_points) {
+  const std::string fn = "pss::io::loadCloud";
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IOError(fn + ": cannot open " + quoted(path) + ": " + std::strerror(errno));
+  const std::uint64_t file_size = fs::file_size(path);
+  const auto bad = [&](const std::string& msg) {
+    return IOError(fn + ": " + quoted(path) + " is not a valid PLY file: " + msg);
+  };
+  std::string line;
+  if (!readLine(in, line) || tokens(line) != std::vector<std::string>{"ply"})
+    throw bad(file_size == 0 ? "the file is empty" : "it does not start with 'ply'");
+  std::string format;
+  std::vector<PlyElement> elements;
+  bool ended = false;
+  int line_no = 1;
+  while (readLine(in, line)) {
+    ++line_no;
+    const std::vector<std::string> t = tokens(line);
+    if (t.empty()) continue;
+    if (t[0] == "comment" || t[0] == "obj_info") continue;
+    if (t[0] == "end_header") {
+      ended = true;
+      break;
+    }
+    if (t[0] == "format") {
+      if (t.size() != 3 || (t[1] != "ascii" && t[1] != "binary_little_endian" && t[1] != "binary_big_endian"))
+        throw bad("unknown format line '" + line + "'");
+      format = t[1];
+    } else if (t[0] == "element") {
+      PlyElement e;
+      if (t.size() != 3 || !parseCount(t[2], e.count)) throw bad("bad element line " + std::to_string(line_no) + " '" + line + "'");
+      e.name = t[1];
+      elements.push_back(e);
+    } else if (t[0] == "property") {
+      if (elements.empty()) throw bad("property before any element (line " + std::to_string(line_no) + ")");
+      PlyElement& e = elements.back();
+      if (t.size() == 5 && t[1] == "list") {
+        if (plyTypeSize(t[2]) == 0 || plyTypeSize(t[3]) == 0) throw bad("unknown list type in line '" + line + "'");
+        e.has_list = true;
+      } else if (t.size() == 3 && plyTypeSize(t[1]) > 0) {
+        e.scalar_bytes += plyTypeSize(t[1]);
+        ++e.scalars;
+      } else {
+        throw bad("bad property line " + std::to_string(line_no) + " '" + line + "'");
+      }
+    } else {
+      throw bad("unknown header line " + std::to_string(line_no) + " '" + line.substr(0, 40) + "'");
+    }
+  }
+  if (!ended) throw bad("the header has no end_header (truncated header?)");
+  if (format.empty()) throw bad("the header has no format line");
+  std::size_t v = elements.size();
+  for (std::size_t k = 0; k < elements.size(); ++k)
+    if (elements[k].name == "vertex") v = k;
+  if (v == elements.size()) throw bad("the header has no 'element vertex'");
+  declared_points = elements[v].count;
+  const std::streamoff data_offset = in.tellg();
+  const std::uint64_t body = data_offset < 0 ? 0 : file_size - static_cast<std::uint64_t>(data_offset);
+  // Size checks cover the elements up to the vertices when none of them has list properties.
+  for (std::size_t k = 0; k <= v; ++k)
+    if (elements[k].has_list) return;
+  if (format == "ascii") {
+    for (std::size_t k = 0; k <= v; ++k) {
+      const std::uint64_t n = checkAsciiBody(in, elements[k].count, elements[k].scalars, fn, path, elements[k].name);
+      if (n < elements[k].count)
+        throw IOError(fn + ": " + quoted(path) + " is truncated: the header declares " + std::to_string(elements[k].count) +
+                      " " + elements[k].name + " lines but the file has " + std::to_string(n));
+    }
+  } else {
+    std::uint64_t need = 0;
+    for (std::size_t k = 0; k <= v; ++k) need += elements[k].count * elements[k].scalar_bytes;
+    if (body < need)
+      throw IOError(fn + ": " + quoted(path) + " is truncated: the header declares " + std::to_string(declared_points) +
+                    " vertices (" + std::to_string(need) + " bytes) but the file has " + std::to_string(body) +
+                    " bytes of data");
+  }
+}
+
+// umask without changing it (umask(2) can only be read by setting it, which races other threads).
+mode_t currentUmask() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("Umask:", 0) == 0) return static_cast<mode_t>(std::strtol(line.c_str() + 6, nullptr, 8));
+  return 022;
+}
+
+bool syncPath(const std::string& path, int flags) {
+  const int fd = ::open(path.c_str(), flags);
+  if (fd < 0) return false;
+  const bool ok = ::fsync(fd) == 0;
+  ::close(fd);
+  return ok;
+}
+
+}  // namespace
+
+namespace detail {
+
+double readValue(const std::uint8_t* src, std::uint8_t datatype) {
+  switch (datatype) {
+    case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy(&v, src, 1); return v; }
+    case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy(&v, src, 1); return v; }
+    case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy(&v, src, 2); return v; }
+    case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy(&v, src, 2); return v; }
+    case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy(&v, src, 4); return v; }
+    case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy(&v, src, 4); return v; }
+    case pcl::PCLPointField::INT64: { std::int64_t v; std::memcpy(&v, src, 8); return static_cast<double>(v); }
+    case pcl::PCLPointField::UINT64: { std::uint64_t v; std::memcpy(&v, src, 8); return static_cast<double>(v); }
+    case pcl::PCLPointField::FLOAT32: { float v; std::memcpy(&v, src, 4); return v; }
+    case pcl::PCLPointField::FLOAT64: { double v; std::memcpy(&v, src, 8); return v; }
+    default: return std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+template <typename T>
+void storeInteger(std::uint8_t* dst, double value) {
+  T v = 0;
+  if (std::isfinite(value)) {
+    const double lo = static_cast<double>(std::numeric_limits<T>::lowest());
+    const double hi = static_cast<double>(std::numeric_limits<T>::max());
+    v = static_cast<T>(std::min(hi, std::max(lo, std::round(value))));
+  }
+  std::memcpy(dst, &v, sizeof(T));
+}
+
+void writeValue(std::uint8_t* dst, std::uint8_t datatype, double value) {
+  switch (datatype) {
+    case pcl::PCLPointField::INT8: storeInteger<std::int8_t>(dst, value); break;
+    case pcl::PCLPointField::UINT8: storeInteger<std::uint8_t>(dst, value); break;
+    case pcl::PCLPointField::INT16: storeInteger<std::int16_t>(dst, value); break;
+    case pcl::PCLPointField::UINT16: storeInteger<std::uint16_t>(dst, value); break;
+    case pcl::PCLPointField::INT32: storeInteger<std::int32_t>(dst, value); break;
+    case pcl::PCLPointField::UINT32: storeInteger<std::uint32_t>(dst, value); break;
+    case pcl::PCLPointField::INT64: storeInteger<std::int64_t>(dst, value); break;
+    case pcl::PCLPointField::UINT64: storeInteger<std::uint64_t>(dst, value); break;
+    case pcl::PCLPointField::FLOAT32: { const float v = static_cast<float>(value); std::memcpy(dst, &v, 4); break; }
+    case pcl::PCLPointField::FLOAT64: std::memcpy(dst, &value, 8); break;
+    default: break;
+  }
+}
+
+void checkBlobLayout(const pcl::PCLPointCloud2& blob, const std::string& source) {
+  const std::string fn = "pss::io::fromCloud2";
+  if (blob.is_bigendian) throw IOError(fn + ": " + quoted(source) + ": big-endian point data is not supported");
+  const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
+  if (n == 0) return;
+  if (blob.row_step < static_cast<std::size_t>(blob.width) * blob.point_step ||
+      blob.data.size() < static_cast<std::size_t>(blob.height) * blob.row_step)
+    throw IOError(fn + ": " + quoted(source) + ": the point data is shorter than width x height (" +
+                  std::to_string(blob.width) + " x " + std::to_string(blob.height) + ") points");
+  for (const pcl::PCLPointField& f : blob.fields) {
+    const std::size_t size = pcl::getFieldSize(f.datatype);
+    if (size == 0) throw IOError(fn + ": " + quoted(source) + ": field '" + f.name + "' has an unknown type");
+    if (f.offset + size * std::max<std::uint32_t>(f.count, 1) > blob.point_step)
+      throw IOError(fn + ": " + quoted(source) + ": field '" + f.name + "' lies outside the point record");
+  }
+}
+
+std::string joinNames(const std::vector<std::string>& names) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "" : " ") + n;
+  return s;
+}
+
+}  // namespace detail
+
+CloudFormat formatFromPath(const std::string& path) {
+  const std::string ext = lower(fs::path(path).extension().string());
+  if (ext == ".pcd") return CloudFormat::Pcd;
+  if (ext == ".ply") return CloudFormat::Ply;
+  throw InvalidInputError("pss::io::formatFromPath: " + quoted(path) + " has the unknown extension '" + ext +
+                          "' (expected .pcd or .ply)");
+}
+
+bool CloudFields::has(const std::string& name) const {
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+std::string CloudFields::list() const { return detail::joinNames(names); }
+
+CloudFields describeFields(const pcl::PCLPointCloud2& cloud) {
+  CloudFields f;
+  for (const pcl::PCLPointField& p : cloud.fields) f.names.push_back(p.name);
+  f.width = cloud.width;
+  f.height = cloud.height;
+  f.points = static_cast<std::size_t>(cloud.width) * cloud.height;
+  const auto all = [&](std::initializer_list<const char*> names) {
+    for (const char* n : names)
+      if (!f.has(n)) return false;
+    return true;
+  };
+  f.has_xyz = all({"x", "y", "z"});
+  f.has_normals = all({"normal_x", "normal_y", "normal_z"});
+  f.has_curvature = f.has("curvature");
+  f.has_radius = f.has("radius");
+  f.has_ellipsoid = f.has_normals && all({"t1_x", "t1_y", "t1_z", "t2_x", "t2_y", "t2_z", "a1", "a2", "a3"});
+  return f;
+}
+
+void loadCloud(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Vector4f* origin,
+               Eigen::Quaternionf* orientation) {
+  const std::string fn = "pss::io::loadCloud";
+  const CloudFormat format = formatFromPath(path);
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) throw IOError(fn + ": " + quoted(path) + " does not exist");
+  if (fs::is_directory(st)) throw IOError(fn + ": " + quoted(path) + " is a directory, not a point cloud file");
+  if (::access(path.c_str(), R_OK) != 0)
+    throw IOError(fn + ": " + quoted(path) + " cannot be read: " + std::strerror(errno));
+
+  std::uint64_t declared = 0;
+  if (format == CloudFormat::Pcd)
+    checkPcd(path, declared);
+  else
+    checkPly(path, declared);
+
+  Eigen::Vector4f o = Eigen::Vector4f::Zero();
+  Eigen::Quaternionf q = Eigen::Quaternionf::Identity();
+  pcl::PCLPointCloud2 blob;
+  int rc = -1;
+  try {
+    if (format == CloudFormat::Pcd) {
+      pcl::PCDReader reader;
+      int version = 0;
+      rc = reader.read(path, blob, o, q, version);
+    } else {
+      pcl::PLYReader reader;
+      int version = 0;
+      rc = reader.read(path, blob, o, q, version);
+      // PLY has no viewpoint: PCL's reader leaves an all-zero orientation in some versions.
+      o = Eigen::Vector4f::Zero();
+      q = Eigen::Quaternionf::Identity();
+    }
+  } catch (const std::exception& e) {
+    throw IOError(fn + ": " + quoted(path) + " could not be parsed: " + e.what());
+  }
+  if (rc < 0)
+    throw IOError(fn + ": " + quoted(path) + " could not be parsed by PCL's " +
+                  (format == CloudFormat::Pcd ? "PCD" : "PLY") + " reader (malformed file)");
+  const std::uint64_t n = static_cast<std::uint64_t>(blob.width) * blob.height;
+  if (n != declared)
+    throw IOError(fn + ": " + quoted(path) + ": the header declares " + std::to_string(declared) + " points but " +
+                  std::to_string(n) + " were read");
+  if (blob.data.size() < n * blob.point_step)
+    throw IOError(fn + ": " + quoted(path) + ": " + std::to_string(blob.data.size()) + " bytes of point data read, " +
+                  std::to_string(n * blob.point_step) + " expected");
+  if (!q.coeffs().allFinite() || q.norm() < 1e-6f) q = Eigen::Quaternionf::Identity();
+  cloud = std::move(blob);
+  if (origin) *origin = o;
+  if (orientation) *orientation = q;
+}
+
+void saveCloud(const std::string& path, const pcl::PCLPointCloud2& cloud, const SaveOptions& options) {
+  const std::string fn = "pss::io::saveCloud";
+  const CloudFormat format = formatFromPath(path);
+  const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
+  if (n == 0) throw InvalidInputError(fn + ": refusing to write the empty cloud to " + quoted(path));
+  if (cloud.fields.empty()) throw InvalidInputError(fn + ": the cloud for " + quoted(path) + " has no fields");
+  if (cloud.data.size() < n * cloud.point_step)
+    throw InvalidInputError(fn + ": the cloud for " + quoted(path) + " has less data than width x height points");
+
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw IOError(fn + ": cannot write " + quoted(path) + ": the directory " + quoted(dir.string()) + " does not exist");
+  if (fs::is_directory(target, ec)) throw IOError(fn + ": cannot write " + quoted(path) + ": it is a directory");
+
+  // Keep the mode of a file being replaced; a new one gets 0666 minus the umask.
+  mode_t mode = 0666 & ~currentUmask();
+  struct stat old_stat;
+  if (::stat(path.c_str(), &old_stat) == 0) mode = old_stat.st_mode & 07777;
+
+  std::string tmp = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
+  const int fd = ::mkstemp(&tmp[0]);
+  if (fd < 0) throw IOError(fn + ": cannot create a temporary file in " + quoted(dir.string()) + ": " + std::strerror(errno));
+  ::fchmod(fd, mode);
+  ::close(fd);
+
+  const auto fail = [&](const std::string& why) {
+    std::remove(tmp.c_str());
+    return IOError(fn + ": cannot write " + quoted(path) + ": " + why);
+  };
+  int rc = -1;
+  try {
+    if (format == CloudFormat::Pcd) {
+      pcl::PCDWriter writer;
+      rc = options.binary ? writer.writeBinary(tmp, cloud, options.origin, options.orientation)
+                          : writer.writeASCII(tmp, cloud, options.origin, options.orientation, 8);
+    } else {
+      pcl::PLYWriter writer;
+      rc = options.binary ? writer.writeBinary(tmp, cloud, options.origin, options.orientation, false)
+                          : writer.writeASCII(tmp, cloud, options.origin, options.orientation, 8, false);
+    }
+  } catch (const std::exception& e) {
+    throw fail(e.what());
+  }
+  if (rc < 0) throw fail("PCL's writer failed (disk full or not writable?)");
+  if (!syncPath(tmp, O_RDONLY)) throw fail(std::string("fsync failed: ") + std::strerror(errno));
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw fail(std::string("rename failed: ") + std::strerror(errno));
+  syncPath(dir.string(), O_RDONLY | O_DIRECTORY);  // make the rename itself durable; best effort
+}
+
+// Explicit instantiations.
+#define PSS_IO_INSTANTIATE(T)                                                                        \
+  template std::vector<std::string> requiredFields<T>();                                             \
+  template void fromCloud2<T>(const pcl::PCLPointCloud2&, pcl::PointCloud<T>&, const std::string&); \
+  template void loadCloud<T>(const std::string&, pcl::PointCloud<T>&);                               \
+  template void toPackedCloud2<T>(const pcl::PointCloud<T>&, pcl::PCLPointCloud2&);                  \
+  template void saveCloud<T>(const std::string&, const pcl::PointCloud<T>&, bool);
+
+PSS_IO_INSTANTIATE(pcl::PointXYZ)
+PSS_IO_INSTANTIATE(pcl::PointNormal)
+PSS_IO_INSTANTIATE(pcl::Normal)
+PSS_IO_INSTANTIATE(pcl::PrincipalCurvatures)
+PSS_IO_INSTANTIATE(pss::PointRadius)
+PSS_IO_INSTANTIATE(pss::PointEllipsoid)
+
+}  // namespace io
+}  // namespace pss
