@@ -11,6 +11,9 @@ inline double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+/** CPU seconds used by this process so far (all threads). */
+double cpuSeconds();
+
 /** Resets the kernel's peak-RSS mark of this process (Linux /proc/self/clear_refs "5"). */
 void resetPeakMemory();
 /** Peak resident set size since the last reset, in MiB (VmHWM). */

@@ -33,6 +33,7 @@ struct Case {
 
 struct Run {
   double seconds = 0;
+  double cpu = 0;
   double mean_err = std::nan("");
   double peak_mib = std::nan("");
   std::size_t failed = 0;
@@ -57,7 +58,7 @@ double meanError(const pcl::PointCloud<pcl::PointNormal>& out, const Distance& d
 
 Run runPss(const Case& c, double radius, int threads, bool curvature) {
   resetPeakMemory();
-  const double t0 = now();
+  const double t0 = now(), c0 = cpuSeconds();
   pss::PSSProjection<pcl::PointXYZ> proj;
   proj.setInputCloud(c.cloud);
   proj.setSearchRadius(radius);
@@ -69,6 +70,7 @@ Run runPss(const Case& c, double radius, int threads, bool curvature) {
   proj.process(out);
   Run r;
   r.seconds = now() - t0;
+  r.cpu = cpuSeconds() - c0;
   r.peak_mib = peakMemoryMiB();
   r.mean_err = meanError(out, c.distance, r.failed);
   return r;
@@ -76,7 +78,7 @@ Run runPss(const Case& c, double radius, int threads, bool curvature) {
 
 Run runMls(const Case& c, double radius, int threads) {
   resetPeakMemory();
-  const double t0 = now();
+  const double t0 = now(), c0 = cpuSeconds();
   pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
   mls.setInputCloud(c.cloud);
   mls.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
@@ -89,6 +91,7 @@ Run runMls(const Case& c, double radius, int threads) {
   mls.process(out);
   Run r;
   r.seconds = now() - t0;
+  r.cpu = cpuSeconds() - c0;
   r.peak_mib = peakMemoryMiB();
   r.mean_err = meanError(out, c.distance, r.failed);
   return r;
@@ -104,7 +107,11 @@ Cloud::Ptr toXYZ(const pcl::PointCloud<pcl::PointNormal>& c) {
 int runProjection(int argc, char** argv) {
   bool quick = false;
   bool curvature = true;
+  std::string only;
+  bool pss_only = false;  // profiling aid: skip the peer
   for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
+    if (!std::strcmp(argv[i], "-pss_only")) pss_only = true;
     if (!std::strcmp(argv[i], "-quick")) quick = true;
     if (!std::strcmp(argv[i], "-no_curvature")) curvature = false;
   }
@@ -142,10 +149,11 @@ int runProjection(int argc, char** argv) {
   std::vector<int> thread_counts = {1};
   if (all > 1) thread_counts.push_back(all);
   for (const Case& c : cases) {
+    if (!only.empty() && c.name != only) continue;
     double pss_single = 0;
     for (int t : thread_counts) {
       const Run p = runPss(c, radius, t, curvature);
-      const Run m = runMls(c, radius, t);
+      const Run m = pss_only ? Run() : runMls(c, radius, t);
       const double n = double(c.cloud->size());
       const double pps = n / p.seconds, mps = n / m.seconds;
       if (t == 1) pss_single = p.seconds;
@@ -154,9 +162,9 @@ int runProjection(int argc, char** argv) {
                   c.name.c_str(), t, fmt(pps, 6).c_str(), fmt(mps, 6).c_str(), fmt(pps / mps, 3).c_str(),
                   fmt(p.mean_err, 4).c_str(), fmt(m.mean_err, 4).c_str());
       std::printf("BENCH projection_detail case=%s threads=%d points=%zu pss_s=%s mls_s=%s pss_failed=%zu "
-                  "mls_failed=%zu pss_peak_mib=%s mls_peak_mib=%s\n",
+                  "mls_failed=%zu pss_cpu_s=%s mls_cpu_s=%s pss_peak_mib=%s mls_peak_mib=%s\n",
                   c.name.c_str(), t, c.cloud->size(), fmt(p.seconds).c_str(), fmt(m.seconds).c_str(), p.failed,
-                  m.failed, fmt(p.peak_mib).c_str(), fmt(m.peak_mib).c_str());
+                  m.failed, fmt(p.cpu).c_str(), fmt(m.cpu).c_str(), fmt(p.peak_mib).c_str(), fmt(m.peak_mib).c_str());
       if (t > 1)
         std::printf("BENCH projection_scaling case=%s threads=1_to_%d pss_scaling=%s\n", c.name.c_str(), t,
                     fmt(pss_single / p.seconds, 3).c_str());

@@ -9,7 +9,8 @@
 namespace pss {
 
 SymmetricEigen3 eigenSymmetric3(const Eigen::Matrix3d& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(m, Eigen::ComputeEigenvectors);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(m, Eigen::ComputeEigenvectors);
   SymmetricEigen3 out;
   out.values = solver.eigenvalues();
   out.vectors = solver.eigenvectors();

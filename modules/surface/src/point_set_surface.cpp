@@ -7,6 +7,7 @@
 #include <Eigen/LU>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <string>
@@ -150,6 +151,7 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
         throw InvalidInputError("PointSetSurface: " + std::to_string(s.inverse_transforms.size()) +
                                 " ellipsoids for " + std::to_string(n) + " samples");
       m_.resize(9 * n);
+      m_norm_.resize(n);
       for (std::size_t i = 0; i < n; ++i) {
         const Eigen::Matrix3d& m = s.inverse_transforms[i];
         const double det = m.determinant();
@@ -161,17 +163,58 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
         for (int r = 0; r < 3; ++r)
           for (int c = 0; c < 3; ++c) m_[9 * i + 3 * r + c] = m(r, c);
         extents[i] = h.rowwise().norm();
+        m_norm_[i] = 1.0 / h.colwise().norm().minCoeff();  // ||M||_2 for H = R diag(a)
       }
       break;
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    centers[i] = Eigen::Vector3d(px_[i], py_[i], pz_[i]);
-    if (mode_ != SupportMode::Ellipsoid) extents[i] = Eigen::Vector3d::Constant(radius_[i]);
   }
   {
     std::vector<double> tmp(radius_);
     std::nth_element(tmp.begin(), tmp.begin() + n / 2, tmp.end());
     typical_radius_ = tmp[n / 2];
+  }
+  if (mode_ == SupportMode::Global) global_inv_r_ = 1.0 / s.radius;
+  margin_ = 0.25 * typical_radius_;
+  static std::atomic<std::uint64_t> next_serial{1};
+  serial_ = next_serial.fetch_add(1);
+
+  // Store the samples in Morton order of their grid cell: the candidates of one query then
+  // sit in a few contiguous runs of memory.
+  {
+    const double cell = typical_radius_;
+    auto spread = [](std::uint64_t v) {
+      v &= 0x1fffff;
+      v = (v | v << 32) & 0x1f00000000ffffULL;
+      v = (v | v << 16) & 0x1f0000ff0000ffULL;
+      v = (v | v << 8) & 0x100f00f00f00f00fULL;
+      v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+      v = (v | v << 2) & 0x1249249249249249ULL;
+      return v;
+    };
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double gx = (px_[i] - (lo.x() - origin_.x())) / cell, gy = (py_[i] - (lo.y() - origin_.y())) / cell,
+                   gz = (pz_[i] - (lo.z() - origin_.z())) / cell;
+      const auto q = [](double g) { return static_cast<std::uint64_t>(std::min(std::max(g, 0.0), 2097151.0)); };
+      keys[i] = {spread(q(gx)) | spread(q(gy)) << 1 | spread(q(gz)) << 2, static_cast<std::uint32_t>(i)};
+    }
+    std::sort(keys.begin(), keys.end());
+    auto permute = [&](std::vector<double>& v, int stride) {
+      if (v.empty()) return;
+      std::vector<double> out(v.size());
+      for (std::size_t j = 0; j < n; ++j)
+        std::copy(&v[stride * keys[j].second], &v[stride * keys[j].second] + stride, &out[stride * j]);
+      v.swap(out);
+    };
+    for (auto* v : {&px_, &py_, &pz_, &nx_, &ny_, &nz_, &inv_r2_, &inv_r_, &radius_, &m_norm_}) permute(*v, 1);
+    permute(m_, 9);
+    std::vector<Eigen::Vector3d> ext(n);
+    for (std::size_t j = 0; j < n; ++j) ext[j] = extents[keys[j].second];
+    extents.swap(ext);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    centers[i] = Eigen::Vector3d(px_[i], py_[i], pz_[i]);
+    if (mode_ != SupportMode::Ellipsoid) extents[i] = Eigen::Vector3d::Constant(radius_[i]);
+    extents[i].array() += margin_;  // neighbourhoods gathered at c serve every x within margin_ of c
   }
 
   normal_method_ = options.normal_method;
@@ -184,28 +227,113 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   index_.build(centers, extents);
 }
 
-template <typename K, int Mode, bool Grad>
-SurfaceEvaluation PointSetSurface::evaluateImpl(const Eigen::Vector3d& x) const {
+struct PointSetSurface::Neighborhood {
+  std::uint64_t serial = 0;  ///< surface the data belongs to; 0 = nothing gathered
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  int n = 0;
+  std::vector<double> dx, dy, dz;  ///< p_i in local coordinates (not relative to center: results
+                                   ///< must not depend on where the neighbourhood was gathered)
+  std::vector<double> nx, ny, nz;  ///< normals
+  std::vector<double> ir2, ir, rad;  ///< PerPoint: 1/h^2, 1/h; support radius
+  std::vector<double> m;             ///< Ellipsoid: M_i, 9 per neighbour
+  void ensure(std::size_t k, bool normals, SupportMode mode) {
+    if (dx.size() < k) {
+      dx.resize(k), dy.resize(k), dz.resize(k);
+      rad.resize(k);
+    }
+    if (normals && nx.size() < k) nx.resize(k), ny.resize(k), nz.resize(k);
+    if (mode == SupportMode::PerPoint && ir2.size() < k) ir2.resize(k), ir.resize(k);
+    if (mode == SupportMode::Ellipsoid && m.size() < 9 * k) m.resize(9 * k);
+  }
+};
+
+PointSetSurface::Neighborhood& PointSetSurface::threadNeighborhood() {
+  static thread_local Neighborhood nb;
+  return nb;
+}
+
+void PointSetSurface::gather(const Eigen::Vector3d& c, Neighborhood& nb) const {
+  const SupportIndex::Span span = index_.candidates(c);
+  nb.ensure(span.size() + 1, has_normals_, mode_);
+  nb.center = c;
+  nb.serial = serial_;
+  int k = 0;
+  const double margin = margin_;
+  // Branch-free filter: every candidate is written at slot k, and k advances only when it
+  // passes, so the unpredictable accept/reject costs no mispredictions.
+  for (const std::int32_t i : span) {
+    const double dx = px_[i] - c.x(), dy = py_[i] - c.y(), dz = pz_[i] - c.z();
+    bool pass;
+    if (mode_ == SupportMode::Ellipsoid) {
+      const double* mi = &m_[9 * i];
+      const double a = mi[0] * dx + mi[1] * dy + mi[2] * dz;
+      const double b = mi[3] * dx + mi[4] * dy + mi[5] * dz;
+      const double e = mi[6] * dx + mi[7] * dy + mi[8] * dz;
+      const double lim = 1.0 + margin * m_norm_[i];
+      pass = a * a + b * b + e * e < lim * lim;
+      std::copy(mi, mi + 9, &nb.m[9 * k]);
+    } else {
+      const double lim = radius_[i] + margin;
+      pass = dx * dx + dy * dy + dz * dz < lim * lim;
+      if (mode_ == SupportMode::PerPoint) {
+        nb.ir2[k] = inv_r2_[i];
+        nb.ir[k] = inv_r_[i];
+      }
+    }
+    nb.dx[k] = px_[i];
+    nb.dy[k] = py_[i];
+    nb.dz[k] = pz_[i];
+    nb.rad[k] = radius_[i];
+    if (has_normals_) {
+      nb.nx[k] = nx_[i];
+      nb.ny[k] = ny_[i];
+      nb.nz[k] = nz_[i];
+    }
+    k += pass ? 1 : 0;
+  }
+  nb.n = k;
+  { static thread_local long calls = 0, tot = 0, cand = 0; ++calls; tot += k; cand += span.size(); if (calls % 20000 == 0) fprintf(stderr, "gather calls %ld avg n %.1f avg cand %.1f\n", calls, double(tot)/calls, double(cand)/calls); }
+}
+
+namespace {
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+inline Eigen::Matrix3d fromSym(const Vec6& v) {
+  Eigen::Matrix3d m;
+  m << v(0), v(1), v(2), v(1), v(3), v(4), v(2), v(4), v(5);
+  return m;
+}
+
+inline Vec6 outerSym(const Eigen::Vector3d& a) {
+  Vec6 v;
+  v << a.x() * a.x(), a.x() * a.y(), a.x() * a.z(), a.y() * a.y(), a.y() * a.z(), a.z() * a.z();
+  return v;
+}
+
+}  // namespace
+
+template <typename K, int Mode, bool Grad, bool Normals>
+SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& x) const {
   SurfaceEvaluation e;
-  const SupportIndex::Span span = index_.candidates(x);
-  const bool use_normals = has_normals_;
-  const double* M = m_.data();
+  const double gir2 = global_inv_r2_;
 
   double W = 0, Hs = 0;
   int count = 0;
   Eigen::Vector3d S = Eigen::Vector3d::Zero(), O = Eigen::Vector3d::Zero(), Ns = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d C2 = Eigen::Matrix3d::Zero(), NN = Eigen::Matrix3d::Zero();
+  Vec6 C2 = Vec6::Zero(), NN = Vec6::Zero();
   Eigen::Vector3d G = Eigen::Vector3d::Zero();
   Eigen::Matrix3d DG = Eigen::Matrix3d::Zero(), NG = Eigen::Matrix3d::Zero();
-  Eigen::Matrix3d dC2[3] = {Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero()};
-  Eigen::Matrix3d dNN[3] = {Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero()};
+  Eigen::Matrix<double, 6, 3> dC2 = Eigen::Matrix<double, 6, 3>::Zero(), dNN = Eigen::Matrix<double, 6, 3>::Zero();
 
-  for (const std::int32_t i : span) {
-    const Eigen::Vector3d d(px_[i] - x.x(), py_[i] - x.y(), pz_[i] - x.z());
+  const int n = nb.n;
+  { static thread_local long ec = 0, en = 0; ++ec; en += n; if (ec % 100000 == 0) fprintf(stderr, "eval calls %ld avg n %.1f grad %d\n", ec, double(en)/ec, int(Grad)); }
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d d(nb.dx[k] - x.x(), nb.dy[k] - x.y(), nb.dz[k] - x.z());
     double s;
-    Eigen::Vector3d md, ad;  // M d (off-center term) and A d = M^T M d (gradient direction)
+    Eigen::Vector3d md, ad;
     if (Mode == kEllipsoid) {
-      const double* m = M + 9 * i;
+      const double* m = &nb.m[9 * k];
       md = Eigen::Vector3d(m[0] * d.x() + m[1] * d.y() + m[2] * d.z(), m[3] * d.x() + m[4] * d.y() + m[5] * d.z(),
                            m[6] * d.x() + m[7] * d.y() + m[8] * d.z());
       s = md.squaredNorm();
@@ -213,37 +341,43 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Eigen::Vector3d& x) const 
       if (Grad)
         ad = Eigen::Vector3d(m[0] * md.x() + m[3] * md.y() + m[6] * md.z(), m[1] * md.x() + m[4] * md.y() + m[7] * md.z(),
                              m[2] * md.x() + m[5] * md.y() + m[8] * md.z());
-    } else {
-      const double ir2 = (Mode == kGlobal) ? global_inv_r2_ : inv_r2_[i];
-      s = d.squaredNorm() * ir2;
+    } else if (Mode == kPerPoint) {
+      s = d.squaredNorm() * nb.ir2[k];
       if (s >= 1.0) continue;
-      md = d * ((Mode == kGlobal) ? 1.0 / radius_[i] : inv_r_[i]);
-      if (Grad) ad = d * ir2;
+      md = d * nb.ir[k];
+      if (Grad) ad = d * nb.ir2[k];
+    } else {
+      s = d.squaredNorm() * gir2;
+      if (s >= 1.0) continue;
+      if (Grad) ad = d * gir2;
     }
     const double w = K::value(s);
     W += w;
     ++count;
     S += w * d;
-    C2.noalias() += (w * d) * d.transpose();
-    O += w * md;
-    Hs += w * radius_[i];
+    const Vec6 dd = outerSym(d);
+    C2 += w * dd;
+    if (Mode != kGlobal) {
+      O += w * md;
+      Hs += w * nb.rad[k];
+    }
     Eigen::Vector3d nrm;
-    if (use_normals) {
-      nrm = Eigen::Vector3d(nx_[i], ny_[i], nz_[i]);
+    Vec6 nn;
+    if (Normals) {
+      nrm = Eigen::Vector3d(nb.nx[k], nb.ny[k], nb.nz[k]);
       Ns += w * nrm;
-      NN.noalias() += (w * nrm) * nrm.transpose();
+      nn = outerSym(nrm);
+      NN += w * nn;
     }
     if (Grad) {
-      // grad_x w_i = theta'(r)/r * grad_x (r^2)/2 = -(theta'/r) A_i d  (d = p_i - x)
+      // grad_x w_i = -(theta'(r)/r) A_i d with d = p_i - x and A_i = M_i^T M_i
       const Eigen::Vector3d gw = -K::derivativeOverR(s) * ad;
       G += gw;
       DG.noalias() += d * gw.transpose();
-      const Eigen::Matrix3d dd = d * d.transpose();
-      for (int j = 0; j < 3; ++j) dC2[j] += gw(j) * dd;
-      if (use_normals) {
+      dC2.noalias() += dd * gw.transpose();
+      if (Normals) {
         NG.noalias() += nrm * gw.transpose();
-        const Eigen::Matrix3d nn = nrm * nrm.transpose();
-        for (int j = 0; j < 3; ++j) dNN[j] += gw(j) * nn;
+        dNN.noalias() += nn * gw.transpose();
       }
     }
   }
@@ -256,18 +390,25 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Eigen::Vector3d& x) const 
   }
   const Eigen::Vector3d c = S / W;  // c(x) - x
   e.centroid = x + c;
-  e.scale = Hs / W;
-  e.off_center = O.norm() / W;  // ||c'||: sum w M (x - p) = -sum w M d
+  if (Mode == kGlobal) {
+    e.scale = radius_.front();
+    e.off_center = c.norm() * std::sqrt(gir2);  // c' = (x - c) / h for one radius
+  } else {
+    e.scale = Hs / W;
+    e.off_center = O.norm() / W;  // eq. 8.9: sum w M (x - p) / W = -sum w M d / W
+  }
 
   SymmetricEigen3 eig;
   int k = 0;
-  Eigen::Vector3d n;
+  Eigen::Vector3d nrm;
   double mnorm = 0.0;
+  const Eigen::Matrix3d C2m = fromSym(C2);
   switch (normal_method_) {
     case NormalMethod::Covariance:
     case NormalMethod::Auto: {
-      const Eigen::Matrix3d C =
-          options_.covariance_center == CovarianceCenter::Centroid ? Eigen::Matrix3d(C2 - W * c * c.transpose()) : C2;
+      const Eigen::Matrix3d C = options_.covariance_center == CovarianceCenter::Centroid
+                                    ? Eigen::Matrix3d(C2m - W * c * c.transpose())
+                                    : C2m;
       eig = eigenSymmetric3(C);
       const double tr = std::max(eig.values.sum(), 0.0);
       if (!(eig.values(1) - eig.values(0) > options_.eigen_gap * tr)) {
@@ -275,20 +416,20 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Eigen::Vector3d& x) const 
         return e;
       }
       k = 0;
-      n = eig.vectors.col(0);
-      if (use_normals && n.dot(Ns) < 0) n = -n;
+      nrm = eig.vectors.col(0);
+      if (Normals && nrm.dot(Ns) < 0) nrm = -nrm;
       break;
     }
     case NormalMethod::InputNormals: {
-      eig = eigenSymmetric3(NN);
+      eig = eigenSymmetric3(fromSym(NN));
       const double tr = std::max(eig.values.sum(), 0.0);
       if (!(eig.values(2) - eig.values(1) > options_.eigen_gap * tr)) {
         e.status = PointStatus::Degenerate;
         return e;
       }
       k = 2;
-      n = eig.vectors.col(2);
-      if (n.dot(Ns) < 0) n = -n;
+      nrm = eig.vectors.col(2);
+      if (nrm.dot(Ns) < 0) nrm = -nrm;
       break;
     }
     case NormalMethod::OrientedAverage: {
@@ -297,12 +438,12 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Eigen::Vector3d& x) const 
         e.status = PointStatus::Degenerate;
         return e;
       }
-      n = Ns / mnorm;
+      nrm = Ns / mnorm;
       break;
     }
   }
-  e.normal = n;
-  e.value = n.dot(c);
+  e.normal = nrm;
+  e.value = nrm.dot(c);
   e.status = (options_.off_center_limit && !(e.off_center < 1.0 - options_.off_center_epsilon))
                  ? PointStatus::OffCenter
                  : PointStatus::Ok;
@@ -312,59 +453,69 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Eigen::Vector3d& x) const 
     const Eigen::Matrix3d Jc = (DG - c * G.transpose()) / W;
     Eigen::Matrix3d Jn;
     if (normal_method_ == NormalMethod::OrientedAverage) {
-      Jn = (Eigen::Matrix3d::Identity() - n * n.transpose()) * NG / mnorm;
+      Jn = (Eigen::Matrix3d::Identity() - nrm * nrm.transpose()) * NG / mnorm;
     } else {
-      eig.vectors.col(k) = n;  // oriented, so that the derivative has the same sign
+      eig.vectors.col(k) = nrm;  // oriented, so that the derivative has the same sign
       for (int j = 0; j < 3; ++j) {
         Eigen::Matrix3d dM;
         if (normal_method_ == NormalMethod::InputNormals) {
-          dM = dNN[j];
+          dM = fromSym(dNN.col(j));
         } else if (options_.covariance_center == CovarianceCenter::Centroid) {
-          const Eigen::Vector3d dgj = DG.col(j);  // sum d_i dw_i/dx_j
-          dM = dC2[j] - dgj * c.transpose() - c * dgj.transpose() + G(j) * c * c.transpose();
+          // d_j C = sum dw_i/dx_j (p_i - c)(p_i - c)^T (the d_j c terms cancel)
+          const Eigen::Vector3d dgj = DG.col(j);
+          dM = fromSym(dC2.col(j)) - dgj * c.transpose() - c * dgj.transpose() + G(j) * c * c.transpose();
         } else {
-          dM = dC2[j];
+          dM = fromSym(dC2.col(j));
           dM.row(j) -= S.transpose();
           dM.col(j) -= S;
         }
         Jn.col(j) = eigenvectorDerivative(eig, k, dM);
       }
     }
-    e.gradient = Jc.transpose() * n - n + Jn.transpose() * c;
+    e.gradient = Jc.transpose() * nrm - nrm + Jn.transpose() * c;
   }
   return e;
 }
 
-SurfaceEvaluation PointSetSurface::evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient) const {
+SurfaceEvaluation PointSetSurface::evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient, Neighborhood& nb) const {
   if (!xl.allFinite()) {
     SurfaceEvaluation e;
     e.status = PointStatus::InvalidInput;
     return e;
   }
+  if (nb.serial != serial_ || (xl - nb.center).squaredNorm() > margin_ * margin_) gather(xl, nb);
   return visitKernel(options_.kernel, [&](auto kernel) {
     using K = decltype(kernel);
+    const bool nrm = has_normals_;
+#define PSS_EVAL_MODE(G, N)                                                 \
+  switch (mode_) {                                                          \
+    case SupportMode::Global: return evaluateImpl<K, kGlobal, G, N>(nb, xl);     \
+    case SupportMode::PerPoint: return evaluateImpl<K, kPerPoint, G, N>(nb, xl); \
+    default: return evaluateImpl<K, kEllipsoid, G, N>(nb, xl);                   \
+  }
     if (with_gradient) {
-      switch (mode_) {
-        case SupportMode::Global: return evaluateImpl<K, kGlobal, true>(xl);
-        case SupportMode::PerPoint: return evaluateImpl<K, kPerPoint, true>(xl);
-        default: return evaluateImpl<K, kEllipsoid, true>(xl);
+      if (nrm) {
+        PSS_EVAL_MODE(true, true)
+      } else {
+        PSS_EVAL_MODE(true, false)
       }
     }
-    switch (mode_) {
-      case SupportMode::Global: return evaluateImpl<K, kGlobal, false>(xl);
-      case SupportMode::PerPoint: return evaluateImpl<K, kPerPoint, false>(xl);
-      default: return evaluateImpl<K, kEllipsoid, false>(xl);
+    if (nrm) {
+      PSS_EVAL_MODE(false, true)
     }
+    PSS_EVAL_MODE(false, false)
+#undef PSS_EVAL_MODE
   });
 }
 
 SurfaceEvaluation PointSetSurface::evaluate(const Eigen::Vector3d& x, bool with_gradient) const {
-  SurfaceEvaluation e = evaluateLocal(x - origin_, with_gradient);
+  SurfaceEvaluation e = evaluateLocal(x - origin_, with_gradient, threadNeighborhood());
   e.centroid += origin_;
   return e;
 }
 
-SurfaceCurvature PointSetSurface::curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e) const {
+SurfaceCurvature PointSetSurface::curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e,
+                                                 Neighborhood& nb) const {
   SurfaceCurvature out;
   if (!e.defined() || !e.gradient.allFinite()) return out;
   const double gn = e.gradient.norm();
@@ -372,17 +523,17 @@ SurfaceCurvature PointSetSurface::curvatureLocal(const Eigen::Vector3d& xl, cons
   const Eigen::Vector3d nu = e.gradient / gn;
   Eigen::Vector3d t[2];
   orthonormalFrame(nu, t[0], t[1]);
-  // Central differences of the analytic gradient along the tangent plane give H t_a; only
-  // the tangential block of the Hessian enters the shape operator (4 gradients, not 6).
+  // Forward differences of the analytic gradient along the tangent plane give H t_a to
+  // O(delta) = 1e-3 h relative accuracy; only the tangential block of the Hessian enters the
+  // shape operator, so two gradients suffice (six for the full central-difference Hessian).
   const double delta = options_.curvature_step * e.scale;
   Eigen::Vector3d Ht[2];
   for (int a = 0; a < 2; ++a) {
-    const SurfaceEvaluation ep = evaluateLocal(xl + delta * t[a], true);
-    const SurfaceEvaluation em = evaluateLocal(xl - delta * t[a], true);
-    if (!ep.defined() || !em.defined()) return out;
-    Ht[a] = (ep.gradient - em.gradient) / (2.0 * delta);
+    const SurfaceEvaluation ep = evaluateLocal(xl + delta * t[a], true, nb);
+    if (!ep.defined()) return out;
+    Ht[a] = (ep.gradient - e.gradient) / delta;
   }
-  // Level set of F = -f (F grows outward): shape operator W_ab = t_a^T H_F t_b / |grad F|.
+  // Level set of F = -f (F grows along n): shape operator W_ab = t_a^T H_F t_b / |grad F|.
   Eigen::Matrix2d Wm;
   for (int a = 0; a < 2; ++a)
     for (int b = 0; b < 2; ++b) Wm(a, b) = -t[a].dot(Ht[b]) / gn;
@@ -403,8 +554,9 @@ SurfaceCurvature PointSetSurface::curvatureLocal(const Eigen::Vector3d& xl, cons
 
 SurfaceCurvature PointSetSurface::curvature(const Eigen::Vector3d& x) const {
   const Eigen::Vector3d xl = x - origin_;
-  const SurfaceEvaluation e = evaluateLocal(xl, true);
-  SurfaceCurvature c = curvatureLocal(xl, e);
+  Neighborhood& nb = threadNeighborhood();
+  const SurfaceEvaluation e = evaluateLocal(xl, true, nb);
+  SurfaceCurvature c = curvatureLocal(xl, e, nb);
   if (c.status == PointStatus::Ok && e.status == PointStatus::OffCenter) c.status = PointStatus::OffCenter;
   if (!e.defined()) c.status = e.status;
   return c;

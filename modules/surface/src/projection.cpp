@@ -35,12 +35,13 @@ ProjectionResult PointSetSurface::project(const Eigen::Vector3d& x, const Projec
   if (options.max_iterations < 1)
     throw InvalidInputError("PointSetSurface::project: max_iterations = " + std::to_string(options.max_iterations) +
                             " must be at least 1");
-  ProjectionResult r = projectLocal(x - origin_, options);
+  ProjectionResult r = projectLocal(x - origin_, options, threadNeighborhood());
   r.point += origin_;
   return r;
 }
 
-ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& opt) const {
+ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& opt,
+                                               Neighborhood& nb) const {
   ProjectionResult r;
   if (!xl.allFinite()) {
     r.status = PointStatus::InvalidInput;
@@ -51,7 +52,7 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
   Eigen::Vector3d q = xl;
   bool converged = false;
   for (int it = 0; it < opt.max_iterations; ++it) {
-    const SurfaceEvaluation e = evaluateLocal(q, orthogonal);
+    const SurfaceEvaluation e = evaluateLocal(q, orthogonal, nb);
     r.iterations = it + 1;
     if (!e.defined()) {
       r.status = e.status;
@@ -91,7 +92,7 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
   }
   r.point = q;
   const bool need_grad = opt.compute_normal || opt.compute_curvature;
-  const SurfaceEvaluation fin = evaluateLocal(q, need_grad);
+  const SurfaceEvaluation fin = evaluateLocal(q, need_grad, nb);
   if (!fin.defined()) {
     r.status = fin.status;
     return r;
@@ -108,7 +109,7 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
     r.normal = fin.normal;
   }
   if (opt.compute_curvature) {
-    const SurfaceCurvature k = curvatureLocal(q, fin);
+    const SurfaceCurvature k = curvatureLocal(q, fin, nb);
     if (k.status != PointStatus::Ok) {
       r.status = k.status;
       return r;

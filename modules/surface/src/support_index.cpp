@@ -40,9 +40,14 @@ std::int64_t SupportIndex::slot(std::int64_t key) const {
 
 SupportIndex::Span SupportIndex::candidates(const Eigen::Vector3d& x) const {
   Span s;
-  if (keys_.empty()) return s;
+  if (offsets_.empty()) return s;
   const std::int64_t key = cellKey(x);
   if (key < 0) return s;
+  if (dense_) {
+    s.first = entries_.data() + offsets_[key];
+    s.last = entries_.data() + offsets_[key + 1];
+    return s;
+  }
   const std::int64_t sl = slot(key);
   if (sl < 0) return s;
   const std::uint32_t c = values_[sl];
@@ -95,47 +100,90 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
   origin_ = lo;
   for (int k = 0; k < 3; ++k) dims_[k] = static_cast<std::int64_t>(std::floor((hi(k) - lo(k)) / cell_)) + 1;
 
-  // (cell key, sample) pairs, sorted by key then sample: deterministic CSR lists.
-  std::vector<std::pair<std::int64_t, std::int32_t>> regs;
+  // Cell range of every support box.
+  struct Range {
+    std::int64_t x0, y0, z0, x1, y1, z1;
+  };
+  std::vector<Range> ranges(n);
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d a = ((centers[i] - half_extents[i] - lo) / cell_).array().floor();
     const Eigen::Vector3d b = ((centers[i] + half_extents[i] - lo) / cell_).array().floor();
-    const std::int64_t x0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.x()));
-    const std::int64_t y0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.y()));
-    const std::int64_t z0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.z()));
-    const std::int64_t x1 = std::min<std::int64_t>(dims_[0] - 1, static_cast<std::int64_t>(b.x()));
-    const std::int64_t y1 = std::min<std::int64_t>(dims_[1] - 1, static_cast<std::int64_t>(b.y()));
-    const std::int64_t z1 = std::min<std::int64_t>(dims_[2] - 1, static_cast<std::int64_t>(b.z()));
-    for (std::int64_t z = z0; z <= z1; ++z)
-      for (std::int64_t y = y0; y <= y1; ++y)
-        for (std::int64_t x = x0; x <= x1; ++x)
-          regs.emplace_back(x + dims_[0] * (y + dims_[1] * z), static_cast<std::int32_t>(i));
+    Range& r = ranges[i];
+    r.x0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.x()));
+    r.y0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.y()));
+    r.z0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.z()));
+    r.x1 = std::min<std::int64_t>(dims_[0] - 1, static_cast<std::int64_t>(b.x()));
+    r.y1 = std::min<std::int64_t>(dims_[1] - 1, static_cast<std::int64_t>(b.y()));
+    r.z1 = std::min<std::int64_t>(dims_[2] - 1, static_cast<std::int64_t>(b.z()));
   }
-  std::sort(regs.begin(), regs.end());
+  auto forEachCell = [&](const Range& r, auto&& f) {
+    for (std::int64_t z = r.z0; z <= r.z1; ++z)
+      for (std::int64_t y = r.y0; y <= r.y1; ++y) {
+        const std::int64_t row = dims_[0] * (y + dims_[1] * z);
+        for (std::int64_t x = r.x0; x <= r.x1; ++x) f(row + x);
+      }
+  };
 
-  entries_.resize(regs.size());
-  offsets_.clear();
-  std::vector<std::int64_t> cell_keys;
-  for (std::size_t r = 0; r < regs.size(); ++r) {
-    if (r == 0 || regs[r].first != regs[r - 1].first) {
-      offsets_.push_back(static_cast<std::uint32_t>(r));
-      cell_keys.push_back(regs[r].first);
-    }
-    entries_[r] = regs[r].second;
+  // Two counting passes (no sort): count per cell, prefix sums, then fill with samples in
+  // ascending order, so every cell list is sorted and the build is deterministic.
+  const std::int64_t total_cells = dims_[0] * dims_[1] * dims_[2];
+  dense_ = total_cells <= std::max<std::int64_t>(std::int64_t(1) << 22, 8 * static_cast<std::int64_t>(n));
+  keys_.clear();
+  values_.clear();
+  std::vector<std::uint32_t> cursor;
+  if (dense_) {
+    offsets_.assign(static_cast<std::size_t>(total_cells) + 1, 0);
+    for (const Range& r : ranges) forEachCell(r, [&](std::int64_t key) { ++offsets_[key + 1]; });
+    for (std::int64_t c = 0; c < total_cells; ++c) offsets_[c + 1] += offsets_[c];
+    entries_.resize(offsets_.back());
+    cursor.assign(offsets_.begin(), offsets_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      forEachCell(ranges[i], [&](std::int64_t key) { entries_[cursor[key]++] = static_cast<std::int32_t>(i); });
+    return;
   }
-  offsets_.push_back(static_cast<std::uint32_t>(regs.size()));
-
-  std::uint64_t cap = 16;
-  while (cap < 2 * cell_keys.size()) cap <<= 1;
+  // Sparse: open-addressing table from cell key to a dense cell id, grown as cells appear.
+  std::uint64_t cap = 1024;
   mask_ = cap - 1;
   keys_.assign(cap, -1);
   values_.assign(cap, 0);
-  for (std::size_t c = 0; c < cell_keys.size(); ++c) {
-    std::uint64_t h = mix(static_cast<std::uint64_t>(cell_keys[c])) & mask_;
-    while (keys_[h] >= 0) h = (h + 1) & mask_;
-    keys_[h] = cell_keys[c];
-    values_[h] = static_cast<std::uint32_t>(c);
-  }
+  std::vector<std::uint32_t> counts;
+  auto insert = [&](std::int64_t key) -> std::uint32_t {
+    std::uint64_t h = mix(static_cast<std::uint64_t>(key)) & mask_;
+    while (keys_[h] >= 0) {
+      if (keys_[h] == key) return values_[h];
+      h = (h + 1) & mask_;
+    }
+    keys_[h] = key;
+    values_[h] = static_cast<std::uint32_t>(counts.size());
+    counts.push_back(0);
+    if (2 * counts.size() > cap) {  // keep the load below one half
+      std::vector<std::int64_t> old_keys;
+      std::vector<std::uint32_t> old_values;
+      old_keys.swap(keys_);
+      old_values.swap(values_);
+      cap *= 2;
+      mask_ = cap - 1;
+      keys_.assign(cap, -1);
+      values_.assign(cap, 0);
+      for (std::size_t j = 0; j < old_keys.size(); ++j) {
+        if (old_keys[j] < 0) continue;
+        std::uint64_t g = mix(static_cast<std::uint64_t>(old_keys[j])) & mask_;
+        while (keys_[g] >= 0) g = (g + 1) & mask_;
+        keys_[g] = old_keys[j];
+        values_[g] = old_values[j];
+      }
+    }
+    return static_cast<std::uint32_t>(counts.size() - 1);
+  };
+  for (const Range& r : ranges) forEachCell(r, [&](std::int64_t key) { ++counts[insert(key)]; });
+  offsets_.assign(counts.size() + 1, 0);
+  for (std::size_t c = 0; c < counts.size(); ++c) offsets_[c + 1] = offsets_[c] + counts[c];
+  entries_.resize(offsets_.back());
+  cursor.assign(offsets_.begin(), offsets_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    forEachCell(ranges[i], [&](std::int64_t key) {
+      entries_[cursor[values_[slot(key)]]++] = static_cast<std::int32_t>(i);
+    });
 }
 
 std::size_t SupportIndex::memoryBytes() const {

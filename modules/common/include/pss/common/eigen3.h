@@ -13,8 +13,11 @@ struct SymmetricEigen3 {
 
 /** \brief Decomposes a symmetric 3x3 matrix (only the lower triangle is read).
  *
- *  Uses Eigen's iterative tridiagonal QR (accurate to machine precision also for nearly
- *  repeated eigenvalues, where the closed form loses digits); about 0.3 us per call. */
+ *  Closed form (Eigen's computeDirect: trigonometric roots, eigenvectors from cross products),
+ *  about 0.05 us per call, several times faster than the iterative QR. Its eigenvector of an
+ *  isolated eigenvalue (the normal of a surface covariance) is accurate to ~1e-15 relative to
+ *  the eigen-gap; within a nearly repeated pair any orthonormal basis is returned, which is
+ *  all the frame and its derivative need. */
 SymmetricEigen3 eigenSymmetric3(const Eigen::Matrix3d& m);
 
 /** \brief Derivative of eigenvector k of a symmetric matrix M along a perturbation dM:

@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 
+#include <cstdint>
 #include <limits>
 #include <memory>
 
@@ -116,12 +117,22 @@ public:
   /** \brief Projects x onto the surface with the chosen operator (math.md section 3). */
   ProjectionResult project(const Eigen::Vector3d& x, const ProjectionOptions& options = ProjectionOptions()) const;
 
+  /** \brief Samples near one point, copied into contiguous arrays; queries within
+   *  neighborhoodMargin() of its centre reuse it (defined in the .cpp). */
+  struct Neighborhood;
+
+  /** \brief Distance a query may move from where its neighbourhood was gathered (a quarter
+   *  of the typical radius); the support index is built with this margin, so reuse is exact. */
+  double neighborhoodMargin() const { return margin_; }
+
 private:
-  template <typename K, int Mode, bool Grad>
-  SurfaceEvaluation evaluateImpl(const Eigen::Vector3d& xl) const;
-  SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e) const;
-  SurfaceEvaluation evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient) const;
-  ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options) const;
+  void gather(const Eigen::Vector3d& center, Neighborhood& nb) const;
+  template <typename K, int Mode, bool Grad, bool Normals>
+  SurfaceEvaluation evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& xl) const;
+  SurfaceEvaluation evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient, Neighborhood& nb) const;
+  SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
+  ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
+  static Neighborhood& threadNeighborhood();
   Eigen::Vector3d toWorld(const Eigen::Vector3d& xl) const { return xl + origin_; }
 
   SurfaceOptions options_;
@@ -132,6 +143,9 @@ private:
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();  ///< local coordinates are world - origin_
   double typical_radius_ = 0.0;
   double global_inv_r2_ = 0.0;
+  double global_inv_r_ = 0.0;
+  double margin_ = 0.0;
+  std::uint64_t serial_ = 0;  ///< identifies this instance to thread-local workspaces
   // Structure of arrays, in index order (cache-friendly along a cell list).
   std::vector<double> px_, py_, pz_;
   std::vector<double> nx_, ny_, nz_;
@@ -139,6 +153,7 @@ private:
   std::vector<double> inv_r_;       ///< PerPoint: 1/h_i
   std::vector<double> radius_;      ///< support radius (largest half-axis)
   std::vector<double> m_;           ///< Ellipsoid: M_i row-major, 9 per sample
+  std::vector<double> m_norm_;      ///< Ellipsoid: ||M_i||_2 = 1 / smallest half-axis
   SupportIndex index_;
 
   friend struct SurfaceAccess;

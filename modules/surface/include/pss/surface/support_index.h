@@ -49,6 +49,7 @@ public:
 
   double cellSize() const { return cell_; }
   std::size_t cellCount() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
+  bool isDense() const { return dense_; }
   std::size_t registrationCount() const { return entries_.size(); }
   std::size_t memoryBytes() const;
 
@@ -56,6 +57,7 @@ private:
   std::int64_t slot(std::int64_t key) const;
 
   double cell_ = 1.0;
+  bool dense_ = true;  ///< offsets_ indexed by cell key directly (small grids), else hashed
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   std::int64_t dims_[3] = {0, 0, 0};
   // Open-addressing hash table (linear probing) from a cell key to its range in entries_.

@@ -9,11 +9,31 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 
 namespace pss {
+namespace detail {
+/** Morton code of the grid cell of x (cell edge \a cell from \a lo); non-finite: last. */
+inline std::uint64_t mortonKey(const Eigen::Vector3d& x, const Eigen::Vector3d& lo, double cell) {
+  if (!x.allFinite() || !(cell > 0)) return ~std::uint64_t(0);
+  auto spread = [](std::uint64_t v) {
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+  };
+  auto q = [&](double v) { return static_cast<std::uint64_t>(std::min(std::max(v / cell, 0.0), 2097151.0)); };
+  const Eigen::Vector3d g = x - lo;
+  return spread(q(g.x())) | spread(q(g.y())) << 1 | spread(q(g.z())) << 2;
+}
+}  // namespace detail
 
 template <typename PointInT>
 std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
@@ -97,16 +117,36 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
   const ProjectionOptions popt = options_.projection;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::int64_t count = static_cast<std::int64_t>(m);
-#pragma omp parallel for schedule(dynamic, 128) num_threads(threads)
-  for (std::int64_t j = 0; j < count; ++j) {
-    Eigen::Vector3d x;
+  auto queryPoint = [&](std::int64_t j) {
     if (separate) {
       const auto& q = (*query_)[j];
-      x = Eigen::Vector3d(q.x, q.y, q.z);
-    } else {
-      const auto& p = (*input_)[(*indices_)[j]];
-      x = Eigen::Vector3d(p.x, p.y, p.z);
+      return Eigen::Vector3d(q.x, q.y, q.z);
     }
+    const auto& p = (*input_)[(*indices_)[j]];
+    return Eigen::Vector3d(p.x, p.y, p.z);
+  };
+  // Visit the queries in spatial (Morton) order: neighbouring queries share cache lines of
+  // the index and the samples. Each result depends only on its own query point, so the
+  // order (and the thread count) does not change any output value.
+  std::vector<std::uint32_t> order(m);
+  {
+    std::vector<std::uint64_t> keys(m);
+    const double cell = surface->typicalRadius();
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
+    for (std::int64_t j = 0; j < count; ++j) {
+      const Eigen::Vector3d x = queryPoint(j);
+      if (x.allFinite()) lo = lo.cwiseMin(x);
+    }
+    for (std::int64_t j = 0; j < count; ++j) keys[j] = detail::mortonKey(queryPoint(j), lo, cell);
+    for (std::size_t j = 0; j < m; ++j) order[j] = static_cast<std::uint32_t>(j);
+    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      return keys[a] != keys[b] ? keys[a] < keys[b] : a < b;
+    });
+  }
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+  for (std::int64_t t = 0; t < count; ++t) {
+    const std::int64_t j = order[t];
+    const Eigen::Vector3d x = queryPoint(j);
     pcl::PointNormal& o = output[j];
     pcl::PrincipalCurvatures& pc = curvatures_[j];
     const ProjectionResult r = surface->project(x, popt);
