@@ -51,17 +51,44 @@ TEST(Eigen3, DecompositionOfRandomSymmetricMatrices) {
   }
 }
 
+// Accuracy contract of the closed form (eigen3.h): an eigenvalue separated from the others by
+// gap_k is accurate to ~eps ||M||^2 / gap_k (measured: 4.7e-11 at gap 1e-6 ||M||, 5e-13 at 1e-4),
+// until the pair is treated as repeated (measured plateau 8e-9 ||M|| ~ sqrt(eps)); so
+//   |lambda_k - exact| and ||M e_k - lambda_k e_k|| <= min(1e-15 ||M||^2/gap_k + 1e-14 ||M||, 1e-7 ||M||)
+// and V^T V = I to the same bound with the smallest gap. An *isolated* eigenvector (gap >= 0.1 ||M||,
+// e.g. the normal of a surface covariance whose tangential pair is nearly repeated) stays accurate
+// to 1e-14 whatever the other two do -- that is what the surface relies on.
 TEST(Eigen3, PrescribedSpectrumIncludingNearlyRepeated) {
   Rng rng(12);
-  const Eigen::Vector3d spectra[] = {{1e-3, 1.0, 2.0}, {-1.0, -1.0 + 1e-9, 5.0}, {0.0, 0.0, 1.0},
-                                     {1.0, 1.0, 1.0}, {-3.0, 0.5, 0.5 + 1e-7}, {1e-12, 1e-6, 1.0}};
+  const Eigen::Vector3d spectra[] = {{1e-3, 1.0, 2.0},  {-1.0, -1.0 + 1e-9, 5.0}, {0.0, 0.0, 1.0},
+                                     {1.0, 1.0, 1.0},   {-3.0, 0.5, 0.5 + 1e-7},  {1e-12, 1e-6, 1.0},
+                                     {0.1, 1.0, 1.0 + 1e-5}, {0.1, 0.1 + 1e-4, 1.0}};
+  auto bound = [](double scale, double gap) {
+    return std::min(1e-15 * scale * scale / std::max(gap, 1e-300) + 1e-14 * scale, 1e-7 * scale);
+  };
   for (const auto& lambda : spectra)
-    for (int t = 0; t < 50; ++t) {
-      const Eigen::Matrix3d m = randomSymmetric(rng, lambda);
+    for (int t = 0; t < 200; ++t) {
+      const Eigen::Matrix3d R = randomRotation(rng);
+      const Eigen::Matrix3d m = R * lambda.asDiagonal() * R.transpose();
+      const double scale = lambda.cwiseAbs().maxCoeff();
       const pss::SymmetricEigen3 e = pss::eigenSymmetric3(m);
-      for (int k = 0; k < 3; ++k) EXPECT_NEAR(e.values(k), lambda(k), 1e-14 * lambda.cwiseAbs().maxCoeff());
-      for (int k = 0; k < 3; ++k)
-        EXPECT_LT((m * e.vectors.col(k) - e.values(k) * e.vectors.col(k)).norm(), 1e-14 * lambda.cwiseAbs().maxCoeff());
+      double min_gap = 1e300;
+      for (int k = 0; k < 3; ++k) {
+        double gap = 1e300;
+        for (int l = 0; l < 3; ++l)
+          if (l != k) gap = std::min(gap, std::abs(lambda(k) - lambda(l)));
+        min_gap = std::min(min_gap, gap);
+        EXPECT_NEAR(e.values(k), lambda(k), bound(scale, gap)) << lambda.transpose();
+        EXPECT_LT((m * e.vectors.col(k) - e.values(k) * e.vectors.col(k)).norm(), bound(scale, gap))
+            << lambda.transpose();
+        if (gap >= 0.1 * scale) {
+          const Eigen::Vector3d v = e.vectors.col(k).dot(R.col(k)) < 0 ? Eigen::Vector3d(-e.vectors.col(k))
+                                                                        : Eigen::Vector3d(e.vectors.col(k));
+          EXPECT_LT((v - R.col(k)).norm(), 1e-14) << "isolated eigenvector " << k << " of " << lambda.transpose();
+        }
+      }
+      EXPECT_LT((e.vectors.transpose() * e.vectors - Eigen::Matrix3d::Identity()).norm(), bound(1.0, min_gap / scale))
+          << lambda.transpose();
     }
 }
 
