@@ -1,5 +1,6 @@
 // pss_project: project a point cloud onto its point set surface (Adamson & Alexa), in the
 // style of PCL's command-line tools (pcl_mls_smoothing and friends).
+#include <pss/common/eigen3.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
@@ -364,6 +365,40 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   if (finite == 0)
     throw pss::InvalidInputError("'" + s.input + "' has no finite point (all " + std::to_string(cloud->size()) +
                                  " points are NaN or Inf)");
+  // The whole cloud's spread: a point set surface needs a two-dimensional one. Checked here
+  // with a tolerance that suits float coordinates, so a rounded line is still a line.
+  {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    const PointT* first = nullptr;
+    for (const PointT& p : *cloud)
+      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+        if (!first) first = &p;
+        mean += Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z);
+      }
+    mean /= static_cast<double>(finite);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const PointT& p : *cloud)
+      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+        const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
+        cov += d * d.transpose();
+      }
+    cov /= static_cast<double>(finite);
+    if (finite > 1 && !(cov.trace() > 0.0))
+      throw pss::InvalidInputError("'" + s.input + "': all " + std::to_string(finite) + " finite points are identical");
+    // Spread off the main axis, measured directly (the small eigenvalues of a nearly rank-one
+    // matrix are not accurate enough to decide this).
+    const Eigen::Vector3d axis = pss::eigenSymmetric3(cov).vectors.col(2);
+    double off_axis = 0.0;
+    for (const PointT& p : *cloud)
+      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+        const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
+        off_axis += (d - d.dot(axis) * axis).squaredNorm();
+      }
+    off_axis /= static_cast<double>(finite);
+    if (finite > 2 && !(off_axis > 1e-10 * cov.trace()))
+      throw pss::InvalidInputError("'" + s.input + "': the " + std::to_string(finite) +
+                                   " finite points are collinear; a surface needs a two-dimensional spread");
+  }
   const bool needs_normals = s.normals == pss::NormalMethod::InputNormals || s.normals == pss::NormalMethod::OrientedAverage;
   if (needs_normals && !fields.has_normals)
     throw pss::InvalidInputError(std::string("option -normals ") + toString(s.normals) + " needs input normals but '" +
@@ -372,7 +407,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   const bool own_support = pss::hasOwnSupport<PointT>() && !(s.radius > 0.0) && !s.k_given;
   const int k = s.k_given ? s.k : kDefaultK;
   if (!own_support && !(s.radius > 0.0) && static_cast<int>(finite) <= k)
-    throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(finite) + " finite points; -k " +
+    throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(finite) + (finite == 1 ? " finite point; -k " : " finite points; -k ") +
                                  std::to_string(k) + (s.k_given ? "" : " (the default)") + " needs at least " +
                                  std::to_string(k + 1) + " (pass a smaller -k or -radius)");
 
@@ -496,10 +531,15 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     print_value("%zu", proj.getSkippedInputCount());
     print_info(" input points with non-finite coordinates or supports as samples\n");
   }
-  if (failed == queries)
-    throw pss::InvalidInputError("all " + std::to_string(queries) + " points failed to project (" +
-                                 std::to_string(by_status[pss::PointStatus::OutOfDomain]) +
-                                 " out of domain); is the support too small for '" + s.input + "'?");
+  if (failed == queries) {
+    std::string breakdown;
+    for (const auto& [status, count] : by_status)
+      breakdown += (breakdown.empty() ? "" : ", ") + std::to_string(count) + " " + toString(status);
+    const bool domain = by_status[pss::PointStatus::OutOfDomain] == queries;
+    throw pss::InvalidInputError("'" + s.input + "': all " + std::to_string(queries) + " points failed to project (" +
+                                 breakdown + ")" +
+                                 (domain ? "; the support is too small (raise -radius or -k)" : ""));
+  }
 
   pcl::PointCloud<pcl::PrincipalCurvatures> curv = proj.getPrincipalCurvatures();
   out.sensor_origin_ = cloud->sensor_origin_;

@@ -85,6 +85,10 @@ std::uint64_t checkAsciiBody(std::istream& in, std::uint64_t expected, std::size
     if (isBlankOrComment(line)) continue;
     const std::vector<std::string> t = tokens(line);
     ++n;
+    if (values > 0 && t.size() < values && in.peek() == std::char_traits<char>::eof())
+      throw IOError(fn + ": " + quoted(path) + " is truncated: " + what + " " + std::to_string(n) + " of " +
+                    std::to_string(expected) + " is cut off after " + std::to_string(t.size()) + " of " +
+                    std::to_string(values) + " values");
     if (values > 0 && t.size() != values)
       throw IOError(fn + ": " + quoted(path) + " is malformed: " + what + " " + std::to_string(n) + " has " +
                     std::to_string(t.size()) + " values, expected " + std::to_string(values));

@@ -1,0 +1,9 @@
+# pss::io unit tests (the io module has no test directory of its own in test/CMakeLists.txt).
+pss_add_test(test_cloud_io test_cloud_io.cpp LIBS pss::io)
+
+# End-to-end tests of the command-line tools.
+if(TARGET pss_project)
+  pss_add_test(test_pss_project test_pss_project.cpp LIBS pss::io)
+  target_compile_definitions(test_pss_project PRIVATE PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>")
+  add_dependencies(test_pss_project pss_project)
+endif()

@@ -1,0 +1,273 @@
+// Unit tests of pss::io (modules/io/include/pss/io/cloud_io.h).
+#include <pss/common/exceptions.h>
+#include <pss/common/point_types.h>
+#include <pss/io/cloud_io.h>
+
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+class CloudIo : public ::testing::Test {
+protected:
+  void SetUp() override {
+    std::string tmpl = (fs::temp_directory_path() / "pss_io_test_XXXXXX").string();
+    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
+    dir_ = tmpl;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  void write(const std::string& name, const std::string& text) const { std::ofstream(path(name)) << text; }
+  /** Files in the directory whose name contains ".tmp." (left-over temporaries). */
+  int temporaries() const {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (e.path().filename().string().find(".tmp.") != std::string::npos) ++n;
+    return n;
+  }
+  fs::path dir_;
+};
+
+template <typename F>
+std::string messageOf(F f) {
+  try {
+    f();
+  } catch (const pcl::PCLException& e) {
+    return e.what();
+  }
+  return "<no exception>";
+}
+
+pcl::PointCloud<pss::PointEllipsoid> ellipsoids() {
+  pcl::PointCloud<pss::PointEllipsoid> c;
+  for (int i = 0; i < 5; ++i) {
+    pss::PointEllipsoid p;
+    p.x = 0.1f * i;
+    p.y = -0.2f * i;
+    p.z = 1.0f + i;
+    p.normal_x = 0.0f;
+    p.normal_y = 0.0f;
+    p.normal_z = 1.0f;
+    p.t1_x = 1.0f, p.t1_y = 0.0f, p.t1_z = 0.0f;
+    p.t2_x = 0.0f, p.t2_y = 1.0f, p.t2_z = 0.0f;
+    p.a1 = 0.3f + i, p.a2 = 0.2f, p.a3 = 0.05f;
+    c.push_back(p);
+  }
+  return c;
+}
+
+TEST_F(CloudIo, FormatFromPathIsCaseInsensitiveAndRejectsOthers) {
+  EXPECT_EQ(pss::io::formatFromPath("a/b.PCD"), pss::io::CloudFormat::Pcd);
+  EXPECT_EQ(pss::io::formatFromPath("x.ply"), pss::io::CloudFormat::Ply);
+  EXPECT_THROW(pss::io::formatFromPath("x.xyz"), pss::InvalidInputError);
+  EXPECT_THROW(pss::io::formatFromPath("noext"), pss::InvalidInputError);
+  EXPECT_NE(messageOf([] { pss::io::formatFromPath("scan.obj"); }).find("'scan.obj'"), std::string::npos);
+}
+
+TEST_F(CloudIo, EllipsoidRoundTripPcdAndPly) {
+  const auto in = ellipsoids();
+  for (const char* name : {"e.pcd", "e.ply"}) {
+    for (bool binary : {true, false}) {
+      pss::io::saveCloud(path(name), in, binary);
+      pcl::PCLPointCloud2 blob;
+      pss::io::loadCloud(path(name), blob);
+      const auto f = pss::io::describeFields(blob);
+      EXPECT_TRUE(f.has_ellipsoid && f.has_normals && f.has_xyz) << name << ": " << f.list();
+      EXPECT_FALSE(f.has_radius);
+      pcl::PointCloud<pss::PointEllipsoid> out;
+      pss::io::loadCloud(path(name), out);
+      ASSERT_EQ(out.size(), in.size());
+      for (std::size_t i = 0; i < in.size(); ++i) {
+        EXPECT_FLOAT_EQ(out[i].z, in[i].z);
+        EXPECT_FLOAT_EQ(out[i].a1, in[i].a1);
+        EXPECT_FLOAT_EQ(out[i].t2_y, in[i].t2_y);
+        EXPECT_FLOAT_EQ(out[i].normal_z, in[i].normal_z);
+      }
+    }
+  }
+  EXPECT_EQ(temporaries(), 0);
+}
+
+TEST_F(CloudIo, PackedBlobHasNoPadding) {
+  pcl::PointCloud<pcl::PointNormal> c;
+  c.resize(3);
+  pcl::PCLPointCloud2 blob;
+  pss::io::toPackedCloud2(c, blob);
+  EXPECT_EQ(blob.point_step, 7u * 4u);
+  EXPECT_EQ(blob.fields.size(), 7u);
+  EXPECT_EQ(blob.data.size(), 3u * 7u * 4u);
+  pss::io::saveCloud(path("n.pcd"), c);
+  std::ifstream in(path("n.pcd"));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("FIELDS x y z normal_x normal_y normal_z curvature\n"), std::string::npos);
+}
+
+TEST_F(CloudIo, MissingRequiredFieldNamesFileAndField) {
+  write("xyz.pcd",
+        "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n");
+  pcl::PointCloud<pcl::PointNormal> n;
+  const std::string m = messageOf([&] { pss::io::loadCloud(path("xyz.pcd"), n); });
+  EXPECT_NE(m.find("xyz.pcd"), std::string::npos) << m;
+  EXPECT_NE(m.find("'normal_x'"), std::string::npos) << m;
+  EXPECT_THROW(pss::io::loadCloud(path("xyz.pcd"), n), pss::InvalidInputError);
+  pcl::PointCloud<pss::PointRadius> r;
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("xyz.pcd"), r); }).find("'radius'"), std::string::npos);
+  pcl::PointCloud<pcl::PointXYZ> x;
+  pss::io::loadCloud(path("xyz.pcd"), x);
+  ASSERT_EQ(x.size(), 2u);
+  EXPECT_FLOAT_EQ(x[1].y, 5.0f);
+  EXPECT_TRUE(x.is_dense);
+}
+
+TEST_F(CloudIo, AbsentOptionalNormalsAreNaN) {
+  write("r.pcd", "VERSION 0.7\nFIELDS x y z radius\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+                 "POINTS 1\nDATA ascii\n1 2 3 0.5\n");
+  pcl::PointCloud<pss::PointRadius> r;
+  pss::io::loadCloud(path("r.pcd"), r);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_FLOAT_EQ(r[0].radius, 0.5f);
+  EXPECT_TRUE(std::isnan(r[0].normal_x));
+}
+
+TEST_F(CloudIo, DoublePlyPropertiesAreConverted) {
+  write("d.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty double x\nproperty double y\nproperty double z\n"
+                 "property float nx\nproperty float ny\nproperty float nz\nend_header\n"
+                 "0.123456789012 2 3 0 0 1\n4 5 6 0 1 0\n");
+  pcl::PCLPointCloud2 blob;
+  pss::io::loadCloud(path("d.ply"), blob);
+  EXPECT_TRUE(pss::io::describeFields(blob).has_normals);
+  pcl::PointCloud<pcl::PointNormal> c;
+  pss::io::fromCloud2(blob, c, "d.ply");
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_FLOAT_EQ(c[0].x, 0.123456789012f);
+  EXPECT_FLOAT_EQ(c[1].z, 6.0f);
+  EXPECT_FLOAT_EQ(c[1].normal_y, 1.0f);
+}
+
+TEST_F(CloudIo, BundledFilesDescribeTheirFields) {
+  pcl::PCLPointCloud2 blob;
+  pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/bun0.pcd", blob);
+  auto f = pss::io::describeFields(blob);
+  EXPECT_EQ(f.points, 397u);
+  EXPECT_TRUE(f.has_normals && f.has_curvature);
+  EXPECT_FALSE(f.has_radius || f.has_ellipsoid);
+  pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/sphere_1k.ply", blob);
+  f = pss::io::describeFields(blob);
+  EXPECT_EQ(f.points, 1050u);
+  EXPECT_TRUE(f.has_normals) << f.list();
+  pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/milk.pcd", blob);  // binary_compressed
+  f = pss::io::describeFields(blob);
+  EXPECT_EQ(f.points, 13704u);
+  EXPECT_FALSE(f.has_normals);
+}
+
+TEST_F(CloudIo, OrganizedCloudStaysOrganized) {
+  pcl::PointCloud<pcl::PointXYZ> c(4, 3);
+  for (std::size_t i = 0; i < c.size(); ++i) c[i] = pcl::PointXYZ(i, 2.0f * i, 1.0f);
+  c[5].x = std::numeric_limits<float>::quiet_NaN();
+  c.is_dense = false;
+  pss::io::saveCloud(path("o.pcd"), c);
+  pcl::PointCloud<pcl::PointXYZ> d;
+  pss::io::loadCloud(path("o.pcd"), d);
+  EXPECT_EQ(d.width, 4u);
+  EXPECT_EQ(d.height, 3u);
+  EXPECT_FALSE(d.is_dense);
+  EXPECT_FLOAT_EQ(d[7].y, 14.0f);
+}
+
+TEST_F(CloudIo, MalformedFilesThrowIOErrorNamingTheProblem) {
+  pcl::PointCloud<pss::PointEllipsoid> cloud;
+  for (int k = 0; k < 400; ++k) cloud += ellipsoids();  // big enough to outgrow PCL's padding of the file
+  for (std::size_t i = 0; i < cloud.size(); ++i) cloud[i].y = std::sin(0.37f * i);  // not too compressible
+  pss::io::saveCloud(path("b.pcd"), cloud);
+  fs::resize_file(path("b.pcd"), fs::file_size(path("b.pcd")) / 2);  // PCL pads binary files: cut deep
+  pcl::PCLPointCloud2 blob;
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("b.pcd"), blob); }).find("truncated"), std::string::npos);
+
+  pcl::PCDWriter w;
+  pcl::PCLPointCloud2 packed;
+  pss::io::toPackedCloud2(cloud, packed);
+  ASSERT_EQ(w.writeBinaryCompressed(path("c.pcd"), packed), 0);
+  fs::resize_file(path("c.pcd"), fs::file_size(path("c.pcd")) / 2);
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("c.pcd"), blob); }).find("truncated"), std::string::npos);
+
+  pss::io::saveCloud(path("b.ply"), cloud);
+  fs::resize_file(path("b.ply"), fs::file_size(path("b.ply")) - 10);
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("b.ply"), blob); }).find("truncated"), std::string::npos);
+
+  write("wh.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n");
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("wh.pcd"), blob); }).find("POINTS (2)"), std::string::npos);
+  write("nn.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 five 6\n");
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("nn.pcd"), blob); }).find("'five'"), std::string::npos);
+  write("z.pcd", "");
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("z.pcd"), blob); }).find("empty"), std::string::npos);
+  write("g.ply", "plx\n");
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("g.ply"), blob); }).find("'ply'"), std::string::npos);
+  write("nv.ply", "ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n");
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("nv.ply"), blob); }).find("element vertex"), std::string::npos);
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("none.pcd"), blob); }).find("does not exist"), std::string::npos);
+  EXPECT_THROW(pss::io::loadCloud(path("z.pcd"), blob), pss::IOError);
+}
+
+TEST_F(CloudIo, SaveIsAtomicAndLeavesNoPartialFile) {
+  pcl::PointCloud<pcl::PointXYZ> empty;
+  EXPECT_THROW(pss::io::saveCloud(path("empty.pcd"), empty), pss::InvalidInputError);
+  EXPECT_FALSE(fs::exists(path("empty.pcd")));
+  pcl::PointCloud<pcl::PointXYZ> c;
+  c.push_back(pcl::PointXYZ(1, 2, 3));
+  EXPECT_THROW(pss::io::saveCloud(path("nodir/x.pcd"), c), pss::IOError);
+  EXPECT_THROW(pss::io::saveCloud(path("x.txt"), c), pss::InvalidInputError);
+  fs::create_directory(path("sub.pcd"));
+  EXPECT_THROW(pss::io::saveCloud(path("sub.pcd"), c), pss::IOError);
+
+  // A failed save leaves an existing file untouched.
+  write("keep.pcd", "old");
+  EXPECT_THROW(pss::io::saveCloud(path("keep.pcd"), empty), pss::InvalidInputError);
+  std::ifstream keep(path("keep.pcd"));
+  std::string text;
+  keep >> text;
+  EXPECT_EQ(text, "old");
+  EXPECT_EQ(temporaries(), 0);
+}
+
+TEST_F(CloudIo, SaveOverTheInputFileAndPermissions) {
+  const mode_t old = ::umask(022);
+  pss::io::saveCloud(path("self.pcd"), ellipsoids());
+  struct stat st;
+  ASSERT_EQ(::stat(path("self.pcd").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0644u);
+  ::umask(old);
+  pcl::PointCloud<pss::PointEllipsoid> c;
+  pss::io::loadCloud(path("self.pcd"), c);
+  for (auto& p : c) p.x += 1.0f;
+  pss::io::saveCloud(path("self.pcd"), c);
+  pcl::PointCloud<pss::PointEllipsoid> d;
+  pss::io::loadCloud(path("self.pcd"), d);
+  ASSERT_EQ(d.size(), 5u);
+  EXPECT_FLOAT_EQ(d[2].x, 1.2f);
+  EXPECT_EQ(temporaries(), 0);
+}
+
+TEST_F(CloudIo, ViewpointSurvivesTypedRoundTrip) {
+  pcl::PointCloud<pcl::PointXYZ> c;
+  c.push_back(pcl::PointXYZ(1, 2, 3));
+  c.sensor_origin_ = Eigen::Vector4f(1, 2, 3, 0);
+  pss::io::saveCloud(path("v.pcd"), c);
+  pcl::PointCloud<pcl::PointXYZ> d;
+  pss::io::loadCloud(path("v.pcd"), d);
+  EXPECT_FLOAT_EQ(d.sensor_origin_.y(), 2.0f);
+}
+
+}  // namespace
