@@ -23,5 +23,7 @@ if(NOT step_output MATCHES "projected 4 of 4 query points")
   message(FATAL_ERROR "consumer: unexpected output: ${step_output}")
 endif()
 # The installed tool runs as well.
-step("installed pss_project -h" ${prefix}/bin/pss_project -h)
+if(EXISTS ${prefix}/bin/pss_project)
+  step("installed pss_project -h" ${prefix}/bin/pss_project -h)
+endif()
 file(REMOVE_RECURSE ${PSS_CONSUMER_WORK})

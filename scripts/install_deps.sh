@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages that building, running and testing PSS need.
+# apt-get runs only when a package is missing (then `apt-get update` first). Needs root or sudo.
+set -euo pipefail
+
+packages=(
+  cmake make g++ ccache pkg-config  # toolchain
+  libpcl-dev                        # PCL 1.13 (pulls in Eigen, FLANN, Boost, VTK)
+  libeigen3-dev libomp-dev          # Eigen, OpenMP
+  libgtest-dev                      # unit tests
+  pcl-tools                         # pcl_viewer etc. to look at the results
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]} == 0)); then
+  echo "[install_deps] all ${#packages[@]} packages are installed"
+  exit 0
+fi
+
+echo "[install_deps] installing: ${missing[*]}"
+sudo=()
+if [[ $(id -u) -ne 0 ]]; then
+  command -v sudo > /dev/null || { echo "[install_deps] error: not root and no sudo; install: ${missing[*]}" >&2; exit 1; }
+  sudo=(sudo)
+fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo[@]}" apt-get update
+"${sudo[@]}" apt-get install -y "${missing[@]}" < /dev/null
