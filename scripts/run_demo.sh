@@ -9,7 +9,8 @@ build=${PSS_BUILD_DIR:-$root/build}
 jobs=$(nproc 2> /dev/null || echo 2)
 
 bash "$root/scripts/install_deps.sh"
-PSS_BUILD_DIR=$build bash "$root/scripts/configure.sh"
+# Only the tool is needed here: tests and benchmarks stay out of the way (run_tests.sh turns them on).
+PSS_BUILD_DIR=$build bash "$root/scripts/configure.sh" -DPSS_BUILD_TESTS=OFF -DPSS_BUILD_BENCH=OFF
 cmake --build "$build" -j"$jobs" --target pss_project
 
 mkdir -p "$root/out"

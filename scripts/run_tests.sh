@@ -8,6 +8,6 @@ build=${PSS_BUILD_DIR:-$root/build}
 jobs=$(nproc 2> /dev/null || echo 2)
 
 bash "$root/scripts/install_deps.sh"
-PSS_BUILD_DIR=$build bash "$root/scripts/configure.sh"
+PSS_BUILD_DIR=$build bash "$root/scripts/configure.sh" -DPSS_BUILD_TESTS=ON -DPSS_BUILD_BENCH=ON -DPSS_BUILD_APPS=ON
 cmake --build "$build" -j"$jobs"
 ctest --test-dir "$build" --output-on-failure -j"$jobs" < /dev/null
