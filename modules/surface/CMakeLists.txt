@@ -2,8 +2,15 @@ pss_add_module(surface
   SOURCES
     src/support_index.cpp
     src/point_set_surface.cpp
+    src/accumulate_generic.cpp
+    src/accumulate_avx2.cpp
     src/projection.cpp
     src/cloud_samples.cpp
     src/pss_projection.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_SURFACE_LIBRARIES})
+# The hot loop is also built for AVX2+FMA and chosen at run time (__builtin_cpu_supports).
+# -fno-trapping-math lets GCC if-convert the support test so that the loops vectorise; we
+# never rely on floating-point traps. -fno-math-errno does the same for sqrt (Wendland).
+set_source_files_properties(src/accumulate_generic.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")
+set_source_files_properties(src/accumulate_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-fno-trapping-math;-fno-math-errno")

@@ -1,5 +1,7 @@
 #include "pss/surface/point_set_surface.h"
 
+#include "accumulate.h"
+
 #include <pss/common/eigen3.h>
 #include <pss/common/exceptions.h>
 
@@ -23,7 +25,6 @@ std::string num(double v) {
   return buf;
 }
 
-enum ModeTag : int { kGlobal = 0, kPerPoint = 1, kEllipsoid = 2 };
 
 }  // namespace
 
@@ -225,6 +226,18 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
                             "' needs samples with normals");
 
   index_.build(centers, extents);
+
+  const int kernel = options.kernel == Kernel::Wendland ? detail::kWendland
+                     : options.kernel == Kernel::Gaussian ? detail::kGaussian
+                                                          : detail::kPoly4;
+  const int mode = mode_ == SupportMode::Global ? detail::kGlobal
+                   : mode_ == SupportMode::PerPoint ? detail::kPerPoint
+                                                    : detail::kEllipsoid;
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  const detail::Accumulators acc = avx2 ? detail::accumulatorsAvx2(kernel, mode, has_normals_)
+                                        : detail::accumulatorsGeneric(kernel, mode, has_normals_);
+  accumulators_.value = acc.value;
+  accumulators_.gradient = acc.gradient;
 }
 
 struct PointSetSurface::Neighborhood {
@@ -235,7 +248,7 @@ struct PointSetSurface::Neighborhood {
                                    ///< must not depend on where the neighbourhood was gathered)
   std::vector<double> nx, ny, nz;  ///< normals
   std::vector<double> ir2, ir, rad;  ///< PerPoint: 1/h^2, 1/h; support radius
-  std::vector<double> m;             ///< Ellipsoid: M_i, 9 per neighbour
+  std::vector<double> m[9];          ///< Ellipsoid: entry (r, c) of M_i in m[3 r + c]
   void ensure(std::size_t k, bool normals, SupportMode mode) {
     if (dx.size() < k) {
       dx.resize(k), dy.resize(k), dz.resize(k);
@@ -243,7 +256,8 @@ struct PointSetSurface::Neighborhood {
     }
     if (normals && nx.size() < k) nx.resize(k), ny.resize(k), nz.resize(k);
     if (mode == SupportMode::PerPoint && ir2.size() < k) ir2.resize(k), ir.resize(k);
-    if (mode == SupportMode::Ellipsoid && m.size() < 9 * k) m.resize(9 * k);
+    if (mode == SupportMode::Ellipsoid && m[0].size() < k)
+      for (auto& v : m) v.resize(k);
   }
 };
 
@@ -271,7 +285,7 @@ void PointSetSurface::gather(const Eigen::Vector3d& c, Neighborhood& nb) const {
       const double e = mi[6] * dx + mi[7] * dy + mi[8] * dz;
       const double lim = 1.0 + margin * m_norm_[i];
       pass = a * a + b * b + e * e < lim * lim;
-      std::copy(mi, mi + 9, &nb.m[9 * k]);
+      for (int j = 0; j < 9; ++j) nb.m[j][k] = mi[j];
     } else {
       const double lim = radius_[i] + margin;
       pass = dx * dx + dy * dy + dz * dz < lim * lim;
@@ -292,7 +306,6 @@ void PointSetSurface::gather(const Eigen::Vector3d& c, Neighborhood& nb) const {
     k += pass ? 1 : 0;
   }
   nb.n = k;
-  { static thread_local long calls = 0, tot = 0, cand = 0; ++calls; tot += k; cand += span.size(); if (calls % 20000 == 0) fprintf(stderr, "gather calls %ld avg n %.1f avg cand %.1f\n", calls, double(tot)/calls, double(cand)/calls); }
 }
 
 namespace {
@@ -305,96 +318,39 @@ inline Eigen::Matrix3d fromSym(const Vec6& v) {
   return m;
 }
 
-inline Vec6 outerSym(const Eigen::Vector3d& a) {
-  Vec6 v;
-  v << a.x() * a.x(), a.x() * a.y(), a.x() * a.z(), a.y() * a.y(), a.y() * a.z(), a.z() * a.z();
-  return v;
-}
 
 }  // namespace
 
-template <typename K, int Mode, bool Grad, bool Normals>
-SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& x) const {
+SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& x, bool grad) const {
   SurfaceEvaluation e;
-  const double gir2 = global_inv_r2_;
+  detail::NeighborView v;
+  v.n = nb.n;
+  v.px = nb.dx.data(), v.py = nb.dy.data(), v.pz = nb.dz.data();
+  if (has_normals_) v.nx = nb.nx.data(), v.ny = nb.ny.data(), v.nz = nb.nz.data();
+  v.rad = nb.rad.data();
+  if (mode_ == SupportMode::PerPoint) v.ir2 = nb.ir2.data(), v.ir = nb.ir.data();
+  if (mode_ == SupportMode::Ellipsoid)
+    for (int j = 0; j < 9; ++j) v.m[j] = nb.m[j].data();
+  v.global_ir2 = global_inv_r2_;
+  detail::LocalSums a;
+  accumulators_.value(v, x.x(), x.y(), x.z(), a);
 
-  double W = 0, Hs = 0;
-  int count = 0;
-  Eigen::Vector3d S = Eigen::Vector3d::Zero(), O = Eigen::Vector3d::Zero(), Ns = Eigen::Vector3d::Zero();
-  Vec6 C2 = Vec6::Zero(), NN = Vec6::Zero();
-  Eigen::Vector3d G = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d DG = Eigen::Matrix3d::Zero(), NG = Eigen::Matrix3d::Zero();
-  Eigen::Matrix<double, 6, 3> dC2 = Eigen::Matrix<double, 6, 3>::Zero(), dNN = Eigen::Matrix<double, 6, 3>::Zero();
-
-  const int n = nb.n;
-  { static thread_local long ec = 0, en = 0; ++ec; en += n; if (ec % 100000 == 0) fprintf(stderr, "eval calls %ld avg n %.1f grad %d\n", ec, double(en)/ec, int(Grad)); }
-  for (int k = 0; k < n; ++k) {
-    const Eigen::Vector3d d(nb.dx[k] - x.x(), nb.dy[k] - x.y(), nb.dz[k] - x.z());
-    double s;
-    Eigen::Vector3d md, ad;
-    if (Mode == kEllipsoid) {
-      const double* m = &nb.m[9 * k];
-      md = Eigen::Vector3d(m[0] * d.x() + m[1] * d.y() + m[2] * d.z(), m[3] * d.x() + m[4] * d.y() + m[5] * d.z(),
-                           m[6] * d.x() + m[7] * d.y() + m[8] * d.z());
-      s = md.squaredNorm();
-      if (s >= 1.0) continue;
-      if (Grad)
-        ad = Eigen::Vector3d(m[0] * md.x() + m[3] * md.y() + m[6] * md.z(), m[1] * md.x() + m[4] * md.y() + m[7] * md.z(),
-                             m[2] * md.x() + m[5] * md.y() + m[8] * md.z());
-    } else if (Mode == kPerPoint) {
-      s = d.squaredNorm() * nb.ir2[k];
-      if (s >= 1.0) continue;
-      md = d * nb.ir[k];
-      if (Grad) ad = d * nb.ir2[k];
-    } else {
-      s = d.squaredNorm() * gir2;
-      if (s >= 1.0) continue;
-      if (Grad) ad = d * gir2;
-    }
-    const double w = K::value(s);
-    W += w;
-    ++count;
-    S += w * d;
-    const Vec6 dd = outerSym(d);
-    C2 += w * dd;
-    if (Mode != kGlobal) {
-      O += w * md;
-      Hs += w * nb.rad[k];
-    }
-    Eigen::Vector3d nrm;
-    Vec6 nn;
-    if (Normals) {
-      nrm = Eigen::Vector3d(nb.nx[k], nb.ny[k], nb.nz[k]);
-      Ns += w * nrm;
-      nn = outerSym(nrm);
-      NN += w * nn;
-    }
-    if (Grad) {
-      // grad_x w_i = -(theta'(r)/r) A_i d with d = p_i - x and A_i = M_i^T M_i
-      const Eigen::Vector3d gw = -K::derivativeOverR(s) * ad;
-      G += gw;
-      DG.noalias() += d * gw.transpose();
-      dC2.noalias() += dd * gw.transpose();
-      if (Normals) {
-        NG.noalias() += nrm * gw.transpose();
-        dNN.noalias() += nn * gw.transpose();
-      }
-    }
-  }
-
+  const double W = a.W;
+  const int count = static_cast<int>(a.count + 0.5);
   e.neighbors = count;
   e.weight_sum = W;
   if (count < options_.min_neighbors || !(W > options_.min_weight)) {
     e.status = PointStatus::OutOfDomain;
     return e;
   }
+  const Eigen::Vector3d S(a.S[0], a.S[1], a.S[2]), O(a.O[0], a.O[1], a.O[2]), Ns(a.Ns[0], a.Ns[1], a.Ns[2]);
   const Eigen::Vector3d c = S / W;  // c(x) - x
   e.centroid = x + c;
-  if (Mode == kGlobal) {
+  if (mode_ == SupportMode::Global) {
     e.scale = radius_.front();
-    e.off_center = c.norm() * std::sqrt(gir2);  // c' = (x - c) / h for one radius
+    e.off_center = c.norm() * global_inv_r_;  // c' = (x - c) / h for one radius
   } else {
-    e.scale = Hs / W;
+    e.scale = a.Hs / W;
     e.off_center = O.norm() / W;  // eq. 8.9: sum w M (x - p) / W = -sum w M d / W
   }
 
@@ -402,13 +358,13 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
   int k = 0;
   Eigen::Vector3d nrm;
   double mnorm = 0.0;
-  const Eigen::Matrix3d C2m = fromSym(C2);
   switch (normal_method_) {
     case NormalMethod::Covariance:
     case NormalMethod::Auto: {
+      const Eigen::Matrix3d C2 = fromSym(Eigen::Map<const Vec6>(a.C2));
       const Eigen::Matrix3d C = options_.covariance_center == CovarianceCenter::Centroid
-                                    ? Eigen::Matrix3d(C2m - W * c * c.transpose())
-                                    : C2m;
+                                    ? Eigen::Matrix3d(C2 - W * c * c.transpose())
+                                    : C2;
       eig = eigenSymmetric3(C);
       const double tr = std::max(eig.values.sum(), 0.0);
       if (!(eig.values(1) - eig.values(0) > options_.eigen_gap * tr)) {
@@ -417,11 +373,11 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
       }
       k = 0;
       nrm = eig.vectors.col(0);
-      if (Normals && nrm.dot(Ns) < 0) nrm = -nrm;
+      if (has_normals_ && nrm.dot(Ns) < 0) nrm = -nrm;
       break;
     }
     case NormalMethod::InputNormals: {
-      eig = eigenSymmetric3(fromSym(NN));
+      eig = eigenSymmetric3(fromSym(Eigen::Map<const Vec6>(a.NN)));
       const double tr = std::max(eig.values.sum(), 0.0);
       if (!(eig.values(2) - eig.values(1) > options_.eigen_gap * tr)) {
         e.status = PointStatus::Degenerate;
@@ -447,33 +403,53 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
   e.status = (options_.off_center_limit && !(e.off_center < 1.0 - options_.off_center_epsilon))
                  ? PointStatus::OffCenter
                  : PointStatus::Ok;
+  if (!grad) return e;
 
-  if (Grad) {
-    // grad f = J_c^T n - n + J_n^T (c - x)   (math.md section 5)
-    const Eigen::Matrix3d Jc = (DG - c * G.transpose()) / W;
-    Eigen::Matrix3d Jn;
-    if (normal_method_ == NormalMethod::OrientedAverage) {
-      Jn = (Eigen::Matrix3d::Identity() - nrm * nrm.transpose()) * NG / mnorm;
-    } else {
-      eig.vectors.col(k) = nrm;  // oriented, so that the derivative has the same sign
-      for (int j = 0; j < 3; ++j) {
-        Eigen::Matrix3d dM;
-        if (normal_method_ == NormalMethod::InputNormals) {
-          dM = fromSym(dNN.col(j));
-        } else if (options_.covariance_center == CovarianceCenter::Centroid) {
-          // d_j C = sum dw_i/dx_j (p_i - c)(p_i - c)^T (the d_j c terms cancel)
-          const Eigen::Vector3d dgj = DG.col(j);
-          dM = fromSym(dC2.col(j)) - dgj * c.transpose() - c * dgj.transpose() + G(j) * c * c.transpose();
-        } else {
-          dM = fromSym(dC2.col(j));
-          dM.row(j) -= S.transpose();
-          dM.col(j) -= S;
-        }
-        Jn.col(j) = eigenvectorDerivative(eig, k, dM);
-      }
-    }
-    e.gradient = Jc.transpose() * nrm - nrm + Jn.transpose() * c;
+  // grad f = J_c^T n - n + J_n^T (c - x)   (math.md section 5), from one more pass that
+  // contracts the derivative sums with the frame just found (twelve sums instead of ~60).
+  detail::GradientFrame f;
+  const int l1 = (k + 1) % 3, l2 = (k + 2) % 3;
+  const Eigen::Vector3d cperp = c - nrm * nrm.dot(c);
+  Eigen::Map<Eigen::Vector3d>(f.c) = c;
+  Eigen::Map<Eigen::Vector3d>(f.n) = nrm;
+  switch (normal_method_) {
+    case NormalMethod::OrientedAverage:  // J_n = (I - n n^T) sum n_i grad w_i^T / |m|
+      f.un = 1.0, f.a1 = 1.0;
+      Eigen::Map<Eigen::Vector3d>(f.e1) = cperp;
+      break;
+    case NormalMethod::InputNormals:  // d_j N = sum d_j w_i n_i n_i^T
+      f.un = 1.0;
+      break;
+    default:  // d_j C = sum d_j w_i u_i u_i^T, u_i = p_i - c (centroid) or p_i - x (query)
+      f.shift = options_.covariance_center == CovarianceCenter::Centroid ? 1.0 : 0.0;
+      break;
   }
+  if (normal_method_ != NormalMethod::OrientedAverage) {
+    Eigen::Map<Eigen::Vector3d>(f.e1) = eig.vectors.col(l1);
+    Eigen::Map<Eigen::Vector3d>(f.e2) = eig.vectors.col(l2);
+  }
+  detail::GradientSums gs;
+  accumulators_.gradient(v, x.x(), x.y(), x.z(), f, gs);
+  const Eigen::Vector3d G(gs.G[0], gs.G[1], gs.G[2]), T(gs.T[0], gs.T[1], gs.T[2]);
+  const Eigen::Vector3d P1(gs.P1[0], gs.P1[1], gs.P1[2]), P2(gs.P2[0], gs.P2[1], gs.P2[2]);
+  const Eigen::Vector3d JcTn = (T - G * c.dot(nrm)) / W;
+  Eigen::Vector3d JnTc = Eigen::Vector3d::Zero();
+  if (normal_method_ == NormalMethod::OrientedAverage) {
+    JnTc = P1 / mnorm;
+  } else {
+    const Eigen::Vector3d P[2] = {P1, P2};
+    const int ls[2] = {l1, l2};
+    for (int q = 0; q < 2; ++q) {
+      const Eigen::Vector3d el = eig.vectors.col(ls[q]);
+      const double gap = eig.values(k) - eig.values(ls[q]);
+      if (gap == 0.0) continue;
+      Eigen::Vector3d proj = P[q];  // proj_j = e_l^T (d_j M) e_k
+      if (normal_method_ != NormalMethod::InputNormals && options_.covariance_center == CovarianceCenter::Query)
+        proj -= el * S.dot(nrm) + nrm * el.dot(S);  // d_j C_x has -(e_j S^T + S e_j^T)
+      JnTc += proj * (el.dot(c) / gap);
+    }
+  }
+  e.gradient = JcTn - nrm + JnTc;
   return e;
 }
 
@@ -484,28 +460,7 @@ SurfaceEvaluation PointSetSurface::evaluateLocal(const Eigen::Vector3d& xl, bool
     return e;
   }
   if (nb.serial != serial_ || (xl - nb.center).squaredNorm() > margin_ * margin_) gather(xl, nb);
-  return visitKernel(options_.kernel, [&](auto kernel) {
-    using K = decltype(kernel);
-    const bool nrm = has_normals_;
-#define PSS_EVAL_MODE(G, N)                                                 \
-  switch (mode_) {                                                          \
-    case SupportMode::Global: return evaluateImpl<K, kGlobal, G, N>(nb, xl);     \
-    case SupportMode::PerPoint: return evaluateImpl<K, kPerPoint, G, N>(nb, xl); \
-    default: return evaluateImpl<K, kEllipsoid, G, N>(nb, xl);                   \
-  }
-    if (with_gradient) {
-      if (nrm) {
-        PSS_EVAL_MODE(true, true)
-      } else {
-        PSS_EVAL_MODE(true, false)
-      }
-    }
-    if (nrm) {
-      PSS_EVAL_MODE(false, true)
-    }
-    PSS_EVAL_MODE(false, false)
-#undef PSS_EVAL_MODE
-  });
+  return evaluateImpl(nb, xl, with_gradient);
 }
 
 SurfaceEvaluation PointSetSurface::evaluate(const Eigen::Vector3d& x, bool with_gradient) const {

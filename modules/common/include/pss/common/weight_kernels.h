@@ -10,6 +10,14 @@
 #include <cmath>
 #include <string>
 
+// Kernels are inlined into loops built for several instruction sets; forcing the inlining
+// keeps an out-of-line copy compiled for one set from being linked into another.
+#if defined(__GNUC__)
+#define PSS_KERNEL_INLINE inline __attribute__((always_inline))
+#else
+#define PSS_KERNEL_INLINE inline
+#endif
+
 namespace pss {
 
 /** \brief The available profiles. */
@@ -21,18 +29,18 @@ enum class Kernel {
 
 /** \brief (1 - r^2)^4. */
 struct Poly4Kernel {
-  static double value(double s) {
+  static PSS_KERNEL_INLINE double value(double s) {
     const double t = 1.0 - s;
     const double t2 = t * t;
     return t2 * t2;
   }
   /** theta'(r) / r as a function of s = r^2. */
-  static double derivativeOverR(double s) {
+  static PSS_KERNEL_INLINE double derivativeOverR(double s) {
     const double t = 1.0 - s;
     return -8.0 * t * t * t;
   }
-  static double derivative(double r) { return r * derivativeOverR(r * r); }
-  static double secondDerivative(double r) {
+  static PSS_KERNEL_INLINE double derivative(double r) { return r * derivativeOverR(r * r); }
+  static PSS_KERNEL_INLINE double secondDerivative(double r) {
     const double t = 1.0 - r * r;
     return -8.0 * t * t * t + 48.0 * r * r * t * t;
   }
@@ -40,18 +48,18 @@ struct Poly4Kernel {
 
 /** \brief Wendland's (1 - r)^4 (4 r + 1). */
 struct WendlandKernel {
-  static double value(double s) {
+  static PSS_KERNEL_INLINE double value(double s) {
     const double r = std::sqrt(s);
     const double t = 1.0 - r;
     const double t2 = t * t;
     return t2 * t2 * (4.0 * r + 1.0);
   }
-  static double derivativeOverR(double s) {
+  static PSS_KERNEL_INLINE double derivativeOverR(double s) {
     const double t = 1.0 - std::sqrt(s);
     return -20.0 * t * t * t;
   }
-  static double derivative(double r) { return r * derivativeOverR(r * r); }
-  static double secondDerivative(double r) {
+  static PSS_KERNEL_INLINE double derivative(double r) { return r * derivativeOverR(r * r); }
+  static PSS_KERNEL_INLINE double secondDerivative(double r) {
     const double t = 1.0 - r;
     return 20.0 * t * t * (4.0 * r - 1.0);
   }
@@ -60,12 +68,12 @@ struct WendlandKernel {
 /** \brief exp(-9 r^2), shifted and rescaled so that theta(0) = 1 and theta(1) = 0. */
 struct GaussianKernel {
   static constexpr double kAlpha = 9.0;  ///< 1/sigma^2 in units of the support radius
-  static double offset() { return std::exp(-kAlpha); }
-  static double scale() { return 1.0 / (1.0 - std::exp(-kAlpha)); }
-  static double value(double s) { return (std::exp(-kAlpha * s) - offset()) * scale(); }
-  static double derivativeOverR(double s) { return -2.0 * kAlpha * std::exp(-kAlpha * s) * scale(); }
-  static double derivative(double r) { return r * derivativeOverR(r * r); }
-  static double secondDerivative(double r) {
+  static PSS_KERNEL_INLINE double offset() { return std::exp(-kAlpha); }
+  static PSS_KERNEL_INLINE double scale() { return 1.0 / (1.0 - std::exp(-kAlpha)); }
+  static PSS_KERNEL_INLINE double value(double s) { return (std::exp(-kAlpha * s) - offset()) * scale(); }
+  static PSS_KERNEL_INLINE double derivativeOverR(double s) { return -2.0 * kAlpha * std::exp(-kAlpha * s) * scale(); }
+  static PSS_KERNEL_INLINE double derivative(double r) { return r * derivativeOverR(r * r); }
+  static PSS_KERNEL_INLINE double secondDerivative(double r) {
     return (-2.0 * kAlpha + 4.0 * kAlpha * kAlpha * r * r) * std::exp(-kAlpha * r * r) * scale();
   }
 };

@@ -19,6 +19,12 @@
 #include <memory>
 
 namespace pss {
+namespace detail {
+struct NeighborView;
+struct LocalSums;
+struct GradientFrame;
+struct GradientSums;
+}  // namespace detail
 
 /** \brief How n(x) is computed (math.md section 2). */
 enum class NormalMethod {
@@ -127,8 +133,7 @@ public:
 
 private:
   void gather(const Eigen::Vector3d& center, Neighborhood& nb) const;
-  template <typename K, int Mode, bool Grad, bool Normals>
-  SurfaceEvaluation evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& xl) const;
+  SurfaceEvaluation evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& xl, bool grad) const;
   SurfaceEvaluation evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient, Neighborhood& nb) const;
   SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
   ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
@@ -146,6 +151,13 @@ private:
   double global_inv_r_ = 0.0;
   double margin_ = 0.0;
   std::uint64_t serial_ = 0;  ///< identifies this instance to thread-local workspaces
+  /// weighted-sum loops for this kernel, support mode and normals (generic or AVX2 build)
+  struct AccumulatorTable {
+    void (*value)(const detail::NeighborView&, double, double, double, detail::LocalSums&) = nullptr;
+    void (*gradient)(const detail::NeighborView&, double, double, double, const detail::GradientFrame&,
+                     detail::GradientSums&) = nullptr;
+  };
+  AccumulatorTable accumulators_;
   // Structure of arrays, in index order (cache-friendly along a cell list).
   std::vector<double> px_, py_, pz_;
   std::vector<double> nx_, ny_, nz_;
