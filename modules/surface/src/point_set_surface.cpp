@@ -5,6 +5,7 @@
 #include <pss/common/eigen3.h>
 #include <pss/common/exceptions.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
@@ -91,8 +92,11 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
       const Eigen::Vector3d d = p - origin_ - mean;
       cov += d * d.transpose();
     }
-    const SymmetricEigen3 eig = eigenSymmetric3(cov / double(n));
-    if (!(eig.values(1) > 1e-12 * eig.values(2)))
+    // Iterative QR, not the closed form of eigenSymmetric3: the closed form returns the two
+    // vanishing eigenvalues of a collinear set as ~1e-9 of the largest, which hides collinearity.
+    const Eigen::Vector3d ev =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov / double(n), Eigen::EigenvaluesOnly).eigenvalues();
+    if (!(ev(1) > 1e-12 * ev(2)))
       throw InvalidInputError("PointSetSurface: the " + std::to_string(n) +
                               " samples are collinear; a surface needs a two-dimensional spread");
   }

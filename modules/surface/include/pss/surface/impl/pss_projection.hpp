@@ -83,6 +83,13 @@ std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
 
 template <typename PointInT>
 void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
+  // PointSetSurface::project checks these too, but an exception must not leave the OpenMP loop.
+  if (!(options_.projection.tolerance > 0.0))
+    throw InvalidInputError("PSSProjection::process: projection tolerance = " +
+                            std::to_string(options_.projection.tolerance) + " must be positive");
+  if (options_.projection.max_iterations < 1)
+    throw InvalidInputError("PSSProjection::process: projection max_iterations = " +
+                            std::to_string(options_.projection.max_iterations) + " must be at least 1");
   auto surface = buildSurface();
   surface_ = surface;
 
