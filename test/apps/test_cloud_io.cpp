@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -219,6 +220,14 @@ TEST_F(CloudIo, MalformedFilesThrowIOErrorNamingTheProblem) {
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("nv.ply"), blob); }).find("element vertex"), std::string::npos);
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("none.pcd"), blob); }).find("does not exist"), std::string::npos);
   EXPECT_THROW(pss::io::loadCloud(path("z.pcd"), blob), pss::IOError);
+}
+
+TEST_F(CloudIo, UnreadableFileNamesTheReason) {
+  if (::geteuid() == 0) GTEST_SKIP() << "root reads every file";
+  write("locked.pcd", "VERSION 0.7\n");
+  fs::permissions(path("locked.pcd"), fs::perms::none);
+  pcl::PCLPointCloud2 blob;
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("locked.pcd"), blob); }).find("cannot be read"), std::string::npos);
 }
 
 TEST_F(CloudIo, SaveIsAtomicAndLeavesNoPartialFile) {

@@ -119,7 +119,9 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
   const std::string fn = "pss::io::loadCloud";
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IOError(fn + ": cannot open " + quoted(path) + ": " + std::strerror(errno));
-  const std::uint64_t file_size = fs::file_size(path);
+  std::error_code size_error;
+  const std::uint64_t file_size = fs::file_size(path, size_error);
+  if (size_error) throw IOError(fn + ": cannot read the size of " + quoted(path) + ": " + size_error.message());
   PcdHeader h;
   std::string line;
   bool data_seen = false;
@@ -240,7 +242,9 @@ void checkPly(const std::string& path, std::uint64_t& declared_points) {
   const std::string fn = "pss::io::loadCloud";
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IOError(fn + ": cannot open " + quoted(path) + ": " + std::strerror(errno));
-  const std::uint64_t file_size = fs::file_size(path);
+  std::error_code size_error;
+  const std::uint64_t file_size = fs::file_size(path, size_error);
+  if (size_error) throw IOError(fn + ": cannot read the size of " + quoted(path) + ": " + size_error.message());
   const auto bad = [&](const std::string& msg) {
     return IOError(fn + ": " + quoted(path) + " is not a valid PLY file: " + msg);
   };
