@@ -255,7 +255,8 @@ public:
       std::unique_lock<std::mutex> lock(mutex_);
       while (!cv_.wait_for(lock, std::chrono::seconds(5), [this] { return done_; })) {
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        std::fprintf(stderr, "[%s] projecting %zu points on %d threads ... %.0f s\n", kTool, points, threads, s);
+        std::fprintf(stderr, "[%s] projecting %zu points with %d thread%s ... %.0f s\n", kTool, points, threads,
+                     threads == 1 ? "" : "s", s);
       }
     });
   }
