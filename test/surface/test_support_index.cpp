@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 namespace {
@@ -73,7 +74,7 @@ std::vector<Eigen::Vector3d> queries(const Supports& s, int n, std::uint64_t see
 void checkSuperset(const Supports& s, const pss::SupportIndex& index, const std::vector<Eigen::Vector3d>& qs,
                    std::size_t* total_true, std::size_t* total_candidates) {
   for (const auto& x : qs) {
-    const pss::SupportIndex::Span c = index.candidates(x);
+    const std::vector<std::int32_t> c = index.candidates(x);
     ASSERT_TRUE(std::is_sorted(c.begin(), c.end()));
     for (std::size_t i = 0; i < s.centers.size(); ++i)
       if (inside(s, int(i), x)) {
@@ -109,37 +110,54 @@ TEST(SupportIndex, ElongatedEllipsoidsCandidatesAreSuperset) {
     std::size_t hits = 0, cands = 0;
     checkSuperset(s, index, queries(s, 1500, 4), &hits, &cands);
     EXPECT_GT(hits, 1500u) << "elongation " << elongation;
-    // A useful index: far fewer candidates than samples.
-    EXPECT_LT(double(cands) / 3000.0, 0.2 * 1500) << "elongation " << elongation;
+    // A useful index: far fewer candidates than samples. The loose grid files a support by its
+    // largest box half-extent, so at 50:1 (boxes up to the size of the whole cube, in random
+    // directions) a query sees the samples of a 3 x 3 x 3 block of cube-sized cells: the bound
+    // there is one half, not one fifth (the price of a one-sort build; see support_index.h).
+    const double bound = elongation < 20.0 ? 0.2 : 0.5;
+    EXPECT_LT(double(cands) / 3000.0, bound * 1500) << "elongation " << elongation;
   }
 }
 
-TEST(SupportIndex, SmallCellsAndMemoryBudget) {
-  const Supports s = randomEllipsoids(500, 20.0, 7);
-  // A tiny requested cell size must be grown to respect the registration budget, and the
-  // candidates must stay a superset.
+TEST(SupportIndex, MixedSizesUseSeveralLevels) {
+  // Supports from 0.005 to 0.3 (60x): several levels of the loose grid, still a superset, and
+  // the stored order is a permutation that keeps every level's samples contiguous.
+  Rng rng(7);
+  Supports s;
+  for (int i = 0; i < 1500; ++i) {
+    const double h = 0.005 * std::pow(60.0, rng.uniform());
+    s.centers.emplace_back(rng.uniform(), rng.uniform(), rng.uniform());
+    s.extents.push_back(Eigen::Vector3d::Constant(h));
+    s.inverse.push_back(Eigen::Matrix3d::Identity() / h);
+  }
   pss::SupportIndex index;
-  index.build(s.centers, s.extents, 1e-4, 8.0);
-  EXPECT_LE(double(index.registrationCount()), 8.0 * 500);
-  EXPECT_GT(index.cellSize(), 1e-4);
+  index.build(s.centers, s.extents);
+  EXPECT_GE(index.levelCount(), 4u);
   EXPECT_GT(index.memoryBytes(), 0u);
+  std::vector<std::int32_t> order = index.order();
+  std::sort(order.begin(), order.end());
+  for (std::size_t i = 0; i < order.size(); ++i) ASSERT_EQ(order[i], std::int32_t(i));
   std::size_t hits = 0, cands = 0;
   checkSuperset(s, index, queries(s, 800, 8), &hits, &cands);
-  EXPECT_GT(hits, 0u);
+  EXPECT_GT(hits, 800u);
 }
 
-TEST(SupportIndex, EqualCellKeysGiveEqualCandidates) {
+TEST(SupportIndex, RangesAscendAndCoverCandidates) {
   const Supports s = randomEllipsoids(800, 5.0, 9);
   pss::SupportIndex index;
   index.build(s.centers, s.extents);
   Rng rng(10);
-  for (int t = 0; t < 500; ++t) {
+  for (int t = 0; t < 300; ++t) {
     const Eigen::Vector3d x(rng.uniform(), rng.uniform(), rng.uniform());
-    const Eigen::Vector3d y = x + Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()) * 1e-3;
-    if (index.cellKey(x) != index.cellKey(y) || index.cellKey(x) < 0) continue;
-    const auto a = index.candidates(x), b = index.candidates(y);
-    EXPECT_EQ(a.begin(), b.begin());
-    EXPECT_EQ(a.size(), b.size());
+    std::uint32_t prev = 0;
+    std::size_t count = 0;
+    index.forEachRange(x, [&](std::uint32_t a, std::uint32_t b) {
+      EXPECT_LE(prev, a);  // ascending, disjoint: sums over a gathered list have a fixed order
+      EXPECT_LT(a, b);
+      prev = b;
+      count += b - a;
+    });
+    EXPECT_EQ(count, index.candidates(x).size());
   }
 }
 
@@ -149,10 +167,8 @@ TEST(SupportIndex, EmptyFarAway) {
   index.build(s.centers, s.extents);
   EXPECT_TRUE(index.candidates(Eigen::Vector3d(10, 10, 10)).empty());
   EXPECT_TRUE(index.candidates(Eigen::Vector3d(-5, 0.5, 0.5)).empty());
-  EXPECT_EQ(index.cellKey(Eigen::Vector3d(10, 10, 10)), -1);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   EXPECT_TRUE(index.candidates(Eigen::Vector3d(nan, 0.5, 0.5)).empty());
-  EXPECT_EQ(index.cellKey(Eigen::Vector3d(0.5, nan, 0.5)), -1);
 }
 
 TEST(SupportIndex, BadBuildThrows) {

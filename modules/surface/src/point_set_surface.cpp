@@ -182,44 +182,24 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   static std::atomic<std::uint64_t> next_serial{1};
   serial_ = next_serial.fetch_add(1);
 
-  // Store the samples in Morton order of their grid cell: the candidates of one query then
-  // sit in a few contiguous runs of memory.
-  {
-    const double cell = typical_radius_;
-    auto spread = [](std::uint64_t v) {
-      v &= 0x1fffff;
-      v = (v | v << 32) & 0x1f00000000ffffULL;
-      v = (v | v << 16) & 0x1f0000ff0000ffULL;
-      v = (v | v << 8) & 0x100f00f00f00f00fULL;
-      v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-      v = (v | v << 2) & 0x1249249249249249ULL;
-      return v;
-    };
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double gx = (px_[i] - (lo.x() - origin_.x())) / cell, gy = (py_[i] - (lo.y() - origin_.y())) / cell,
-                   gz = (pz_[i] - (lo.z() - origin_.z())) / cell;
-      const auto q = [](double g) { return static_cast<std::uint64_t>(std::min(std::max(g, 0.0), 2097151.0)); };
-      keys[i] = {spread(q(gx)) | spread(q(gy)) << 1 | spread(q(gz)) << 2, static_cast<std::uint32_t>(i)};
-    }
-    std::sort(keys.begin(), keys.end());
-    auto permute = [&](std::vector<double>& v, int stride) {
-      if (v.empty()) return;
-      std::vector<double> out(v.size());
-      for (std::size_t j = 0; j < n; ++j)
-        std::copy(&v[stride * keys[j].second], &v[stride * keys[j].second] + stride, &out[stride * j]);
-      v.swap(out);
-    };
-    for (auto* v : {&px_, &py_, &pz_, &nx_, &ny_, &nz_, &inv_r2_, &inv_r_, &radius_, &m_norm_}) permute(*v, 1);
-    permute(m_, 9);
-    std::vector<Eigen::Vector3d> ext(n);
-    for (std::size_t j = 0; j < n; ++j) ext[j] = extents[keys[j].second];
-    extents.swap(ext);
-  }
   for (std::size_t i = 0; i < n; ++i) {
     centers[i] = Eigen::Vector3d(px_[i], py_[i], pz_[i]);
     if (mode_ != SupportMode::Ellipsoid) extents[i] = Eigen::Vector3d::Constant(radius_[i]);
     extents[i].array() += margin_;  // neighbourhoods gathered at c serve every x within margin_ of c
+  }
+  index_.build(centers, extents);
+  // Store the samples in the index's order: a cell is then a contiguous run of memory.
+  {
+    const std::vector<std::int32_t>& order = index_.order();
+    auto permute = [&](std::vector<double>& v, int stride) {
+      if (v.empty()) return;
+      std::vector<double> out(v.size());
+      for (std::size_t j = 0; j < n; ++j)
+        std::copy(&v[stride * order[j]], &v[stride * order[j]] + stride, &out[stride * j]);
+      v.swap(out);
+    };
+    for (auto* v : {&px_, &py_, &pz_, &nx_, &ny_, &nz_, &inv_r2_, &inv_r_, &radius_, &m_norm_}) permute(*v, 1);
+    permute(m_, 9);
   }
 
   normal_method_ = options.normal_method;
@@ -228,8 +208,6 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   if (!has_normals_ && normal_method_ != NormalMethod::Covariance)
     throw InvalidInputError(std::string("PointSetSurface: normal method '") + toString(normal_method_) +
                             "' needs samples with normals");
-
-  index_.build(centers, extents);
 
   const int kernel = options.kernel == Kernel::Wendland ? detail::kWendland
                      : options.kernel == Kernel::Gaussian ? detail::kGaussian
@@ -265,50 +243,55 @@ struct PointSetSurface::Neighborhood {
   }
 };
 
-PointSetSurface::Neighborhood& PointSetSurface::threadNeighborhood() {
+PointSetSurface::Neighborhood& PointSetSurface::freshNeighborhood() {
+  // Every public query gathers at its own point: the neighbourhood, and with it the order of
+  // every sum, then depends on the query alone, so results are identical whichever thread
+  // runs it and whatever it ran before. Only the buffers are reused.
   static thread_local Neighborhood nb;
+  nb.serial = 0;
   return nb;
 }
 
 void PointSetSurface::gather(const Eigen::Vector3d& c, Neighborhood& nb) const {
-  const SupportIndex::Span span = index_.candidates(c);
-  nb.ensure(span.size() + 1, has_normals_, mode_);
   nb.center = c;
   nb.serial = serial_;
   int k = 0;
   const double margin = margin_;
-  // Branch-free filter: every candidate is written at slot k, and k advances only when it
-  // passes, so the unpredictable accept/reject costs no mispredictions.
-  for (const std::int32_t i : span) {
-    const double dx = px_[i] - c.x(), dy = py_[i] - c.y(), dz = pz_[i] - c.z();
-    bool pass;
-    if (mode_ == SupportMode::Ellipsoid) {
-      const double* mi = &m_[9 * i];
-      const double a = mi[0] * dx + mi[1] * dy + mi[2] * dz;
-      const double b = mi[3] * dx + mi[4] * dy + mi[5] * dz;
-      const double e = mi[6] * dx + mi[7] * dy + mi[8] * dz;
-      const double lim = 1.0 + margin * m_norm_[i];
-      pass = a * a + b * b + e * e < lim * lim;
-      for (int j = 0; j < 9; ++j) nb.m[j][k] = mi[j];
-    } else {
-      const double lim = radius_[i] + margin;
-      pass = dx * dx + dy * dy + dz * dz < lim * lim;
-      if (mode_ == SupportMode::PerPoint) {
-        nb.ir2[k] = inv_r2_[i];
-        nb.ir[k] = inv_r_[i];
+  index_.forEachRange(c, [&](std::uint32_t first, std::uint32_t last) {
+    nb.ensure(static_cast<std::size_t>(k) + (last - first) + 1, has_normals_, mode_);
+    // Branch-free filter: every candidate is written at slot k, and k advances only when it
+    // passes, so the unpredictable accept/reject costs no mispredictions.
+    for (std::uint32_t i = first; i < last; ++i) {
+      const double dx = px_[i] - c.x(), dy = py_[i] - c.y(), dz = pz_[i] - c.z();
+      bool pass;
+      if (mode_ == SupportMode::Ellipsoid) {
+        const double* mi = &m_[9 * i];
+        const double a = mi[0] * dx + mi[1] * dy + mi[2] * dz;
+        const double b = mi[3] * dx + mi[4] * dy + mi[5] * dz;
+        const double e = mi[6] * dx + mi[7] * dy + mi[8] * dz;
+        const double lim = 1.0 + margin * m_norm_[i];
+        pass = a * a + b * b + e * e < lim * lim;
+        for (int j = 0; j < 9; ++j) nb.m[j][k] = mi[j];
+      } else {
+        const double lim = radius_[i] + margin;
+        pass = dx * dx + dy * dy + dz * dz < lim * lim;
+        if (mode_ == SupportMode::PerPoint) {
+          nb.ir2[k] = inv_r2_[i];
+          nb.ir[k] = inv_r_[i];
+        }
       }
+      nb.dx[k] = px_[i];
+      nb.dy[k] = py_[i];
+      nb.dz[k] = pz_[i];
+      nb.rad[k] = radius_[i];
+      if (has_normals_) {
+        nb.nx[k] = nx_[i];
+        nb.ny[k] = ny_[i];
+        nb.nz[k] = nz_[i];
+      }
+      k += pass ? 1 : 0;
     }
-    nb.dx[k] = px_[i];
-    nb.dy[k] = py_[i];
-    nb.dz[k] = pz_[i];
-    nb.rad[k] = radius_[i];
-    if (has_normals_) {
-      nb.nx[k] = nx_[i];
-      nb.ny[k] = ny_[i];
-      nb.nz[k] = nz_[i];
-    }
-    k += pass ? 1 : 0;
-  }
+  });
   nb.n = k;
 }
 
@@ -468,7 +451,8 @@ SurfaceEvaluation PointSetSurface::evaluateLocal(const Eigen::Vector3d& xl, bool
 }
 
 SurfaceEvaluation PointSetSurface::evaluate(const Eigen::Vector3d& x, bool with_gradient) const {
-  SurfaceEvaluation e = evaluateLocal(x - origin_, with_gradient, threadNeighborhood());
+  Neighborhood& nb = freshNeighborhood();
+  SurfaceEvaluation e = evaluateLocal(x - origin_, with_gradient, nb);
   e.centroid += origin_;
   return e;
 }
@@ -513,7 +497,7 @@ SurfaceCurvature PointSetSurface::curvatureLocal(const Eigen::Vector3d& xl, cons
 
 SurfaceCurvature PointSetSurface::curvature(const Eigen::Vector3d& x) const {
   const Eigen::Vector3d xl = x - origin_;
-  Neighborhood& nb = threadNeighborhood();
+  Neighborhood& nb = freshNeighborhood();
   const SurfaceEvaluation e = evaluateLocal(xl, true, nb);
   SurfaceCurvature c = curvatureLocal(xl, e, nb);
   if (c.status == PointStatus::Ok && e.status == PointStatus::OffCenter) c.status = PointStatus::OffCenter;

@@ -35,7 +35,7 @@ ProjectionResult PointSetSurface::project(const Eigen::Vector3d& x, const Projec
   if (options.max_iterations < 1)
     throw InvalidInputError("PointSetSurface::project: max_iterations = " + std::to_string(options.max_iterations) +
                             " must be at least 1");
-  ProjectionResult r = projectLocal(x - origin_, options, threadNeighborhood());
+  ProjectionResult r = projectLocal(x - origin_, options, freshNeighborhood());
   r.point += origin_;
   return r;
 }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace pss {
@@ -18,177 +19,146 @@ std::uint64_t mix(std::uint64_t k) {
 
 }  // namespace
 
-std::int64_t SupportIndex::cellKey(const Eigen::Vector3d& x) const {
-  const Eigen::Vector3d g = (x - origin_) / cell_;
-  if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0)) return -1;  // also rejects NaN
-  const std::int64_t ix = static_cast<std::int64_t>(g.x());
-  const std::int64_t iy = static_cast<std::int64_t>(g.y());
-  const std::int64_t iz = static_cast<std::int64_t>(g.z());
-  if (ix >= dims_[0] || iy >= dims_[1] || iz >= dims_[2]) return -1;
-  return ix + dims_[0] * (iy + dims_[1] * iz);
-}
-
-std::int64_t SupportIndex::slot(std::int64_t key) const {
-  std::uint64_t h = mix(static_cast<std::uint64_t>(key)) & mask_;
+void SupportIndex::Level::cellRange(std::int64_t x, std::int64_t y, std::int64_t z, std::uint32_t& a,
+                                    std::uint32_t& b) const {
+  const std::int64_t key = x + dims[0] * (y + dims[1] * z);
+  if (dense) {
+    a = offsets[key];
+    b = offsets[key + 1];
+    return;
+  }
+  std::uint64_t h = mix(static_cast<std::uint64_t>(key)) & mask;
   while (true) {
-    const std::int64_t k = keys_[h];
-    if (k == key) return static_cast<std::int64_t>(h);
-    if (k < 0) return -1;
-    h = (h + 1) & mask_;
+    const std::int64_t k = keys[h];
+    if (k == key) {
+      a = offsets[slots[h]];
+      b = offsets[slots[h] + 1];
+      return;
+    }
+    if (k < 0) {
+      a = b = 0;
+      return;
+    }
+    h = (h + 1) & mask;
   }
-}
-
-SupportIndex::Span SupportIndex::candidates(const Eigen::Vector3d& x) const {
-  Span s;
-  if (offsets_.empty()) return s;
-  const std::int64_t key = cellKey(x);
-  if (key < 0) return s;
-  if (dense_) {
-    s.first = entries_.data() + offsets_[key];
-    s.last = entries_.data() + offsets_[key + 1];
-    return s;
-  }
-  const std::int64_t sl = slot(key);
-  if (sl < 0) return s;
-  const std::uint32_t c = values_[sl];
-  s.first = entries_.data() + offsets_[c];
-  s.last = entries_.data() + offsets_[c + 1];
-  return s;
 }
 
 void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
-                         const std::vector<Eigen::Vector3d>& half_extents, double cell_size,
-                         double max_registrations_per_sample) {
+                         const std::vector<Eigen::Vector3d>& half_extents) {
   const std::size_t n = centers.size();
   if (n == 0 || half_extents.size() != n)
     throw InvalidInputError("SupportIndex::build: need one half-extent per centre and at least one centre");
+  if (n > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+    throw InvalidInputError("SupportIndex::build: too many samples");
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
   Eigen::Vector3d hi = -lo;
   std::vector<double> ext(n);
+  double emin = std::numeric_limits<double>::max(), emax = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    lo = lo.cwiseMin(centers[i] - half_extents[i]);
-    hi = hi.cwiseMax(centers[i] + half_extents[i]);
-    ext[i] = half_extents[i].maxCoeff();
+    const double e = half_extents[i].maxCoeff();
+    if (!(half_extents[i].minCoeff() > 0.0) || !std::isfinite(e) || !centers[i].allFinite())
+      throw InvalidInputError("SupportIndex::build: support " + std::to_string(i) +
+                              " has a non-positive or non-finite extent or centre");
+    ext[i] = e;
+    emin = std::min(emin, e);
+    emax = std::max(emax, e);
+    lo = lo.cwiseMin(centers[i]);
+    hi = hi.cwiseMax(centers[i]);
   }
-  if (!(cell_size > 0)) {
-    std::vector<double> tmp(ext);
-    std::nth_element(tmp.begin(), tmp.begin() + n / 2, tmp.end());
-    cell_size = tmp[n / 2];
-  }
-  if (!(cell_size > 0) || !std::isfinite(cell_size))
-    throw InvalidInputError("SupportIndex::build: supports must have a positive finite size");
-
-  // Grow the cell until the registrations fit the budget (and the key fits 63 bits).
-  std::vector<std::int64_t> count_cells(n);
-  while (true) {
-    const Eigen::Vector3d span = (hi - lo) / cell_size;
-    bool fits = span.maxCoeff() < 2.0e6;
-    double total = 0;
-    if (fits) {
-      for (std::size_t i = 0; i < n; ++i) {
-        const Eigen::Vector3d a = ((centers[i] - half_extents[i] - lo) / cell_size).array().floor();
-        const Eigen::Vector3d b = ((centers[i] + half_extents[i] - lo) / cell_size).array().floor();
-        const Eigen::Vector3d c = b - a + Eigen::Vector3d::Ones();
-        total += c.prod();
-      }
-      fits = total <= max_registrations_per_sample * static_cast<double>(n) && total < 2.0e9;
-    }
-    if (fits) break;
-    cell_size *= 1.5;
-  }
-  cell_ = cell_size;
   origin_ = lo;
-  for (int k = 0; k < 3; ++k) dims_[k] = static_cast<std::int64_t>(std::floor((hi(k) - lo(k)) / cell_)) + 1;
+  // Finest cell: the smallest support, but never so fine that the grid would exceed 2^20
+  // cells per axis (keys stay exact in 63 bits).
+  double c0 = std::max(emin, (hi - lo).maxCoeff() / double(1 << 20));
+  int nlevels = 1;
+  while (c0 * std::ldexp(1.0, nlevels - 1) < emax) ++nlevels;
 
-  // Cell range of every support box.
-  struct Range {
-    std::int64_t x0, y0, z0, x1, y1, z1;
-  };
-  std::vector<Range> ranges(n);
+  // Level and cell key of every sample; stored order = (level, key, input index).
+  std::vector<int> level(n);
+  std::vector<std::int64_t> key(n);
+  std::vector<Level> levels(nlevels);
+  for (int l = 0; l < nlevels; ++l) {
+    Level& L = levels[l];
+    L.cell = c0 * std::ldexp(1.0, l);
+    for (int k = 0; k < 3; ++k) L.dims[k] = static_cast<std::int64_t>(std::floor((hi(k) - lo(k)) / L.cell)) + 1;
+  }
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d a = ((centers[i] - half_extents[i] - lo) / cell_).array().floor();
-    const Eigen::Vector3d b = ((centers[i] + half_extents[i] - lo) / cell_).array().floor();
-    Range& r = ranges[i];
-    r.x0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.x()));
-    r.y0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.y()));
-    r.z0 = std::max<std::int64_t>(0, static_cast<std::int64_t>(a.z()));
-    r.x1 = std::min<std::int64_t>(dims_[0] - 1, static_cast<std::int64_t>(b.x()));
-    r.y1 = std::min<std::int64_t>(dims_[1] - 1, static_cast<std::int64_t>(b.y()));
-    r.z1 = std::min<std::int64_t>(dims_[2] - 1, static_cast<std::int64_t>(b.z()));
+    int l = 0;
+    while (levels[l].cell < ext[i] && l + 1 < nlevels) ++l;
+    level[i] = l;
+    const Level& L = levels[l];
+    const Eigen::Vector3d g = (centers[i] - lo) / L.cell;
+    std::int64_t c[3];
+    for (int k = 0; k < 3; ++k)
+      c[k] = std::min<std::int64_t>(L.dims[k] - 1, std::max<std::int64_t>(0, static_cast<std::int64_t>(std::floor(g(k)))));
+    key[i] = c[0] + L.dims[0] * (c[1] + L.dims[1] * c[2]);
   }
-  auto forEachCell = [&](const Range& r, auto&& f) {
-    for (std::int64_t z = r.z0; z <= r.z1; ++z)
-      for (std::int64_t y = r.y0; y <= r.y1; ++y) {
-        const std::int64_t row = dims_[0] * (y + dims_[1] * z);
-        for (std::int64_t x = r.x0; x <= r.x1; ++x) f(row + x);
-      }
-  };
+  order_.resize(n);
+  std::iota(order_.begin(), order_.end(), 0);
+  std::sort(order_.begin(), order_.end(), [&](std::int32_t a, std::int32_t b) {
+    if (level[a] != level[b]) return level[a] < level[b];
+    if (key[a] != key[b]) return key[a] < key[b];
+    return a < b;
+  });
 
-  // Two counting passes (no sort): count per cell, prefix sums, then fill with samples in
-  // ascending order, so every cell list is sorted and the build is deterministic.
-  const std::int64_t total_cells = dims_[0] * dims_[1] * dims_[2];
-  dense_ = total_cells <= std::max<std::int64_t>(std::int64_t(1) << 22, 8 * static_cast<std::int64_t>(n));
-  keys_.clear();
-  values_.clear();
-  std::vector<std::uint32_t> cursor;
-  if (dense_) {
-    offsets_.assign(static_cast<std::size_t>(total_cells) + 1, 0);
-    for (const Range& r : ranges) forEachCell(r, [&](std::int64_t key) { ++offsets_[key + 1]; });
-    for (std::int64_t c = 0; c < total_cells; ++c) offsets_[c + 1] += offsets_[c];
-    entries_.resize(offsets_.back());
-    cursor.assign(offsets_.begin(), offsets_.end() - 1);
-    for (std::size_t i = 0; i < n; ++i)
-      forEachCell(ranges[i], [&](std::int64_t key) { entries_[cursor[key]++] = static_cast<std::int32_t>(i); });
-    return;
-  }
-  // Sparse: open-addressing table from cell key to a dense cell id, grown as cells appear.
-  std::uint64_t cap = 1024;
-  mask_ = cap - 1;
-  keys_.assign(cap, -1);
-  values_.assign(cap, 0);
-  std::vector<std::uint32_t> counts;
-  auto insert = [&](std::int64_t key) -> std::uint32_t {
-    std::uint64_t h = mix(static_cast<std::uint64_t>(key)) & mask_;
-    while (keys_[h] >= 0) {
-      if (keys_[h] == key) return values_[h];
-      h = (h + 1) & mask_;
-    }
-    keys_[h] = key;
-    values_[h] = static_cast<std::uint32_t>(counts.size());
-    counts.push_back(0);
-    if (2 * counts.size() > cap) {  // keep the load below one half
-      std::vector<std::int64_t> old_keys;
-      std::vector<std::uint32_t> old_values;
-      old_keys.swap(keys_);
-      old_values.swap(values_);
-      cap *= 2;
-      mask_ = cap - 1;
-      keys_.assign(cap, -1);
-      values_.assign(cap, 0);
-      for (std::size_t j = 0; j < old_keys.size(); ++j) {
-        if (old_keys[j] < 0) continue;
-        std::uint64_t g = mix(static_cast<std::uint64_t>(old_keys[j])) & mask_;
-        while (keys_[g] >= 0) g = (g + 1) & mask_;
-        keys_[g] = old_keys[j];
-        values_[g] = old_values[j];
+  levels_.clear();
+  std::size_t pos = 0;
+  for (int l = 0; l < nlevels; ++l) {
+    Level& L = levels[l];
+    const std::size_t first = pos;
+    while (pos < n && level[order_[pos]] == l) ++pos;
+    if (pos == first) continue;  // empty level: not visited by queries
+    L.first = static_cast<std::uint32_t>(first);
+    L.last = static_cast<std::uint32_t>(pos);
+    const std::int64_t cells = L.dims[0] * L.dims[1] * L.dims[2];
+    const std::size_t count = pos - first;
+    L.dense = cells <= std::max<std::int64_t>(std::int64_t(1) << 20, 4 * static_cast<std::int64_t>(count));
+    if (L.dense) {
+      L.offsets.assign(static_cast<std::size_t>(cells) + 1, 0);
+      for (std::size_t k = first; k < pos; ++k) ++L.offsets[key[order_[k]] + 1];
+      L.offsets[0] = static_cast<std::uint32_t>(first);
+      for (std::int64_t c = 0; c < cells; ++c) L.offsets[c + 1] += L.offsets[c];
+    } else {
+      std::vector<std::int64_t> occupied;
+      L.offsets.clear();
+      for (std::size_t k = first; k < pos; ++k) {
+        const std::int64_t kk = key[order_[k]];
+        if (occupied.empty() || occupied.back() != kk) {
+          occupied.push_back(kk);
+          L.offsets.push_back(static_cast<std::uint32_t>(k));
+        }
+      }
+      L.offsets.push_back(static_cast<std::uint32_t>(pos));
+      std::uint64_t cap = 16;
+      while (cap < 2 * occupied.size()) cap <<= 1;
+      L.mask = cap - 1;
+      L.keys.assign(cap, -1);
+      L.slots.assign(cap, 0);
+      for (std::size_t c = 0; c < occupied.size(); ++c) {
+        std::uint64_t h = mix(static_cast<std::uint64_t>(occupied[c])) & L.mask;
+        while (L.keys[h] >= 0) h = (h + 1) & L.mask;
+        L.keys[h] = occupied[c];
+        L.slots[h] = static_cast<std::uint32_t>(c);
       }
     }
-    return static_cast<std::uint32_t>(counts.size() - 1);
-  };
-  for (const Range& r : ranges) forEachCell(r, [&](std::int64_t key) { ++counts[insert(key)]; });
-  offsets_.assign(counts.size() + 1, 0);
-  for (std::size_t c = 0; c < counts.size(); ++c) offsets_[c + 1] = offsets_[c] + counts[c];
-  entries_.resize(offsets_.back());
-  cursor.assign(offsets_.begin(), offsets_.end() - 1);
-  for (std::size_t i = 0; i < n; ++i)
-    forEachCell(ranges[i], [&](std::int64_t key) {
-      entries_[cursor[values_[slot(key)]]++] = static_cast<std::int32_t>(i);
-    });
+    levels_.push_back(std::move(L));
+  }
+}
+
+std::vector<std::int32_t> SupportIndex::candidates(const Eigen::Vector3d& x) const {
+  std::vector<std::int32_t> out;
+  forEachRange(x, [&](std::uint32_t a, std::uint32_t b) {
+    for (std::uint32_t k = a; k < b; ++k) out.push_back(order_[k]);
+  });
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 std::size_t SupportIndex::memoryBytes() const {
-  return keys_.size() * sizeof(std::int64_t) + values_.size() * sizeof(std::uint32_t) +
-         offsets_.size() * sizeof(std::uint32_t) + entries_.size() * sizeof(std::int32_t);
+  std::size_t bytes = order_.size() * sizeof(std::int32_t);
+  for (const Level& L : levels_)
+    bytes += L.offsets.size() * sizeof(std::uint32_t) + L.keys.size() * sizeof(std::int64_t) +
+             L.slots.size() * sizeof(std::uint32_t);
+  return bytes;
 }
 
 }  // namespace pss

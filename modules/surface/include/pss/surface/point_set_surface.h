@@ -137,7 +137,7 @@ private:
   SurfaceEvaluation evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient, Neighborhood& nb) const;
   SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
   ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
-  static Neighborhood& threadNeighborhood();
+  static Neighborhood& freshNeighborhood();
   Eigen::Vector3d toWorld(const Eigen::Vector3d& xl) const { return xl + origin_; }
 
   SurfaceOptions options_;

@@ -2,15 +2,19 @@
 /** \file support_index.h
  *  \brief Exact "which samples' supports contain x" index (the hot path of every query).
  *
- *  A uniform grid over the bounding boxes of the supports: every sample is registered in
- *  each cell its support box overlaps, so the candidates for a point x are exactly the list
- *  of the one cell that contains x (one hash probe, no traversal, no re-query radius).
- *  Exact for global, per-point and ellipsoidal supports of any elongation: a sample is a
- *  candidate wherever its box, hence its ellipsoid, reaches. The seed builds a hierarchy over
- *  the supports for this (ch. 10); for query points on or near a surface the grid answers
- *  with fewer memory touches, and its cell size adapts to the supports (median box size,
- *  grown when the registration count would exceed a memory budget). */
+ *  A loose grid hierarchy over the supports (the seed's hierarchy over the supports, ch. 10,
+ *  in its simplest exact form): level L has cells of edge c_L = c_0 2^L, and each sample is
+ *  stored once, in the cell of its centre at the finest level whose cell is at least its
+ *  support box's half-extent. A support that contains x then has its centre in one of the
+ *  3 x 3 x 3 cells around x's cell at its level, so a query visits 27 cells per occupied
+ *  level and finds every sample whose support contains x, for global, per-point and
+ *  ellipsoidal supports of any size mix, without scanning all samples. The samples are meant
+ *  to be stored in the index's order (order()): a cell is then a contiguous index range and a
+ *  row of three cells one range, so a query streams nine memory runs per level. Building is
+ *  one sort of n keys; memory is O(n + occupied cells). */
 #include <Eigen/Core>
+
+#include <cmath>
 
 #include <cstdint>
 #include <vector>
@@ -19,53 +23,79 @@ namespace pss {
 
 class SupportIndex {
 public:
-  /** \brief A contiguous list of candidate sample indices. */
-  struct Span {
-    const std::int32_t* first = nullptr;
-    const std::int32_t* last = nullptr;
-    const std::int32_t* begin() const { return first; }
-    const std::int32_t* end() const { return last; }
-    std::size_t size() const { return static_cast<std::size_t>(last - first); }
-    bool empty() const { return first == last; }
-  };
-
   SupportIndex() = default;
 
   /** \brief Builds the index.
    *  \param[in] centers      support centres (n)
-   *  \param[in] half_extents half-extents of each support's axis-aligned box (n)
-   *  \param[in] cell_size    grid cell edge; <= 0 chooses the median largest half-extent
-   *  \param[in] max_registrations_per_sample memory budget: the cell size grows until the
-   *             average number of cells per sample is at most this */
-  void build(const std::vector<Eigen::Vector3d>& centers, const std::vector<Eigen::Vector3d>& half_extents,
-             double cell_size = 0.0, double max_registrations_per_sample = 48.0);
+   *  \param[in] half_extents half-extents of each support's axis-aligned box (n), positive
+   *  \throws InvalidInputError on empty or mismatched input or a non-positive/non-finite extent */
+  void build(const std::vector<Eigen::Vector3d>& centers, const std::vector<Eigen::Vector3d>& half_extents);
 
-  /** \brief Samples whose support box overlaps the cell containing x (a superset of the
-   *  samples whose support contains x; sorted ascending). Empty far from every support. */
-  Span candidates(const Eigen::Vector3d& x) const;
+  /** \brief order()[k] is the input index of the k-th stored sample; ranges passed by
+   *  forEachRange refer to positions k in this order. */
+  const std::vector<std::int32_t>& order() const { return order_; }
 
-  /** \brief Cell key of x, or -1 outside the grid: equal keys mean equal candidate lists. */
-  std::int64_t cellKey(const Eigen::Vector3d& x) const;
+  /** \brief Calls f(first, last) for contiguous ranges of positions (in order()) that
+   *  together contain every sample whose support box contains x, in ascending position
+   *  order. Nothing for x outside every level's grid or non-finite. */
+  template <typename F>
+  void forEachRange(const Eigen::Vector3d& x, F&& f) const;
 
-  double cellSize() const { return cell_; }
-  std::size_t cellCount() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
-  bool isDense() const { return dense_; }
-  std::size_t registrationCount() const { return entries_.size(); }
+  /** \brief Input indices of the candidates of x, ascending (for tests and tools). */
+  std::vector<std::int32_t> candidates(const Eigen::Vector3d& x) const;
+
+  std::size_t levelCount() const { return levels_.size(); }
+  /** \brief Cell edge of the finest level. */
+  double cellSize() const { return levels_.empty() ? 0.0 : levels_.front().cell; }
   std::size_t memoryBytes() const;
 
 private:
-  std::int64_t slot(std::int64_t key) const;
-
-  double cell_ = 1.0;
-  bool dense_ = true;  ///< offsets_ indexed by cell key directly (small grids), else hashed
+  struct Level {
+    double cell = 1.0;
+    std::int64_t dims[3] = {0, 0, 0};
+    std::uint32_t first = 0, last = 0;  ///< positions of this level's samples
+    bool dense = true;
+    std::vector<std::uint32_t> offsets;  ///< dense: per cell (+1); sparse: per occupied cell (+1)
+    std::vector<std::int64_t> keys;      ///< sparse: open-addressing table of occupied cell keys
+    std::vector<std::uint32_t> slots;    ///< sparse: cell number of keys[i]
+    std::uint64_t mask = 0;
+    /** Range of positions of cell (x, y, z), or an empty range. */
+    void cellRange(std::int64_t x, std::int64_t y, std::int64_t z, std::uint32_t& a, std::uint32_t& b) const;
+  };
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
-  std::int64_t dims_[3] = {0, 0, 0};
-  // Open-addressing hash table (linear probing) from a cell key to its range in entries_.
-  std::vector<std::int64_t> keys_;     ///< -1 = empty slot
-  std::vector<std::uint32_t> values_;  ///< index into offsets_
-  std::uint64_t mask_ = 0;
-  std::vector<std::uint32_t> offsets_;  ///< CSR offsets, one per occupied cell + 1
-  std::vector<std::int32_t> entries_;   ///< sample indices per cell
+  std::vector<Level> levels_;
+  std::vector<std::int32_t> order_;
 };
+
+template <typename F>
+void SupportIndex::forEachRange(const Eigen::Vector3d& x, F&& f) const {
+  for (const Level& L : levels_) {
+    const Eigen::Vector3d g = (x - origin_) / L.cell;
+    if (!(g.x() > -1.0 && g.y() > -1.0 && g.z() > -1.0)) continue;  // also rejects NaN
+    const std::int64_t ix = static_cast<std::int64_t>(std::floor(g.x()));
+    const std::int64_t iy = static_cast<std::int64_t>(std::floor(g.y()));
+    const std::int64_t iz = static_cast<std::int64_t>(std::floor(g.z()));
+    if (ix > L.dims[0] || iy > L.dims[1] || iz > L.dims[2]) continue;
+    const std::int64_t x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < L.dims[0] ? ix + 1 : L.dims[0] - 1;
+    for (std::int64_t z = iz - 1; z <= iz + 1; ++z) {
+      if (z < 0 || z >= L.dims[2]) continue;
+      for (std::int64_t y = iy - 1; y <= iy + 1; ++y) {
+        if (y < 0 || y >= L.dims[1]) continue;
+        if (L.dense) {
+          std::uint32_t a, b, c, d;
+          L.cellRange(x0, y, z, a, b);
+          L.cellRange(x1, y, z, c, d);
+          if (a < d) f(a, d);  // cells of one row are adjacent in key order: one run
+        } else {
+          for (std::int64_t xx = x0; xx <= x1; ++xx) {
+            std::uint32_t a, b;
+            L.cellRange(xx, y, z, a, b);
+            if (a < b) f(a, b);
+          }
+        }
+      }
+    }
+  }
+}
 
 }  // namespace pss
