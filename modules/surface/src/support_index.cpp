@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <parallel/algorithm>
 
 namespace pss {
 namespace {
@@ -66,9 +67,9 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
     hi = hi.cwiseMax(centers[i]);
   }
   origin_ = lo;
-  // Finest cell: the smallest support, but never so fine that the grid would exceed 2^20
-  // cells per axis (keys stay exact in 63 bits).
-  double c0 = std::max(emin, (hi - lo).maxCoeff() / double(1 << 20));
+  // Finest cell: the smallest support, but never so fine that the grid would exceed 2^18
+  // cells per axis (a cell key then fits 57 bits, with the level above it).
+  double c0 = std::max(emin, (hi - lo).maxCoeff() / double(1 << 18));
   int nlevels = 1;
   while (c0 * std::ldexp(1.0, nlevels - 1) < emax) ++nlevels;
 
@@ -92,14 +93,16 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
       c[k] = std::min<std::int64_t>(L.dims[k] - 1, std::max<std::int64_t>(0, static_cast<std::int64_t>(std::floor(g(k)))));
     key[i] = c[0] + L.dims[0] * (c[1] + L.dims[1] * c[2]);
   }
+  // One sort of packed (level, cell key, index) words; the keys are unique, so the order
+  // does not depend on the algorithm (GCC's parallel sort over the OpenMP threads).
+  std::vector<std::pair<std::uint64_t, std::int32_t>> packed(n);
+#pragma omp parallel for schedule(static)
+  for (std::int64_t i = 0; i < static_cast<std::int64_t>(n); ++i)
+    packed[i] = {(static_cast<std::uint64_t>(level[i]) << 57) | static_cast<std::uint64_t>(key[i]),
+                 static_cast<std::int32_t>(i)};
+  __gnu_parallel::sort(packed.begin(), packed.end());
   order_.resize(n);
-  std::iota(order_.begin(), order_.end(), 0);
-  std::sort(order_.begin(), order_.end(), [&](std::int32_t a, std::int32_t b) {
-    if (level[a] != level[b]) return level[a] < level[b];
-    if (key[a] != key[b]) return key[a] < key[b];
-    return a < b;
-  });
-
+  for (std::size_t k = 0; k < n; ++k) order_[k] = packed[k].second;
   levels_.clear();
   std::size_t pos = 0;
   for (int l = 0; l < nlevels; ++l) {

@@ -10,6 +10,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <parallel/algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -137,18 +138,18 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
   // order (and the thread count) does not change any output value.
   std::vector<std::uint32_t> order(m);
   {
-    std::vector<std::uint64_t> keys(m);
     const double cell = surface->typicalRadius();
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
     for (std::int64_t j = 0; j < count; ++j) {
       const Eigen::Vector3d x = queryPoint(j);
       if (x.allFinite()) lo = lo.cwiseMin(x);
     }
-    for (std::int64_t j = 0; j < count; ++j) keys[j] = detail::mortonKey(queryPoint(j), lo, cell);
-    for (std::size_t j = 0; j < m; ++j) order[j] = static_cast<std::uint32_t>(j);
-    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-      return keys[a] != keys[b] ? keys[a] < keys[b] : a < b;
-    });
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(m);
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (std::int64_t j = 0; j < count; ++j)
+      keys[j] = {detail::mortonKey(queryPoint(j), lo, cell), static_cast<std::uint32_t>(j)};
+    __gnu_parallel::sort(keys.begin(), keys.end());  // unique keys: a unique order
+    for (std::size_t j = 0; j < m; ++j) order[j] = keys[j].second;
   }
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
   for (std::int64_t t = 0; t < count; ++t) {
