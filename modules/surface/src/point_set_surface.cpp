@@ -178,7 +178,9 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
     typical_radius_ = tmp[n / 2];
   }
   if (mode_ == SupportMode::Global) global_inv_r_ = 1.0 / s.radius;
-  margin_ = 0.25 * typical_radius_;
+  // Iterates of a projection usually stay within a tenth of h of the start (noise-sized
+  // moves); a larger margin only fattens every neighbourhood. Leaving it re-gathers.
+  margin_ = 0.1 * typical_radius_;
   static std::atomic<std::uint64_t> next_serial{1};
   serial_ = next_serial.fetch_add(1);
 

@@ -69,9 +69,9 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
   origin_ = lo;
   // Finest cell: the smallest support, but never so fine that the grid would exceed 2^18
   // cells per axis (a cell key then fits 57 bits, with the level above it).
-  double c0 = std::max(emin, (hi - lo).maxCoeff() / double(1 << 18));
+  double c0 = std::max(emin / kReach, (hi - lo).maxCoeff() / double(1 << 18));
   int nlevels = 1;
-  while (c0 * std::ldexp(1.0, nlevels - 1) < emax) ++nlevels;
+  while (kReach * c0 * std::ldexp(1.0, nlevels - 1) < emax) ++nlevels;
 
   // Level and cell key of every sample; stored order = (level, key, input index).
   std::vector<int> level(n);
@@ -84,7 +84,7 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
   }
   for (std::size_t i = 0; i < n; ++i) {
     int l = 0;
-    while (levels[l].cell < ext[i] && l + 1 < nlevels) ++l;
+    while (kReach * levels[l].cell < ext[i] && l + 1 < nlevels) ++l;
     level[i] = l;
     const Level& L = levels[l];
     const Eigen::Vector3d g = (centers[i] - lo) / L.cell;

@@ -127,7 +127,7 @@ public:
    *  neighborhoodMargin() of its centre reuse it (defined in the .cpp). */
   struct Neighborhood;
 
-  /** \brief Distance a query may move from where its neighbourhood was gathered (a quarter
+  /** \brief Distance a query may move from where its neighbourhood was gathered (a tenth
    *  of the typical radius); the support index is built with this margin, so reuse is exact. */
   double neighborhoodMargin() const { return margin_; }
 

@@ -4,13 +4,13 @@
  *
  *  A loose grid hierarchy over the supports (the seed's hierarchy over the supports, ch. 10,
  *  in its simplest exact form): level L has cells of edge c_L = c_0 2^L, and each sample is
- *  stored once, in the cell of its centre at the finest level whose cell is at least its
+ *  stored once, in the cell of its centre at the finest level whose cell is at least half its
  *  support box's half-extent. A support that contains x then has its centre in one of the
- *  3 x 3 x 3 cells around x's cell at its level, so a query visits 27 cells per occupied
- *  level and finds every sample whose support contains x, for global, per-point and
+ *  5 x 5 x 5 cells around x's cell at its level, so a query visits 125 cells (25 row runs)
+ *  per occupied level and finds every sample whose support contains x, for global, per-point and
  *  ellipsoidal supports of any size mix, without scanning all samples. The samples are meant
  *  to be stored in the index's order (order()): a cell is then a contiguous index range and a
- *  row of three cells one range, so a query streams nine memory runs per level. Building is
+ *  row of five cells one range, so a query streams 25 memory runs per level. Building is
  *  one sort of n keys; memory is O(n + occupied cells). */
 #include <Eigen/Core>
 
@@ -23,6 +23,11 @@ namespace pss {
 
 class SupportIndex {
 public:
+  /** \brief Cells a query reaches on each side: a sample is filed at the finest level whose
+   *  cell is at least half its half-extent, and a query visits 5 x 5 x 5 cells. Smaller cells
+   *  than the 3 x 3 x 3 scheme cut the candidates by about a third on surfaces. */
+  static constexpr int kReach = 2;
+
   SupportIndex() = default;
 
   /** \brief Builds the index.
@@ -71,15 +76,16 @@ template <typename F>
 void SupportIndex::forEachRange(const Eigen::Vector3d& x, F&& f) const {
   for (const Level& L : levels_) {
     const Eigen::Vector3d g = (x - origin_) / L.cell;
-    if (!(g.x() > -1.0 && g.y() > -1.0 && g.z() > -1.0)) continue;  // also rejects NaN
+    if (!(g.x() > -kReach && g.y() > -kReach && g.z() > -kReach)) continue;  // also rejects NaN
     const std::int64_t ix = static_cast<std::int64_t>(std::floor(g.x()));
     const std::int64_t iy = static_cast<std::int64_t>(std::floor(g.y()));
     const std::int64_t iz = static_cast<std::int64_t>(std::floor(g.z()));
-    if (ix > L.dims[0] || iy > L.dims[1] || iz > L.dims[2]) continue;
-    const std::int64_t x0 = ix > 0 ? ix - 1 : 0, x1 = ix + 1 < L.dims[0] ? ix + 1 : L.dims[0] - 1;
-    for (std::int64_t z = iz - 1; z <= iz + 1; ++z) {
+    if (ix >= L.dims[0] + kReach || iy >= L.dims[1] + kReach || iz >= L.dims[2] + kReach) continue;
+    constexpr std::int64_t R = kReach;
+    const std::int64_t x0 = ix > R ? ix - R : 0, x1 = ix + R < L.dims[0] ? ix + R : L.dims[0] - 1;
+    for (std::int64_t z = iz - R; z <= iz + R; ++z) {
       if (z < 0 || z >= L.dims[2]) continue;
-      for (std::int64_t y = iy - 1; y <= iy + 1; ++y) {
+      for (std::int64_t y = iy - R; y <= iy + R; ++y) {
         if (y < 0 || y >= L.dims[1]) continue;
         if (L.dense) {
           std::uint32_t a, b, c, d;
