@@ -51,6 +51,9 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
   const bool orthogonal = opt.method == ProjectionOperator::Orthogonal;
   Eigen::Vector3d q = xl;
   bool converged = false;
+  Eigen::Vector3d prev_step = Eigen::Vector3d::Zero();
+  bool extrapolated = false;
+  double damping = 1.0;
   for (int it = 0; it < opt.max_iterations; ++it) {
     const SurfaceEvaluation e = evaluateLocal(q, orthogonal, nb);
     r.iterations = it + 1;
@@ -83,12 +86,40 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
         next = xl - n * n.dot(xl - c);  // the input point onto the plane (c(q), n(q)) [SPBG04 4.2]
         break;
     }
-    const double step = (next - q).norm();
+    Eigen::Vector3d sv = next - q;
+    double step = sv.norm();
+    // A step that does not shrink means the plain iteration is not contracting here (noisy
+    // neighbourhoods with a nearly isotropic frame can make it cycle): from then on take half
+    // steps. q + (T(q) - q) / 2 has the same fixed points and contracts where T overshoots.
+    if (prev_step.norm() > 0.0 && step >= prev_step.norm()) damping = 0.5;
+    if (damping < 1.0 && !(step < opt.tolerance * e.scale)) {
+      sv *= damping;
+      next = q + sv;
+      step = sv.norm();
+    }
     q = next;
     if (step < opt.tolerance * e.scale) {
       converged = true;
       break;
     }
+    // Where the local frame is poorly conditioned (noisy, nearly isotropic neighbourhoods) the
+    // iteration still converges, but linearly with a rate near one. When two successive steps
+    // point the same way and shrink by rho, the remaining steps form a geometric series:
+    // jump by its sum, rho / (1 - rho) times the last step (Aitken's extrapolation). The fixed
+    // point is unchanged; only the path to it is shortened. Never twice in a row.
+    const double pn = prev_step.norm();
+    if (!extrapolated && pn > 0.0) {
+      const double rho = step / pn;
+      const double cosine = sv.dot(prev_step) / (step * pn);
+      if (rho > 0.3 && rho < 0.95 && cosine > 0.95) {
+        q += sv * std::min(rho / (1.0 - rho), 10.0);
+        extrapolated = true;
+        prev_step.setZero();
+        continue;
+      }
+    }
+    extrapolated = false;
+    prev_step = sv;
   }
   r.point = q;
   const bool need_grad = opt.compute_normal || opt.compute_curvature;
