@@ -11,7 +11,9 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <functional>
@@ -109,9 +111,11 @@ int runProjection(int argc, char** argv) {
   bool curvature = true;
   std::string only;
   bool pss_only = false;  // profiling aid: skip the peer
+  int repeats = 3;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
     if (!std::strcmp(argv[i], "-pss_only")) pss_only = true;
+    if (!std::strcmp(argv[i], "-repeats") && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
     if (!std::strcmp(argv[i], "-quick")) quick = true;
     if (!std::strcmp(argv[i], "-no_curvature")) curvature = false;
   }
@@ -152,8 +156,17 @@ int runProjection(int argc, char** argv) {
     if (!only.empty() && c.name != only) continue;
     double pss_single = 0;
     for (int t : thread_counts) {
-      const Run p = runPss(c, radius, t, curvature);
-      const Run m = pss_only ? Run() : runMls(c, radius, t);
+      // Best of `repeats` runs of each (machines are noisy; the first run also pays for
+      // first-touch page faults). Errors and memory come from the last run.
+      Run p = runPss(c, radius, t, curvature), m = pss_only ? Run() : runMls(c, radius, t);
+      for (int k = 1; k < repeats; ++k) {
+        const Run p2 = runPss(c, radius, t, curvature);
+        p.seconds = std::min(p.seconds, p2.seconds);
+        if (!pss_only) {
+          const Run m2 = runMls(c, radius, t);
+          m.seconds = std::min(m.seconds, m2.seconds);
+        }
+      }
       const double n = double(c.cloud->size());
       const double pps = n / p.seconds, mps = n / m.seconds;
       if (t == 1) pss_single = p.seconds;

@@ -19,7 +19,9 @@ int main(int argc, char** argv) {
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");
     for (const auto& s : suites) std::printf(" %s", s.first.c_str());
-    std::printf(" all\n  -quick  smaller clouds (a smoke run, not for the record)\n");
+    std::printf(" all\n  -quick         smaller clouds (a smoke run, not for the record)\n"
+                "  -case NAME     only this case\n  -repeats N     best of N runs per measurement (default 3)\n"
+                "  -no_curvature  projection: PSS computes points and normals only, like the peer\n");
     return argc < 2 ? 1 : 0;
   }
   const std::string name = argv[1];

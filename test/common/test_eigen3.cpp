@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -139,6 +140,42 @@ TEST(Eigen3, EigenvectorDerivativeZeroForCommutingPerturbation) {
   const Eigen::Matrix3d dm = R * Eigen::Vector3d(0.3, -0.2, 0.7).asDiagonal() * R.transpose();
   const pss::SymmetricEigen3 e = pss::eigenSymmetric3(m);
   for (int k = 0; k < 3; ++k) EXPECT_LT(pss::eigenvectorDerivative(e, k, dm).norm(), 1e-14);
+}
+
+TEST(Eigen3, SmallestEigenpairMatchesFullDecomposition) {
+  // Surface-like spectra (one small eigenvalue, the other two close or far apart), planes
+  // (exact zero), and general PSD matrices; against the iterative full decomposition.
+  Rng rng(21);
+  int accepted = 0;
+  for (int t = 0; t < 3000; ++t) {
+    const Eigen::Matrix3d R = randomRotation(rng);
+    const double l0 = t % 3 == 0 ? 0.0 : std::pow(10.0, rng.uniform(-8, 0));
+    const double l1 = l0 + std::pow(10.0, rng.uniform(-3, 0)), l2 = l1 + rng.uniform(0, 1);
+    const double scale = std::pow(10.0, rng.uniform(-6, 6));
+    const Eigen::Matrix3d m = scale * (R * Eigen::Vector3d(l0, l1, l2).asDiagonal() * R.transpose());
+    double a = 0, b = 0;
+    Eigen::Vector3d v;
+    if (!pss::smallestEigenpair(m, a, b, v)) continue;
+    ++accepted;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> ref(m);
+    const double tr = m.trace();
+    // The polynomial's slope at the root is ~ gap * tr^2 and its rounding ~ eps tr^3, so the
+    // root is accurate to ~ eps tr / gap (relative gap), like any method without iteration
+    // on the matrix itself; 20 eps of headroom.
+    const double gap = (ref.eigenvalues()(1) - ref.eigenvalues()(0)) / tr;
+    const double tol = 20 * 2.2e-16 * tr / gap;
+    EXPECT_NEAR(a, ref.eigenvalues()(0), tol) << "gap " << gap;
+    EXPECT_NEAR(b, ref.eigenvalues()(1), 1e-9 * tr);
+    EXPECT_NEAR(v.norm(), 1.0, 1e-14);
+    EXPECT_LT((m * v - a * v).norm(), tol) << "gap " << gap;
+    EXPECT_GT(std::abs(v.dot(ref.eigenvectors().col(0))), 1.0 - 1e-10) << "gap " << gap;
+  }
+  EXPECT_GT(accepted, 2900);
+  // A repeated smallest eigenvalue has no unique eigenvector: refused, not guessed.
+  double a, b;
+  Eigen::Vector3d v;
+  EXPECT_FALSE(pss::smallestEigenpair(Eigen::Vector3d(1, 1, 2).asDiagonal().toDenseMatrix(), a, b, v));
+  EXPECT_FALSE(pss::smallestEigenpair(Eigen::Matrix3d::Zero(), a, b, v));
 }
 
 TEST(Eigen3, OrthonormalFrame) {

@@ -301,6 +301,10 @@ namespace {
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
+// Orients unoriented frames (no input normals): (3, 2, 1) / sqrt(14), off every axis and
+// diagonal, so that axis-aligned and symmetric data do not sit on the sign switch.
+const Eigen::Vector3d kReferenceDirection(0.80178372573727319, 0.53452248382484879, 0.26726124191242440);
+
 inline Eigen::Matrix3d fromSym(const Vec6& v) {
   Eigen::Matrix3d m;
   m << v(0), v(1), v(2), v(1), v(3), v(4), v(2), v(4), v(5);
@@ -349,32 +353,45 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
   double mnorm = 0.0;
   switch (normal_method_) {
     case NormalMethod::Covariance:
-    case NormalMethod::Auto: {
-      const Eigen::Matrix3d C2 = fromSym(Eigen::Map<const Vec6>(a.C2));
-      const Eigen::Matrix3d C = options_.covariance_center == CovarianceCenter::Centroid
-                                    ? Eigen::Matrix3d(C2 - W * c * c.transpose())
-                                    : C2;
-      eig = eigenSymmetric3(C);
-      const double tr = std::max(eig.values.sum(), 0.0);
-      if (!(eig.values(1) - eig.values(0) > options_.eigen_gap * tr)) {
-        e.status = PointStatus::Degenerate;
-        return e;
+    case NormalMethod::Auto:
+    case NormalMethod::InputNormals: {
+      // Covariance: normal = smallest eigenvector of C. Input normals (eq. 8.8): largest of N,
+      // found as the smallest of tr(N) I - N (same eigenvectors, same gaps).
+      const bool from_normals = normal_method_ == NormalMethod::InputNormals;
+      Eigen::Matrix3d M;
+      if (from_normals) {
+        const Eigen::Matrix3d N = fromSym(Eigen::Map<const Vec6>(a.NN));
+        M = Eigen::Matrix3d::Identity() * N.trace() - N;
+      } else {
+        const Eigen::Matrix3d C2 = fromSym(Eigen::Map<const Vec6>(a.C2));
+        M = options_.covariance_center == CovarianceCenter::Centroid ? Eigen::Matrix3d(C2 - W * c * c.transpose())
+                                                                     : C2;
+      }
+      const double tr = std::max(from_normals ? M.trace() / 2.0 : M.trace(), 0.0);  // trace of N or C
+      double l0 = 0.0, l1 = 0.0;
+      // Value-only fits need just the normal and the gap: the trigonometry-free smallest
+      // eigenpair; the gradient needs the whole frame.
+      if (!grad && smallestEigenpair(M, l0, l1, nrm)) {
+        if (!(l1 - l0 > options_.eigen_gap * tr)) {
+          e.status = PointStatus::Degenerate;
+          return e;
+        }
+      } else {
+        eig = eigenSymmetric3(M);
+        if (!(eig.values(1) - eig.values(0) > options_.eigen_gap * tr)) {
+          e.status = PointStatus::Degenerate;
+          return e;
+        }
+        nrm = eig.vectors.col(0);
       }
       k = 0;
-      nrm = eig.vectors.col(0);
-      if (has_normals_ && nrm.dot(Ns) < 0) nrm = -nrm;
-      break;
-    }
-    case NormalMethod::InputNormals: {
-      eig = eigenSymmetric3(fromSym(Eigen::Map<const Vec6>(a.NN)));
-      const double tr = std::max(eig.values.sum(), 0.0);
-      if (!(eig.values(2) - eig.values(1) > options_.eigen_gap * tr)) {
-        e.status = PointStatus::Degenerate;
-        return e;
+      // Orientation: by the input normals when there are any; else a fixed reference
+      // direction, so that f has the same sign whichever eigen solver produced n.
+      if (has_normals_) {
+        if (nrm.dot(Ns) < 0) nrm = -nrm;
+      } else if (nrm.dot(kReferenceDirection) < 0) {
+        nrm = -nrm;
       }
-      k = 2;
-      nrm = eig.vectors.col(2);
-      if (nrm.dot(Ns) < 0) nrm = -nrm;
       break;
     }
     case NormalMethod::OrientedAverage: {
@@ -406,7 +423,7 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
       f.un = 1.0, f.a1 = 1.0;
       Eigen::Map<Eigen::Vector3d>(f.e1) = cperp;
       break;
-    case NormalMethod::InputNormals:  // d_j N = sum d_j w_i n_i n_i^T
+    case NormalMethod::InputNormals:  // d_j N = sum d_j w_i n_i n_i^T (d_j of tr(N) I - N: the negative)
       f.un = 1.0;
       break;
     default:  // d_j C = sum d_j w_i u_i u_i^T, u_i = p_i - c (centroid) or p_i - x (query)
@@ -432,7 +449,9 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
       const Eigen::Vector3d el = eig.vectors.col(ls[q]);
       const double gap = eig.values(k) - eig.values(ls[q]);
       if (gap == 0.0) continue;
-      Eigen::Vector3d proj = P[q];  // proj_j = e_l^T (d_j M) e_k
+      // proj_j = e_l^T (d_j M) e_k; for input normals M = tr(N) I - N, so d_j M contributes
+      // -d_j N off the diagonal of the frame.
+      Eigen::Vector3d proj = normal_method_ == NormalMethod::InputNormals ? Eigen::Vector3d(-P[q]) : P[q];
       if (normal_method_ != NormalMethod::InputNormals && options_.covariance_center == CovarianceCenter::Query)
         proj -= el * S.dot(nrm) + nrm * el.dot(S);  // d_j C_x has -(e_j S^T + S e_j^T)
       JnTc += proj * (el.dot(c) / gap);
