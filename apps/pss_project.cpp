@@ -29,6 +29,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <functional>
 #include <thread>
 #include <vector>
 
@@ -249,14 +250,22 @@ private:
  *  job is visibly alive. */
 class Heartbeat {
 public:
-  Heartbeat(std::size_t points, int threads) {
-    worker_ = std::thread([this, points, threads] {
+  /** \a done, when set, tells how many points are finished (read from this thread). */
+  Heartbeat(std::size_t points, int threads, std::function<std::size_t()> done = nullptr) {
+    worker_ = std::thread([this, points, threads, done] {
       const auto start = std::chrono::steady_clock::now();
       std::unique_lock<std::mutex> lock(mutex_);
       while (!cv_.wait_for(lock, std::chrono::seconds(5), [this] { return done_; })) {
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        std::fprintf(stderr, "[%s] projecting %zu points with %d thread%s ... %.0f s\n", kTool, points, threads,
-                     threads == 1 ? "" : "s", s);
+        if (done) {
+          const std::size_t d = std::min(done(), points);
+          std::fprintf(stderr, "[%s] projected %zu of %zu points (%.0f%%) with %d thread%s ... %.0f s\n", kTool, d,
+                       points, points ? 100.0 * double(d) / double(points) : 100.0, threads, threads == 1 ? "" : "s",
+                       s);
+        } else {
+          std::fprintf(stderr, "[%s] projecting %zu points with %d thread%s ... %.0f s\n", kTool, points, threads,
+                       threads == 1 ? "" : "s", s);
+        }
       }
     });
   }
@@ -483,7 +492,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   TicToc tt;
   tt.tic();
   {
-    Heartbeat heartbeat(queries, threads);
+    Heartbeat heartbeat(queries, threads, [&proj] { return proj.getProcessedCount(); });
     try {
       proj.process(out);
     } catch (const pcl::PCLException& e) {
@@ -527,6 +536,10 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     }
   }
   print_info("\n");
+  if (proj.getFallbackCount() > 0) {
+    print_value("%zu", proj.getFallbackCount());
+    print_info(" of the ok points were finished by the simple operator (the chosen one did not converge there)\n");
+  }
   if (proj.getSkippedInputCount() > 0) {
     print_info("Skipped ");
     print_value("%zu", proj.getSkippedInputCount());

@@ -404,11 +404,22 @@ TEST(Projection, IterationLimitReportsNoConvergence) {
   const PointSetSurface surface(globalSamples(pss::test::fibonacciSphere(4000, 1.0), 0.25));
   ProjectionOptions po;
   po.max_iterations = 1;  // one step cannot confirm convergence from 0.1 off the sphere
+  po.fallback_to_simple = false;
   const ProjectionResult r = surface.project(Eigen::Vector3d(0, 0, 1.1), po);
   EXPECT_EQ(r.status, PointStatus::NoConvergence);
   EXPECT_EQ(r.iterations, 1);
+  EXPECT_FALSE(r.used_fallback);
   EXPECT_TRUE(r.point.allFinite());  // the last iterate
   EXPECT_LT(std::abs(r.point.norm() - 1.0), 0.05);
+  // With the fallback the simple operator gets its own budget from the last iterate, and
+  // the result says so.
+  po.fallback_to_simple = true;
+  po.max_iterations = 2;
+  const ProjectionResult f = surface.project(Eigen::Vector3d(0.6, 0.0, 0.95), po);
+  EXPECT_TRUE(f.used_fallback);
+  EXPECT_LE(f.iterations, 4);
+  const double r_star = 1.0 - 0.25 * 0.25 / 12.0;  // poly4 bias, math.md section 2
+  if (f.ok()) EXPECT_LT(std::abs(f.point.norm() - r_star), 1e-3);
 }
 
 TEST(Projection, OutputSwitches) {

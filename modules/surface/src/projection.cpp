@@ -48,24 +48,25 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
     r.point = xl;
     return r;
   }
-  const bool orthogonal = opt.method == ProjectionOperator::Orthogonal;
   Eigen::Vector3d q = xl;
-  bool converged = false;
+  // Runs one operator from the current q: 1 converged, 0 iteration limit, -1 left the domain.
+  auto run = [&](ProjectionOperator method) -> int {
+  const bool orthogonal = method == ProjectionOperator::Orthogonal;
   Eigen::Vector3d prev_step = Eigen::Vector3d::Zero();
   bool extrapolated = false;
   double damping = 1.0;
   for (int it = 0; it < opt.max_iterations; ++it) {
     const SurfaceEvaluation e = evaluateLocal(q, orthogonal, nb);
-    r.iterations = it + 1;
+    ++r.iterations;
     if (!e.defined()) {
       r.status = e.status;
       r.point = q;
-      return r;
+      return -1;
     }
     const Eigen::Vector3d& n = e.normal;
     const Eigen::Vector3d& c = e.centroid;  // local coordinates here
     Eigen::Vector3d next;
-    switch (opt.method) {
+    switch (method) {
       case ProjectionOperator::Simple:
         next = q + e.value * n;  // onto the local plane of the moving point [SGP03]
         break;
@@ -98,10 +99,7 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
       step = sv.norm();
     }
     q = next;
-    if (step < opt.tolerance * e.scale) {
-      converged = true;
-      break;
-    }
+    if (step < opt.tolerance * e.scale) return 1;
     // Where the local frame is poorly conditioned (noisy, nearly isotropic neighbourhoods) the
     // iteration still converges, but linearly with a rate near one. When two successive steps
     // point the same way and shrink by rho, the remaining steps form a geometric series:
@@ -121,6 +119,19 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
     extrapolated = false;
     prev_step = sv;
   }
+  return 0;
+  };
+  int outcome = run(opt.method);
+  // The almost-orthogonal and orthogonal iterations keep x fixed; where the local frame turns
+  // quickly (occlusion edges, neighbourhoods spanning two sheets of a noisy scan) they can
+  // cycle. The simple operator moves the point itself and settles there: continue with it
+  // from the last iterate, and say so in the result.
+  if (outcome == 0 && opt.fallback_to_simple && opt.method != ProjectionOperator::Simple) {
+    r.used_fallback = true;
+    outcome = run(ProjectionOperator::Simple);
+  }
+  if (outcome < 0) return r;
+  const bool converged = outcome == 1;
   r.point = q;
   const bool need_grad = opt.compute_normal || opt.compute_curvature;
   const SurfaceEvaluation fin = evaluateLocal(q, need_grad, nb);

@@ -29,7 +29,11 @@ struct ProjectionOptions {
   double tolerance = 1e-4;     ///< stop when a step is shorter than tolerance x local support radius
   int max_iterations = 20;     ///< iteration limit (both reference implementations use 20)
   bool compute_normal = true;  ///< exact normal grad f / |grad f| at the result (else the frame normal n(q))
-  bool compute_curvature = true;  ///< principal curvatures and directions at the result (costs 4 gradients)
+  bool compute_curvature = true;  ///< principal curvatures and directions at the result (costs 2 gradients)
+  /** When the (almost-)orthogonal iteration does not converge within max_iterations, go on
+   *  with the simple operator from the last iterate (another max_iterations at most): the
+   *  result is still a point of the surface, only not the orthogonal foot point. */
+  bool fallback_to_simple = true;
 };
 
 /** \brief Outcome of one projection. On failure the last iterate is kept in \a point. */
@@ -42,6 +46,7 @@ struct ProjectionResult {
   Eigen::Vector3d direction1 = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< principal direction of k1
   Eigen::Vector3d direction2 = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< principal direction of k2
   int iterations = 0;  ///< local fits evaluated
+  bool used_fallback = false;  ///< the simple operator finished what the chosen one did not
   PointStatus status = PointStatus::InvalidInput;
   bool ok() const { return status == PointStatus::Ok; }
   double meanCurvature() const { return 0.5 * (k1 + k2); }

@@ -21,6 +21,7 @@
 #include <pcl/search/search.h>
 #include <pcl/surface/processing.h>
 
+#include <atomic>
 #include <memory>
 #include <vector>
 
@@ -83,8 +84,16 @@ public:
   const pcl::PointCloud<pcl::PrincipalCurvatures>& getPrincipalCurvatures() const { return curvatures_; }
   /** \brief Output points that failed (NaN) in the last call, query points that were NaN included. */
   std::size_t getFailedCount() const { return failed_; }
+  /** \brief Points of the last call that the simple operator finished (see
+   *  ProjectionOptions::fallback_to_simple): on the surface, but not orthogonal foot points. */
+  std::size_t getFallbackCount() const { return fallback_; }
   /** \brief Input points skipped as samples because a coordinate or support was not finite. */
   std::size_t getSkippedInputCount() const { return skipped_; }
+
+  /** \brief Query points finished so far by a running process() (safe to read from another
+   *  thread, e.g. for a progress display; counts in steps of 256), and their total. */
+  std::size_t getProcessedCount() const { return processed_.load(std::memory_order_relaxed); }
+  std::size_t getQueryCount() const { return query_count_.load(std::memory_order_relaxed); }
 
 protected:
   void performProcessing(PointCloudOut& output) override;
@@ -103,6 +112,9 @@ private:
   pcl::PointCloud<pcl::PrincipalCurvatures> curvatures_;
   std::size_t failed_ = 0;
   std::size_t skipped_ = 0;
+  std::size_t fallback_ = 0;
+  std::atomic<std::size_t> processed_{0};
+  std::atomic<std::size_t> query_count_{0};
 
   using pcl::PCLBase<PointInT>::input_;
   using pcl::PCLBase<PointInT>::indices_;

@@ -151,8 +151,12 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
     __gnu_parallel::sort(keys.begin(), keys.end());  // unique keys: a unique order
     for (std::size_t j = 0; j < m; ++j) order[j] = keys[j].second;
   }
+  std::vector<unsigned char> fallback(m, 0);
+  processed_.store(0, std::memory_order_relaxed);
+  query_count_.store(m, std::memory_order_relaxed);
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
   for (std::int64_t t = 0; t < count; ++t) {
+    if ((t & 255) == 255) processed_.fetch_add(256, std::memory_order_relaxed);
     const std::int64_t j = order[t];
     const Eigen::Vector3d x = queryPoint(j);
     pcl::PointNormal& o = output[j];
@@ -160,6 +164,7 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
     const ProjectionResult r = surface->project(x, popt);
     status_[j] = r.status;
     iterations_[j] = r.iterations;
+    fallback[j] = r.used_fallback && r.ok();
     if (!r.ok()) {
       o.x = o.y = o.z = nan;
       o.normal_x = o.normal_y = o.normal_z = nan;
@@ -187,6 +192,9 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
       pc.pc1 = pc.pc2 = nan;
     }
   }
+  processed_.store(m, std::memory_order_relaxed);
+  fallback_ = 0;
+  for (unsigned char f : fallback) fallback_ += f;
   failed_ = 0;
   for (PointStatus s : status_)
     if (s != PointStatus::Ok) ++failed_;
