@@ -157,16 +157,18 @@ int runProjection(int argc, char** argv) {
     double pss_single = 0;
     for (int t : thread_counts) {
       // Best of `repeats` runs of each (machines are noisy; the first run also pays for
-      // first-touch page faults). Errors and memory come from the last run.
-      Run p = runPss(c, radius, t, curvature), m = pss_only ? Run() : runMls(c, radius, t);
-      for (int k = 1; k < repeats; ++k) {
-        const Run p2 = runPss(c, radius, t, curvature);
-        p.seconds = std::min(p.seconds, p2.seconds);
-        if (!pss_only) {
-          const Run m2 = runMls(c, radius, t);
-          m.seconds = std::min(m.seconds, m2.seconds);
-        }
-      }
+      // first-touch page faults). Errors and memory come from the last run. The main line
+      // compares like with like: both compute points and normals (MLS's curvature field is
+      // its plane's surface variation, a by-product). The _curvature line adds PSS's
+      // principal curvatures and directions (two more exact gradients per point).
+      auto best = [&](auto run) {
+        Run r = run();
+        for (int k = 1; k < repeats; ++k) r.seconds = std::min(r.seconds, run().seconds);
+        return r;
+      };
+      const Run p = best([&] { return runPss(c, radius, t, false); });
+      const Run m = pss_only ? Run() : best([&] { return runMls(c, radius, t); });
+      const Run pc = curvature ? best([&] { return runPss(c, radius, t, true); }) : Run();
       const double n = double(c.cloud->size());
       const double pps = n / p.seconds, mps = n / m.seconds;
       if (t == 1) pss_single = p.seconds;
@@ -174,6 +176,10 @@ int runProjection(int argc, char** argv) {
                   "mls_mean_err=%s\n",
                   c.name.c_str(), t, fmt(pps, 6).c_str(), fmt(mps, 6).c_str(), fmt(pps / mps, 3).c_str(),
                   fmt(p.mean_err, 4).c_str(), fmt(m.mean_err, 4).c_str());
+      if (curvature)
+        std::printf("BENCH projection_curvature case=%s threads=%d pss_pts_per_s=%s mls_pts_per_s=%s speedup=%s\n",
+                    c.name.c_str(), t, fmt(n / pc.seconds, 6).c_str(), fmt(mps, 6).c_str(),
+                    fmt((n / pc.seconds) / mps, 3).c_str());
       std::printf("BENCH projection_detail case=%s threads=%d points=%zu pss_s=%s mls_s=%s pss_failed=%zu "
                   "mls_failed=%zu pss_cpu_s=%s mls_cpu_s=%s pss_peak_mib=%s mls_peak_mib=%s\n",
                   c.name.c_str(), t, c.cloud->size(), fmt(p.seconds).c_str(), fmt(m.seconds).c_str(), p.failed,

@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
     for (const auto& s : suites) std::printf(" %s", s.first.c_str());
     std::printf(" all\n  -quick         smaller clouds (a smoke run, not for the record)\n"
                 "  -case NAME     only this case\n  -repeats N     best of N runs per measurement (default 3)\n"
-                "  -no_curvature  projection: PSS computes points and normals only, like the peer\n");
+                "  -no_curvature  projection: skip the extra run with principal curvatures\n");
     return argc < 2 ? 1 : 0;
   }
   const std::string name = argv[1];
