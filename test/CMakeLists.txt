@@ -1,10 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Seeded samplers of analytic surfaces shared by all tests.
-add_library(pss_test_support STATIC support/samplers.cpp)
-target_include_directories(pss_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(pss_test_support PUBLIC pss::surface)
+# Seeded samplers of analytic surfaces shared by all tests (and the benchmarks).
+include(${CMAKE_CURRENT_SOURCE_DIR}/support/support.cmake)
 
 # pss_add_test(<name> <sources...> [LIBS ...]): one gtest binary, tests discovered by ctest.
 function(pss_add_test name)
