@@ -37,6 +37,7 @@ include(PssModule)
 include(GNUInstallDirs)
 
 add_subdirectory(modules/common)
+add_subdirectory(modules/ellipsoids)
 add_subdirectory(modules/surface)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/io/src/cloud_io.cpp)
   add_subdirectory(modules/io)

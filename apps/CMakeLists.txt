@@ -3,3 +3,10 @@ add_executable(pss_project pss_project.cpp)
 target_link_libraries(pss_project PRIVATE pss::surface pss::io)
 target_compile_options(pss_project PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_project RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Target pss_ellipsoids is the module library; the tool's file is still called pss_ellipsoids.
+add_executable(pss_ellipsoids_tool pss_ellipsoids.cpp)
+set_target_properties(pss_ellipsoids_tool PROPERTIES OUTPUT_NAME pss_ellipsoids)
+target_link_libraries(pss_ellipsoids_tool PRIVATE pss::ellipsoids pss::io)
+target_compile_options(pss_ellipsoids_tool PRIVATE -Wall -Wextra -Wno-unused-parameter)
+install(TARGETS pss_ellipsoids_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

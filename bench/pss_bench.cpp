@@ -9,12 +9,16 @@
 namespace pss {
 namespace bench {
 int runProjection(int argc, char** argv);
+int runEllipsoids(int argc, char** argv);
+int runCompact(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
 int main(int argc, char** argv) {
   const std::map<std::string, std::function<int(int, char**)>> suites = {
       {"projection", pss::bench::runProjection},
+      {"ellipsoids", pss::bench::runEllipsoids},
+      {"compact", pss::bench::runCompact},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");

@@ -8,6 +8,7 @@ packages=(
   libpcl-dev                        # PCL 1.13 (pulls in Eigen, FLANN, Boost, VTK)
   libeigen3-dev libomp-dev          # Eigen, OpenMP
   libgtest-dev                      # unit tests
+  libnanoflann-dev                  # header-only k-d tree of the ellipsoid kNN graph
   pcl-tools                         # pcl_viewer etc. to look at the results
 )
 

@@ -1,0 +1,322 @@
+// pss_ellipsoids: one covariance ellipsoid per point of a clean cloud (seed 8.3.1), written as
+// pss::PointEllipsoid for pss_project, in the style of PCL's command-line tools.
+#include <pss/common/exceptions.h>
+#include <pss/common/point_types.h>
+#include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
+#include <pss/io/cloud_io.h>
+
+#include <pcl/common/io.h>
+#include <pcl/console/print.h>
+#include <pcl/console/time.h>
+#include <pcl/point_types.h>
+
+#include <omp.h>
+
+#include <cerrno>
+#include <climits>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+using namespace pcl::console;
+
+namespace {
+
+const char* const kTool = "pss_ellipsoids";
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Settings {
+  std::string input, output;
+  int k = 16;
+  pss::CovarianceEllipsoidOptions options;
+  bool ascii = false;
+  bool verbose = false;
+};
+
+void printHelp() {
+  const pss::CovarianceEllipsoidOptions d;
+  print_info("Syntax is: %s input.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
+  print_info(
+      "  Estimates one ellipsoidal support per input point from its symmetrised k-nearest-neighbour\n"
+      "  set (Adamson & Alexa, seed 8.3.1): covariance about the point (eq. 8.11), gamma_k\n"
+      "  correction (eq. 8.13), H = gamma^-1/2 R Lambda^1/2 (eq. 8.14), the normal axis clamped to\n"
+      "  max(sqrt(lambda3/gamma), eta a2, c sagitta), spheres where a2/a1 >= the sphere ratio.\n"
+      "  Output fields: x y z normal_x normal_y normal_z t1_x t1_y t1_z t2_x t2_y t2_z a1 a2 a3\n"
+      "  (pss::PointEllipsoid; pss_project uses them as the supports). Normals are oriented by the\n"
+      "  input normals when present, else by propagation along a minimum spanning tree.\n"
+      "  Points with non-finite coordinates are left out; points whose neighbours are collinear\n"
+      "  are NaN. Written atomically (binary unless -ascii).\n");
+  print_info("  where options are:\n");
+  print_info("    -k K             = neighbours per point, K >= 3 (default: ");
+  print_value("%d", 16);
+  print_info(")\n    -eta E           = normal half-axis >= E x a2, E >= 0 (default: ");
+  print_value("%g", d.normal_axis_ratio);
+  print_info(")\n    -sagitta C       = normal half-axis >= C x sagitta of the tangential ellipse, C >= 0 (default: ");
+  print_value("%g", d.sagitta_factor);
+  print_info(")\n    -sphere_ratio Q  = a2/a1 >= Q gives a sphere of radius a1, Q >= 0, > 1 never (default: ");
+  print_value("%g", d.sphere_ratio);
+  print_info(")\n    -scale S         = global overlap scale of every half-axis, S > 0 (default: ");
+  print_value("%g", d.scale);
+  print_info(")\n    -coverage F      = enlarge until at least F of the neighbours are inside, 0 <= F <= 1 (default: ");
+  print_value("%g", d.min_coverage);
+  print_info(")\n    -no_symmetrize   = use the plain kNN lists (default: symmetrised)\n");
+  print_info("    -no_orient       = without input normals, leave the normal signs arbitrary\n");
+  print_info("    -threads N       = OpenMP threads, N >= 1 (default: all cores, or OMP_NUM_THREADS); the\n");
+  print_info("                       output is byte-identical for every N\n");
+  print_info("    -ascii           = write ascii instead of binary\n");
+  print_info("    -v               = also show PCL's own reader/writer messages\n");
+  print_info("    -h, --help       = this help\n");
+  print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
+  print_info("  on failure no output file is written.\n");
+}
+
+double parseDouble(const std::string& option, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v))
+    throw UsageError("option " + option + ": '" + text + "' is not a number");
+  return v;
+}
+
+int parseInt(const std::string& option, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || v < INT_MIN || v > INT_MAX)
+    throw UsageError("option " + option + ": '" + text + "' is not an integer");
+  return static_cast<int>(v);
+}
+
+Settings parseCommandLine(int argc, char** argv, bool& help) {
+  Settings s;
+  std::vector<std::string> files;
+  help = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help" || a == "-help") {
+      help = true;
+      return s;
+    }
+    if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) && a[1] != '.') {
+      if (a == "-no_symmetrize") { s.options.symmetrize = false; continue; }
+      if (a == "-no_orient") { s.options.orient = false; continue; }
+      if (a == "-ascii") { s.ascii = true; continue; }
+      if (a == "-v") { s.verbose = true; continue; }
+      static const char* const with_value[] = {"-k", "-eta", "-sagitta", "-sphere_ratio", "-scale", "-coverage",
+                                               "-threads"};
+      bool known = false;
+      for (const char* o : with_value) known = known || a == o;
+      if (!known) throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
+      if (i + 1 >= argc) throw UsageError("option " + a + " needs a value");
+      const std::string v = argv[++i];
+      auto nonNegative = [&](double x) {
+        if (!(x >= 0.0)) throw UsageError("option " + a + ": " + v + " must be >= 0");
+        return x;
+      };
+      if (a == "-k") {
+        s.k = parseInt(a, v);
+        if (s.k < 3) throw UsageError("option -k: " + v + " must be at least 3");
+      } else if (a == "-eta") {
+        s.options.normal_axis_ratio = nonNegative(parseDouble(a, v));
+      } else if (a == "-sagitta") {
+        s.options.sagitta_factor = nonNegative(parseDouble(a, v));
+      } else if (a == "-sphere_ratio") {
+        s.options.sphere_ratio = nonNegative(parseDouble(a, v));
+      } else if (a == "-scale") {
+        s.options.scale = parseDouble(a, v);
+        if (!(s.options.scale > 0.0)) throw UsageError("option -scale: " + v + " must be positive");
+      } else if (a == "-coverage") {
+        s.options.min_coverage = nonNegative(parseDouble(a, v));
+        if (s.options.min_coverage > 1.0) throw UsageError("option -coverage: " + v + " must be at most 1");
+      } else if (a == "-threads") {
+        s.options.threads = parseInt(a, v);
+        if (s.options.threads < 1) throw UsageError("option -threads: " + v + " must be at least 1");
+      }
+      continue;
+    }
+    files.push_back(a);
+  }
+  if (files.size() != 2)
+    throw UsageError("expected an input and an output file, got " + std::to_string(files.size()) + " file argument" +
+                     (files.size() == 1 ? "" : "s") + " (see " + kTool + " -h)");
+  s.input = files[0];
+  s.output = files[1];
+  for (const auto* f : {&s.input, &s.output}) {
+    try {
+      pss::io::formatFromPath(*f);
+    } catch (const pcl::PCLException&) {
+      throw UsageError("'" + *f + "': unknown extension (use .pcd or .ply)");
+    }
+  }
+  return s;
+}
+
+std::string messageOf(const pcl::PCLException& e) {
+  std::string m = e.what();
+  if (m.rfind(": ", 0) == 0) m.erase(0, 2);
+  return m;
+}
+
+class QuietPcl {
+public:
+  explicit QuietPcl(bool keep) : previous_(getVerbosityLevel()), keep_(keep) {
+    if (!keep_) setVerbosityLevel(L_ALWAYS);
+  }
+  ~QuietPcl() {
+    if (!keep_) setVerbosityLevel(previous_);
+  }
+
+private:
+  VERBOSITY_LEVEL previous_;
+  bool keep_;
+};
+
+template <typename PointT>
+int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
+  typename pcl::PointCloud<PointT>::Ptr raw(new pcl::PointCloud<PointT>);
+  pss::io::fromCloud2(blob, *raw, s.input);
+  typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
+  cloud->reserve(raw->size());
+  for (const auto& p : *raw)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) cloud->push_back(p);
+  cloud->sensor_origin_ = raw->sensor_origin_;
+  cloud->sensor_orientation_ = raw->sensor_orientation_;
+  const std::size_t skipped = raw->size() - cloud->size();
+  if (cloud->empty()) throw pss::InvalidInputError("'" + s.input + "' has no finite point");
+  if (static_cast<std::size_t>(s.k) >= cloud->size())
+    throw pss::InvalidInputError("option -k: " + std::to_string(s.k) + " needs more than " + std::to_string(s.k) +
+                                 " finite points, '" + s.input + "' has " + std::to_string(cloud->size()));
+  const int threads = s.options.threads > 0 ? s.options.threads : omp_get_max_threads();
+  print_info("Estimating ellipsoids as ");
+  print_value("%s", type);
+  print_info(": k ");
+  print_value("%d", s.k);
+  print_info(", eta ");
+  print_value("%g", s.options.normal_axis_ratio);
+  print_info(", sphere ratio ");
+  print_value("%g", s.options.sphere_ratio);
+  print_info(", coverage ");
+  print_value("%g", s.options.min_coverage);
+  print_info(", threads ");
+  print_value("%d\n", threads);
+
+  pss::CovarianceEllipsoidEstimation<PointT> est;
+  est.setInputCloud(cloud);
+  est.setKSearch(s.k);
+  est.setOptions(s.options);
+  pcl::PointCloud<pss::PointEllipsoid> out;
+  TicToc tt;
+  tt.tic();
+  try {
+    est.compute(out);
+  } catch (const pcl::PCLException& e) {
+    throw pss::InvalidInputError("'" + s.input + "': " + messageOf(e));
+  }
+  const double ms = tt.toc();
+  std::size_t spheres = 0, degenerate = 0;
+  for (auto st : est.getStatus()) {
+    spheres += st == pss::EllipsoidStatus::Sphere;
+    degenerate += st == pss::EllipsoidStatus::Degenerate;
+  }
+  if (degenerate == out.size())
+    throw pss::InvalidInputError("'" + s.input + "': every neighbourhood is collinear or degenerate (raise -k)");
+  print_info("Estimated ");
+  print_value("%zu", out.size());
+  print_info(" ellipsoids in ");
+  print_value("%g", ms);
+  print_info(" ms: ");
+  print_value("%zu", out.size() - spheres - degenerate);
+  print_info(" anisotropic, ");
+  print_value("%zu", spheres);
+  print_info(" spheres, ");
+  print_value("%zu", degenerate);
+  print_info(" degenerate (NaN); normals oriented by %s\n",
+             est.usedInputNormals() ? "the input normals" : (s.options.orient ? "MST propagation" : "nothing"));
+  if (skipped > 0) {
+    print_info("Skipped ");
+    print_value("%zu", skipped);
+    print_info(" input points with non-finite coordinates\n");
+  }
+  out.sensor_origin_ = cloud->sensor_origin_;
+  out.sensor_orientation_ = cloud->sensor_orientation_;
+  tt.tic();
+  {
+    QuietPcl quiet(s.verbose);
+    pss::io::saveCloud(s.output, out, !s.ascii);
+  }
+  print_info("Saved ");
+  print_value("%s ", s.output.c_str());
+  print_info("[");
+  print_value("%g", tt.toc());
+  print_info(" ms : ");
+  print_value("%zu", out.size());
+  print_info(" points]\n");
+  return 0;
+}
+
+int runTool(const Settings& s) {
+  const std::filesystem::path out(s.output);
+  const std::filesystem::path dir = out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw pss::IOError("cannot write '" + s.output + "': the directory '" + dir.string() + "' does not exist");
+  if (std::filesystem::is_directory(out, ec)) throw pss::IOError("cannot write '" + s.output + "': it is a directory");
+
+  pcl::PCLPointCloud2 blob;
+  TicToc tt;
+  tt.tic();
+  {
+    QuietPcl quiet(s.verbose);
+    pss::io::loadCloud(s.input, blob);
+  }
+  const pss::io::CloudFields fields = pss::io::describeFields(blob);
+  print_info("Loaded input ");
+  print_value("%s ", s.input.c_str());
+  print_info("[");
+  print_value("%g", tt.toc());
+  print_info(" ms : ");
+  print_value("%zu", fields.points);
+  print_info(" points]\n");
+  if (fields.points == 0) throw pss::InvalidInputError("input cloud '" + s.input + "' is empty");
+  if (!fields.has_xyz)
+    throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");
+  if (fields.has_normals) return run<pcl::PointNormal>(s, blob, "pcl::PointNormal");
+  return run<pcl::PointXYZ>(s, blob, "pcl::PointXYZ");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    printHelp();
+    return 2;
+  }
+  Settings settings;
+  try {
+    bool help = false;
+    settings = parseCommandLine(argc, argv, help);
+    if (help) {
+      printHelp();
+      return 0;
+    }
+  } catch (const UsageError& e) {
+    print_error("[%s] error: %s\n", kTool, e.what());
+    return 2;
+  }
+  try {
+    return runTool(settings);
+  } catch (const pcl::PCLException& e) {
+    print_error("[%s] error: %s\n", kTool, messageOf(e).c_str());
+  } catch (const std::bad_alloc&) {
+    print_error("[%s] error: out of memory on '%s'\n", kTool, settings.input.c_str());
+  } catch (const std::exception& e) {
+    print_error("[%s] error: %s\n", kTool, e.what());
+  }
+  return 1;
+}

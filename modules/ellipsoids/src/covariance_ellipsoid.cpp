@@ -1,0 +1,232 @@
+#include "pss/ellipsoids/covariance_ellipsoid.h"
+
+#include "pss/common/eigen3.h"
+#include "pss/common/exceptions.h"
+#include "pss/common/neighborhood.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <queue>
+#include <string>
+#include <tuple>
+
+namespace pss {
+
+double covarianceGamma(int k) {
+  const double s = std::sqrt(static_cast<double>(std::max(k, 1)));
+  return (2.0 + s) / (3.0 * s);
+}
+
+namespace {
+
+// Largest |eigenvalue| of the symmetric 2x2 [a b; b c].
+double maxAbsEigen2(double a, double b, double c) {
+  const double m = 0.5 * (a + c), d = std::sqrt(0.25 * (a - c) * (a - c) + b * b);
+  return std::max(std::abs(m + d), std::abs(m - d));
+}
+
+// Osculating quadric h = (A u^2 + 2 B uv + C v^2) / 2 over the frame (t1, t2, n) at p, by
+// least squares; returns false when the neighbours do not determine it (e.g. one row).
+bool fitQuadric(const Eigen::Vector3d& p, const Eigen::Ref<const Eigen::Matrix3Xd>& nb, const Eigen::Vector3d& t1,
+                const Eigen::Vector3d& t2, const Eigen::Vector3d& n, double& A, double& B, double& C) {
+  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
+  for (Eigen::Index j = 0; j < nb.cols(); ++j) {
+    const Eigen::Vector3d d = nb.col(j) - p;
+    const double u = t1.dot(d), v = t2.dot(d), h = n.dot(d);
+    const Eigen::Vector3d b(0.5 * u * u, u * v, 0.5 * v * v);
+    m.noalias() += b * b.transpose();
+    r.noalias() += b * h;
+  }
+  const double tr = m.trace();
+  if (!(tr > 0.0)) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m, Eigen::EigenvaluesOnly);
+  if (!(es.eigenvalues()(0) > 1e-9 * tr)) return false;
+  const Eigen::Vector3d q = m.ldlt().solve(r);
+  A = q(0);
+  B = q(1);
+  C = q(2);
+  return q.allFinite();
+}
+
+int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
+
+}  // namespace
+
+EllipsoidEstimate estimateCovarianceEllipsoid(const Eigen::Vector3d& p, const Eigen::Ref<const Eigen::Matrix3Xd>& nb,
+                                              const CovarianceEllipsoidOptions& o) {
+  EllipsoidEstimate est;
+  est.ellipsoid.center = p;
+  const int k = static_cast<int>(nb.cols());
+  est.neighbors = k;
+  if (k < 3) return est;
+  // Sigma_i about p_i (eq. 8.11).
+  Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();
+  for (int j = 0; j < k; ++j) {
+    const Eigen::Vector3d d = nb.col(j) - p;
+    sigma.noalias() += d * d.transpose();
+  }
+  sigma /= static_cast<double>(k);
+  const SymmetricEigen3 eig = eigenSymmetric3(sigma);
+  const double l1 = eig.values(2), l2 = eig.values(1), l3 = std::max(eig.values(0), 0.0);
+  // Collinear or identical neighbours: no second tangential axis.
+  // (1e-6: the closed-form roots of a doubly repeated zero eigenvalue are only sqrt(eps) accurate.)
+  if (!(l1 > 0.0) || !(l2 > 1e-6 * l1) || !std::isfinite(l1)) return est;
+
+  Ellipsoid& e = est.ellipsoid;
+  e.t1 = eig.vectors.col(2).normalized();
+  e.normal = eig.vectors.col(0).normalized();
+  e.t2 = e.normal.cross(e.t1).normalized();  // right-handed [t1 t2 n]
+  const double g = covarianceGamma(k), s = o.scale;
+  // eq. 8.14: a_j = s sqrt(lambda_j / gamma_k).
+  e.a1 = s * std::sqrt(l1 / g);
+  e.a2 = s * std::sqrt(l2 / g);
+  double a3 = s * std::sqrt(l3 / g);
+
+  double A = 0, B = 0, C = 0;
+  if (fitQuadric(p, nb, e.t1, e.t2, e.normal, A, B, C)) {
+    est.k_max = maxAbsEigen2(A, B, C);
+    est.sagitta = 0.5 * maxAbsEigen2(A * e.a1 * e.a1, B * e.a1 * e.a2, C * e.a2 * e.a2);
+  } else {
+    // Not enough spread for a quadric: the largest normal offset of a neighbour.
+    for (int j = 0; j < k; ++j) est.sagitta = std::max(est.sagitta, std::abs(e.normal.dot(nb.col(j) - p)));
+  }
+  a3 = std::max({a3, o.normal_axis_ratio * e.a2, o.sagitta_factor * est.sagitta});
+  e.a3 = a3;
+
+  if (o.min_coverage > 0.0) {
+    // Normalised distances r_j = ||H^{-1}(p_j - p)||; the q-th smallest must end below 1.
+    const Eigen::Matrix3d m = e.inverseTransform();
+    std::vector<double> r(k);
+    for (int j = 0; j < k; ++j) r[j] = (m * (nb.col(j) - p)).norm();
+    const int q = std::min(k, static_cast<int>(std::ceil(o.min_coverage * k - 1e-9)));
+    if (q >= 1) {
+      std::nth_element(r.begin(), r.begin() + (q - 1), r.end());
+      const double need = r[q - 1] * (1.0 + 1e-6);
+      if (need >= 1.0 && std::isfinite(need)) {
+        est.coverage_scale = need;
+        e.a1 *= need;
+        e.a2 *= need;
+        e.a3 *= need;
+      }
+    }
+  }
+
+  if (e.a2 >= o.sphere_ratio * e.a1) {
+    e.a2 = e.a1;
+    e.a3 = e.a1;
+    est.status = EllipsoidStatus::Sphere;
+  } else {
+    est.status = EllipsoidStatus::Ok;
+  }
+  return est;
+}
+
+namespace {
+void flip(Ellipsoid& e) {
+  e.normal = -e.normal;
+  e.t2 = -e.t2;  // keeps t1 x t2 = n
+}
+}  // namespace
+
+void orientEllipsoidNormals(std::vector<EllipsoidEstimate>& estimates, const std::vector<Eigen::Vector3d>& reference) {
+  const std::size_t n = std::min(estimates.size(), reference.size());
+  for (std::size_t i = 0; i < n; ++i)
+    if (estimates[i].status != EllipsoidStatus::Degenerate && estimates[i].ellipsoid.normal.dot(reference[i]) < 0.0)
+      flip(estimates[i].ellipsoid);
+}
+
+void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const std::vector<Eigen::Vector3d>& positions,
+                                   const std::vector<std::vector<int>>& graph) {
+  const int n = static_cast<int>(est.size());
+  auto usable = [&](int i) { return est[i].status != EllipsoidStatus::Degenerate; };
+  std::vector<int> order;
+  order.reserve(n);
+  for (int i = 0; i < n; ++i)
+    if (usable(i)) order.push_back(i);
+  // Seeds in decreasing z: the first unvisited sample is the highest of its component.
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    if (positions[a].z() != positions[b].z()) return positions[a].z() > positions[b].z();
+    return a < b;
+  });
+  std::vector<char> done(n, 0);
+  using Item = std::tuple<double, int, int>;  // cost, sample, parent
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  for (int seed : order) {
+    if (done[seed]) continue;
+    if (est[seed].ellipsoid.normal.z() < 0.0) flip(est[seed].ellipsoid);
+    queue.emplace(0.0, seed, -1);
+    while (!queue.empty()) {
+      const auto [cost, i, parent] = queue.top();
+      queue.pop();
+      if (done[i]) continue;
+      done[i] = 1;
+      Ellipsoid& e = est[i].ellipsoid;
+      if (parent >= 0 && e.normal.dot(est[parent].ellipsoid.normal) < 0.0) flip(e);
+      for (int j : graph[i])
+        if (!done[j] && usable(j)) queue.emplace(1.0 - std::abs(e.normal.dot(est[j].ellipsoid.normal)), j, i);
+    }
+  }
+}
+
+std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
+                                                            const std::vector<Eigen::Vector3d>& normals, int k,
+                                                            const CovarianceEllipsoidOptions& o,
+                                                            const std::vector<std::vector<int>>* knn,
+                                                            std::vector<std::vector<int>>* graph_out) {
+  const std::string fn = "estimateCovarianceEllipsoids: ";
+  const int n = static_cast<int>(positions.size());
+  if (n == 0) throw InvalidInputError(fn + "the point set is empty");
+  if (k < 3) throw InvalidInputError(fn + "k = " + std::to_string(k) + " must be at least 3");
+  if (k >= n)
+    throw InvalidInputError(fn + "k = " + std::to_string(k) + " needs more than k points, got " + std::to_string(n));
+  for (int i = 0; i < n; ++i)
+    if (!positions[i].allFinite())
+      throw InvalidInputError(fn + "point " + std::to_string(i) + " has a non-finite coordinate");
+  if (!normals.empty() && normals.size() != positions.size())
+    throw InvalidInputError(fn + std::to_string(normals.size()) + " normals for " + std::to_string(n) + " points");
+  if (knn && knn->size() != positions.size())
+    throw InvalidInputError(fn + std::to_string(knn->size()) + " neighbour lists for " + std::to_string(n) + " points");
+  if (!(o.scale > 0.0) || !std::isfinite(o.scale))
+    throw InvalidInputError(fn + "scale = " + std::to_string(o.scale) + " must be positive");
+  if (!(o.min_coverage >= 0.0) || !(o.min_coverage <= 1.0))
+    throw InvalidInputError(fn + "min_coverage = " + std::to_string(o.min_coverage) + " must be in [0, 1]");
+  if (!(o.normal_axis_ratio >= 0.0) || !(o.sagitta_factor >= 0.0) || !(o.sphere_ratio >= 0.0))
+    throw InvalidInputError(fn + "normal_axis_ratio, sagitta_factor and sphere_ratio must be >= 0");
+
+  std::vector<std::vector<int>> own;
+  if (!knn) {
+    own = kNearestNeighborGraph(positions, k, o.threads);
+    knn = &own;
+  }
+  std::vector<std::vector<int>> graph = o.symmetrize ? symmetrize(*knn) : *knn;
+  own.clear();
+  own.shrink_to_fit();
+
+  std::vector<EllipsoidEstimate> out(n);
+#pragma omp parallel num_threads(threadCount(o.threads))
+  {
+    Eigen::Matrix3Xd buf;
+#pragma omp for schedule(dynamic, 512)
+    for (int i = 0; i < n; ++i) {
+      const auto& list = graph[i];
+      buf.resize(3, static_cast<Eigen::Index>(list.size()));
+      for (std::size_t j = 0; j < list.size(); ++j) buf.col(j) = positions[list[j]];
+      out[i] = estimateCovarianceEllipsoid(positions[i], buf, o);
+    }
+  }
+  if (!normals.empty())
+    orientEllipsoidNormals(out, normals);
+  else if (o.orient)
+    propagateEllipsoidOrientation(out, positions, graph);
+  if (graph_out) *graph_out = std::move(graph);
+  return out;
+}
+
+}  // namespace pss

@@ -1,0 +1,203 @@
+// End-to-end tests of the pss_ellipsoids command-line tool: a good input gives a complete
+// pss::PointEllipsoid cloud that pss_project reads; every bad input or option gives exit
+// code != 0, exactly one line on stderr naming the problem, and no output file.
+#include <pss/common/point_types.h>
+#include <pss/io/cloud_io.h>
+
+#include <pcl/point_types.h>
+
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kData = PSS_DATA_DIR;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+  std::vector<std::string> errLines() const {
+    std::vector<std::string> lines;
+    std::istringstream in(err);
+    std::string l;
+    while (std::getline(in, l))
+      if (!l.empty()) lines.push_back(l);
+    return lines;
+  }
+};
+
+std::string readFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+std::string header(std::size_t points) {
+  return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " + std::to_string(points) +
+         "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(points) + "\nDATA ascii\n";
+}
+
+class PssEllipsoids : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    std::string tmpl = (fs::temp_directory_path() / "pss_ellipsoids_test_XXXXXX").string();
+    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
+    dir_ = tmpl;
+    const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
+    std::ostringstream plane;  // 30 x 30 grid, spacing 0.01, a gentle bump
+    plane << header(900);
+    for (int i = 0; i < 30; ++i)
+      for (int j = 0; j < 30; ++j) plane << 0.01 * i << ' ' << 0.01 * j << ' ' << 0.2 * std::pow(0.01 * (i - 15), 2) << '\n';
+    put("good.pcd", plane.str());
+    std::string holes = plane.str();
+    holes.replace(holes.find("DATA ascii\n") + 11, 0, "nan nan nan\n");
+    holes.replace(holes.find("POINTS 900"), 10, "POINTS 901");
+    holes.replace(holes.find("WIDTH 900"), 9, "WIDTH 901");
+    put("holes.pcd", holes);
+    put("garbage.pcd", "this is not a point cloud\n");
+    put("empty.pcd", header(0));
+    std::string line = header(50), nan = header(50);
+    for (int i = 0; i < 50; ++i) {
+      line += std::to_string(0.01 * i) + " 0 0\n";
+      nan += "nan nan nan\n";
+    }
+    put("line.pcd", line);
+    put("nan.pcd", nan);
+    put("small.pcd", header(5) + "0 0 0\n1 0 0\n0 1 0\n1 1 0\n0.5 0.5 0\n");
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+
+  void SetUp() override {
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    for (char& c : name)
+      if (c == '/') c = '_';
+    out_ = dir_ / ("out_" + name);
+    fs::remove_all(out_);
+    fs::create_directories(out_);
+  }
+
+  Result run(const char* exe, std::string args) const {
+    for (std::size_t p; (p = args.find("OUT")) != std::string::npos;) args.replace(p, 3, out_.string());
+    for (std::size_t p; (p = args.find("DATA")) != std::string::npos;) args.replace(p, 4, kData);
+    const std::string cmd = "cd '" + dir_.string() + "' && '" + exe + "' " + args + " > '" +
+                            (out_ / "stdout.txt").string() + "' 2> '" + (out_ / "stderr.txt").string() + "' < /dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = readFile(out_ / "stdout.txt");
+    r.err = readFile(out_ / "stderr.txt");
+    fs::remove(out_ / "stdout.txt");
+    fs::remove(out_ / "stderr.txt");
+    return r;
+  }
+  Result run(const std::string& args) const { return run(PSS_ELLIPSOIDS_EXE, args); }
+
+  std::vector<std::string> outputs() const {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(out_)) names.push_back(e.path().filename().string());
+    return names;
+  }
+
+  static fs::path dir_;
+  fs::path out_;
+};
+
+fs::path PssEllipsoids::dir_;
+
+struct BadCase {
+  const char* name;
+  const char* args;
+  const char* expect;
+  int code;
+};
+
+const BadCase kBadCases[] = {
+    {"NoArguments", "", "", 2},
+    {"MissingFile", "nothere.pcd OUT/o.pcd", "'nothere.pcd' does not exist", 1},
+    {"GarbagePcd", "garbage.pcd OUT/o.pcd", "'garbage.pcd' is not a valid PCD file", 1},
+    {"EmptyCloud", "empty.pcd OUT/o.pcd", "'empty.pcd' is empty", 1},
+    {"NanOnly", "nan.pcd OUT/o.pcd", "'nan.pcd' has no finite point", 1},
+    {"Collinear", "line.pcd OUT/o.pcd", "'line.pcd': every neighbourhood is collinear", 1},
+    {"KLargerThanCloud", "small.pcd OUT/o.pcd", "option -k: 16 needs more than 16 finite points, 'small.pcd' has 5", 1},
+    {"KTooSmall", "good.pcd OUT/o.pcd -k 2", "option -k: 2 must be at least 3", 2},
+    {"KNotAnInteger", "good.pcd OUT/o.pcd -k 3.5", "option -k: '3.5' is not an integer", 2},
+    {"EtaNegative", "good.pcd OUT/o.pcd -eta -1", "option -eta: -1 must be >= 0", 2},
+    {"SagittaNotANumber", "good.pcd OUT/o.pcd -sagitta abc", "option -sagitta: 'abc' is not a number", 2},
+    {"SphereRatioNegative", "good.pcd OUT/o.pcd -sphere_ratio -0.5", "option -sphere_ratio: -0.5 must be >= 0", 2},
+    {"ScaleZero", "good.pcd OUT/o.pcd -scale 0", "option -scale: 0 must be positive", 2},
+    {"CoverageAboveOne", "good.pcd OUT/o.pcd -coverage 1.5", "option -coverage: 1.5 must be at most 1", 2},
+    {"ThreadsZero", "good.pcd OUT/o.pcd -threads 0", "option -threads: 0 must be at least 1", 2},
+    {"UnknownOption", "good.pcd OUT/o.pcd -kk 3", "unknown option '-kk'", 2},
+    {"MissingValue", "good.pcd OUT/o.pcd -k", "option -k needs a value", 2},
+    {"MissingOutput", "good.pcd", "expected an input and an output file", 2},
+    {"UnknownExtension", "good.pcd OUT/o.txt", "unknown extension", 2},
+    {"OutputDirectoryMissing", "good.pcd OUT/nodir/o.pcd", "does not exist", 1},
+};
+
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
+class PssEllipsoidsBadInput : public PssEllipsoids, public ::testing::WithParamInterface<BadCase> {};
+
+TEST_P(PssEllipsoidsBadInput, FailsWithOneLineAndNoOutput) {
+  const BadCase& c = GetParam();
+  const Result r = run(c.args);
+  EXPECT_EQ(r.code, c.code) << "stderr: " << r.err;
+  EXPECT_TRUE(outputs().empty());
+  if (std::string(c.name) == "NoArguments") {
+    EXPECT_NE(r.out.find("-coverage"), std::string::npos);  // prints the help
+    return;
+  }
+  const auto lines = r.errLines();
+  ASSERT_EQ(lines.size(), 1u) << "stderr:\n" << r.err;
+  EXPECT_NE(lines[0].find("[pss_ellipsoids] error: "), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find(c.expect), std::string::npos) << "expected '" << c.expect << "' in: " << lines[0];
+}
+
+INSTANTIATE_TEST_SUITE_P(Table, PssEllipsoidsBadInput, ::testing::ValuesIn(kBadCases),
+                         [](const ::testing::TestParamInfo<BadCase>& info) { return std::string(info.param.name); });
+
+TEST_F(PssEllipsoids, HelpListsEveryOptionWithItsDefault) {
+  const Result r = run("-h");
+  EXPECT_EQ(r.code, 0);
+  for (const char* o : {"-k K", "(default: 16)", "-eta E", "(default: 0.5)", "-sagitta C", "(default: 2)",
+                        "-sphere_ratio Q", "(default: 0.9)", "-scale S", "(default: 1)", "-coverage F",
+                        "(default: 0.8)", "-no_symmetrize", "-no_orient", "-threads N", "-ascii"})
+    EXPECT_NE(r.out.find(o), std::string::npos) << o;
+}
+
+TEST_F(PssEllipsoids, GoodInputThenProject) {
+  const Result r = run("holes.pcd OUT/e.pcd");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Skipped 1 input points"), std::string::npos) << r.out;
+  pcl::PointCloud<pss::PointEllipsoid> e;
+  pss::io::loadCloud((out_ / "e.pcd").string(), e);
+  ASSERT_EQ(e.size(), 900u);
+  for (const auto& p : e) {
+    ASSERT_TRUE(std::isfinite(p.a1) && p.a1 >= p.a2 && p.a3 > 0);
+    EXPECT_GT(p.normal_z, 0.9f);  // oriented by propagation (top sample points up)
+  }
+  // pss_project takes the ellipsoids as supports.
+  const Result p = run(PSS_PROJECT_EXE, "OUT/e.pcd OUT/p.pcd");
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_NE(p.out.find("pss::PointEllipsoid"), std::string::npos) << p.out;
+}
+
+TEST_F(PssEllipsoids, ThreadCountDoesNotChangeOneByte) {
+  ASSERT_EQ(run("DATA/bun0.pcd OUT/t1.pcd -threads 1").code, 0);
+  ASSERT_EQ(run("DATA/bun0.pcd OUT/t2.pcd -threads 2").code, 0);
+  const std::string a = readFile(out_ / "t1.pcd"), b = readFile(out_ / "t2.pcd");
+  EXPECT_GT(a.size(), 397u * 60u);
+  EXPECT_TRUE(a == b);
+}
+
+}  // namespace

@@ -1,0 +1,549 @@
+// Tests of pss/ellipsoids: covariance ellipsoids of clean samples (seed 8.3.1, math.md section 7)
+// and the anisotropic surface built from them (seed 8.2, 8.2.1, math.md sections 2 and 6).
+#include <pss/common/exceptions.h>
+#include <pss/common/support.h>
+#include <pss/ellipsoids/covariance_ellipsoid.h>
+#include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
+#include <pss/surface/cloud_samples.h>
+#include <pss/surface/point_set_surface.h>
+
+#include "support/samplers.h"
+
+#include <gtest/gtest.h>
+
+#include <pcl/search/kdtree.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace {
+
+using pss::EllipsoidStatus;
+using Ellipsoids = pcl::PointCloud<pss::PointEllipsoid>;
+
+template <typename PointT>
+Ellipsoids estimate(const pcl::PointCloud<PointT>& cloud, int k = 16,
+                    const pss::CovarianceEllipsoidOptions& opt = pss::CovarianceEllipsoidOptions(),
+                    pss::CovarianceEllipsoidEstimation<PointT>* out_est = nullptr) {
+  pss::CovarianceEllipsoidEstimation<PointT> est;
+  est.setInputCloud(cloud.makeShared());
+  est.setKSearch(k);
+  est.setOptions(opt);
+  Ellipsoids out;
+  est.compute(out);
+  if (out_est) *out_est = est;
+  return out;
+}
+
+std::vector<EllipsoidStatus> statusOf(const pcl::PointCloud<pcl::PointNormal>& cloud, int k,
+                                      std::vector<std::vector<int>>* graph = nullptr,
+                                      const pss::CovarianceEllipsoidOptions& opt = pss::CovarianceEllipsoidOptions()) {
+  pss::CovarianceEllipsoidEstimation<pcl::PointNormal> est;
+  est.setInputCloud(cloud.makeShared());
+  est.setKSearch(k);
+  est.setOptions(opt);
+  Ellipsoids out;
+  est.compute(out);
+  if (graph) *graph = est.getNeighborGraph();
+  return est.getStatus();
+}
+
+// Fraction of the symmetrised neighbourhood N_i inside E_i (math.md section 7: >= 0.8).
+double coverage(const Ellipsoids& ell, const std::vector<std::vector<int>>& graph, double* worst = nullptr) {
+  std::size_t inside = 0, total = 0;
+  double w = 1.0;
+  for (std::size_t i = 0; i < ell.size(); ++i) {
+    if (!std::isfinite(ell[i].a1)) continue;
+    const Eigen::Matrix3d m = pss::toEllipsoid(ell[i]).inverseTransform();
+    const Eigen::Vector3d p(ell[i].x, ell[i].y, ell[i].z);
+    std::size_t in_i = 0;
+    for (int j : graph[i]) {
+      const Eigen::Vector3d q(ell[j].x, ell[j].y, ell[j].z);
+      if ((m * (q - p)).norm() < 1.0) ++in_i;
+    }
+    inside += in_i;
+    total += graph[i].size();
+    w = std::min(w, double(in_i) / double(graph[i].size()));
+  }
+  if (worst) *worst = w;
+  return double(inside) / double(total);
+}
+
+// Bitwise equality of every field (the struct's padding is not part of the point).
+bool sameBits(const pss::PointEllipsoid& a, const pss::PointEllipsoid& b) {
+  const float fa[] = {a.x, a.y, a.z, a.normal_x, a.normal_y, a.normal_z, a.t1_x, a.t1_y, a.t1_z,
+                      a.t2_x, a.t2_y, a.t2_z, a.a1, a.a2, a.a3};
+  const float fb[] = {b.x, b.y, b.z, b.normal_x, b.normal_y, b.normal_z, b.t1_x, b.t1_y, b.t1_z,
+                      b.t2_x, b.t2_y, b.t2_z, b.a1, b.a2, b.a3};
+  return std::memcmp(fa, fb, sizeof(fa)) == 0;
+}
+
+bool interior(const pss::PointEllipsoid& p, double x0, double x1, double y0, double y1, double margin) {
+  return p.x > x0 + margin && p.x < x1 - margin && p.y > y0 + margin && p.y < y1 - margin;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Math layer
+
+TEST(CovarianceGamma, Eq813) {
+  EXPECT_DOUBLE_EQ(pss::covarianceGamma(1), 1.0);
+  EXPECT_DOUBLE_EQ(pss::covarianceGamma(16), 0.5);  // (2 + 4) / 12
+  EXPECT_NEAR(pss::covarianceGamma(1000000), 1.0 / 3.0, 1e-3);
+}
+
+TEST(EstimateCovarianceEllipsoid, AxesAreScaledEigenvaluesAboutThePoint) {
+  // Four neighbours at (+-2, 0, 0) and (0, +-1, 0): Sigma about p = diag(2, 0.5, 0).
+  Eigen::Matrix3Xd nb(3, 4);
+  nb << 2, -2, 0, 0, 0, 0, 1, -1, 0, 0, 0, 0;
+  pss::CovarianceEllipsoidOptions opt;
+  opt.min_coverage = 0.0;
+  const auto e = pss::estimateCovarianceEllipsoid(Eigen::Vector3d::Zero(), nb, opt);
+  ASSERT_EQ(e.status, EllipsoidStatus::Ok);
+  const double g = pss::covarianceGamma(4);
+  EXPECT_NEAR(e.ellipsoid.a1, std::sqrt(2.0 / g), 1e-12);
+  EXPECT_NEAR(e.ellipsoid.a2, std::sqrt(0.5 / g), 1e-12);
+  EXPECT_NEAR(e.ellipsoid.a3, 0.5 * e.ellipsoid.a2, 1e-12);  // eta clamp, flat data
+  EXPECT_NEAR(std::abs(e.ellipsoid.t1.x()), 1.0, 1e-12);
+  EXPECT_NEAR(std::abs(e.ellipsoid.normal.z()), 1.0, 1e-12);
+  EXPECT_NEAR(e.ellipsoid.t1.cross(e.ellipsoid.t2).dot(e.ellipsoid.normal), 1.0, 1e-12);  // right-handed
+  EXPECT_TRUE(e.ellipsoid.isValid());
+  // Collinear and too few neighbours are degenerate.
+  Eigen::Matrix3Xd line(3, 4);
+  line << 1, 2, -1, -2, 0, 0, 0, 0, 0, 0, 0, 0;
+  EXPECT_EQ(pss::estimateCovarianceEllipsoid(Eigen::Vector3d::Zero(), line, opt).status, EllipsoidStatus::Degenerate);
+  EXPECT_EQ(pss::estimateCovarianceEllipsoid(Eigen::Vector3d::Zero(), nb.leftCols(2), opt).status,
+            EllipsoidStatus::Degenerate);
+}
+
+TEST(EstimateCovarianceEllipsoid, NormalAxisClampFollowsTheSagitta) {
+  // Neighbours on the sphere of radius R around the point (R, 0, 0)... here z = (u^2 + v^2) / (2R).
+  const double R = 2.0;
+  Eigen::Matrix3Xd nb(3, 24);
+  for (int j = 0; j < 24; ++j) {
+    const double a = 2 * M_PI * j / 12.0, r = j < 12 ? 0.3 : 0.6;
+    const double u = r * std::cos(a), v = r * std::sin(a) * (j < 12 ? 1.0 : 1.0);
+    nb.col(j) = Eigen::Vector3d(u, v, (u * u + v * v) / (2 * R));
+  }
+  pss::CovarianceEllipsoidOptions opt;
+  opt.normal_axis_ratio = 0.0;
+  opt.sphere_ratio = 2.0;  // keep the ellipsoid
+  opt.min_coverage = 0.0;
+  const auto e = pss::estimateCovarianceEllipsoid(Eigen::Vector3d::Zero(), nb, opt);
+  ASSERT_EQ(e.status, EllipsoidStatus::Ok);
+  EXPECT_NEAR(e.k_max, 1.0 / R, 1e-6);
+  EXPECT_NEAR(e.sagitta, e.ellipsoid.a1 * e.ellipsoid.a1 / (2 * R), 1e-3 * e.sagitta);
+  EXPECT_NEAR(e.ellipsoid.a3, 2.0 * e.sagitta, 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plane grid: spheres with +z normals.
+
+TEST(CovarianceEllipsoidEstimation, PlaneGridGivesSpheres) {
+  const auto grid = pss::test::planeGrid(0, 2, 0, 2, 0.05);
+  // k completing the neighbour shells of the square lattice (12: |d| <= 2s, 20: <= sqrt(5) s);
+  // with k = 16 the 4 of 8 tied neighbours at sqrt(5) s that a k-d tree picks make it anisotropic.
+  for (int k : {12, 20}) {
+    std::vector<std::vector<int>> graph;
+    const auto status = statusOf(grid, k, &graph);
+    const auto ell = estimate(grid, k);
+    std::size_t n = 0, spheres = 0;
+    for (std::size_t i = 0; i < ell.size(); ++i) {
+      if (!interior(ell[i], 0, 2, 0, 2, 0.3)) continue;  // symmetrisation perturbs N_i near the edge
+      ++n;
+      if (status[i] == EllipsoidStatus::Sphere) ++spheres;
+      EXPECT_FLOAT_EQ(ell[i].a1, ell[i].a2);
+      EXPECT_FLOAT_EQ(ell[i].a1, ell[i].a3);
+      EXPECT_NEAR(ell[i].normal_z, 1.0, 1e-6);  // oriented by the input normals
+    }
+    EXPECT_EQ(spheres, n) << "k = " << k;
+    double worst = 0;
+    const double frac = coverage(ell, graph, &worst);
+    std::printf("plane grid k=%d: %zu interior spheres, a1 = %.4f (spacing 0.05), coverage %.3f (worst %.3f)\n", k,
+                n, ell[20 * 41 + 20].a1, frac, worst);
+    EXPECT_GE(frac, 0.8);
+  }
+}
+
+TEST(CovarianceEllipsoidEstimation, OrientationPropagatesWithoutNormals) {
+  const auto sphere = pss::test::fibonacciSphere(2000, 1.0);
+  const auto xyz = pss::test::positionsOnly(sphere);
+  pss::CovarianceEllipsoidEstimation<pcl::PointXYZ> est;
+  est.setInputCloud(xyz.makeShared());
+  Ellipsoids out;
+  est.compute(out);
+  EXPECT_FALSE(est.usedInputNormals());
+  ASSERT_EQ(out.size(), xyz.size());
+  int outward = 0;
+  for (const auto& p : out) outward += (p.x * p.normal_x + p.y * p.normal_y + p.z * p.normal_z) > 0 ? 1 : 0;
+  EXPECT_EQ(outward, int(out.size()));  // the top sample points up, the rest follow: all outward
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cylinder as far-apart rings (seed Fig. 8.8).
+
+struct RingStats {
+  double ratio_min = 1e9, ratio_mean = 0, along_min = 1, normal_min = 1, coverage = 0;
+  double a1 = 0, a2 = 0, a3 = 0;
+  bool all_ok = true;
+};
+
+// Rings of 60 points (in-ring spacing s = 2 pi R / 60 = 0.105 R) at spacing dz.
+RingStats ringStats(double dz, int rings = 14, int per_ring = 60, double R = 1.0) {
+  const auto cloud = pss::test::cylinderRings(rings, per_ring, R, 0.0, dz);
+  std::vector<std::vector<int>> graph;
+  const auto status = statusOf(cloud, 16, &graph);
+  const auto ell = estimate(cloud, 16);
+  RingStats s;
+  int n = 0;
+  for (int r = 2; r < rings - 2; ++r)
+    for (int i = 0; i < per_ring; ++i) {
+      const auto& p = ell[r * per_ring + i];
+      if (status[r * per_ring + i] != EllipsoidStatus::Ok) s.all_ok = false;
+      s.along_min = std::min(s.along_min, std::abs(double(p.t1_z)));
+      const double ratio = p.a1 / p.a2;
+      s.ratio_min = std::min(s.ratio_min, ratio);
+      s.ratio_mean += ratio;
+      ++n;
+      const Eigen::Vector3d radial = Eigen::Vector3d(p.x, p.y, 0).normalized();
+      s.normal_min = std::min(s.normal_min, Eigen::Vector3d(p.normal_x, p.normal_y, p.normal_z).dot(radial));
+    }
+  s.ratio_mean /= n;
+  s.coverage = coverage(ell, graph);
+  const auto& p = ell[(rings / 2) * per_ring];
+  s.a1 = p.a1;
+  s.a2 = p.a2;
+  s.a3 = p.a3;
+  return s;
+}
+
+TEST(CovarianceEllipsoidEstimation, CylinderRingsGiveEllipsoidsLongAlongTheAxis) {
+  // Rings 2.9 s apart: the 16 neighbours span the ring (+-4 s) and the two adjacent rings.
+  // (Much further apart, 16 neighbours no longer reach the adjacent rings: one arc, degenerate.)
+  const RingStats s = ringStats(0.3);
+  std::printf("cylinder rings dz=0.30 (2.9 s): a1/a2 min %.3f mean %.3f, min |t1.z| %.4f, min n.radial %.4f, "
+              "a1 %.3f a2 %.3f a3 %.3f, coverage %.3f\n",
+              s.ratio_min, s.ratio_mean, s.along_min, s.normal_min, s.a1, s.a2, s.a3, s.coverage);
+  EXPECT_TRUE(s.all_ok);
+  EXPECT_GT(s.normal_min, 0.999);
+  EXPECT_GE(s.coverage, 0.8);
+  EXPECT_GT(s.along_min, 0.97);  // a1 along the axis
+  EXPECT_GT(s.ratio_min, 1.2);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The surface with ellipsoidal weights (eq. 8.6-8.10) built from the estimated ellipsoids.
+
+std::shared_ptr<pss::PointSetSurface> surfaceOf(const Ellipsoids& ell, const pss::SurfaceOptions& opt = {}) {
+  pss::SampleExtraction ex;
+  const pss::SurfaceSamples samples = pss::samplesFromCloud(ell, nullptr, ex, true);
+  EXPECT_EQ(samples.mode, pss::SupportMode::Ellipsoid);
+  return std::make_shared<pss::PointSetSurface>(samples, opt);
+}
+
+TEST(EllipsoidSurface, CylinderRingsReproduceTheRadius) {
+  const int rings = 14, per_ring = 60;
+  const double R = 1.0, dz = 0.3;
+  const auto cloud = pss::test::cylinderRings(rings, per_ring, R, 0.0, dz);
+  const auto ell = estimate(cloud, 16);
+  const auto surf = surfaceOf(ell);
+  // Bias (math.md section 2): the centroid moves towards the axis by k E_w[v^2] / 2 with v the
+  // circumferential offset; for poly4 over an ellipse of circumferential half-axis a2 with
+  // uniform density E_w[v^2] = a2^2 / 12, so r* = R - a2^2 / (24 R) (the axial half-axis
+  // does not enter: no curvature along the axis).
+  double a2 = 0;
+  int n2 = 0;
+  for (int r = 2; r < rings - 2; ++r)
+    for (int i = 0; i < per_ring; ++i, ++n2) a2 += ell[r * per_ring + i].a2;
+  a2 /= n2;
+  const double delta = a2 * a2 / (24 * R), r_star = R - delta;
+  const double zmid = 0.5 * (rings - 1) * dz;
+  double worst = 0, sum = 0, worst_naive = 0;
+  int n = 0, failed = 0;
+  // Over four ring spacings (1.2 R), 25 heights (between and on rings) x 24 angles.
+  for (int iz = 0; iz <= 24; ++iz)
+    for (int ia = 0; ia < 24; ++ia) {
+      const double z = zmid - 2 * dz + 4 * dz * iz / 24.0, phi = 2 * M_PI * (ia + 0.37) / 24.0;
+      const Eigen::Vector3d x(1.05 * R * std::cos(phi), 1.05 * R * std::sin(phi), z);
+      const auto res = surf->project(x);
+      if (!res.ok()) {
+        ++failed;
+        continue;
+      }
+      const double rad = std::hypot(res.point.x(), res.point.y());
+      worst = std::max(worst, std::abs(rad - r_star));
+      worst_naive = std::max(worst_naive, std::abs(rad - R));
+      sum += rad - r_star;
+      ++n;
+    }
+  std::printf("cylinder surface: mean a2 %.4f, r* = %.5f (delta %.5f), mean r - r* %.2e, max |r - r*| %.2e, "
+              "max |r - R| %.2e, %d failed of %d\n",
+              a2, r_star, delta, sum / n, worst, worst_naive, failed, n + failed);
+  EXPECT_EQ(failed, 0);
+  // Tolerance: 10 % of delta for the spread of a2 and the discrete in-ring sums, plus the
+  // axial ripple of only ~3 rings under each support (measured: max |r - r*| = 6.1e-4 R against
+  // max |r - R| = 4.9e-3 R, so the bias model is confirmed).
+  EXPECT_LT(worst, 0.1 * delta + 7.5e-4 * R);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Saddle z = (x^2 - y^2) / 2R sampled anisotropically: axes along the principal directions.
+
+TEST(CovarianceEllipsoidEstimation, SaddleAxesFollowThePrincipalDirections) {
+  const double R = 1.0, sx = 0.05, sy = 0.02;
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  for (double x = -0.5; x <= 0.5 + 1e-9; x += sx)
+    for (double y = -0.5; y <= 0.5 + 1e-9; y += sy) cloud.push_back(pcl::PointXYZ(x, y, (x * x - y * y) / (2 * R)));
+  const auto ell = estimate(cloud, 16);
+  pss::CovarianceEllipsoidEstimation<pcl::PointXYZ> est;
+  int n = 0;
+  double worst_t1 = 1, worst_t2 = 1, worst_n = 1;
+  for (const auto& p : ell) {
+    if (std::abs(p.x) > 0.12 || std::abs(p.y) > 0.12) continue;
+    ++n;
+    ASSERT_LT(p.a2, 0.9 * p.a1);  // anisotropic, kept as an ellipsoid
+    // Principal directions of the saddle at (x, y): tangents (1, 0, x/R) and (0, 1, -y/R).
+    const Eigen::Vector3d d1 = Eigen::Vector3d(1, 0, p.x / R).normalized(), d2 = Eigen::Vector3d(0, 1, -p.y / R).normalized();
+    const Eigen::Vector3d nrm = d1.cross(d2).normalized();
+    worst_t1 = std::min(worst_t1, std::abs(Eigen::Vector3d(p.t1_x, p.t1_y, p.t1_z).dot(d1)));
+    worst_t2 = std::min(worst_t2, std::abs(Eigen::Vector3d(p.t2_x, p.t2_y, p.t2_z).dot(d2)));
+    worst_n = std::min(worst_n, std::abs(Eigen::Vector3d(p.normal_x, p.normal_y, p.normal_z).dot(nrm)));
+  }
+  std::printf("saddle: %d ellipsoids near the saddle point, min |t1.d1| %.5f |t2.d2| %.5f |n.n| %.5f, a1 %.4f a2 %.4f "
+              "a3 %.4f\n",
+              n, worst_t1, worst_t2, worst_n, ell[ell.size() / 2].a1, ell[ell.size() / 2].a2, ell[ell.size() / 2].a3);
+  EXPECT_GT(n, 50);
+  // Within 4 degrees (measured: 2.3 and 3.0 degrees; the grid is not aligned with the lines of
+  // curvature away from the saddle point, whose tangents also tilt by xy / R^2).
+  EXPECT_GT(worst_t1, std::cos(4 * M_PI / 180));
+  EXPECT_GT(worst_t2, std::cos(4 * M_PI / 180));
+  EXPECT_GT(worst_n, 0.999);
+}
+
+TEST(CovarianceEllipsoidEstimation, CoverageOfTheSymmetrisedNeighbourhoods) {
+  // Random samplings: noisy sphere, cylinder, torus. At least 80 % of N_i inside E_i.
+  const std::vector<std::pair<std::string, pcl::PointCloud<pcl::PointNormal>>> clouds = {
+      {"sphere", pss::test::sphere(5000, 1.0, 0.002, 11)},
+      {"cylinder", pss::test::cylinder(5000, 0.5, -1.0, 1.0, 0.0, 12)},
+      {"torus", pss::test::torus(8000, 1.0, 0.3, 0.0, 13)}};
+  for (const auto& c : clouds) {
+    std::vector<std::vector<int>> graph;
+    statusOf(c.second, 16, &graph);
+    const auto ell = estimate(c.second, 16);
+    double worst = 0;
+    const double frac = coverage(ell, graph, &worst);
+    pss::CovarianceEllipsoidOptions plain;
+    plain.min_coverage = 0.0;
+    const double frac_plain = coverage(estimate(c.second, 16, plain), graph);
+    std::printf("coverage %s: %.3f (worst point %.3f); eq. 8.14 alone: %.3f\n", c.first.c_str(), frac, worst, frac_plain);
+    EXPECT_GE(frac, 0.8) << c.first;
+    EXPECT_GE(worst, 0.8) << c.first;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Seed Fig. 8.3: an ill-shaped covering. A sheet z = 0 (extruded 2-D line) with spherical supports
+// and one column of highly eccentric ellipses tilted by 45 degrees; beyond the reach of the
+// sheet's supports only the column supports space, c(x) is its centre and n(x) its normal, so f
+// vanishes on its tilted plane: a spurious zero set. The off-center limit (eq. 8.10) removes it.
+
+struct IllShaped {
+  pss::SurfaceSamples samples;
+  Eigen::Vector3d p, t;  // the eccentric column's centre (y = 0) and long axis
+};
+
+IllShaped illShaped() {
+  IllShaped s;
+  auto& smp = s.samples;
+  smp.mode = pss::SupportMode::Ellipsoid;
+  auto add = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, const pss::Ellipsoid& e) {
+    smp.positions.push_back(p);
+    smp.normals.push_back(n);
+    smp.inverse_transforms.push_back(e.inverseTransform());
+  };
+  for (int i = 0; i <= 20; ++i)
+    for (int j = -10; j <= 10; ++j) {
+      pss::Ellipsoid e;  // sphere of radius 0.65, frame of the sheet
+      e.a1 = e.a2 = e.a3 = 0.65;
+      add(Eigen::Vector3d(0.1 * i, 0.1 * j, 0.0), Eigen::Vector3d::UnitZ(), e);
+    }
+  const double a = M_PI / 4;
+  s.t = Eigen::Vector3d(std::cos(a), 0, std::sin(a));
+  s.p = Eigen::Vector3d(1.05, 0, 0);
+  for (int j = -3; j <= 3; ++j) {
+    pss::Ellipsoid e;
+    e.t1 = s.t;
+    e.t2 = Eigen::Vector3d::UnitY();
+    e.normal = e.t1.cross(e.t2);  // (-sin a, 0, cos a)
+    e.a1 = 1.0;
+    e.a2 = 1.0;
+    e.a3 = 0.3;
+    add(s.p + Eigen::Vector3d(0, 0.1 * j, 0), e.normal, e);
+  }
+  return s;
+}
+
+// Zero crossings of f along vertical lines x in [1.05, 2.1] (y = 0) above the sheet (z > 0.3),
+// counted where the crossing point is a valid surface point.
+struct Crossings {
+  int valid = 0;
+  double max_off_center = 0;  // ||c'|| at the valid crossings
+  double min_off_center = 1;
+};
+
+Crossings spuriousCrossings(const pss::PointSetSurface& surf) {
+  Crossings c;
+  for (double x = 1.05; x <= 2.1; x += 0.01) {
+    pss::SurfaceEvaluation prev = surf.evaluate(Eigen::Vector3d(x, 0, 0.3));
+    for (double z = 0.31; z <= 1.2; z += 0.01) {
+      const pss::SurfaceEvaluation cur = surf.evaluate(Eigen::Vector3d(x, 0, z));
+      if (prev.defined() && cur.defined() && (prev.value > 0) != (cur.value > 0)) {
+        const double z0 = z - 0.01 * cur.value / (cur.value - prev.value);
+        const auto at = surf.evaluate(Eigen::Vector3d(x, 0, z0));
+        if (at.ok()) {
+          ++c.valid;
+          c.max_off_center = std::max(c.max_off_center, at.off_center);
+          c.min_off_center = std::min(c.min_off_center, at.off_center);
+        }
+      }
+      prev = cur;
+    }
+  }
+  return c;
+}
+
+TEST(EllipsoidSurface, IllShapedCoveringSpuriousZeroSetRemovedByOffCenterLimit) {
+  const IllShaped s = illShaped();
+  pss::SurfaceOptions no_limit;
+  no_limit.off_center_limit = false;
+  no_limit.normal_method = pss::NormalMethod::InputNormals;  // eq. 8.8
+  const pss::PointSetSurface without(s.samples, no_limit);
+  // Without the limit: f = 0 exactly on the column's tilted plane where it is alone.
+  const Eigen::Vector3d on_plane = s.p + 0.95 * s.t;
+  const auto e = without.evaluate(on_plane);
+  ASSERT_TRUE(e.ok());
+  EXPECT_NEAR(e.value, 0.0, 1e-12);
+  const Crossings c0 = spuriousCrossings(without);
+  pss::SurfaceOptions limit = no_limit;
+  limit.off_center_limit = true;
+  limit.off_center_epsilon = 0.15;
+  const pss::PointSetSurface with(s.samples, limit);
+  const Crossings c1 = spuriousCrossings(with);
+  std::printf("ill-shaped covering: ||c'|| at the tilted plane %.3f; spurious valid crossings without limit %d "
+              "(||c'|| %.3f..%.3f), with eps = 0.15: %d\n",
+              e.off_center, c0.valid, c0.min_off_center, c0.max_off_center, c1.valid);
+  EXPECT_GT(c0.valid, 5);
+  EXPECT_EQ(c1.valid, 0);
+  EXPECT_FALSE(with.evaluate(on_plane).ok());
+  // The sheet itself stays valid, also under the column.
+  for (double x : {0.5, 1.0, 1.05, 1.5})
+    for (double y : {-0.2, 0.0, 0.3}) {
+      const auto r = with.project(Eigen::Vector3d(x, y, 0.05));
+      EXPECT_TRUE(r.ok()) << x << " " << y;
+      if (r.ok()) EXPECT_LT(std::abs(r.point.z()), 0.2) << x << " " << y;
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input, determinism, search methods.
+
+template <typename F>
+void expectInvalid(F&& f, const std::string& needle) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception, expected one naming '" << needle << "'";
+  } catch (const pss::InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+TEST(CovarianceEllipsoidEstimation, BadInputThrows) {
+  const auto sphere = pss::test::positionsOnly(pss::test::sphere(500, 1.0, 0.0, 3));
+  expectInvalid([&] { estimate(sphere, 2); }, "k = 2");
+  expectInvalid([&] { estimate(sphere, 0); }, "k = 0");
+  expectInvalid([&] { estimate(pcl::PointCloud<pcl::PointXYZ>(), 16); }, "empty");
+  auto small = sphere;
+  small.resize(10);
+  expectInvalid([&] { estimate(small, 16); }, "k = 16");
+  auto nan = sphere;
+  nan[7].y = std::numeric_limits<float>::quiet_NaN();
+  expectInvalid([&] { estimate(nan, 16); }, "point 7");
+  pss::CovarianceEllipsoidOptions bad;
+  bad.scale = -1;
+  expectInvalid([&] { estimate(sphere, 16, bad); }, "scale");
+  bad = {};
+  bad.min_coverage = 1.5;
+  expectInvalid([&] { estimate(sphere, 16, bad); }, "min_coverage");
+  pss::CovarianceEllipsoidEstimation<pcl::PointXYZ> est;
+  Ellipsoids out;
+  expectInvalid([&] { est.compute(out); }, "no input");
+  est.setInputCloud(sphere.makeShared());
+  est.setRadiusSearch(0.1);
+  expectInvalid([&] { est.compute(out); }, "radius");
+  // Math layer too.
+  expectInvalid([&] { pss::estimateCovarianceEllipsoids({}, {}, 16); }, "empty");
+}
+
+TEST(CovarianceEllipsoidEstimation, DegenerateNeighbourhoodIsNaN) {
+  // A plane grid plus a line of points far away: the line's neighbourhoods are collinear.
+  auto cloud = pss::test::positionsOnly(pss::test::planeGrid(0, 1, 0, 1, 0.1));
+  const std::size_t first = cloud.size();
+  for (int i = 0; i < 40; ++i) cloud.push_back(pcl::PointXYZ(10 + 0.1 * i, 0, 0));
+  pss::CovarianceEllipsoidEstimation<pcl::PointXYZ> est;
+  est.setInputCloud(cloud.makeShared());
+  Ellipsoids out;
+  est.compute(out);
+  EXPECT_FALSE(out.is_dense);
+  EXPECT_EQ(est.getStatus()[first + 20], EllipsoidStatus::Degenerate);
+  EXPECT_TRUE(std::isnan(out[first + 20].a1));
+  EXPECT_NE(est.getStatus()[55], EllipsoidStatus::Degenerate);
+}
+
+TEST(CovarianceEllipsoidEstimation, ThreadCountInvarianceBitwise) {
+  const auto sphere = pss::test::sphere(20000, 1.0, 0.003, 21);
+  const auto xyz = pss::test::positionsOnly(sphere);
+  auto run = [&](int threads, bool normals) {
+    pss::CovarianceEllipsoidOptions opt;
+    opt.threads = threads;
+    return normals ? estimate(sphere, 16, opt) : estimate(xyz, 16, opt);
+  };
+  for (bool normals : {true, false}) {
+    const auto ref = run(1, normals);
+    for (int threads : {2, 3, 8}) {
+      const auto out = run(threads, normals);
+      ASSERT_EQ(out.size(), ref.size());
+      std::size_t differ = 0;
+      for (std::size_t i = 0; i < ref.size(); ++i) differ += sameBits(out[i], ref[i]) ? 0 : 1;
+      EXPECT_EQ(differ, 0u) << threads << " threads, normals " << normals;
+    }
+  }
+}
+
+TEST(CovarianceEllipsoidEstimation, SearchMethodAndIndices) {
+  const auto cloud = pss::test::positionsOnly(pss::test::sphere(3000, 1.0, 0.0, 5));
+  const auto ref = estimate(cloud, 16);
+  pss::CovarianceEllipsoidEstimation<pcl::PointXYZ> est;
+  est.setInputCloud(cloud.makeShared());
+  est.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  Ellipsoids out;
+  est.compute(out);
+  ASSERT_EQ(out.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    EXPECT_FLOAT_EQ(out[i].a1, ref[i].a1);
+    EXPECT_FLOAT_EQ(out[i].normal_z, ref[i].normal_z);
+  }
+  // Indices select output points; neighbours come from the whole cloud.
+  pcl::IndicesPtr idx(new pcl::Indices{5, 17, 2999});
+  pss::CovarianceEllipsoidEstimation<pcl::PointXYZ> sub;
+  sub.setInputCloud(cloud.makeShared());
+  sub.setIndices(idx);
+  Ellipsoids part;
+  sub.compute(part);
+  ASSERT_EQ(part.size(), 3u);
+  EXPECT_TRUE(sameBits(part[1], ref[17]));
+}
+
+}  // namespace
