@@ -94,13 +94,15 @@ int runEllipsoids(int argc, char** argv) {
   cases.push_back({"sphere", Cloud::Ptr(new Cloud(pss::test::positionsOnly(
                                  pss::test::sphere(quick ? 10000 : 100000, 1.0, 0.003, 1))))});
   const std::string shared = sharedDataDir();
-  const std::string scan = "bun000";  // one real range scan (Stanford bunny, 40 256 points)
+  // A real scan from PCL's data (the Stanford range scan bun000.ply does not load: pss::io
+  // counts its range_grid element as vertices).
+  const std::string scan = "cturtle";
   if (shared.empty()) {
     std::printf("BENCH ellipsoids case=%s skipped (no ../shared/data)\n", scan.c_str());
   } else {
     try {
       Cloud raw;
-      pss::io::loadCloud(shared + "/stanford/" + scan + ".ply", raw);
+      pss::io::loadCloud(shared + "/pcl/" + scan + ".pcd", raw);
       Cloud::Ptr finite(new Cloud);
       for (const auto& p : raw)
         if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) finite->push_back(p);

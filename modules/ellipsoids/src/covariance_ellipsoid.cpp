@@ -10,6 +10,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <numeric>
 #include <queue>
@@ -46,9 +47,10 @@ bool fitQuadric(const Eigen::Vector3d& p, const Eigen::Ref<const Eigen::Matrix3X
   }
   const double tr = m.trace();
   if (!(tr > 0.0)) return false;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m, Eigen::EigenvaluesOnly);
-  if (!(es.eigenvalues()(0) > 1e-9 * tr)) return false;
-  const Eigen::Vector3d q = m.ldlt().solve(r);
+  // Pivoted LDLT: a pivot below 1e-9 of the trace means the quadric is not determined.
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(m);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-9 * tr)) return false;
+  const Eigen::Vector3d q = ldlt.solve(r);
   A = q(0);
   B = q(1);
   C = q(2);
@@ -143,7 +145,7 @@ void orientEllipsoidNormals(std::vector<EllipsoidEstimate>& estimates, const std
 }
 
 void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const std::vector<Eigen::Vector3d>& positions,
-                                   const std::vector<std::vector<int>>& graph) {
+                                   const NeighborGraph& graph) {
   const int n = static_cast<int>(est.size());
   auto usable = [&](int i) { return est[i].status != EllipsoidStatus::Degenerate; };
   std::vector<int> order;
@@ -156,30 +158,97 @@ void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const st
     return a < b;
   });
   std::vector<char> done(n, 0);
-  using Item = std::tuple<double, int, int>;  // cost, sample, parent
+  // Prim with the best known key per sample: an entry is pushed only when it improves the key.
+  struct Item {
+    float cost;
+    int sample, parent;
+    bool operator>(const Item& o) const { return cost != o.cost ? cost > o.cost : sample > o.sample; }
+  };
+  std::vector<float> key(n, std::numeric_limits<float>::infinity());
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
   for (int seed : order) {
     if (done[seed]) continue;
     if (est[seed].ellipsoid.normal.z() < 0.0) flip(est[seed].ellipsoid);
-    queue.emplace(0.0, seed, -1);
+    key[seed] = 0.0f;
+    queue.push({0.0f, seed, -1});
     while (!queue.empty()) {
-      const auto [cost, i, parent] = queue.top();
+      const Item top = queue.top();
       queue.pop();
+      const int i = top.sample;
       if (done[i]) continue;
       done[i] = 1;
       Ellipsoid& e = est[i].ellipsoid;
-      if (parent >= 0 && e.normal.dot(est[parent].ellipsoid.normal) < 0.0) flip(e);
-      for (int j : graph[i])
-        if (!done[j] && usable(j)) queue.emplace(1.0 - std::abs(e.normal.dot(est[j].ellipsoid.normal)), j, i);
+      if (top.parent >= 0 && e.normal.dot(est[top.parent].ellipsoid.normal) < 0.0) flip(e);
+      for (const int* it = graph.begin(i); it != graph.end(i); ++it) {
+        const int j = *it;
+        if (done[j] || !usable(j)) continue;
+        const float c = static_cast<float>(1.0 - std::abs(e.normal.dot(est[j].ellipsoid.normal)));
+        if (c < key[j]) {
+          key[j] = c;
+          queue.push({c, j, i});
+        }
+      }
     }
   }
+}
+
+std::vector<std::vector<int>> NeighborGraph::toLists() const {
+  std::vector<std::vector<int>> out(size());
+  for (std::size_t i = 0; i < size(); ++i) out[i].assign(begin(i), end(i));
+  return out;
+}
+
+NeighborGraph NeighborGraph::fromLists(const std::vector<std::vector<int>>& lists) {
+  NeighborGraph g;
+  g.offsets.resize(lists.size() + 1);
+  g.offsets[0] = 0;
+  for (std::size_t i = 0; i < lists.size(); ++i) g.offsets[i + 1] = g.offsets[i] + static_cast<int>(lists[i].size());
+  g.indices.reserve(g.offsets.back());
+  for (const auto& l : lists) g.indices.insert(g.indices.end(), l.begin(), l.end());
+  return g;
+}
+
+NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads) {
+  const int n = static_cast<int>(knn.size());
+  // Room for kNN(i) and the reverse edges, filled in index order (deterministic), then a
+  // sorted union per sample in parallel, then compaction.
+  std::vector<int> room(n + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    room[i + 1] += static_cast<int>(knn.degree(i));
+    for (const int* it = knn.begin(i); it != knn.end(i); ++it)
+      if (*it >= 0 && *it < n) ++room[*it + 1];
+  }
+  for (int i = 0; i < n; ++i) room[i + 1] += room[i];
+  std::vector<int> buf(room[n]);
+  std::vector<int> fill(room.begin(), room.end() - 1);
+  for (int i = 0; i < n; ++i) {
+    for (const int* it = knn.begin(i); it != knn.end(i); ++it) {
+      buf[fill[i]++] = *it;
+      if (*it >= 0 && *it < n) buf[fill[*it]++] = i;
+    }
+  }
+  std::vector<int> len(n);
+#pragma omp parallel for schedule(dynamic, 4096) num_threads(threadCount(threads))
+  for (int i = 0; i < n; ++i) {
+    int* b = buf.data() + room[i];
+    int* e = buf.data() + fill[i];
+    std::sort(b, e);
+    len[i] = static_cast<int>(std::unique(b, e) - b);
+  }
+  NeighborGraph out;
+  out.offsets.resize(n + 1);
+  out.offsets[0] = 0;
+  for (int i = 0; i < n; ++i) out.offsets[i + 1] = out.offsets[i] + len[i];
+  out.indices.resize(out.offsets[n]);
+  for (int i = 0; i < n; ++i) std::copy(buf.begin() + room[i], buf.begin() + room[i] + len[i], out.indices.begin() + out.offsets[i]);
+  return out;
 }
 
 std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
                                                             const std::vector<Eigen::Vector3d>& normals, int k,
                                                             const CovarianceEllipsoidOptions& o,
                                                             const std::vector<std::vector<int>>* knn,
-                                                            std::vector<std::vector<int>>* graph_out) {
+                                                            NeighborGraph* graph_out) {
   const std::string fn = "estimateCovarianceEllipsoids: ";
   const int n = static_cast<int>(positions.size());
   if (n == 0) throw InvalidInputError(fn + "the point set is empty");
@@ -200,14 +269,11 @@ std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Ei
   if (!(o.normal_axis_ratio >= 0.0) || !(o.sagitta_factor >= 0.0) || !(o.sphere_ratio >= 0.0))
     throw InvalidInputError(fn + "normal_axis_ratio, sagitta_factor and sphere_ratio must be >= 0");
 
-  std::vector<std::vector<int>> own;
-  if (!knn) {
-    own = kNearestNeighborGraph(positions, k, o.threads);
-    knn = &own;
+  NeighborGraph graph;
+  {
+    const NeighborGraph plain = knn ? NeighborGraph::fromLists(*knn) : kNearestNeighborGraph(positions, k, o.threads);
+    graph = o.symmetrize ? symmetrizeNeighborGraph(plain, o.threads) : plain;
   }
-  std::vector<std::vector<int>> graph = o.symmetrize ? symmetrize(*knn) : *knn;
-  own.clear();
-  own.shrink_to_fit();
 
   std::vector<EllipsoidEstimate> out(n);
 #pragma omp parallel num_threads(threadCount(o.threads))
@@ -215,9 +281,10 @@ std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Ei
     Eigen::Matrix3Xd buf;
 #pragma omp for schedule(dynamic, 512)
     for (int i = 0; i < n; ++i) {
-      const auto& list = graph[i];
-      buf.resize(3, static_cast<Eigen::Index>(list.size()));
-      for (std::size_t j = 0; j < list.size(); ++j) buf.col(j) = positions[list[j]];
+      const int* list = graph.begin(i);
+      const Eigen::Index deg = static_cast<Eigen::Index>(graph.degree(i));
+      buf.resize(3, deg);
+      for (Eigen::Index j = 0; j < deg; ++j) buf.col(j) = positions[list[j]];
       out[i] = estimateCovarianceEllipsoid(positions[i], buf, o);
     }
   }

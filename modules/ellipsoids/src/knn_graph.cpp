@@ -6,46 +6,84 @@
 
 #include <omp.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <string>
+#include <utility>
 
 namespace pss {
 namespace {
 
+// Single-precision copy relative to the centroid: half the memory traffic of doubles; the
+// inputs are PCL float coordinates anyway, so no ordering information is lost (ties aside).
 struct PositionsAdaptor {
-  const std::vector<Eigen::Vector3d>& pts;
-  std::size_t kdtree_get_point_count() const { return pts.size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t d) const { return pts[i](static_cast<Eigen::Index>(d)); }
+  const std::vector<float>& xyz;
+  std::size_t kdtree_get_point_count() const { return xyz.size() / 3; }
+  float kdtree_get_pt(std::size_t i, std::size_t d) const { return xyz[3 * i + d]; }
   template <class BBox>
   bool kdtree_get_bbox(BBox&) const {
     return false;
   }
 };
 
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PositionsAdaptor>,
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PositionsAdaptor>,
                                                  PositionsAdaptor, 3, unsigned>;
 
 }  // namespace
 
-std::vector<std::vector<int>> kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads) {
+NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads) {
   const int n = static_cast<int>(positions.size());
   if (k < 1 || k >= n)
     throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
                             std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
-  PositionsAdaptor adaptor{positions};
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : positions) mean += p;
+  mean /= n;
+  std::vector<float> xyz(3 * static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i)
+    for (int d = 0; d < 3; ++d) xyz[3 * i + d] = static_cast<float>(positions[i](d) - mean(d));
+  PositionsAdaptor adaptor{xyz};
   Tree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(12));
   tree.buildIndex();
-  std::vector<std::vector<int>> out(n);
+  // Queries in Morton order of their cells: consecutive queries visit the same tree nodes
+  // (the results are stored by index, so the order changes nothing else).
+  Eigen::Vector3d lo = positions[0], hi = positions[0];
+  for (const auto& p : positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double extent = std::max((hi - lo).maxCoeff(), 1e-300);
+  auto spread = [](std::uint64_t v) {
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+  };
+  std::vector<std::pair<std::uint64_t, int>> keyed(n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d g = (positions[i] - lo) * (1023.0 / extent);
+    keyed[i] = {spread(std::uint64_t(g.x())) | spread(std::uint64_t(g.y())) << 1 | spread(std::uint64_t(g.z())) << 2, i};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  NeighborGraph out;
+  out.offsets.resize(n + 1);
+  for (int i = 0; i <= n; ++i) out.offsets[i] = i * k;
+  out.indices.assign(static_cast<std::size_t>(n) * k, 0);
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
   {
     std::vector<unsigned> idx(k + 1);
-    std::vector<double> d2(k + 1);
+    std::vector<float> d2(k + 1);
 #pragma omp for schedule(dynamic, 1024)
-    for (int i = 0; i < n; ++i) {
-      const std::size_t found = tree.knnSearch(positions[i].data(), k + 1, idx.data(), d2.data());
-      auto& list = out[i];
-      list.reserve(k);
-      for (std::size_t j = 0; j < found && static_cast<int>(list.size()) < k; ++j)
-        if (static_cast<int>(idx[j]) != i) list.push_back(static_cast<int>(idx[j]));
+    for (int q = 0; q < n; ++q) {
+      const int i = keyed[q].second;
+      const std::size_t found = tree.knnSearch(xyz.data() + 3 * static_cast<std::size_t>(i), k + 1, idx.data(), d2.data());
+      int* list = out.indices.data() + static_cast<std::size_t>(i) * k;
+      int m = 0;
+      for (std::size_t j = 0; j < found && m < k; ++j)
+        if (static_cast<int>(idx[j]) != i) list[m++] = static_cast<int>(idx[j]);
     }
   }
   return out;

@@ -44,6 +44,19 @@ struct CovarianceEllipsoidOptions {
   int threads = 0;                 ///< OpenMP threads, 0 = all (results do not depend on it)
 };
 
+/** \brief Neighbour lists in compressed form: the neighbours of sample i are
+ *  indices[offsets[i] .. offsets[i + 1]). */
+struct NeighborGraph {
+  std::vector<int> offsets{0};
+  std::vector<int> indices;
+  std::size_t size() const { return offsets.size() - 1; }
+  const int* begin(std::size_t i) const { return indices.data() + offsets[i]; }
+  const int* end(std::size_t i) const { return indices.data() + offsets[i + 1]; }
+  std::size_t degree(std::size_t i) const { return static_cast<std::size_t>(offsets[i + 1] - offsets[i]); }
+  std::vector<std::vector<int>> toLists() const;
+  static NeighborGraph fromLists(const std::vector<std::vector<int>>& lists);
+};
+
 /** \brief Outcome of one estimate. */
 enum class EllipsoidStatus {
   Ok,          ///< anisotropic ellipsoid
@@ -79,17 +92,22 @@ void orientEllipsoidNormals(std::vector<EllipsoidEstimate>& estimates, const std
 /** \brief Consistent orientation without reference normals (Hoppe et al. 1992): per
  *  connected component of \a graph, the sample with the largest z gets n_z >= 0, then the
  *  orientation is propagated along a minimum spanning tree of edge cost 1 - |n_i . n_j|
- *  (Prim's algorithm, ties broken by index, so the result is deterministic); each new
+ *  (Prim's algorithm with a best key per sample, ties broken by index: deterministic); each new
  *  sample is flipped to agree with its tree parent. Degenerate samples are skipped.
  *  Cost O(E log E), serial. */
 void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& estimates, const std::vector<Eigen::Vector3d>& positions,
-                                   const std::vector<std::vector<int>>& graph);
+                                   const NeighborGraph& graph);
+
+/** \brief N_i = kNN(i) union { j : i in kNN(j) }, each list sorted ascending (the same lists as
+ *  pss::symmetrize, built through a CSR reverse index and in parallel). */
+NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads = 0);
 
 /** \brief k nearest neighbours (self excluded) of every position, over a nanoflann k-d tree
  *  built once (a third of the time of pcl::search::KdTree here). Ties at equal distance are
- *  broken by index, so the lists do not depend on the thread count. Lists sorted by distance.
+ *  broken by the tree's fixed traversal, so the lists do not depend on the thread count.
+ *  Every list holds exactly k entries, sorted by distance.
  *  \throws InvalidInputError when k < 1 or k >= positions.size(). */
-std::vector<std::vector<int>> kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads = 0);
+NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads = 0);
 
 /** \brief The whole pipeline on plain data: kNN graph (or the given one), symmetrisation,
  *  per-sample estimates in parallel, orientation from \a normals (when not empty) or by
@@ -104,6 +122,6 @@ std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Ei
                                                             const std::vector<Eigen::Vector3d>& normals, int k,
                                                             const CovarianceEllipsoidOptions& options = CovarianceEllipsoidOptions(),
                                                             const std::vector<std::vector<int>>* knn = nullptr,
-                                                            std::vector<std::vector<int>>* graph_out = nullptr);
+                                                            NeighborGraph* graph_out = nullptr);
 
 }  // namespace pss

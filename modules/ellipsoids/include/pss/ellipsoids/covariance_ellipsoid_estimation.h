@@ -46,7 +46,7 @@ public:
   /** \brief Status of every output point of the last compute() call. */
   const std::vector<EllipsoidStatus>& getStatus() const { return status_; }
   /** \brief Symmetrised neighbour lists of every input point (input indices) of the last call. */
-  const std::vector<std::vector<int>>& getNeighborGraph() const { return graph_; }
+  std::vector<std::vector<int>> getNeighborGraph() const { return graph_.toLists(); }
   /** \brief How the normals were oriented in the last call: true = by the input normals. */
   bool usedInputNormals() const { return used_input_normals_; }
 
@@ -58,7 +58,7 @@ protected:
 private:
   CovarianceEllipsoidOptions options_;
   std::vector<EllipsoidStatus> status_;
-  std::vector<std::vector<int>> graph_;
+  NeighborGraph graph_;
   bool used_input_normals_ = false;
 
   using pcl::Feature<PointInT, PointEllipsoid>::input_;
