@@ -192,10 +192,10 @@ double meanError(const Shape& s, const pcl::PointCloud<pss::PointEllipsoid>& ell
   return sum / n;
 }
 
-pcl::PointCloud<pss::PointEllipsoid> estimate(const pcl::PointCloud<pcl::PointNormal>& c, bool spheres) {
+pcl::PointCloud<pss::PointEllipsoid> estimate(const pcl::PointCloud<pcl::PointNormal>& c, bool spheres, int k) {
   pss::CovarianceEllipsoidEstimation<pcl::PointNormal> est;
   est.setInputCloud(c.makeShared());
-  est.setKSearch(16);
+  est.setKSearch(k);
   pss::CovarianceEllipsoidOptions opt;
   if (spheres) opt.sphere_ratio = 0.0;  // every support the sphere of radius a1 (conservative)
   est.setOptions(opt);
@@ -209,8 +209,10 @@ pcl::PointCloud<pss::PointEllipsoid> estimate(const pcl::PointCloud<pcl::PointNo
 int runCompact(int argc, char** argv) {
   std::string only;
   bool verbose = false;
+  int k = 16;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
+    if (!std::strcmp(argv[i], "-k") && i + 1 < argc) k = std::max(3, std::atoi(argv[++i]));
     if (!std::strcmp(argv[i], "-v")) verbose = true;
   }
   const double R = 1.0, L = 4.0, Rt = 1.0, rt = 0.35;
@@ -243,7 +245,7 @@ int runCompact(int argc, char** argv) {
           const std::size_t n = std::size_t(nu) * nv;
           if (best[rep] && n >= best[rep]) continue;
           const auto cloud = gridSamples(s, 384, nu, nv);
-          const double err = meanError(s, estimate(cloud, rep == 1));
+          const double err = meanError(s, estimate(cloud, rep == 1, k));
           if (verbose)
             std::printf("  %s %s %d x %d = %zu: mean err %s\n", s.name.c_str(), rep ? "spheres" : "ellipsoids", nu, nv,
                         n, fmt(err).c_str());
@@ -251,8 +253,8 @@ int runCompact(int argc, char** argv) {
         }
     }
     const double ratio = best[0] && best[1] ? double(best[0]) / double(best[1]) : std::nan("");
-    std::printf("BENCH compact case=%s target_err=%s ellipsoid_samples=%zu sphere_samples=%zu ratio=%s\n", s.name.c_str(),
-                fmt(s.target_err).c_str(), best[0], best[1], fmt(ratio, 3).c_str());
+    std::printf("BENCH compact case=%s target_err=%s ellipsoid_samples=%zu sphere_samples=%zu ratio=%s k=%d\n",
+                s.name.c_str(), fmt(s.target_err).c_str(), best[0], best[1], fmt(ratio, 3).c_str(), k);
     std::fflush(stdout);
   }
   return 0;
