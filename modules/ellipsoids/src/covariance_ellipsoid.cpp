@@ -105,7 +105,8 @@ EllipsoidEstimate estimateCovarianceEllipsoid(const Eigen::Vector3d& p, const Ei
   if (o.min_coverage > 0.0) {
     // Normalised distances r_j = ||H^{-1}(p_j - p)||; the q-th smallest must end below 1.
     const Eigen::Matrix3d m = e.inverseTransform();
-    std::vector<double> r(k);
+    thread_local std::vector<double> r;  // no allocation per sample
+    r.resize(k);
     for (int j = 0; j < k; ++j) r[j] = (m * (nb.col(j) - p)).norm();
     const int q = std::min(k, static_cast<int>(std::ceil(o.min_coverage * k - 1e-9)));
     if (q >= 1) {
@@ -283,9 +284,9 @@ std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Ei
     for (int i = 0; i < n; ++i) {
       const int* list = graph.begin(i);
       const Eigen::Index deg = static_cast<Eigen::Index>(graph.degree(i));
-      buf.resize(3, deg);
+      if (buf.cols() < deg) buf.resize(3, std::max<Eigen::Index>(deg, 2 * buf.cols()));  // grows rarely
       for (Eigen::Index j = 0; j < deg; ++j) buf.col(j) = positions[list[j]];
-      out[i] = estimateCovarianceEllipsoid(positions[i], buf, o);
+      out[i] = estimateCovarianceEllipsoid(positions[i], buf.leftCols(deg), o);
     }
   }
   if (!normals.empty())
