@@ -10,6 +10,7 @@ packages=(
   libgtest-dev                      # unit tests
   libnanoflann-dev                  # header-only k-d tree of the ellipsoid kNN graph
   pcl-tools                         # pcl_viewer etc. to look at the results
+  clang-14 libclang-rt-14-dev       # libFuzzer targets (scripts/run_fuzz.sh): clang, libFuzzer + sanitizer runtimes
 )
 
 missing=()

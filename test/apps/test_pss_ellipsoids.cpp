@@ -74,6 +74,29 @@ protected:
     put("line.pcd", line);
     put("nan.pcd", nan);
     put("small.pcd", header(5) + "0 0 0\n1 0 0\n0 1 0\n1 1 0\n0.5 0.5 0\n");
+    // More bad inputs (issue 5): truncated and malformed PCD/PLY, wrong counts, missing
+    // fields, Inf, one point, identical points.
+    pcl::PointCloud<pcl::PointXYZ> xyz;
+    pss::io::loadCloud((dir_ / "good.pcd").string(), xyz);
+    pss::io::saveCloud((dir_ / "trunc_bin.pcd").string(), xyz);
+    fs::resize_file(dir_ / "trunc_bin.pcd", fs::file_size(dir_ / "trunc_bin.pcd") / 2);
+    pss::io::saveCloud((dir_ / "trunc_bin.ply").string(), xyz);
+    fs::resize_file(dir_ / "trunc_bin.ply", fs::file_size(dir_ / "trunc_bin.ply") - 100);
+    const std::string text = plane.str();
+    put("trunc_ascii.pcd", text.substr(0, text.size() / 2));
+    std::string count = text;
+    count.replace(count.find("POINTS 900"), 10, "POINTS 800");
+    put("count.pcd", count);
+    put("nonnum.pcd", header(3) + "0 0 0\n1 abc 0\n0 1 0\n");
+    put("noxyz.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\n"
+                     "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n0 0 0\n1 0 0\n0 1 0\n");
+    put("noz.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nend_header\n0 0\n1 0\n0 1\n");
+    put("garbage.ply", "this is not a point cloud\n");
+    put("one.pcd", header(1) + "1 2 3\n");
+    std::string same = header(50), inf = header(4) + "inf 0 0\n0 -inf 0\n0 0 inf\n-inf -inf -inf\n";
+    for (int i = 0; i < 50; ++i) same += "1 2 3\n";
+    put("same.pcd", same);
+    put("inf.pcd", inf);
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
@@ -142,6 +165,19 @@ const BadCase kBadCases[] = {
     {"MissingOutput", "good.pcd", "expected an input and an output file", 2},
     {"UnknownExtension", "good.pcd OUT/o.txt", "unknown extension", 2},
     {"OutputDirectoryMissing", "good.pcd OUT/nodir/o.pcd", "does not exist", 1},
+    {"TruncatedBinaryPcd", "trunc_bin.pcd OUT/o.pcd", "'trunc_bin.pcd' is truncated", 1},
+    {"TruncatedAsciiPcd", "trunc_ascii.pcd OUT/o.pcd", "'trunc_ascii.pcd' is truncated", 1},
+    {"TruncatedBinaryPly", "trunc_bin.ply OUT/o.pcd", "'trunc_bin.ply' is truncated", 1},
+    {"GarbagePly", "garbage.ply OUT/o.pcd", "does not start with 'ply'", 1},
+    {"WrongPointCount", "count.pcd OUT/o.pcd", "does not match POINTS (800)", 1},
+    {"NonNumericValue", "nonnum.pcd OUT/o.pcd", "non-numeric value 'abc'", 1},
+    {"NoXyzFields", "noxyz.pcd OUT/o.pcd", "'noxyz.pcd'", 1},
+    {"PlyWithoutZ", "noz.ply OUT/o.pcd", "'noz.ply'", 1},
+    {"InfOnly", "inf.pcd OUT/o.pcd", "'inf.pcd' has no finite point", 1},
+    {"OnePoint", "one.pcd OUT/o.pcd", "'one.pcd'", 1},
+    {"AllIdentical", "same.pcd OUT/o.pcd", "'same.pcd'", 1},
+    {"KOverflow", "good.pcd OUT/o.pcd -k 99999999999", "option -k: '99999999999' is not an integer", 2},
+    {"ThreadsNotANumber", "good.pcd OUT/o.pcd -threads many", "'many' is not an integer", 2},
 };
 
 void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
@@ -190,6 +226,21 @@ TEST_F(PssEllipsoids, GoodInputThenProject) {
   const Result p = run(PSS_PROJECT_EXE, "OUT/e.pcd OUT/p.pcd");
   ASSERT_EQ(p.code, 0) << p.err;
   EXPECT_NE(p.out.find("pss::PointEllipsoid"), std::string::npos) << p.out;
+}
+
+TEST_F(PssEllipsoids, FailureLeavesAnExistingOutputAndTheInputUntouched) {
+  for (const char* args : {"garbage.pcd OUT/o.pcd", "line.pcd OUT/o.pcd", "good.pcd OUT/o.pcd -k 2"}) {
+    std::ofstream(out_ / "o.pcd") << "previous";
+    EXPECT_NE(run(args).code, 0) << args;
+    EXPECT_EQ(readFile(out_ / "o.pcd"), "previous") << args;
+    EXPECT_EQ(outputs().size(), 1u) << args;
+  }
+  // The output names the input, and the run fails: the input keeps its bytes.
+  fs::copy_file(dir_ / "line.pcd", out_ / "in.pcd");
+  const std::string before = readFile(out_ / "in.pcd");
+  EXPECT_NE(run("OUT/in.pcd OUT/in.pcd").code, 0);
+  EXPECT_EQ(readFile(out_ / "in.pcd"), before);
+  EXPECT_EQ(outputs().size(), 2u);  // o.pcd and in.pcd, no temporaries
 }
 
 TEST_F(PssEllipsoids, ThreadCountDoesNotChangeOneByte) {

@@ -135,6 +135,41 @@ protected:
       line += std::to_string(0.01 * i) + " " + std::to_string(0.02 * i) + " 0\n";
       nan += "nan nan nan\n";
     }
+    std::string inf = pcdHeader("x y z", 4) + "inf 0 0\n0 -inf 0\n0 0 inf\n-inf -inf -inf\n";
+    put("inf.pcd", inf);
+    // The good plane with a few NaN and Inf points: they are skipped as samples and fail as queries.
+    std::string holes;
+    {
+      // Replace four data lines (keeps 1600 points).
+      std::istringstream in(text);
+      std::ostringstream o;
+      std::string l;
+      int data_line = -1;
+      while (std::getline(in, l)) {
+        if (data_line >= 0) {
+          if (data_line == 3) l = "nan nan nan";
+          if (data_line == 500) l = "inf 0 0";
+          if (data_line == 901) l = "0 -inf 0";
+          if (data_line == 1599) l = "nan 1 2";
+          ++data_line;
+        } else if (l == "DATA ascii") {
+          data_line = 0;
+        }
+        o << l << '\n';
+      }
+      holes = o.str();
+    }
+    put("holes.pcd", holes);
+    // More data lines than POINTS says.
+    std::string extra = text;
+    extra.replace(extra.find("WIDTH 1600"), 10, "WIDTH 1500");
+    extra.replace(extra.find("POINTS 1600"), 11, "POINTS 1500");
+    put("extra.pcd", extra);
+    put("badtype.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 0\n");
+    put("noz.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nend_header\n0 0\n1 0\n0 1\n");
+    put("nonnum.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 x 0\n0 1 0\n");
+    pss::io::saveCloud((dir_ / "good.ply").string(), xyz);
     put("same.pcd", same);
     put("line.pcd", line);
     put("nan.pcd", nan);
@@ -255,6 +290,23 @@ const BadCase kBadCases[] = {
     {"OutputDirectoryMissing", "good.pcd OUT/nodir/o.pcd", "does not exist", 1},
     {"QueryMissing", "good.pcd OUT/o.pcd -query nothere.pcd", "'nothere.pcd' does not exist", 1},
     {"QueryEmpty", "good.pcd OUT/o.pcd -query empty.pcd", "query cloud 'empty.pcd' is empty", 1},
+    {"InfOnly", "inf.pcd OUT/o.pcd", "'inf.pcd' has no finite point (all 4 points are NaN or Inf)", 1},
+    {"MoreDataThanPoints", "extra.pcd OUT/o.pcd", "'extra.pcd' is malformed: the header declares 1500 points but", 1},
+    {"BadPcdType", "badtype.pcd OUT/o.pcd", "TYPE has the invalid entry 'Q'", 1},
+    {"PlyWithoutZ", "noz.ply OUT/o.pcd", "'noz.ply' has no x y z fields", 1},
+    {"PlyNonNumericValue", "nonnum.ply OUT/o.pcd", "'nonnum.ply' is malformed: vertex 2 has the non-numeric value 'x'", 1},
+    {"PlyNormalsRequired", "good.ply OUT/o.ply -normals normals", "needs input normals but 'good.ply'", 1},
+    {"QueryTruncated", "good.pcd OUT/o.pcd -query trunc_bin.pcd", "'trunc_bin.pcd' is truncated", 1},
+    {"QueryNoXyz", "good.pcd OUT/o.pcd -query noxyz.pcd", "'noxyz.pcd'", 1},
+    {"EpsNegative", "good.pcd OUT/o.pcd -eps -0.1", "option -eps: -0.1 must be in [0, 1)", 2},
+    {"EpsNotANumber", "good.pcd OUT/o.pcd -eps abc", "option -eps: 'abc' is not a number", 2},
+    {"RadiusNaN", "good.pcd OUT/o.pcd -radius nan", "option -radius: 'nan' is not a number", 2},
+    {"RadiusOverflow", "good.pcd OUT/o.pcd -radius 1e999", "option -radius: '1e999' is not a number", 2},
+    {"RadiusScaleNotANumber", "good.pcd OUT/o.pcd -radius_scale x2", "option -radius_scale: 'x2' is not a number", 2},
+    {"KOverflow", "good.pcd OUT/o.pcd -k 99999999999", "option -k: '99999999999' is not an integer", 2},
+    {"ThreadsNegative", "good.pcd OUT/o.pcd -threads -3", "option -threads: -3 must be at least 1", 2},
+    {"MaxIterationsNotANumber", "good.pcd OUT/o.pcd -max_iterations ten", "option -max_iterations: 'ten' is not an integer", 2},
+    {"ToleranceNotANumber", "good.pcd OUT/o.pcd -tolerance small", "option -tolerance: 'small' is not a number", 2},
     {"SupportTooSmall", "good.pcd OUT/o.pcd -radius 1e-9", "all 1600 points failed to project (1600 out of domain); the support is too small", 1},
 };
 
@@ -390,6 +442,59 @@ TEST_F(PssProject, FailureLeavesAnExistingOutputUntouched) {
   EXPECT_NE(run("nan.pcd OUT/o.pcd").code, 0);
   EXPECT_EQ(readFile(out_ / "o.pcd"), "previous");
   EXPECT_EQ(outputs().size(), 1u);
+}
+
+TEST_F(PssProject, FailedRunLeavesTheInputUntouchedWhenTheOutputNamesIt) {
+  // Fails after reading (all points identical), and on a bad option before reading.
+  for (const char* args : {"OUT/in.pcd OUT/in.pcd", "OUT/in.pcd OUT/in.pcd -k 2"}) {
+    fs::copy_file(dir_ / "same.pcd", out_ / "in.pcd", fs::copy_options::overwrite_existing);
+    const std::string before = readFile(out_ / "in.pcd");
+    EXPECT_NE(run(args).code, 0) << args;
+    EXPECT_EQ(readFile(out_ / "in.pcd"), before) << args;
+    EXPECT_EQ(outputs(), std::vector<std::string>{"in.pcd"}) << args;  // no temporaries
+  }
+}
+
+TEST_F(PssProject, OutputOverTheInputEqualsOutputElsewhere) {
+  // The input is read completely before anything is written: replacing it in place gives the
+  // bytes that writing elsewhere gives.
+  fs::copy_file(dir_ / "good.pcd", out_ / "in.pcd");
+  ASSERT_EQ(run("OUT/in.pcd OUT/elsewhere.pcd").code, 0);
+  ASSERT_EQ(run("OUT/in.pcd OUT/in.pcd").code, 0);
+  EXPECT_TRUE(readFile(out_ / "in.pcd") == readFile(out_ / "elsewhere.pcd"));
+}
+
+TEST_F(PssProject, FailureLeavesAnExistingOutputUntouchedForEveryKindOfFailure) {
+  for (const char* args : {"garbage.pcd OUT/o.pcd", "trunc_bin.ply OUT/o.pcd", "line.pcd OUT/o.pcd",
+                           "good.pcd OUT/o.pcd -radius 1e-9", "good.pcd OUT/o.pcd -threads 0",
+                           "good.pcd OUT/o.pcd -normals normals"}) {
+    std::ofstream(out_ / "o.pcd") << "previous";
+    EXPECT_NE(run(args).code, 0) << args;
+    EXPECT_EQ(readFile(out_ / "o.pcd"), "previous") << args;
+    EXPECT_EQ(outputs().size(), 1u) << args;
+  }
+}
+
+TEST_F(PssProject, NanAndInfPointsAreSkippedAndFailAsQueries) {
+  const Result r = run("holes.pcd OUT/h.pcd");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Skipped 4 input points with non-finite coordinates"), std::string::npos) << r.out;
+  const auto c = readOutput("h.pcd");
+  ASSERT_EQ(c.size(), 1600u);
+  for (int i : {3, 500, 901, 1599}) EXPECT_TRUE(std::isnan(c[i].x)) << i;
+  EXPECT_TRUE(std::isfinite(c[40 * 20 + 20].z));
+  EXPECT_FALSE(c.is_dense);
+}
+
+TEST_F(PssProject, ThreadCountDoesNotChangeOneByteForEveryInputType) {
+  for (const char* in : {"radius.pcd", "ellipsoid.ply", "DATA/bun0.pcd", "DATA/sphere_1k.ply"}) {
+    ASSERT_EQ(run(std::string(in) + " OUT/t1.ply -threads 1").code, 0) << in;
+    ASSERT_EQ(run(std::string(in) + " OUT/t2.ply -threads 2").code, 0) << in;
+    ASSERT_EQ(run(std::string(in) + " OUT/t3.ply -threads 3").code, 0) << in;
+    const std::string a = readFile(out_ / "t1.ply");
+    EXPECT_TRUE(a == readFile(out_ / "t2.ply")) << in;
+    EXPECT_TRUE(a == readFile(out_ / "t3.ply")) << in;
+  }
 }
 
 TEST_F(PssProject, NoCurvatureDropFailedAndAscii) {

@@ -182,14 +182,24 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
   if (h.counts.size() != h.fields.size())
     throw bad("COUNT has " + std::to_string(h.counts.size()) + " entries but FIELDS has " + std::to_string(h.fields.size()));
   if (!h.has_width) throw bad("the header has no WIDTH");
+  // PCL keeps WIDTH and HEIGHT as 32-bit; larger values (or sizes whose products wrap around
+  // 64 bits) would pass the size checks below and reach PCL's reader.
+  constexpr std::uint64_t kMax32 = 0xffffffffu;
+  if (h.width > kMax32 || h.height > kMax32) throw bad("WIDTH or HEIGHT is larger than 2^32 - 1");
   if (!h.has_points) h.points = h.width * h.height;
   if (h.width * h.height != h.points)
     throw bad("WIDTH x HEIGHT (" + std::to_string(h.width) + " x " + std::to_string(h.height) + ") does not match POINTS (" +
               std::to_string(h.points) + ")");
   for (std::size_t k = 0; k < h.fields.size(); ++k) {
+    if (h.sizes[k] != 1 && h.sizes[k] != 2 && h.sizes[k] != 4 && h.sizes[k] != 8)
+      throw bad("SIZE of field '" + h.fields[k] + "' is " + std::to_string(h.sizes[k]) + " (expected 1, 2, 4 or 8)");
+    if (h.counts[k] > kMax32) throw bad("COUNT of field '" + h.fields[k] + "' is too large");
     h.point_size += h.sizes[k] * h.counts[k];
     h.values_per_point += h.counts[k];
   }
+  std::uint64_t total_bytes = 0;
+  if (h.point_size > kMax32 || __builtin_mul_overflow(h.points, h.point_size, &total_bytes))
+    throw bad("POINTS x point size does not fit in 64 bits");
   declared_points = h.points;
   const std::streamoff data_offset = in.tellg();
   const std::uint64_t body = data_offset < 0 ? 0 : file_size - static_cast<std::uint64_t>(data_offset);
@@ -198,6 +208,12 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
     if (n < h.points)
       throw IOError(fn + ": " + quoted(path) + " is truncated: the header declares " + std::to_string(h.points) +
                     " points but the file has " + std::to_string(n) + " data lines");
+    // A POINTS smaller than the data is a wrong count too (PCL would drop the rest silently).
+    std::string rest;
+    while (readLine(in, rest))
+      if (!isBlankOrComment(rest))
+        throw IOError(fn + ": " + quoted(path) + " is malformed: the header declares " + std::to_string(h.points) +
+                      " points but the file has more data lines");
   } else if (h.data == "binary") {
     if (body < h.points * h.point_size)
       throw IOError(fn + ": " + quoted(path) + " is truncated: the header declares " + std::to_string(h.points) +
@@ -271,6 +287,7 @@ void checkPly(const std::string& path, std::uint64_t& declared_points) {
     } else if (t[0] == "element") {
       PlyElement e;
       if (t.size() != 3 || !parseCount(t[2], e.count)) throw bad("bad element line " + std::to_string(line_no) + " '" + line + "'");
+      if (e.count > 0xffffffffu) throw bad("element '" + t[1] + "' has more than 2^32 - 1 entries");
       e.name = t[1];
       elements.push_back(e);
     } else if (t[0] == "property") {

@@ -77,6 +77,10 @@ void SupportIndex::forEachRange(const Eigen::Vector3d& x, F&& f) const {
   for (const Level& L : levels_) {
     const Eigen::Vector3d g = (x - origin_) / L.cell;
     if (!(g.x() > -kReach && g.y() > -kReach && g.z() > -kReach)) continue;  // also rejects NaN
+    // Far beyond the grid: reject before the integer conversion, which would overflow (UB).
+    if (!(g.x() < static_cast<double>(L.dims[0] + kReach) && g.y() < static_cast<double>(L.dims[1] + kReach) &&
+          g.z() < static_cast<double>(L.dims[2] + kReach)))
+      continue;
     const std::int64_t ix = static_cast<std::int64_t>(std::floor(g.x()));
     const std::int64_t iy = static_cast<std::int64_t>(std::floor(g.y()));
     const std::int64_t iz = static_cast<std::int64_t>(std::floor(g.z()));
