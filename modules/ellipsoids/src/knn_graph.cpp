@@ -1,5 +1,6 @@
 // k-nearest-neighbour graph over a nanoflann k-d tree (header-only, libnanoflann-dev).
 #include "pss/common/exceptions.h"
+#include "pss/common/morton.h"
 #include "pss/ellipsoids/covariance_ellipsoid.h"
 
 #include <nanoflann.hpp>
@@ -53,20 +54,8 @@ NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& position
     hi = hi.cwiseMax(p);
   }
   const double extent = std::max((hi - lo).maxCoeff(), 1e-300);
-  auto spread = [](std::uint64_t v) {
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
-    return v;
-  };
   std::vector<std::pair<std::uint64_t, int>> keyed(n);
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d g = (positions[i] - lo) * (1023.0 / extent);
-    keyed[i] = {spread(std::uint64_t(g.x())) | spread(std::uint64_t(g.y())) << 1 | spread(std::uint64_t(g.z())) << 2, i};
-  }
+  for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, extent / 1023.0), i};
   std::sort(keyed.begin(), keyed.end());
   NeighborGraph out;
   out.offsets.resize(n + 1);

@@ -2,6 +2,7 @@
 #include <pss/surface/pss_projection.h>
 
 #include <pss/common/exceptions.h>
+#include <pss/common/morton.h>
 #include <pss/common/neighborhood.h>
 #include <pss/surface/cloud_samples.h>
 
@@ -17,24 +18,6 @@
 #include <string>
 
 namespace pss {
-namespace detail {
-/** Morton code of the grid cell of x (cell edge \a cell from \a lo); non-finite: last. */
-inline std::uint64_t mortonKey(const Eigen::Vector3d& x, const Eigen::Vector3d& lo, double cell) {
-  if (!x.allFinite() || !(cell > 0)) return ~std::uint64_t(0);
-  auto spread = [](std::uint64_t v) {
-    v &= 0x1fffff;
-    v = (v | v << 32) & 0x1f00000000ffffULL;
-    v = (v | v << 16) & 0x1f0000ff0000ffULL;
-    v = (v | v << 8) & 0x100f00f00f00f00fULL;
-    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-    v = (v | v << 2) & 0x1249249249249249ULL;
-    return v;
-  };
-  auto q = [&](double v) { return static_cast<std::uint64_t>(std::min(std::max(v / cell, 0.0), 2097151.0)); };
-  const Eigen::Vector3d g = x - lo;
-  return spread(q(g.x())) | spread(q(g.y())) << 1 | spread(q(g.z())) << 2;
-}
-}  // namespace detail
 
 template <typename PointInT>
 std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
@@ -147,7 +130,7 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
     std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(m);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (std::int64_t j = 0; j < count; ++j)
-      keys[j] = {detail::mortonKey(queryPoint(j), lo, cell), static_cast<std::uint32_t>(j)};
+      keys[j] = {mortonKey(queryPoint(j), lo, cell), static_cast<std::uint32_t>(j)};
     __gnu_parallel::sort(keys.begin(), keys.end());  // unique keys: a unique order
     for (std::size_t j = 0; j < m; ++j) order[j] = keys[j].second;
   }
