@@ -5,6 +5,8 @@
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
 #include <pss/io/cloud_io.h>
 
+#include "tool_support.h"
+
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/console/time.h>
@@ -21,14 +23,15 @@
 #include <vector>
 
 using namespace pcl::console;
+using pss::tools::messageOf;
+using pss::tools::parseDouble;
+using pss::tools::parseInt;
+using pss::tools::QuietPcl;
+using pss::tools::UsageError;
 
 namespace {
 
 const char* const kTool = "pss_ellipsoids";
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 struct Settings {
   std::string input, output;
@@ -73,24 +76,6 @@ void printHelp() {
   print_info("    -h, --help       = this help\n");
   print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
   print_info("  on failure no output file is written.\n");
-}
-
-double parseDouble(const std::string& option, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v))
-    throw UsageError("option " + option + ": '" + text + "' is not a number");
-  return v;
-}
-
-int parseInt(const std::string& option, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || v < INT_MIN || v > INT_MAX)
-    throw UsageError("option " + option + ": '" + text + "' is not an integer");
-  return static_cast<int>(v);
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
@@ -156,26 +141,6 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   }
   return s;
 }
-
-std::string messageOf(const pcl::PCLException& e) {
-  std::string m = e.what();
-  if (m.rfind(": ", 0) == 0) m.erase(0, 2);
-  return m;
-}
-
-class QuietPcl {
-public:
-  explicit QuietPcl(bool keep) : previous_(getVerbosityLevel()), keep_(keep) {
-    if (!keep_) setVerbosityLevel(L_ALWAYS);
-  }
-  ~QuietPcl() {
-    if (!keep_) setVerbosityLevel(previous_);
-  }
-
-private:
-  VERBOSITY_LEVEL previous_;
-  bool keep_;
-};
 
 template <typename PointT>
 int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
@@ -293,30 +258,5 @@ int runTool(const Settings& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    printHelp();
-    return 2;
-  }
-  Settings settings;
-  try {
-    bool help = false;
-    settings = parseCommandLine(argc, argv, help);
-    if (help) {
-      printHelp();
-      return 0;
-    }
-  } catch (const UsageError& e) {
-    print_error("[%s] error: %s\n", kTool, e.what());
-    return 2;
-  }
-  try {
-    return runTool(settings);
-  } catch (const pcl::PCLException& e) {
-    print_error("[%s] error: %s\n", kTool, messageOf(e).c_str());
-  } catch (const std::bad_alloc&) {
-    print_error("[%s] error: out of memory on '%s'\n", kTool, settings.input.c_str());
-  } catch (const std::exception& e) {
-    print_error("[%s] error: %s\n", kTool, e.what());
-  }
-  return 1;
+  return pss::tools::toolMain(kTool, argc, argv, parseCommandLine, runTool, printHelp);
 }

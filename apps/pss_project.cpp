@@ -7,6 +7,8 @@
 #include <pss/common/status.h>
 #include <pss/common/weight_kernels.h>
 #include <pss/io/cloud_io.h>
+
+#include "tool_support.h"
 #include <pss/surface/cloud_samples.h>
 #include <pss/surface/pss_projection.h>
 
@@ -34,6 +36,11 @@
 #include <vector>
 
 using namespace pcl::console;
+using pss::tools::messageOf;
+using pss::tools::parseDouble;
+using pss::tools::parseInt;
+using pss::tools::QuietPcl;
+using pss::tools::UsageError;
 
 namespace {
 
@@ -45,11 +52,6 @@ constexpr double kDefaultRadiusScale = 1.5;
 constexpr double kDefaultEps = 0.15;
 constexpr int kDefaultMaxIterations = 20;
 constexpr double kDefaultTolerance = 1e-4;
-
-/** A bad command line: printed as one line, exit code 2 (like most Unix tools). */
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 struct Settings {
   std::string input, output, query;
@@ -125,24 +127,6 @@ void printHelp() {
   print_info("    -h, --help       = this help\n");
   print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
   print_info("  on failure no output file is written.\n");
-}
-
-double parseDouble(const std::string& option, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v))
-    throw UsageError("option " + option + ": '" + text + "' is not a number");
-  return v;
-}
-
-int parseInt(const std::string& option, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || v < INT_MIN || v > INT_MAX)
-    throw UsageError("option " + option + ": '" + text + "' is not an integer");
-  return static_cast<int>(v);
 }
 
 template <typename F>
@@ -229,22 +213,6 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   }
   return s;
 }
-
-/** Silences PCL's console while PCL's readers and writers run: their failures come back as one
- *  exception message, so their own multi-line output would only repeat it. */
-class QuietPcl {
-public:
-  explicit QuietPcl(bool keep) : previous_(getVerbosityLevel()), keep_(keep) {
-    if (!keep_) setVerbosityLevel(L_ALWAYS);
-  }
-  ~QuietPcl() {
-    if (!keep_) setVerbosityLevel(previous_);
-  }
-
-private:
-  VERBOSITY_LEVEL previous_;
-  bool keep_;
-};
 
 /** Prints "still projecting" to stderr every few seconds while the projection runs, so a long
  *  job is visibly alive. */
@@ -355,13 +323,6 @@ pcl::PCLPointCloud2 outputBlob(const pcl::PointCloud<pcl::PointNormal>& points,
   }
   out.is_dense = a.is_dense && b.is_dense;
   return out;
-}
-
-/** what() of a pcl::PCLException without PCL's leading ": ". */
-std::string messageOf(const pcl::PCLException& e) {
-  std::string m = e.what();
-  if (m.rfind(": ", 0) == 0) m.erase(0, 2);
-  return m;
 }
 
 template <typename PointT>
@@ -627,31 +588,5 @@ int runTool(const Settings& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    printHelp();
-    return 2;
-  }
-  Settings settings;
-  try {
-    bool help = false;
-    settings = parseCommandLine(argc, argv, help);
-    if (help) {
-      printHelp();
-      return 0;
-    }
-  } catch (const UsageError& e) {
-    print_error("[%s] error: %s\n", kTool, e.what());
-    return 2;
-  }
-  try {
-    return runTool(settings);
-  } catch (const pcl::PCLException& e) {
-    // pss::InvalidInputError and pss::IOError derive from pcl::PCLException.
-    print_error("[%s] error: %s\n", kTool, messageOf(e).c_str());
-  } catch (const std::bad_alloc&) {
-    print_error("[%s] error: out of memory on '%s'\n", kTool, settings.input.c_str());
-  } catch (const std::exception& e) {
-    print_error("[%s] error: %s\n", kTool, e.what());
-  }
-  return 1;
+  return pss::tools::toolMain(kTool, argc, argv, parseCommandLine, runTool, printHelp);
 }

@@ -1,0 +1,106 @@
+#pragma once
+// Shared scaffolding of the command-line tools (app layer only): strict option parsing, the
+// PCL console guard, and one main() frame with the exit-code convention of every tool:
+// 0 success, 1 bad input or failure (one "[tool] error: ..." line), 2 bad command line.
+#include <pcl/console/print.h>
+#include <pcl/exceptions.h>
+
+#include <cerrno>
+#include <climits>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <stdexcept>
+#include <string>
+
+namespace pss {
+namespace tools {
+
+/** A bad command line: printed as one line, exit code 2 (like most Unix tools). */
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/** A finite number, the whole text consumed (pcl::console::parse_argument takes "abc" as 0). */
+inline double parseDouble(const std::string& option, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v))
+    throw UsageError("option " + option + ": '" + text + "' is not a number");
+  return v;
+}
+
+/** An int, the whole text consumed. */
+inline int parseInt(const std::string& option, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || v < INT_MIN || v > INT_MAX)
+    throw UsageError("option " + option + ": '" + text + "' is not an integer");
+  return static_cast<int>(v);
+}
+
+/** what() of a pcl::PCLException without PCL's leading ": ". */
+inline std::string messageOf(const pcl::PCLException& e) {
+  std::string m = e.what();
+  if (m.rfind(": ", 0) == 0) m.erase(0, 2);
+  return m;
+}
+
+/** Silences PCL's console while PCL's readers and writers run: their failures come back as one
+ *  exception message, so their own multi-line output would only repeat it. */
+class QuietPcl {
+public:
+  explicit QuietPcl(bool keep) : previous_(pcl::console::getVerbosityLevel()), keep_(keep) {
+    if (!keep_) pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  }
+  ~QuietPcl() {
+    if (!keep_) pcl::console::setVerbosityLevel(previous_);
+  }
+  QuietPcl(const QuietPcl&) = delete;
+  QuietPcl& operator=(const QuietPcl&) = delete;
+
+private:
+  pcl::console::VERBOSITY_LEVEL previous_;
+  bool keep_;
+};
+
+/** The main() of a tool: help without arguments or with -h, usage errors as exit code 2,
+ *  every other failure as one line and exit code 1.
+ *  \param parse  Settings(int argc, char** argv, bool& help), throws UsageError
+ *  \param run    int(const Settings&) */
+template <typename Parse, typename Run, typename Help>
+int toolMain(const char* tool, int argc, char** argv, Parse parse, Run run, Help help_text) {
+  using pcl::console::print_error;
+  if (argc < 2) {
+    help_text();
+    return 2;
+  }
+  decltype(parse(argc, argv, std::declval<bool&>())) settings;
+  try {
+    bool help = false;
+    settings = parse(argc, argv, help);
+    if (help) {
+      help_text();
+      return 0;
+    }
+  } catch (const UsageError& e) {
+    print_error("[%s] error: %s\n", tool, e.what());
+    return 2;
+  }
+  try {
+    return run(settings);
+  } catch (const pcl::PCLException& e) {
+    // pss::InvalidInputError and pss::IOError derive from pcl::PCLException.
+    print_error("[%s] error: %s\n", tool, messageOf(e).c_str());
+  } catch (const std::bad_alloc&) {
+    print_error("[%s] error: out of memory on '%s'\n", tool, settings.input.c_str());
+  } catch (const std::exception& e) {
+    print_error("[%s] error: %s\n", tool, e.what());
+  }
+  return 1;
+}
+
+}  // namespace tools
+}  // namespace pss
