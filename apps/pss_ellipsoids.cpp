@@ -226,12 +226,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
 }
 
 int runTool(const Settings& s) {
-  const std::filesystem::path out(s.output);
-  const std::filesystem::path dir = out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec))
-    throw pss::IOError("cannot write '" + s.output + "': the directory '" + dir.string() + "' does not exist");
-  if (std::filesystem::is_directory(out, ec)) throw pss::IOError("cannot write '" + s.output + "': it is a directory");
+  pss::tools::checkOutputPath(s.output);
 
   pcl::PCLPointCloud2 blob;
   TicToc tt;

@@ -2,6 +2,8 @@
 // Shared scaffolding of the command-line tools (app layer only): strict option parsing, the
 // PCL console guard, and one main() frame with the exit-code convention of every tool:
 // 0 success, 1 bad input or failure (one "[tool] error: ..." line), 2 bad command line.
+#include <pss/common/exceptions.h>
+
 #include <pcl/console/print.h>
 #include <pcl/exceptions.h>
 
@@ -9,6 +11,7 @@
 #include <climits>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -65,6 +68,17 @@ private:
   pcl::console::VERBOSITY_LEVEL previous_;
   bool keep_;
 };
+
+/** Fails early, before any work, on an output path that cannot be written: a missing
+ *  directory or a directory in place of the file. */
+inline void checkOutputPath(const std::string& output) {
+  const std::filesystem::path out(output);
+  const std::filesystem::path dir = out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw pss::IOError("cannot write '" + output + "': the directory '" + dir.string() + "' does not exist");
+  if (std::filesystem::is_directory(out, ec)) throw pss::IOError("cannot write '" + output + "': it is a directory");
+}
 
 /** The main() of a tool: help without arguments or with -h, usage errors as exit code 2,
  *  every other failure as one line and exit code 1.
