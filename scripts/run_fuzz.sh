@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of test/fuzz with clang (-DPSS_BUILD_FUZZERS=ON: libFuzzer,
 # AddressSanitizer, UndefinedBehaviorSanitizer) in ${PSS_FUZZ_BUILD_DIR:-build-fuzz} and runs
-# each for ${PSS_FUZZ_SECONDS:-60} seconds, starting from the seed corpus in
+# each for ${PSS_FUZZ_RUNS:-30000} inputs (at most ${PSS_FUZZ_SECONDS:-60} s) with the fixed seed
+# ${PSS_FUZZ_SEED:-1}, so that a CI run is repeatable, starting from the seed corpus in
 # test/fuzz/corpus/<target>/ (never modified; new inputs go to the build directory).
 # A crash, sanitizer report, leak, timeout (> 20 s per input) or out-of-memory fails the run;
 # the input is kept in <build>/artifacts/. Called by run_tests.sh; runs on its own too.
@@ -9,6 +10,8 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${PSS_FUZZ_BUILD_DIR:-$root/build-fuzz}
 seconds=${PSS_FUZZ_SECONDS:-60}
+runs=${PSS_FUZZ_RUNS:-30000}
+seed=${PSS_FUZZ_SEED:-1}
 jobs=$(nproc 2> /dev/null || echo 2)
 cc=${PSS_FUZZ_CC:-clang-14}
 cxx=${PSS_FUZZ_CXX:-clang++-14}
@@ -23,8 +26,9 @@ mkdir -p "$build/artifacts"
 for target in load_cloud surface; do
   work="$build/corpus/$target"
   mkdir -p "$work"
-  echo "[run_fuzz] fuzz_$target for ${seconds} s"
-  OMP_NUM_THREADS=1 "$build/test/fuzz/fuzz_$target" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=2048 \
+  echo "[run_fuzz] fuzz_$target: $runs inputs, seed $seed, at most ${seconds} s"
+  OMP_NUM_THREADS=1 "$build/test/fuzz/fuzz_$target" -seed="$seed" -runs="$runs" -max_total_time="$seconds" \
+    -timeout=20 -rss_limit_mb=2048 \
     -max_len=8192 -print_final_stats=1 -artifact_prefix="$build/artifacts/$target-" \
     "$work" "$root/test/fuzz/corpus/$target" < /dev/null
 done

@@ -132,6 +132,9 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
   };
   while (readLine(in, line)) {
     ++line_no;
+    // PCL's reader crashes (a null read) on an empty or blank header line; refuse it here.
+    if (line.find_first_not_of(" \t\r\n\v\f") == std::string::npos)
+      throw bad("header line " + std::to_string(line_no) + " is empty");
     if (isBlankOrComment(line)) continue;
     const std::vector<std::string> t = tokens(line);
     const std::string key = t[0];
