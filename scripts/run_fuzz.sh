@@ -26,8 +26,12 @@ mkdir -p "$build/artifacts"
 for target in load_cloud surface; do
   work="$build/corpus/$target"
   mkdir -p "$work"
-  echo "[run_fuzz] fuzz_$target: $runs inputs, seed $seed, at most ${seconds} s"
-  OMP_NUM_THREADS=1 "$build/test/fuzz/fuzz_$target" -seed="$seed" -runs="$runs" -max_total_time="$seconds" \
+  # The surface target runs about ten times slower per input: a third of the inputs keeps it
+  # well inside the time cap, so the whole run stays repeatable.
+  target_runs=$runs
+  [ "$target" = surface ] && target_runs=$((runs / 3))
+  echo "[run_fuzz] fuzz_$target: $target_runs inputs, seed $seed, at most ${seconds} s"
+  OMP_NUM_THREADS=1 "$build/test/fuzz/fuzz_$target" -seed="$seed" -runs="$target_runs" -max_total_time="$seconds" \
     -timeout=20 -rss_limit_mb=2048 \
     -max_len=8192 -print_final_stats=1 -artifact_prefix="$build/artifacts/$target-" \
     "$work" "$root/test/fuzz/corpus/$target" < /dev/null
