@@ -2,7 +2,7 @@
 # One command from a fresh Debian 12 machine to the whole test suite: installs what is missing,
 # configures, builds everything (library, tools, tests, benchmarks) and runs ctest; then the
 # whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (run_sanitizers.sh,
-# build-sanitize/) and the libFuzzer targets for 60 s each (run_fuzz.sh, build-fuzz/).
+# build-sanitize/) and the libFuzzer targets with a fixed seed and input count (run_fuzz.sh, build-fuzz/).
 # PSS_SANITIZE_TESTS=0 skips the sanitizer pass, PSS_FUZZ_SECONDS=0 the fuzzing.
 # Exits non-zero when any step or any test fails.
 set -euo pipefail
