@@ -229,17 +229,12 @@ int runTool(const Settings& s) {
   pss::tools::checkOutputPath(s.output);
 
   pcl::PCLPointCloud2 blob;
-  TicToc tt;
-  tt.tic();
-  {
-    QuietPcl quiet(s.verbose);
-    pss::io::loadCloud(s.input, blob);
-  }
-  const pss::io::CloudFields fields = pss::io::describeFields(blob);
+  double load_ms = 0.0;
+  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob, load_ms);
   print_info("Loaded input ");
   print_value("%s ", s.input.c_str());
   print_info("[");
-  print_value("%g", tt.toc());
+  print_value("%g", load_ms);
   print_info(" ms : ");
   print_value("%zu", fields.points);
   print_info(" points]\n");

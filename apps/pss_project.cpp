@@ -386,14 +386,9 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   if (!s.query.empty()) {
     query.reset(new pcl::PointCloud<pcl::PointXYZ>);
     pcl::PCLPointCloud2 qblob;
-    TicToc tt;
-    tt.tic();
-    {
-      QuietPcl quiet(s.verbose);
-      pss::io::loadCloud(s.query, qblob);
-    }
-    const pss::io::CloudFields qf = pss::io::describeFields(qblob);
-    printLoaded("query", s.query, tt.toc(), qf);
+    double query_ms = 0.0;
+    const pss::io::CloudFields qf = pss::tools::loadInput(s.query, s.verbose, qblob, query_ms);
+    printLoaded("query", s.query, query_ms, qf);
     if (qf.points == 0) throw pss::InvalidInputError("query cloud '" + s.query + "' is empty");
     pss::io::fromCloud2(qblob, *query, s.query);
   }
@@ -561,14 +556,9 @@ int runTool(const Settings& s) {
   pss::tools::checkOutputPath(s.output);
 
   pcl::PCLPointCloud2 blob;
-  TicToc tt;
-  tt.tic();
-  {
-    QuietPcl quiet(s.verbose);
-    pss::io::loadCloud(s.input, blob);
-  }
-  const pss::io::CloudFields fields = pss::io::describeFields(blob);
-  printLoaded("input", s.input, tt.toc(), fields);
+  double load_ms = 0.0;
+  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob, load_ms);
+  printLoaded("input", s.input, load_ms, fields);
   if (fields.points == 0) throw pss::InvalidInputError("input cloud '" + s.input + "' is empty");
   if (!fields.has_xyz)
     throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");

@@ -3,8 +3,11 @@
 // PCL console guard, and one main() frame with the exit-code convention of every tool:
 // 0 success, 1 bad input or failure (one "[tool] error: ..." line), 2 bad command line.
 #include <pss/common/exceptions.h>
+#include <pss/io/cloud_io.h>
 
+#include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
+#include <pcl/console/time.h>
 #include <pcl/exceptions.h>
 
 #include <cerrno>
@@ -78,6 +81,19 @@ inline void checkOutputPath(const std::string& output) {
   if (!std::filesystem::is_directory(dir, ec))
     throw pss::IOError("cannot write '" + output + "': the directory '" + dir.string() + "' does not exist");
   if (std::filesystem::is_directory(out, ec)) throw pss::IOError("cannot write '" + output + "': it is a directory");
+}
+
+/** Loads \a path (PCD or PLY, checked by pss::io) with PCL's console quiet unless \a verbose;
+ *  \a ms receives the time taken. */
+inline pss::io::CloudFields loadInput(const std::string& path, bool verbose, pcl::PCLPointCloud2& blob, double& ms) {
+  pcl::console::TicToc tt;
+  tt.tic();
+  {
+    QuietPcl quiet(verbose);
+    pss::io::loadCloud(path, blob);
+  }
+  ms = tt.toc();
+  return pss::io::describeFields(blob);
 }
 
 /** The main() of a tool: help without arguments or with -h, usage errors as exit code 2,
