@@ -64,6 +64,7 @@ struct Settings {
   pss::Kernel kernel = pss::Kernel::Poly4;
   double eps = kDefaultEps;
   bool off_center_limit = true;
+  bool bias_correction = true;
   bool curvature = true;
   int threads = 0;  // 0: all (OMP_NUM_THREADS honoured)
   int max_iterations = kDefaultMaxIterations;
@@ -112,6 +113,8 @@ void printHelp() {
   print_value("%g", kDefaultEps);
   print_info(")\n");
   print_info("    -no_off_center   = do not apply the off-center limit (eq. 8.10)\n");
+  print_info("    -no_bias_correction = points on the plain surface f = 0, not moved back by the smoothing\n");
+  print_info("                       bias H m2 / 2 along the normal (default: corrected)\n");
   print_info("    -no_curvature    = skip curvature (faster); curvature fields are then not written\n");
   print_info("    -max_iterations M = iteration limit per point (default: ");
   print_value("%d", kDefaultMaxIterations);
@@ -152,6 +155,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
       // Options without a value.
       if (a == "-no_curvature") { s.curvature = false; continue; }
       if (a == "-no_off_center") { s.off_center_limit = false; continue; }
+      if (a == "-no_bias_correction") { s.bias_correction = false; continue; }
       if (a == "-drop_failed") { s.drop_failed = true; continue; }
       if (a == "-ascii") { s.ascii = true; continue; }
       if (a == "-v") { s.verbose = true; continue; }
@@ -405,6 +409,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   o.surface.normal_method = s.normals;
   o.surface.off_center_limit = s.off_center_limit;
   o.surface.off_center_epsilon = s.eps;
+  o.surface.bias_correction = s.bias_correction;
   o.projection.method = s.method;
   o.projection.max_iterations = s.max_iterations;
   o.projection.tolerance = s.tolerance;

@@ -324,6 +324,133 @@ struct IterationFixture {
   std::function<bool(const Eigen::Vector3d&)> interior;  ///< away from open boundaries
 };
 
+// ---------------------------------------------------------------------------------------------
+// Bias correction (SurfaceOptions::bias_correction): the result moves back by H m2 / 2 along n,
+// with H from the smoothed curvature field. What remains is the next order of the expansion,
+// O(delta (h k)^2), 4 % of delta at h k = 0.2, and the error of the smoothed H; the test allows
+// 10 % of delta (the same allowance as the r* tests) plus the sampling term, around the true
+// surface instead of r*. Off by default: the plain surface is the thesis's.
+
+SurfaceOptions corrected() {
+  SurfaceOptions o;
+  o.bias_correction = true;
+  return o;
+}
+
+TEST(Projection, BiasCorrectionOffByDefault) {
+  const PointSetSurface surface(globalSamples(pss::test::fibonacciSphere(4000, 1.0), 0.3));
+  EXPECT_FALSE(surface.biasCorrected());
+  EXPECT_TRUE(std::isnan(surface.meanCurvatureVector(Eigen::Vector3d(1, 0, 0)).x()));
+  const ProjectionResult r = surface.project(Eigen::Vector3d(1.02, 0, 0));
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r.bias_shift, 0.0);
+  EXPECT_NEAR(std::abs(surface.value(r.point)), 0.0, 1e-6);  // on f = 0
+}
+
+TEST(Projection, BiasCorrectedSphereCylinderTorus) {
+  Rng rng(12);
+  {  // sphere R = 1, h = 0.2: delta = h^2 / 12
+    const double R = 1.0, h = 0.2;
+    const std::size_t n = 40000;
+    const PointSetSurface surface(globalSamples(pss::test::fibonacciSphere(n, R), h), corrected());
+    ASSERT_TRUE(surface.biasCorrected());
+    const BiasTolerance tol = biasTolerance(1 / R, 1 / R, h, std::sqrt(4 * M_PI * R * R / n));
+    // The field: H n with H = 1/R along the radius. Cells keep H along their own reference
+    // normal, and the interpolation mixes cells up to a cell (h) apart, whose normals differ by
+    // up to h / R: a tangential part below |H| h / R.
+    for (int t = 0; t < 20; ++t) {
+      const Eigen::Vector3d u = randomUnit(rng);
+      const Eigen::Vector3d kappa = surface.meanCurvatureVector(u);
+      EXPECT_NEAR(std::abs(kappa.dot(u)), 1 / R, 0.03 / R);
+      EXPECT_LT((kappa - u * kappa.dot(u)).norm(), h / (R * R));
+    }
+    Stats radius;
+    for (int t = 0; t < 500; ++t) {
+      const Eigen::Vector3d v = randomUnit(rng);
+      const ProjectionResult r = surface.project(v * (R + rng.uniform(-0.5, 0.5) * h));
+      ASSERT_TRUE(r.ok()) << pss::toString(r.status);
+      radius.add(r.point.norm() - R);
+      EXPECT_NEAR(std::abs(r.bias_shift), tol.delta, 0.1 * tol.delta);
+    }
+    std::printf("[ measured ] corrected sphere: delta=%.3e |q|-R mean %.2e max %.2e (tol %.2e)\n", tol.delta,
+                radius.avg(), radius.max_abs, tol.total());
+    EXPECT_LT(radius.max_abs, tol.total());
+    EXPECT_LT(std::abs(radius.avg()), 0.05 * tol.delta);
+  }
+  {  // cylinder R = 1, h = 0.2: delta = h^2 / 24
+    const double R = 1.0, h = 0.2, s = 0.025;
+    const int per_ring = int(std::lround(2 * M_PI * R / s));
+    const PointSetSurface surface(globalSamples(pss::test::cylinderRings(81, per_ring, R, -1.0, s), h), corrected());
+    const BiasTolerance tol = biasTolerance(1 / R, 0.0, h, s);
+    Stats radius;
+    for (int t = 0; t < 500; ++t) {
+      const double phi = rng.uniform(0, 2 * M_PI), z = rng.uniform(-0.5, 0.5);
+      const double rho = R + rng.uniform(-0.5, 0.5) * h;
+      const ProjectionResult r = surface.project(Eigen::Vector3d(rho * std::cos(phi), rho * std::sin(phi), z));
+      ASSERT_TRUE(r.ok()) << pss::toString(r.status);
+      radius.add(r.point.head<2>().norm() - R);
+    }
+    std::printf("[ measured ] corrected cylinder: delta=%.3e rho-R mean %.2e max %.2e (tol %.2e)\n", tol.delta,
+                radius.avg(), radius.max_abs, tol.total());
+    EXPECT_LT(radius.max_abs, tol.total());
+    EXPECT_LT(std::abs(radius.avg()), 0.05 * tol.delta);
+  }
+  {  // torus R = 1, r = 0.5, h = 0.1, at the outer equator (H > 0) and the inner one (H = 0)
+    const double R = 1.0, r = 0.5, h = 0.1, s = 0.025;
+    const PointSetSurface surface(globalSamples(torusRings(R, r, s), h), corrected());
+    const TorusBand bands[] = {{"outer equator", 0.0, 1 / r, 1 / (R + r)}, {"inner equator", M_PI, 1 / r, -1 / (R - r)}};
+    for (const TorusBand& b : bands) {
+      const BiasTolerance outer = biasTolerance(1 / r, 1 / (R + r), h, s);  // the largest delta on the torus
+      const BiasTolerance tol = biasTolerance(b.k1, b.k2, h, s);
+      Stats radius;
+      for (int t = 0; t < 300; ++t) {
+        const double u = rng.uniform(0, 2 * M_PI), v = b.v0 + rng.uniform(-0.05, 0.05);
+        const double tube = r + rng.uniform(-0.5, 0.5) * h;
+        const double rho = R + tube * std::cos(v);
+        const ProjectionResult p = surface.project(Eigen::Vector3d(rho * std::cos(u), rho * std::sin(u), tube * std::sin(v)));
+        ASSERT_TRUE(p.ok()) << b.name << " " << pss::toString(p.status);
+        const double q = p.point.head<2>().norm() - R;
+        radius.add(std::sqrt(q * q + p.point.z() * p.point.z()) - r);
+      }
+      // H varies along the tube; the smoothed field lags it by O(h^2 H''), included in the 10 %.
+      const double allowed = 0.1 * std::abs(outer.delta) + tol.sampling;
+      std::printf("[ measured ] corrected torus %s: delta=%.3e dist-r mean %.2e max %.2e (tol %.2e)\n", b.name,
+                  tol.delta, radius.avg(), radius.max_abs, allowed);
+      EXPECT_LT(radius.max_abs, allowed) << b.name;
+    }
+  }
+}
+
+// Noisy samples (sigma = h / 17, the projection benchmark's torus): the correction removes the
+// mean offset and lowers the mean error; the spread of the smoothed H adds less than it removes.
+TEST(Projection, BiasCorrectionOnNoisyTorus) {
+  const double h = 0.05;
+  const auto cloud = pss::test::torus(200000, 1.0, 0.3, 0.003, 7);
+  const SurfaceSamples samples = globalSamples(cloud, h, false);
+  const PointSetSurface plain(samples), fixed(samples, corrected());
+  ProjectionOptions po;
+  po.compute_curvature = false;
+  double signed_plain = 0, signed_fixed = 0, abs_plain = 0, abs_fixed = 0;
+  int n = 0;
+  auto dist = [](const Eigen::Vector3d& y) { return std::hypot(y.head<2>().norm() - 1.0, y.z()) - 0.3; };
+  for (std::size_t i = 0; i < cloud.size(); i += 7) {
+    const Eigen::Vector3d x(cloud[i].x, cloud[i].y, cloud[i].z);
+    const ProjectionResult a = plain.project(x, po), b = fixed.project(x, po);
+    if (!a.ok() || !b.ok()) continue;
+    signed_plain += dist(a.point), abs_plain += std::abs(dist(a.point));
+    signed_fixed += dist(b.point), abs_fixed += std::abs(dist(b.point));
+    ++n;
+  }
+  ASSERT_GT(n, 28000);
+  std::printf("[ measured ] noisy torus: mean signed %.2e -> %.2e, mean abs %.3e -> %.3e\n", signed_plain / n,
+              signed_fixed / n, abs_plain / n, abs_fixed / n);
+  // Mean delta over the torus: E[H] m2 / 2 with E[H] = 1/(2 r) (the k2 term averages out).
+  const double mean_delta = 0.5 / 0.3 * (h * h / 6) / 2;
+  EXPECT_NEAR(signed_plain / n, -mean_delta, 0.15 * mean_delta);
+  EXPECT_LT(std::abs(signed_fixed / n), 0.15 * mean_delta);
+  EXPECT_LT(abs_fixed, 0.9 * abs_plain);
+}
+
 TEST(Projection, IterationCounts) {
   std::vector<IterationFixture> fx;
   fx.push_back({"plane", pss::test::planeGrid(-1, 1, -1, 1, 0.025), 0.1,

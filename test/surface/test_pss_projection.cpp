@@ -125,45 +125,60 @@ TEST(PSSProjection, QueryPointsAndFailedPoints) {
   (*query)[7] = pcl::PointXYZ(5, 5, 5);  // outside the domain
   (*query)[8].x = std::numeric_limits<float>::quiet_NaN();
   (*query)[9] = pcl::PointXYZ(0, 0, 0);  // the centre: no sample within h
+  // The adapter's default corrects the smoothing bias: points land on the sphere itself, up to
+  // the next order of the bias, delta (h/R)^2 = 0.04 delta, and sampling: tolerance 0.1 delta.
+  // Without it they land on the PSS at r* = R - delta (math.md section 2, poly4).
+  const double delta = h * h / (12 * R);
+  for (const bool corrected : {true, false}) {
+    SCOPED_TRACE(corrected ? "bias-corrected" : "plain surface");
 
-  PSSProjection<pcl::PointXYZ> proj;
-  proj.setInputCloud(input);
-  proj.setSearchRadius(h);
-  proj.setQueryPoints(query);
-  CloudN out;
-  proj.process(out);
-  ASSERT_EQ(out.size(), 50u);
-  EXPECT_EQ(out.width, 10u);
-  EXPECT_EQ(out.height, 5u);
-  EXPECT_FALSE(out.is_dense);
-  EXPECT_EQ(proj.getFailedCount(), 3u);
-  ASSERT_EQ(proj.getStatus().size(), 50u);
-  EXPECT_EQ(proj.getStatus()[7], PointStatus::OutOfDomain);
-  EXPECT_EQ(proj.getStatus()[8], PointStatus::InvalidInput);
-  EXPECT_EQ(proj.getStatus()[9], PointStatus::OutOfDomain);
-  EXPECT_EQ(proj.getSkippedInputCount(), 0u);
-  const double rstar = R - h * h / (12 * R);  // math.md section 2, poly4
-  for (std::size_t i = 0; i < 50; ++i) {
-    if (i >= 7 && i <= 9) {
-      EXPECT_TRUE(allNaN(out[i])) << i;
-      EXPECT_TRUE(std::isnan(proj.getPrincipalCurvatures()[i].pc1));
-      continue;
+    PSSProjection<pcl::PointXYZ> proj;
+    proj.setInputCloud(input);
+    proj.setSearchRadius(h);
+    proj.setQueryPoints(query);
+    PSSProjectionOptions o;
+    EXPECT_TRUE(o.surface.bias_correction);
+    o.surface.bias_correction = corrected;
+    proj.setOptions(o);
+    CloudN out;
+    proj.process(out);
+    ASSERT_EQ(out.size(), 50u);
+    EXPECT_EQ(out.width, 10u);
+    EXPECT_EQ(out.height, 5u);
+    EXPECT_FALSE(out.is_dense);
+    EXPECT_EQ(proj.getFailedCount(), 3u);
+    ASSERT_EQ(proj.getStatus().size(), 50u);
+    EXPECT_EQ(proj.getStatus()[7], PointStatus::OutOfDomain);
+    EXPECT_EQ(proj.getStatus()[8], PointStatus::InvalidInput);
+    EXPECT_EQ(proj.getStatus()[9], PointStatus::OutOfDomain);
+    EXPECT_EQ(proj.getSkippedInputCount(), 0u);
+    const double rstar = R - delta;
+    for (std::size_t i = 0; i < 50; ++i) {
+      if (i >= 7 && i <= 9) {
+        EXPECT_TRUE(allNaN(out[i])) << i;
+        EXPECT_TRUE(std::isnan(proj.getPrincipalCurvatures()[i].pc1));
+        continue;
+      }
+      ASSERT_EQ(proj.getStatus()[i], PointStatus::Ok) << i;
+      ASSERT_TRUE(finitePoint(out[i])) << i;
+      const Eigen::Vector3d q(out[i].x, out[i].y, out[i].z);
+      // In query order: along its own direction (foot point < 1e-3 rad, math.md section 3), at r*
+      // (tolerance of test_projection's sphere test: 0.1 delta + sampling, plus float output 1e-7).
+      EXPECT_GT(q.normalized().dot(dirs[i]), std::cos(1e-3)) << i;
+      if (corrected)
+        EXPECT_NEAR(q.norm(), R, 0.1 * delta) << i;
+      else
+        EXPECT_NEAR(q.norm(), rstar, 6e-4) << i;
+      // Unoriented positions-only input: the normal is radial up to sign.
+      EXPECT_GT(std::abs(Eigen::Vector3d(out[i].normal_x, out[i].normal_y, out[i].normal_z).dot(dirs[i])), 0.999);
+      // curvature = mean curvature, |H| = 1/r* up to the sign of the unoriented normal (3 %).
+      EXPECT_NEAR(std::abs(out[i].curvature), 1 / rstar, 0.03 / rstar) << i;
+      EXPECT_GE(proj.getPrincipalCurvatures()[i].pc1, proj.getPrincipalCurvatures()[i].pc2);
+      EXPECT_GE(proj.getIterations()[i], 1);
     }
-    ASSERT_EQ(proj.getStatus()[i], PointStatus::Ok) << i;
-    ASSERT_TRUE(finitePoint(out[i])) << i;
-    const Eigen::Vector3d q(out[i].x, out[i].y, out[i].z);
-    // In query order: along its own direction (foot point < 1e-3 rad, math.md section 3), at r*
-    // (tolerance of test_projection's sphere test: 0.1 delta + sampling, plus float output 1e-7).
-    EXPECT_GT(q.normalized().dot(dirs[i]), std::cos(1e-3)) << i;
-    EXPECT_NEAR(q.norm(), rstar, 6e-4) << i;
-    // Unoriented positions-only input: the normal is radial up to sign.
-    EXPECT_GT(std::abs(Eigen::Vector3d(out[i].normal_x, out[i].normal_y, out[i].normal_z).dot(dirs[i])), 0.999);
-    // curvature = mean curvature, |H| = 1/r* up to the sign of the unoriented normal (3 %).
-    EXPECT_NEAR(std::abs(out[i].curvature), 1 / rstar, 0.03 / rstar) << i;
-    EXPECT_GE(proj.getPrincipalCurvatures()[i].pc1, proj.getPrincipalCurvatures()[i].pc2);
-    EXPECT_GE(proj.getIterations()[i], 1);
+    EXPECT_EQ(proj.getSurface()->size(), input->size());
+    EXPECT_EQ(proj.getSurface()->biasCorrected(), corrected);
   }
-  EXPECT_EQ(proj.getSurface()->size(), input->size());
 }
 
 // Organized input (a depth-image-like grid with holes): the output keeps width x height, NaN input

@@ -1,5 +1,7 @@
 #include "pss/surface/point_set_surface.h"
 
+#include "curvature_field.h"
+
 #include "accumulate.h"
 
 #include <pss/common/eigen3.h>
@@ -222,7 +224,9 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
                                         : detail::accumulatorsGeneric(kernel, mode, has_normals_);
   accumulators_.value = acc.value;
   accumulators_.gradient = acc.gradient;
+  if (options.bias_correction) buildCurvatureField();
 }
+
 
 struct PointSetSurface::Neighborhood {
   std::uint64_t serial = 0;  ///< surface the data belongs to; 0 = nothing gathered
@@ -406,6 +410,10 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
   }
   e.normal = nrm;
   e.value = nrm.dot(c);
+  {
+    const Eigen::Matrix3d C = fromSym(Eigen::Map<const Vec6>(a.C2)) - W * c * c.transpose();
+    e.tangential_moment = std::max(C.trace() - nrm.dot(C * nrm), 0.0) / W;
+  }
   e.status = (options_.off_center_limit && !(e.off_center < 1.0 - options_.off_center_epsilon))
                  ? PointStatus::OffCenter
                  : PointStatus::Ok;
@@ -443,6 +451,7 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
   if (normal_method_ == NormalMethod::OrientedAverage) {
     JnTc = P1 / mnorm;
   } else {
+    double div = 0.0;
     const Eigen::Vector3d P[2] = {P1, P2};
     const int ls[2] = {l1, l2};
     for (int q = 0; q < 2; ++q) {
@@ -455,7 +464,9 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
       if (normal_method_ != NormalMethod::InputNormals && options_.covariance_center == CovarianceCenter::Query)
         proj -= el * S.dot(nrm) + nrm * el.dot(S);  // d_j C_x has -(e_j S^T + S e_j^T)
       JnTc += proj * (el.dot(c) / gap);
+      div += proj.dot(el) / gap;
     }
+    e.normal_divergence = div;
   }
   e.gradient = JcTn - nrm + JnTc;
   return e;
@@ -524,6 +535,39 @@ SurfaceCurvature PointSetSurface::curvature(const Eigen::Vector3d& x) const {
   if (c.status == PointStatus::Ok && e.status == PointStatus::OffCenter) c.status = PointStatus::OffCenter;
   if (!e.defined()) c.status = e.status;
   return c;
+}
+
+void PointSetSurface::buildCurvatureField() {
+  // Estimates at every fourth stored sample: the index order is spatial, so the subset is
+  // spread evenly, and a 3 x 3 x 3 block of support-sized cells still holds dozens of them.
+  constexpr std::size_t stride = 4;
+  const std::int64_t m = static_cast<std::int64_t>((n_ + stride - 1) / stride);
+  std::vector<Eigen::Vector3d> pos(m), nor(m, Eigen::Vector3d::Zero());
+  std::vector<double> mean(m, kNaN);
+#pragma omp parallel
+  {
+    Neighborhood nb;
+#pragma omp for schedule(dynamic, 256)
+    for (std::int64_t j = 0; j < m; ++j) {
+      const std::size_t i = static_cast<std::size_t>(j) * stride;
+      pos[j] = Eigen::Vector3d(px_[i], py_[i], pz_[i]);
+      nb.serial = 0;  // gathered at the sample itself: independent of the thread's history
+      const SurfaceEvaluation e = evaluateLocal(pos[j], true, nb);
+      // The tangential divergence of the frame normal is twice the mean curvature (math.md 5).
+      if (e.defined() && std::isfinite(e.normal_divergence)) {
+        mean[j] = 0.5 * e.normal_divergence;
+        nor[j] = e.normal;
+      }
+    }
+  }
+  auto field = std::make_shared<detail::CurvatureField>();
+  field->build(pos, nor, mean, typical_radius_);
+  curvature_field_ = field;
+}
+
+Eigen::Vector3d PointSetSurface::meanCurvatureVector(const Eigen::Vector3d& x) const {
+  if (!curvature_field_) return Eigen::Vector3d::Constant(kNaN);
+  return curvature_field_->at(x - origin_);
 }
 
 }  // namespace pss

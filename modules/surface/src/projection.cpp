@@ -2,6 +2,8 @@
 
 #include "pss/surface/point_set_surface.h"
 
+#include "curvature_field.h"
+
 #include <pss/common/exceptions.h>
 
 #include <algorithm>
@@ -149,6 +151,15 @@ ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const 
     r.normal = -fin.gradient / gn;  // grad f ~ -n near the surface: orient like n(q)
   } else {
     r.normal = fin.normal;
+  }
+  if (curvature_field_ && std::isfinite(fin.tangential_moment)) {
+    // The plane through c(q) lies H m2 / 2 off the sampled surface, toward its concave side
+    // (SurfaceOptions::bias_correction): step back by that much along n.
+    const Eigen::Vector3d kappa = curvature_field_->at(q);
+    if (kappa.allFinite()) {
+      r.bias_shift = 0.5 * fin.tangential_moment * kappa.dot(fin.normal);
+      r.point = q + fin.normal * r.bias_shift;
+    }
   }
   if (opt.compute_curvature) {
     const SurfaceCurvature k = curvatureLocal(q, fin, nb);

@@ -24,6 +24,7 @@ struct NeighborView;
 struct LocalSums;
 struct GradientFrame;
 struct GradientSums;
+class CurvatureField;
 }  // namespace detail
 
 /** \brief How n(x) is computed (math.md section 2). */
@@ -54,6 +55,13 @@ struct SurfaceOptions {
   double off_center_epsilon = 0.15;  ///< eps of eq. 8.10: valid iff ||c'(x)|| < 1 - eps
   double eigen_gap = 1e-6;      ///< relative eigen-gap (of the trace) below which the frame is degenerate
   double curvature_step = 1e-3;  ///< central-difference step of the Hessian, times the local support radius
+  /** Correct the smoothing bias of projections [recon]: the weighted centroid of a curved
+   *  patch lies off the surface by H m2 / 2 along n (H mean curvature, m2 the tangential
+   *  second moment of the weights; math.md section 2, r*). With this set the surface builds a
+   *  smoothed mean-curvature field once (one gradient evaluation at every fourth sample,
+   *  medians over blocks of 3 x 3 x 3 support-sized cells) and project() moves its result by
+   *  H m2 / 2 along n. The result is then nearer the sampled surface, and no longer on f = 0. */
+  bool bias_correction = false;
 };
 
 /** \brief Everything the surface knows at one point x. */
@@ -67,6 +75,8 @@ struct SurfaceEvaluation {
   double value = std::numeric_limits<double>::quiet_NaN();  ///< f(x) = n^T (c - x)
   double off_center = std::numeric_limits<double>::quiet_NaN();  ///< ||c'(x)||, eq. 8.9
   Eigen::Vector3d gradient = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< grad f (when asked)
+  double normal_divergence = std::numeric_limits<double>::quiet_NaN();  ///< tangential divergence of n(x) (with the gradient)
+  double tangential_moment = std::numeric_limits<double>::quiet_NaN();  ///< m2 = sum w |P_t (p_i - c)|^2 / W, tangential second moment
   /** In the domain with a well-defined frame (the off-center limit is not part of it). */
   bool defined() const { return status == PointStatus::Ok || status == PointStatus::OffCenter; }
   bool ok() const { return status == PointStatus::Ok; }
@@ -102,6 +112,11 @@ public:
   /** \brief Median support radius (largest half-axis for ellipsoids). */
   double typicalRadius() const { return typical_radius_; }
   const SupportIndex& index() const { return index_; }
+  /** \brief Whether projections are bias-corrected (SurfaceOptions::bias_correction). */
+  bool biasCorrected() const { return static_cast<bool>(curvature_field_); }
+  /** \brief The smoothed mean-curvature vector H n near x (orientation-free; NaN where the
+   *  field has no data or bias correction is off). */
+  Eigen::Vector3d meanCurvatureVector(const Eigen::Vector3d& x) const;
 
   /** \brief c(x), n(x), f(x), W(x), neighbour count and ||c'(x)||; with \a with_gradient
    *  also grad f (math.md section 5). Cost: one pass over the support candidates. */
@@ -138,6 +153,7 @@ private:
   SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
   ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
   static Neighborhood& freshNeighborhood();
+  void buildCurvatureField();
   Eigen::Vector3d toWorld(const Eigen::Vector3d& xl) const { return xl + origin_; }
 
   SurfaceOptions options_;
@@ -167,6 +183,7 @@ private:
   std::vector<double> m_;           ///< Ellipsoid: M_i row-major, 9 per sample
   std::vector<double> m_norm_;      ///< Ellipsoid: ||M_i||_2 = 1 / smallest half-axis
   SupportIndex index_;
+  std::shared_ptr<const detail::CurvatureField> curvature_field_;  ///< bias correction only
 
   friend struct SurfaceAccess;
 };

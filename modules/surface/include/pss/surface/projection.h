@@ -47,6 +47,7 @@ struct ProjectionResult {
   Eigen::Vector3d direction2 = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< principal direction of k2
   int iterations = 0;  ///< local fits evaluated
   bool used_fallback = false;  ///< the simple operator finished what the chosen one did not
+  double bias_shift = 0.0;     ///< signed move along frame_normal by the bias correction (0 when off)
   PointStatus status = PointStatus::InvalidInput;
   bool ok() const { return status == PointStatus::Ok; }
   double meanCurvature() const { return 0.5 * (k1 + k2); }

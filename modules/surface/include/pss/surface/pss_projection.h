@@ -29,7 +29,11 @@ namespace pss {
 
 /** \brief Options of PSSProjection beyond PCL's standard knobs. */
 struct PSSProjectionOptions {
-  SurfaceOptions surface;        ///< the surface definition (kernel, normals, off-center limit)
+  /** Scan cleaning wants points on the sampled surface, so the adapter turns on the bias
+   *  correction (SurfaceOptions::bias_correction); set surface.bias_correction = false for
+   *  points on the plain point set surface f = 0. */
+  PSSProjectionOptions() { surface.bias_correction = true; }
+  SurfaceOptions surface;        ///< the surface definition (kernel, normals, off-center limit, bias correction)
   ProjectionOptions projection;  ///< operator, tolerance, iterations, normal/curvature output
   double radius_scale = 1.5;     ///< with setKSearch: h_i = radius_scale x distance to the k-th neighbour
   int threads = 0;               ///< OpenMP threads, 0 = all (OMP_NUM_THREADS honoured)
