@@ -18,7 +18,7 @@ bool CurvatureField::cellOf(const Eigen::Vector3d& x, std::int64_t c[3]) const {
 }
 
 void CurvatureField::build(const std::vector<Eigen::Vector3d>& positions, const std::vector<Eigen::Vector3d>& normals,
-                           const std::vector<double>& mean_curvature, double cell, int min_estimates) {
+                           const std::vector<double>& mean_curvature, double cell, int threads, int min_estimates) {
   cell_ = cell;
   slot_.clear();
   values_.clear();
@@ -42,7 +42,7 @@ void CurvatureField::build(const std::vector<Eigen::Vector3d>& positions, const 
   first.push_back(static_cast<std::uint32_t>(binned.size()));
   values_.assign(cells.size(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
 
-#pragma omp parallel
+#pragma omp parallel num_threads(threads)
   {
     std::vector<double> h;
 #pragma omp for schedule(dynamic, 64)

@@ -26,9 +26,10 @@ public:
    *  \param[in] normals   unit normal of each estimate
    *  \param[in] mean_curvature H of each estimate, signed against its normal (NaN: none)
    *  \param[in] cell      cell edge (the support radius)
+   *  \param[in] threads   OpenMP threads (the result does not depend on them)
    *  \param[in] min_estimates cells whose block holds fewer estimates stay empty */
   void build(const std::vector<Eigen::Vector3d>& positions, const std::vector<Eigen::Vector3d>& normals,
-             const std::vector<double>& mean_curvature, double cell, int min_estimates = 8);
+             const std::vector<double>& mean_curvature, double cell, int threads, int min_estimates = 8);
 
   /** \brief The interpolated mean-curvature vector at x; NaN where no cell around x has one. */
   Eigen::Vector3d at(const Eigen::Vector3d& x) const;

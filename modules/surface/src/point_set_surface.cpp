@@ -11,6 +11,8 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include <omp.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -544,7 +546,8 @@ void PointSetSurface::buildCurvatureField() {
   const std::int64_t m = static_cast<std::int64_t>((n_ + stride - 1) / stride);
   std::vector<Eigen::Vector3d> pos(m), nor(m, Eigen::Vector3d::Zero());
   std::vector<double> mean(m, kNaN);
-#pragma omp parallel
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+#pragma omp parallel num_threads(threads)
   {
     Neighborhood nb;
 #pragma omp for schedule(dynamic, 256)
@@ -561,7 +564,7 @@ void PointSetSurface::buildCurvatureField() {
     }
   }
   auto field = std::make_shared<detail::CurvatureField>();
-  field->build(pos, nor, mean, typical_radius_);
+  field->build(pos, nor, mean, typical_radius_, threads);
   curvature_field_ = field;
 }
 

@@ -62,6 +62,7 @@ struct SurfaceOptions {
    *  medians over blocks of 3 x 3 x 3 support-sized cells) and project() moves its result by
    *  H m2 / 2 along n. The result is then nearer the sampled surface, and no longer on f = 0. */
   bool bias_correction = false;
+  int threads = 0;  ///< OpenMP threads of the construction (the bias-correction field), 0 = all; results do not depend on it
 };
 
 /** \brief Everything the surface knows at one point x. */

@@ -62,7 +62,9 @@ std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
                               " and k = " + std::to_string(k_) + "; set a positive radius or k >= 3");
     }
   }
-  return std::make_shared<PointSetSurface>(samples, options_.surface);
+  SurfaceOptions so = options_.surface;
+  if (so.threads == 0) so.threads = options_.threads;
+  return std::make_shared<PointSetSurface>(samples, so);
 }
 
 template <typename PointInT>
