@@ -157,6 +157,25 @@ TEST_F(CloudIo, DoublePlyPropertiesAreConverted) {
   EXPECT_FLOAT_EQ(c[1].normal_y, 1.0f);
 }
 
+// Range scans (Stanford's bun000.ply) list their vertices in a range_grid element: PCL's reader
+// returns the organized grid, NaN where a cell has no vertex, which is what the check accepts.
+TEST_F(CloudIo, RangeGridPlyLoadsOrganized) {
+  write("r.ply", "ply\nformat ascii 1.0\nobj_info num_cols 2\nobj_info num_rows 2\nelement vertex 3\n"
+                 "property float x\nproperty float y\nproperty float z\nelement range_grid 4\n"
+                 "property list uchar int vertex_indices\nend_header\n"
+                 "0 0 1\n1 0 1\n0 1 1\n1 0\n1 1\n0\n1 2\n");
+  pcl::PCLPointCloud2 blob;
+  pss::io::loadCloud(path("r.ply"), blob);
+  EXPECT_EQ(blob.width * blob.height, 4u);
+  EXPECT_EQ(blob.height, 2u);
+  pcl::PointCloud<pcl::PointXYZ> c;
+  pss::io::fromCloud2(blob, c, "r.ply");
+  int finite = 0;
+  for (const auto& p : c) finite += std::isfinite(p.x) ? 1 : 0;
+  EXPECT_EQ(finite, 3);
+  EXPECT_FALSE(c.is_dense);
+}
+
 TEST_F(CloudIo, BundledFilesDescribeTheirFields) {
   pcl::PCLPointCloud2 blob;
   pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/bun0.pcd", blob);

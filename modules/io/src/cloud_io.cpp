@@ -257,7 +257,7 @@ struct PlyElement {
   bool has_list = false;
 };
 
-void checkPly(const std::string& path, std::uint64_t& declared_points) {
+void checkPly(const std::string& path, std::uint64_t& declared_points, std::uint64_t& grid_points) {
   const std::string fn = "pss::io::loadCloud";
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IOError(fn + ": cannot open " + quoted(path) + ": " + std::strerror(errno));
@@ -316,6 +316,11 @@ void checkPly(const std::string& path, std::uint64_t& declared_points) {
     if (elements[k].name == "vertex") v = k;
   if (v == elements.size()) throw bad("the header has no 'element vertex'");
   declared_points = elements[v].count;
+  // Range scans (Stanford's bun000.ply and kin) carry a range_grid element: PCL's reader then
+  // returns the organized grid, num_cols x num_rows points with NaN where no vertex is.
+  grid_points = 0;
+  for (const PlyElement& e : elements)
+    if (e.name == "range_grid") grid_points = e.count;
   const std::streamoff data_offset = in.tellg();
   const std::uint64_t body = data_offset < 0 ? 0 : file_size - static_cast<std::uint64_t>(data_offset);
   // Size checks cover the elements up to the vertices when none of them has list properties.
@@ -471,11 +476,11 @@ void loadCloud(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Vecto
   if (::access(path.c_str(), R_OK) != 0)
     throw IOError(fn + ": " + quoted(path) + " cannot be read: " + std::strerror(errno));
 
-  std::uint64_t declared = 0;
+  std::uint64_t declared = 0, grid = 0;
   if (format == CloudFormat::Pcd)
     checkPcd(path, declared);
   else
-    checkPly(path, declared);
+    checkPly(path, declared, grid);
 
   Eigen::Vector4f o = Eigen::Vector4f::Zero();
   Eigen::Quaternionf q = Eigen::Quaternionf::Identity();
@@ -501,7 +506,7 @@ void loadCloud(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Vecto
     throw IOError(fn + ": " + quoted(path) + " could not be parsed by PCL's " +
                   (format == CloudFormat::Pcd ? "PCD" : "PLY") + " reader (malformed file)");
   const std::uint64_t n = static_cast<std::uint64_t>(blob.width) * blob.height;
-  if (n != declared)
+  if (n != declared && !(grid > 0 && n == grid && blob.height > 1))
     throw IOError(fn + ": " + quoted(path) + ": the header declares " + std::to_string(declared) + " points but " +
                   std::to_string(n) + " were read");
   if (blob.data.size() < n * blob.point_step)
