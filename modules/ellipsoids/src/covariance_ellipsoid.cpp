@@ -7,6 +7,8 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include <pss/common/morton.h>
+
 #include <omp.h>
 
 #include <algorithm>
@@ -211,30 +213,51 @@ NeighborGraph NeighborGraph::fromLists(const std::vector<std::vector<int>>& list
 
 NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads) {
   const int n = static_cast<int>(knn.size());
-  // Room for kNN(i) and the reverse edges, filled in index order (deterministic), then a
-  // sorted union per sample in parallel, then compaction.
-  std::vector<int> room(n + 1, 0);
-  for (int i = 0; i < n; ++i) {
-    room[i + 1] += static_cast<int>(knn.degree(i));
+  // Reverse lists in CSR form, filled in increasing i: each comes out sorted ascending. Each
+  // N_i is then the merge of two sorted lists (its own kNN, sorted, and its reverse list),
+  // with duplicates dropped: linear in the edges, no per-sample sort of the union.
+  std::vector<int> roff(n + 1, 0);
+  for (int i = 0; i < n; ++i)
     for (const int* it = knn.begin(i); it != knn.end(i); ++it)
-      if (*it >= 0 && *it < n) ++room[*it + 1];
+      if (*it >= 0 && *it < n) ++roff[*it + 1];
+  for (int i = 0; i < n; ++i) roff[i + 1] += roff[i];
+  std::vector<int> rev(roff[n]);
+  {
+    std::vector<int> fill(roff.begin(), roff.end() - 1);
+    for (int i = 0; i < n; ++i)
+      for (const int* it = knn.begin(i); it != knn.end(i); ++it)
+        if (*it >= 0 && *it < n) rev[fill[*it]++] = i;
   }
-  for (int i = 0; i < n; ++i) room[i + 1] += room[i];
+  std::vector<int> room(n + 1, 0);
+  for (int i = 0; i < n; ++i) room[i + 1] = room[i] + static_cast<int>(knn.degree(i)) + (roff[i + 1] - roff[i]);
   std::vector<int> buf(room[n]);
-  std::vector<int> fill(room.begin(), room.end() - 1);
-  for (int i = 0; i < n; ++i) {
-    for (const int* it = knn.begin(i); it != knn.end(i); ++it) {
-      buf[fill[i]++] = *it;
-      if (*it >= 0 && *it < n) buf[fill[*it]++] = i;
-    }
-  }
   std::vector<int> len(n);
-#pragma omp parallel for schedule(dynamic, 4096) num_threads(threadCount(threads))
-  for (int i = 0; i < n; ++i) {
-    int* b = buf.data() + room[i];
-    int* e = buf.data() + fill[i];
-    std::sort(b, e);
-    len[i] = static_cast<int>(std::unique(b, e) - b);
+#pragma omp parallel num_threads(threadCount(threads))
+  {
+    std::vector<int> own;
+#pragma omp for schedule(dynamic, 4096)
+    for (int i = 0; i < n; ++i) {
+      own.clear();
+      for (const int* it = knn.begin(i); it != knn.end(i); ++it)
+        if (*it >= 0 && *it < n) own.push_back(*it);
+      std::sort(own.begin(), own.end());
+      const int* r = rev.data() + roff[i];
+      const int* re = rev.data() + roff[i + 1];
+      int* out = buf.data() + room[i];
+      int* o = out;
+      std::size_t a = 0;
+      while (a < own.size() || r != re) {
+        int v;
+        if (r == re || (a < own.size() && own[a] <= *r)) {
+          v = own[a++];
+          if (r != re && *r == v) ++r;
+        } else {
+          v = *r++;
+        }
+        if (o == out || o[-1] != v) *o++ = v;
+      }
+      len[i] = static_cast<int>(o - out);
+    }
   }
   NeighborGraph out;
   out.offsets.resize(n + 1);
@@ -244,6 +267,44 @@ NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads) {
   for (int i = 0; i < n; ++i) std::copy(buf.begin() + room[i], buf.begin() + room[i] + len[i], out.indices.begin() + out.offsets[i]);
   return out;
 }
+
+namespace {
+
+// The estimation proper, on points whose index order is the caller's choice (spatial order
+// when it is ours: see below).
+std::vector<EllipsoidEstimate> estimateInOrder(const std::vector<Eigen::Vector3d>& positions,
+                                               const std::vector<Eigen::Vector3d>& normals, int k,
+                                               const CovarianceEllipsoidOptions& o,
+                                               const std::vector<std::vector<int>>* knn, NeighborGraph* graph_out) {
+  const int n = static_cast<int>(positions.size());
+  NeighborGraph graph;
+  {
+    const NeighborGraph plain = knn ? NeighborGraph::fromLists(*knn) : kNearestNeighborGraph(positions, k, o.threads);
+    graph = o.symmetrize ? symmetrizeNeighborGraph(plain, o.threads) : plain;
+  }
+
+  std::vector<EllipsoidEstimate> out(n);
+#pragma omp parallel num_threads(threadCount(o.threads))
+  {
+    Eigen::Matrix3Xd buf;
+#pragma omp for schedule(dynamic, 512)
+    for (int i = 0; i < n; ++i) {
+      const int* list = graph.begin(i);
+      const Eigen::Index deg = static_cast<Eigen::Index>(graph.degree(i));
+      if (buf.cols() < deg) buf.resize(3, std::max<Eigen::Index>(deg, 2 * buf.cols()));  // grows rarely
+      for (Eigen::Index j = 0; j < deg; ++j) buf.col(j) = positions[list[j]];
+      out[i] = estimateCovarianceEllipsoid(positions[i], buf.leftCols(deg), o);
+    }
+  }
+  if (!normals.empty())
+    orientEllipsoidNormals(out, normals);
+  else if (o.orient)
+    propagateEllipsoidOrientation(out, positions, graph);
+  if (graph_out) *graph_out = std::move(graph);
+  return out;
+}
+
+}  // namespace
 
 std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
                                                             const std::vector<Eigen::Vector3d>& normals, int k,
@@ -270,30 +331,48 @@ std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Ei
   if (!(o.normal_axis_ratio >= 0.0) || !(o.sagitta_factor >= 0.0) || !(o.sphere_ratio >= 0.0))
     throw InvalidInputError(fn + "normal_axis_ratio, sagitta_factor and sphere_ratio must be >= 0");
 
-  NeighborGraph graph;
-  {
-    const NeighborGraph plain = knn ? NeighborGraph::fromLists(*knn) : kNearestNeighborGraph(positions, k, o.threads);
-    graph = o.symmetrize ? symmetrizeNeighborGraph(plain, o.threads) : plain;
+  if (knn) return estimateInOrder(positions, normals, k, o, knn, graph_out);
+  // Work in Morton order: neighbours are then near in memory, so the symmetrisation, the
+  // covariance gathers and the orientation walk stay in cache instead of missing on every
+  // edge of a scan stored in acquisition (or random) order. Ties of the kNN are broken by the
+  // spatial index instead of the input index; nothing else depends on the order.
+  Eigen::Vector3d lo = positions[0], hi = positions[0];
+  for (const auto& p : positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
   }
-
+  const double cell = std::max((hi - lo).maxCoeff(), 1e-300) / 1023.0;
+  std::vector<std::pair<std::uint64_t, int>> keyed(n);
+  for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, cell), i};
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<int> perm(n), rank(n);
+  std::vector<Eigen::Vector3d> sp(n), sn(normals.empty() ? 0 : n);
+  for (int q = 0; q < n; ++q) {
+    perm[q] = keyed[q].second;
+    rank[perm[q]] = q;
+    sp[q] = positions[perm[q]];
+    if (!normals.empty()) sn[q] = normals[perm[q]];
+  }
+  NeighborGraph sorted_graph;
+  const std::vector<EllipsoidEstimate> sorted = estimateInOrder(sp, sn, k, o, nullptr, graph_out ? &sorted_graph : nullptr);
   std::vector<EllipsoidEstimate> out(n);
-#pragma omp parallel num_threads(threadCount(o.threads))
-  {
-    Eigen::Matrix3Xd buf;
-#pragma omp for schedule(dynamic, 512)
+  for (int q = 0; q < n; ++q) out[perm[q]] = sorted[q];
+  if (graph_out) {
+    // Back to input indices, each list ascending as documented.
+    NeighborGraph g;
+    g.offsets.assign(n + 1, 0);
+    for (int i = 0; i < n; ++i) g.offsets[i + 1] = g.offsets[i] + static_cast<int>(sorted_graph.degree(rank[i]));
+    g.indices.resize(g.offsets[n]);
+#pragma omp parallel for schedule(dynamic, 4096) num_threads(threadCount(o.threads))
     for (int i = 0; i < n; ++i) {
-      const int* list = graph.begin(i);
-      const Eigen::Index deg = static_cast<Eigen::Index>(graph.degree(i));
-      if (buf.cols() < deg) buf.resize(3, std::max<Eigen::Index>(deg, 2 * buf.cols()));  // grows rarely
-      for (Eigen::Index j = 0; j < deg; ++j) buf.col(j) = positions[list[j]];
-      out[i] = estimateCovarianceEllipsoid(positions[i], buf.leftCols(deg), o);
+      int* dst = g.indices.data() + g.offsets[i];
+      const int* first = sorted_graph.begin(rank[i]);
+      const int* last = sorted_graph.end(rank[i]);
+      for (const int* it = first; it != last; ++it) *dst++ = perm[*it];
+      std::sort(g.indices.data() + g.offsets[i], dst);
     }
+    *graph_out = std::move(g);
   }
-  if (!normals.empty())
-    orientEllipsoidNormals(out, normals);
-  else if (o.orient)
-    propagateEllipsoidOrientation(out, positions, graph);
-  if (graph_out) *graph_out = std::move(graph);
   return out;
 }
 
