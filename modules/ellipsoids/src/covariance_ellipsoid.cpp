@@ -150,49 +150,79 @@ void orientEllipsoidNormals(std::vector<EllipsoidEstimate>& estimates, const std
 void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const std::vector<Eigen::Vector3d>& positions,
                                    const NeighborGraph& graph) {
   const int n = static_cast<int>(est.size());
-  auto usable = [&](int i) { return est[i].status != EllipsoidStatus::Degenerate; };
+  // The walk touches a normal per edge: keep them in one compact array (24 bytes a sample
+  // instead of a whole estimate), NaN-free, with the sign applied so far.
+  std::vector<Eigen::Vector3d> nrm(n);
+  std::vector<char> usable(n);
+  for (int i = 0; i < n; ++i) {
+    usable[i] = est[i].status != EllipsoidStatus::Degenerate;
+    nrm[i] = usable[i] ? est[i].ellipsoid.normal : Eigen::Vector3d::Zero();
+  }
   std::vector<int> order;
   order.reserve(n);
   for (int i = 0; i < n; ++i)
-    if (usable(i)) order.push_back(i);
+    if (usable[i]) order.push_back(i);
   // Seeds in decreasing z: the first unvisited sample is the highest of its component.
   std::sort(order.begin(), order.end(), [&](int a, int b) {
     if (positions[a].z() != positions[b].z()) return positions[a].z() > positions[b].z();
     return a < b;
   });
-  std::vector<char> done(n, 0);
-  // Prim with the best known key per sample: an entry is pushed only when it improves the key.
-  struct Item {
-    float cost;
-    int sample, parent;
-    bool operator>(const Item& o) const { return cost != o.cost ? cost > o.cost : sample > o.sample; }
+  std::vector<char> done(n, 0), flipped(n, 0);
+  // Prim with a bucket queue: the edge cost 1 - |n_i . n_j| is quantised on the scale of the
+  // angle (sqrt of the cost, 1024 levels, about 0.1 degree apart near zero), so a push and a
+  // pop cost O(1) instead of a heap's O(log E). Within a level the newest entry goes first;
+  // the walk is serial, so the result is deterministic. A tree within one level of the
+  // minimum spanning tree orients as well: what matters is to cross sharp bends last.
+  constexpr int kLevels = 1024;
+  auto level = [](double cost) {
+    const double q = std::sqrt(std::max(cost, 0.0)) * (kLevels - 1);
+    return q < kLevels - 1 ? static_cast<int>(q) : kLevels - 1;
   };
-  std::vector<float> key(n, std::numeric_limits<float>::infinity());
-  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  struct Item {
+    int sample, parent;
+  };
+  std::vector<std::vector<Item>> buckets(kLevels);
+  std::vector<int> key(n, kLevels);
+  int lowest = kLevels;  // no non-empty bucket below this one
+  std::size_t queued = 0;
   for (int seed : order) {
     if (done[seed]) continue;
-    if (est[seed].ellipsoid.normal.z() < 0.0) flip(est[seed].ellipsoid);
-    key[seed] = 0.0f;
-    queue.push({0.0f, seed, -1});
-    while (!queue.empty()) {
-      const Item top = queue.top();
-      queue.pop();
+    if (nrm[seed].z() < 0.0) {
+      nrm[seed] = -nrm[seed];
+      flipped[seed] = 1;
+    }
+    key[seed] = 0;
+    buckets[0].push_back({seed, -1});
+    lowest = 0;
+    queued = 1;
+    while (queued > 0) {
+      while (buckets[lowest].empty()) ++lowest;
+      const Item top = buckets[lowest].back();
+      buckets[lowest].pop_back();
+      --queued;
       const int i = top.sample;
       if (done[i]) continue;
       done[i] = 1;
-      Ellipsoid& e = est[i].ellipsoid;
-      if (top.parent >= 0 && e.normal.dot(est[top.parent].ellipsoid.normal) < 0.0) flip(e);
+      if (top.parent >= 0 && nrm[i].dot(nrm[top.parent]) < 0.0) {
+        nrm[i] = -nrm[i];
+        flipped[i] ^= 1;
+      }
+      const Eigen::Vector3d ni = nrm[i];
       for (const int* it = graph.begin(i); it != graph.end(i); ++it) {
         const int j = *it;
-        if (done[j] || !usable(j)) continue;
-        const float c = static_cast<float>(1.0 - std::abs(e.normal.dot(est[j].ellipsoid.normal)));
-        if (c < key[j]) {
-          key[j] = c;
-          queue.push({c, j, i});
+        if (done[j] || !usable[j]) continue;
+        const int l = level(1.0 - std::abs(ni.dot(nrm[j])));
+        if (l < key[j]) {
+          key[j] = l;
+          buckets[l].push_back({j, i});
+          ++queued;
+          lowest = std::min(lowest, l);
         }
       }
     }
   }
+  for (int i = 0; i < n; ++i)
+    if (flipped[i]) flip(est[i].ellipsoid);
 }
 
 std::vector<std::vector<int>> NeighborGraph::toLists() const {

@@ -92,9 +92,9 @@ void orientEllipsoidNormals(std::vector<EllipsoidEstimate>& estimates, const std
 /** \brief Consistent orientation without reference normals (Hoppe et al. 1992): per
  *  connected component of \a graph, the sample with the largest z gets n_z >= 0, then the
  *  orientation is propagated along a minimum spanning tree of edge cost 1 - |n_i . n_j|
- *  (Prim's algorithm with a best key per sample, ties broken by index: deterministic); each new
- *  sample is flipped to agree with its tree parent. Degenerate samples are skipped.
- *  Cost O(E log E), serial. */
+ *  (Prim's algorithm over a bucket queue: costs quantised to 1024 levels of the angle, so the
+ *  tree is minimal up to one level; serial, hence deterministic); each new sample is flipped to
+ *  agree with its tree parent. Degenerate samples are skipped. Cost O(E), serial. */
 void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& estimates, const std::vector<Eigen::Vector3d>& positions,
                                    const NeighborGraph& graph);
 
