@@ -105,10 +105,16 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
                               " samples are collinear; a surface needs a two-dimensional spread");
   }
 
+  // Construction is O(n) passes over the samples, one sort and one gather: the loops that
+  // cannot throw run on options.threads threads (each element is written by one iteration,
+  // so nothing depends on the thread count).
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const std::int64_t count = static_cast<std::int64_t>(n);
   px_.resize(n);
   py_.resize(n);
   pz_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::int64_t i = 0; i < count; ++i) {
     const Eigen::Vector3d p = s.positions[i] - origin_;
     px_[i] = p.x();
     py_[i] = p.y();
@@ -188,24 +194,31 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   static std::atomic<std::uint64_t> next_serial{1};
   serial_ = next_serial.fetch_add(1);
 
-  for (std::size_t i = 0; i < n; ++i) {
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::int64_t i = 0; i < count; ++i) {
     centers[i] = Eigen::Vector3d(px_[i], py_[i], pz_[i]);
     if (mode_ != SupportMode::Ellipsoid) extents[i] = Eigen::Vector3d::Constant(radius_[i]);
     extents[i].array() += margin_;  // neighbourhoods gathered at c serve every x within margin_ of c
   }
-  index_.build(centers, extents);
+  index_.build(centers, extents, threads);
   // Store the samples in the index's order: a cell is then a contiguous run of memory.
   {
     const std::vector<std::int32_t>& order = index_.order();
-    auto permute = [&](std::vector<double>& v, int stride) {
-      if (v.empty()) return;
-      std::vector<double> out(v.size());
-      for (std::size_t j = 0; j < n; ++j)
+    std::vector<double>* const arrays[] = {&px_, &py_, &pz_, &nx_, &ny_, &nz_, &inv_r2_, &inv_r_, &radius_, &m_norm_, &m_};
+    std::vector<double> permuted[11];
+    for (int a = 0; a < 11; ++a) permuted[a].resize(arrays[a]->size());
+    // One parallel region, independent loops without barriers between them.
+#pragma omp parallel num_threads(threads)
+    for (int a = 0; a < 11; ++a) {
+      if (arrays[a]->empty()) continue;
+      const std::vector<double>& v = *arrays[a];
+      std::vector<double>& out = permuted[a];
+      const std::size_t stride = a == 10 ? 9 : 1;
+#pragma omp for schedule(static) nowait
+      for (std::int64_t j = 0; j < count; ++j)
         std::copy(&v[stride * order[j]], &v[stride * order[j]] + stride, &out[stride * j]);
-      v.swap(out);
-    };
-    for (auto* v : {&px_, &py_, &pz_, &nx_, &ny_, &nz_, &inv_r2_, &inv_r_, &radius_, &m_norm_}) permute(*v, 1);
-    permute(m_, 9);
+    }
+    for (int a = 0; a < 11; ++a) arrays[a]->swap(permuted[a]);
   }
 
   normal_method_ = options.normal_method;

@@ -8,6 +8,8 @@
 #include <numeric>
 #include <parallel/algorithm>
 
+#include <omp.h>
+
 namespace pss {
 namespace {
 
@@ -45,7 +47,8 @@ void SupportIndex::Level::cellRange(std::int64_t x, std::int64_t y, std::int64_t
 }
 
 void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
-                         const std::vector<Eigen::Vector3d>& half_extents) {
+                         const std::vector<Eigen::Vector3d>& half_extents, int threads) {
+  if (threads <= 0) threads = omp_get_max_threads();
   const std::size_t n = centers.size();
   if (n == 0 || half_extents.size() != n)
     throw InvalidInputError("SupportIndex::build: need one half-extent per centre and at least one centre");
@@ -82,7 +85,8 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
     L.cell = c0 * std::ldexp(1.0, l);
     for (int k = 0; k < 3; ++k) L.dims[k] = static_cast<std::int64_t>(std::floor((hi(k) - lo(k)) / L.cell)) + 1;
   }
-  for (std::size_t i = 0; i < n; ++i) {
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::int64_t i = 0; i < static_cast<std::int64_t>(n); ++i) {
     int l = 0;
     while (kReach * levels[l].cell < ext[i] && l + 1 < nlevels) ++l;
     level[i] = l;
@@ -96,13 +100,17 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
   // One sort of packed (level, cell key, index) words; the keys are unique, so the order
   // does not depend on the algorithm (GCC's parallel sort over the OpenMP threads).
   std::vector<std::pair<std::uint64_t, std::int32_t>> packed(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) num_threads(threads)
   for (std::int64_t i = 0; i < static_cast<std::int64_t>(n); ++i)
     packed[i] = {(static_cast<std::uint64_t>(level[i]) << 57) | static_cast<std::uint64_t>(key[i]),
                  static_cast<std::int32_t>(i)};
-  __gnu_parallel::sort(packed.begin(), packed.end());
+  if (threads > 1)
+    __gnu_parallel::sort(packed.begin(), packed.end(), __gnu_parallel::default_parallel_tag(threads));
+  else
+    std::sort(packed.begin(), packed.end());
   order_.resize(n);
-  for (std::size_t k = 0; k < n; ++k) order_[k] = packed[k].second;
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::int64_t k = 0; k < static_cast<std::int64_t>(n); ++k) order_[k] = packed[k].second;
   levels_.clear();
   std::size_t pos = 0;
   for (int l = 0; l < nlevels; ++l) {

@@ -33,8 +33,10 @@ public:
   /** \brief Builds the index.
    *  \param[in] centers      support centres (n)
    *  \param[in] half_extents half-extents of each support's axis-aligned box (n), positive
+   *  \param[in] threads      OpenMP threads, 0 = all (the index does not depend on them)
    *  \throws InvalidInputError on empty or mismatched input or a non-positive/non-finite extent */
-  void build(const std::vector<Eigen::Vector3d>& centers, const std::vector<Eigen::Vector3d>& half_extents);
+  void build(const std::vector<Eigen::Vector3d>& centers, const std::vector<Eigen::Vector3d>& half_extents,
+             int threads = 0);
 
   /** \brief order()[k] is the input index of the k-th stored sample; ranges passed by
    *  forEachRange refer to positions k in this order. */

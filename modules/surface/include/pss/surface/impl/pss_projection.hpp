@@ -133,7 +133,10 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (std::int64_t j = 0; j < count; ++j)
       keys[j] = {mortonKey(queryPoint(j), lo, cell), static_cast<std::uint32_t>(j)};
-    __gnu_parallel::sort(keys.begin(), keys.end());  // unique keys: a unique order
+    if (threads > 1)  // unique keys: a unique order, whatever the algorithm
+      __gnu_parallel::sort(keys.begin(), keys.end(), __gnu_parallel::default_parallel_tag(threads));
+    else
+      std::sort(keys.begin(), keys.end());
     for (std::size_t j = 0; j < m; ++j) order[j] = keys[j].second;
   }
   std::vector<unsigned char> fallback(m, 0);
