@@ -25,6 +25,7 @@ struct LocalSums;
 struct GradientFrame;
 struct GradientSums;
 }  // namespace detail
+class RayIntersection;
 
 /** \brief How n(x) is computed (math.md section 2). */
 enum class NormalMethod {
@@ -169,6 +170,7 @@ private:
   SupportIndex index_;
 
   friend struct SurfaceAccess;
+  friend class RayIntersection;  ///< walks rays with one neighbourhood and reads the samples for its volumes
 };
 
 }  // namespace pss

@@ -1,0 +1,136 @@
+#pragma once
+/** \file ray_intersection.h
+ *  \brief Ray - point set surface intersection (math.md section 4; [SMI03], [T10]).
+ *
+ *  Candidate segments [t_in, t_out] of a ray come from a bounding-volume hierarchy over one
+ *  volume per sample: with normals the sample's support cut by a slab of half-thickness
+ *  tau_i >= max over its support neighbours |n_i^T (p_j - p_i)| + margin (a flat disc that
+ *  tightly encloses the surface), without normals the support itself (sphere of the support
+ *  radius, or the ellipsoid H_i). The hierarchy is traversed front to back, overlapping
+ *  intervals are merged and the merged segments are processed in increasing t_in; the first
+ *  segment that yields a valid hit (f = 0, in the domain, off-center limit of eq. 8.10) gives
+ *  the frontmost hit. */
+#include <pss/common/status.h>
+#include <pss/surface/bounding_volume_hierarchy.h>
+#include <pss/surface/point_set_surface.h>
+
+#include <Eigen/Core>
+
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace pss {
+
+/** \brief The root finders along a ray (math.md section 4). */
+enum class RayOperator {
+  PlaneIteration,  ///< t <- t + f(y) / (n(y)^T d): intersect the ray with the local plane [SGP03, SMI03]
+  SphereTracing,   ///< t <- t + kappa |f(y)|: needs consistently oriented normals [T10]
+  Marching         ///< fixed steps until f changes sign, linear refinement, then plane iterations [T10]
+};
+
+/** \brief Parses "plane", "sphere" / "sphere_tracing", "march" / "marching". */
+RayOperator rayOperatorFromString(const std::string& name);
+const char* toString(RayOperator op);
+
+/** \brief A ray o + t d, t >= 0. The direction need not be unit: it is normalised and t is
+ *  measured along the unit direction. */
+struct Ray {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();
+};
+
+/** \brief Options of the intersection. Lengths marked "x h" are multiples of the local
+ *  support radius (SurfaceEvaluation::scale) or, for the volumes, of the sample's radius. */
+struct RayIntersectionOptions {
+  RayOperator method = RayOperator::PlaneIteration;  ///< root finder
+  double tolerance = 1e-4;       ///< stop when |t_{k+1} - t_k| < tolerance x h (section 4: 1e-4 h)
+  int max_iterations = 20;       ///< plane iterations per segment (section 4: 20)
+  double min_cosine = 1e-3;      ///< reject a segment when |n(y)^T d| falls below this (grazing)
+  double segment_slack = 0.1;    ///< delta: iterates may leave [t_in, t_out] by delta = segment_slack x h
+  double slab_margin = 0.1;      ///< tau_i = max |n_i^T (p_j - p_i)| + slab_margin x h_i (covers the sagitta)
+  bool use_slabs = true;         ///< with normals cut the supports by the slabs (else plain supports)
+  double kappa = 0.8;            ///< sphere tracing step factor, in (0, 1]
+  double march_step = 0.25;      ///< marching step x h, in (0, 0.5]; also the step that finds the domain at a segment's entry
+  int max_steps = 200;           ///< sphere tracing / marching steps per segment
+  int leaf_size = 4;             ///< volumes per leaf of the hierarchy
+  double t_min = 0.0;            ///< rays start at t_min
+  double t_max = std::numeric_limits<double>::infinity();  ///< and end at t_max
+  int threads = 0;               ///< OpenMP threads of the batch call; 0 = all (results do not depend on it)
+};
+
+/** \brief The outcome of one ray. A ray that meets no candidate segment is OutOfDomain; one
+ *  whose every segment was rejected reports the reason of the last rejection. */
+struct RayHit {
+  double t = std::numeric_limits<double>::quiet_NaN();  ///< ray parameter of the hit (unit direction)
+  Eigen::Vector3d point = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< o + t d, world
+  /** Exact surface normal grad f / |grad f| (section 5), oriented like n(x). */
+  Eigen::Vector3d normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d frame_normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< n(x)
+  int iterations = 0;  ///< evaluations of f in the segment that gave the hit (all segments on a miss)
+  int segments = 0;    ///< merged candidate segments processed
+  PointStatus status = PointStatus::OutOfDomain;
+  bool hit() const { return status == PointStatus::Ok; }
+};
+
+/** \brief Ray intersection with a built point set surface. Construction builds the sample
+ *  volumes and their hierarchy (O(n log n) plus one pass over every support); afterwards
+ *  every query is const and safe to call from many threads.
+ *
+ *  \code
+ *  pss::PointSetSurface::ConstPtr surface(new pss::PointSetSurface(samples));
+ *  pss::RayIntersection rays(surface);
+ *  const pss::RayHit hit = rays.intersect(pss::Ray{origin, direction});
+ *  \endcode */
+class RayIntersection {
+public:
+  /** \throws InvalidInputError on a null surface or invalid options (sphere tracing needs a
+   *  surface with oriented normals, i.e. not the Covariance normal method). */
+  explicit RayIntersection(PointSetSurface::ConstPtr surface,
+                           const RayIntersectionOptions& options = RayIntersectionOptions());
+
+  const RayIntersectionOptions& options() const { return options_; }
+  const PointSetSurface& surface() const { return *surface_; }
+  const BoundingVolumeHierarchy& hierarchy() const { return bvh_; }
+
+  /** \brief The frontmost valid hit along \a ray. Cost: the traversal plus, per processed
+   *  segment, a few value evaluations (no gradients) and one gradient at the hit. */
+  RayHit intersect(const Ray& ray) const;
+
+  /** \brief intersect() for every ray, in parallel (OpenMP). \a hits is resized; entry i is
+   *  the result of ray i and does not depend on the thread count. */
+  void intersect(const std::vector<Ray>& rays, std::vector<RayHit>& hits) const;
+
+  /** \brief The candidate segments of \a ray after merging, in increasing t_in (for tests
+   *  and tools; intersect() stops at the first that yields a hit). */
+  std::vector<std::pair<double, double>> segments(const Ray& ray) const;
+
+  /** \brief Half-thickness tau_i of the slab of the sample stored at position i of the
+   *  surface (0 without slabs). */
+  const std::vector<double>& slabHalfThickness() const { return tau_; }
+
+private:
+  template <typename Segment>
+  void traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Segment&& on_segment) const;
+  bool primitiveInterval(std::uint32_t k, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double& t0,
+                         double& t1) const;
+  bool processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double a, double b, RayHit& hit,
+                      PointSetSurface::Neighborhood& nb) const;
+  bool planeIterate(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, SurfaceEvaluation e, double lo,
+                    double hi, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
+  bool finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
+              PointSetSurface::Neighborhood& nb) const;
+
+  PointSetSurface::ConstPtr surface_;
+  RayIntersectionOptions options_;
+  BoundingVolumeHierarchy bvh_;
+  bool slabs_ = false;
+  bool ellipsoids_ = false;
+  // Volumes in hierarchy order (structure of arrays): centre, slab normal, radius^2, slab
+  // half-thickness, and for ellipsoids M_i (9 per volume).
+  std::vector<double> cx_, cy_, cz_, nx_, ny_, nz_, r2_, slab_;
+  std::vector<double> m_;
+  std::vector<double> tau_;  ///< per surface sample (surface order)
+};
+
+}  // namespace pss

@@ -1,0 +1,445 @@
+#include "pss/surface/ray_intersection.h"
+
+#include <pss/common/exceptions.h>
+
+#include <Eigen/LU>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+namespace pss {
+namespace {
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+RayOperator rayOperatorFromString(const std::string& name) {
+  std::string s = name;
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (s == "plane" || s == "plane_iteration") return RayOperator::PlaneIteration;
+  if (s == "sphere" || s == "sphere_tracing") return RayOperator::SphereTracing;
+  if (s == "march" || s == "marching") return RayOperator::Marching;
+  throw InvalidInputError("rayOperatorFromString: unknown operator '" + name + "' (expected plane, sphere or march)");
+}
+
+const char* toString(RayOperator op) {
+  switch (op) {
+    case RayOperator::PlaneIteration: return "plane";
+    case RayOperator::SphereTracing: return "sphere";
+    case RayOperator::Marching: return "march";
+  }
+  return "unknown";
+}
+
+RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayIntersectionOptions& o)
+    : surface_(std::move(surface)), options_(o) {
+  const char* fn = "RayIntersection: ";
+  if (!surface_) throw InvalidInputError(std::string(fn) + "the surface is null");
+  if (!(o.tolerance > 0.0)) throw InvalidInputError(fn + std::string("tolerance = ") + num(o.tolerance) + " must be positive");
+  if (o.max_iterations < 1)
+    throw InvalidInputError(fn + std::string("max_iterations = ") + std::to_string(o.max_iterations) +
+                            " must be at least 1");
+  if (!(o.min_cosine >= 0.0 && o.min_cosine < 1.0))
+    throw InvalidInputError(fn + std::string("min_cosine = ") + num(o.min_cosine) + " must be in [0, 1)");
+  if (!(o.segment_slack >= 0.0) || !std::isfinite(o.segment_slack))
+    throw InvalidInputError(fn + std::string("segment_slack = ") + num(o.segment_slack) + " must be >= 0");
+  if (!(o.slab_margin >= 0.0) || !std::isfinite(o.slab_margin))
+    throw InvalidInputError(fn + std::string("slab_margin = ") + num(o.slab_margin) + " must be >= 0");
+  if (!(o.kappa > 0.0 && o.kappa <= 1.0))
+    throw InvalidInputError(fn + std::string("kappa = ") + num(o.kappa) + " must be in (0, 1]");
+  if (!(o.march_step > 0.0 && o.march_step <= 0.5))
+    throw InvalidInputError(fn + std::string("march_step = ") + num(o.march_step) + " must be in (0, 0.5]");
+  if (o.max_steps < 1)
+    throw InvalidInputError(fn + std::string("max_steps = ") + std::to_string(o.max_steps) + " must be at least 1");
+  if (o.leaf_size < 1)
+    throw InvalidInputError(fn + std::string("leaf_size = ") + std::to_string(o.leaf_size) + " must be at least 1");
+  if (!std::isfinite(o.t_min) || !(o.t_max >= o.t_min))
+    throw InvalidInputError(fn + std::string("[t_min, t_max] = [") + num(o.t_min) + ", " + num(o.t_max) +
+                            "] must be a range with a finite start");
+  if (o.threads < 0)
+    throw InvalidInputError(fn + std::string("threads = ") + std::to_string(o.threads) + " must be >= 0");
+  const PointSetSurface& s = *surface_;
+  if (o.method == RayOperator::SphereTracing && s.normalMethod() == NormalMethod::Covariance)
+    throw InvalidInputError(std::string(fn) +
+                            "sphere tracing needs consistently oriented normals (samples with normals and the "
+                            "normals or oriented normal method), the surface uses covariance normals");
+
+  const std::size_t n = s.n_;
+  slabs_ = s.has_normals_ && o.use_slabs;
+  ellipsoids_ = s.mode_ == SupportMode::Ellipsoid;
+
+  // Slab half-thickness (section 4): the largest height of a support neighbour over the
+  // sample's tangent plane, plus a margin for the sagitta between samples and for noise.
+  tau_.assign(n, 0.0);
+  if (slabs_) {
+#pragma omp parallel for schedule(dynamic, 256)
+    for (std::int64_t ii = 0; ii < static_cast<std::int64_t>(n); ++ii) {
+      const std::size_t i = static_cast<std::size_t>(ii);
+      const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
+      const Eigen::Vector3d nn(s.nx_[i], s.ny_[i], s.nz_[i]);
+      const double r = s.radius_[i];
+      const double* m = ellipsoids_ ? &s.m_[9 * i] : nullptr;
+      double tau = 0.0;
+      s.index_.forEachRange(p, [&](std::uint32_t first, std::uint32_t last) {
+        for (std::uint32_t j = first; j < last; ++j) {
+          const double dx = s.px_[j] - p.x(), dy = s.py_[j] - p.y(), dz = s.pz_[j] - p.z();
+          bool inside;
+          if (m) {
+            const double a = m[0] * dx + m[1] * dy + m[2] * dz;
+            const double b = m[3] * dx + m[4] * dy + m[5] * dz;
+            const double c = m[6] * dx + m[7] * dy + m[8] * dz;
+            inside = a * a + b * b + c * c < 1.0;
+          } else {
+            inside = dx * dx + dy * dy + dz * dz < r * r;
+          }
+          if (inside) tau = std::max(tau, std::abs(nn.x() * dx + nn.y() * dy + nn.z() * dz));
+        }
+      });
+      tau_[i] = tau + o.slab_margin * r;
+    }
+  }
+
+  // Bounding boxes of the volumes.
+  std::vector<Eigen::Vector3d> lo(n), hi(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
+    const double r = s.radius_[i];
+    Eigen::Vector3d ext = Eigen::Vector3d::Constant(r);
+    if (ellipsoids_) {
+      Eigen::Matrix3d m;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) m(a, b) = s.m_[9 * i + 3 * a + b];
+      ext = m.inverse().rowwise().norm();  // sqrt((H H^T)_kk), math.md section 1
+    }
+    if (slabs_) {
+      // The slab cut of the ball of radius r (which holds the support) is a disc of radius r
+      // and half-thickness tau: its box is r sqrt(1 - n_k^2) + tau |n_k| along axis k.
+      const Eigen::Vector3d nn(s.nx_[i], s.ny_[i], s.nz_[i]);
+      for (int k = 0; k < 3; ++k)
+        ext(k) = std::min(ext(k), r * std::sqrt(std::max(0.0, 1.0 - nn(k) * nn(k))) + tau_[i] * std::abs(nn(k)));
+    }
+    lo[i] = p - ext;
+    hi[i] = p + ext;
+  }
+  bvh_.build(lo, hi, o.leaf_size);
+
+  // Volumes in hierarchy order: a leaf's volumes are contiguous.
+  const std::vector<std::uint32_t>& order = bvh_.order();
+  cx_.resize(n), cy_.resize(n), cz_.resize(n), r2_.resize(n);
+  if (slabs_) nx_.resize(n), ny_.resize(n), nz_.resize(n), slab_.resize(n);
+  if (ellipsoids_) m_.resize(9 * n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = order[k];
+    cx_[k] = s.px_[i], cy_[k] = s.py_[i], cz_[k] = s.pz_[i];
+    r2_[k] = s.radius_[i] * s.radius_[i];
+    if (slabs_) nx_[k] = s.nx_[i], ny_[k] = s.ny_[i], nz_[k] = s.nz_[i], slab_[k] = tau_[i];
+    if (ellipsoids_) std::copy(&s.m_[9 * i], &s.m_[9 * i] + 9, &m_[9 * k]);
+  }
+}
+
+bool RayIntersection::primitiveInterval(std::uint32_t k, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                        double& t0, double& t1) const {
+  const double ox = o.x() - cx_[k], oy = o.y() - cy_[k], oz = o.z() - cz_[k];
+  if (ellipsoids_) {
+    // |M (o - p + t d)| <= 1: the ray in the ellipsoid's unit-sphere frame.
+    const double* m = &m_[9 * k];
+    const double u0 = m[0] * ox + m[1] * oy + m[2] * oz, v0 = m[0] * d.x() + m[1] * d.y() + m[2] * d.z();
+    const double u1 = m[3] * ox + m[4] * oy + m[5] * oz, v1 = m[3] * d.x() + m[4] * d.y() + m[5] * d.z();
+    const double u2 = m[6] * ox + m[7] * oy + m[8] * oz, v2 = m[6] * d.x() + m[7] * d.y() + m[8] * d.z();
+    const double A = v0 * v0 + v1 * v1 + v2 * v2, B = u0 * v0 + u1 * v1 + u2 * v2;
+    const double C = u0 * u0 + u1 * u1 + u2 * u2 - 1.0;
+    const double disc = B * B - A * C;
+    if (!(disc >= 0.0)) return false;
+    const double sq = std::sqrt(disc);
+    t0 = (-B - sq) / A;
+    t1 = (-B + sq) / A;
+  } else {
+    const double B = ox * d.x() + oy * d.y() + oz * d.z();
+    const double C = ox * ox + oy * oy + oz * oz - r2_[k];
+    const double disc = B * B - C;
+    if (!(disc >= 0.0)) return false;
+    const double sq = std::sqrt(disc);
+    t0 = -B - sq;
+    t1 = -B + sq;
+  }
+  if (slabs_) {
+    const double dn = nx_[k] * d.x() + ny_[k] * d.y() + nz_[k] * d.z();
+    const double hn = nx_[k] * ox + ny_[k] * oy + nz_[k] * oz;
+    const double tau = slab_[k];
+    if (dn == 0.0) {
+      if (std::abs(hn) > tau) return false;
+    } else {
+      double a = (-tau - hn) / dn, b = (tau - hn) / dn;
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+    }
+  }
+  t0 = std::max(t0, options_.t_min);
+  t1 = std::min(t1, options_.t_max);
+  return t0 <= t1;
+}
+
+template <typename Segment>
+void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Segment&& on_segment) const {
+  const std::vector<BoundingVolumeHierarchy::Node>& nodes = bvh_.nodes();
+  if (nodes.empty()) return;
+  const float of[3] = {static_cast<float>(o.x()), static_cast<float>(o.y()), static_cast<float>(o.z())};
+  float inv[3];
+  for (int k = 0; k < 3; ++k) inv[k] = 1.0f / static_cast<float>(d(k));  // +-inf for a zero component
+  // The float box test is only a filter: widen its range a little so rounding never drops a box.
+  const float fmin = static_cast<float>(options_.t_min) - 1e-4f * (1.0f + std::abs(static_cast<float>(options_.t_min)));
+  const float fmax = std::isfinite(options_.t_max) ? static_cast<float>(options_.t_max) * 1.0001f + 1e-4f
+                                                   : std::numeric_limits<float>::infinity();
+  struct Entry {
+    std::uint32_t node;
+    float t;
+  };
+  Entry stack[2 * BoundingVolumeHierarchy::kMaxDepth];
+  int top = 0;
+  float t_root;
+  if (!BoundingVolumeHierarchy::intersect(nodes[0], of, inv, fmin, fmax, t_root)) return;
+  stack[top++] = {0, t_root};
+  // Candidate intervals not yet merged into a finished segment, sorted by t_in.
+  static thread_local std::vector<std::pair<double, double>> pending;
+  pending.clear();
+  while (true) {
+    // Every volume not yet met starts at or after the smallest entry of the boxes on the stack:
+    // a merged group ending before that bound is complete and the frontmost left.
+    float bound = std::numeric_limits<float>::infinity();
+    for (int i = 0; i < top; ++i) bound = std::min(bound, stack[i].t);
+    while (!pending.empty()) {
+      const double a = pending[0].first;
+      double b = pending[0].second;
+      std::size_t k = 1;
+      while (k < pending.size() && pending[k].first <= b) b = std::max(b, pending[k++].second);
+      if (top > 0 && !(b < static_cast<double>(bound))) break;
+      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(k));
+      if (on_segment(a, b)) return;
+    }
+    if (top == 0) return;
+    const Entry e = stack[--top];
+    const BoundingVolumeHierarchy::Node& node = nodes[e.node];
+    if (node.leaf()) {
+      for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
+        double t0, t1;
+        if (!primitiveInterval(k, o, d, t0, t1)) continue;
+        pending.emplace_back(t0, t1);
+        for (std::size_t j = pending.size() - 1; j > 0 && pending[j - 1].first > pending[j].first; --j)
+          std::swap(pending[j - 1], pending[j]);
+      }
+      continue;
+    }
+    const std::uint32_t left = e.node + 1, right = node.first;
+    float tl, tr;
+    const bool hl = BoundingVolumeHierarchy::intersect(nodes[left], of, inv, fmin, fmax, tl);
+    const bool hr = BoundingVolumeHierarchy::intersect(nodes[right], of, inv, fmin, fmax, tr);
+    // Nearer child on top, so it is opened first.
+    if (hl && hr) {
+      if (tl <= tr) {
+        stack[top++] = {right, tr};
+        stack[top++] = {left, tl};
+      } else {
+        stack[top++] = {left, tl};
+        stack[top++] = {right, tr};
+      }
+    } else if (hl) {
+      stack[top++] = {left, tl};
+    } else if (hr) {
+      stack[top++] = {right, tr};
+    }
+  }
+}
+
+bool RayIntersection::finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
+                             PointSetSurface::Neighborhood& nb) const {
+  const PointSetSurface& s = *surface_;
+  const Eigen::Vector3d y = o + t * d;
+  const SurfaceEvaluation e = s.evaluateLocal(y, true, nb);
+  // Valid hits pass the domain and off-center tests of section 6 (status Ok).
+  if (!e.ok()) {
+    hit.status = e.status;
+    return false;
+  }
+  const double gn = e.gradient.norm();
+  if (!(gn > 1e-12)) {
+    hit.status = PointStatus::Degenerate;
+    return false;
+  }
+  hit.t = t;
+  hit.point = s.toWorld(y);
+  hit.normal = -e.gradient / gn;  // grad f ~ -n near the surface: orient like n(x)
+  hit.frame_normal = e.normal;
+  hit.status = PointStatus::Ok;
+  return true;
+}
+
+bool RayIntersection::planeIterate(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, SurfaceEvaluation e,
+                                   double lo, double hi, int& evaluations, RayHit& hit,
+                                   PointSetSurface::Neighborhood& nb) const {
+  const PointSetSurface& s = *surface_;
+  for (int k = 0; k < options_.max_iterations; ++k) {
+    // [SGP03, SMI03]: intersect the ray with the local plane (c(y), n(y)).
+    const double dn = e.normal.dot(d);
+    if (!(std::abs(dn) >= options_.min_cosine)) {
+      hit.status = PointStatus::Degenerate;  // grazing: the plane step is ill-conditioned
+      return false;
+    }
+    const double dt = e.value / dn;
+    t += dt;
+    if (!(t >= lo && t <= hi)) {
+      hit.status = PointStatus::OutOfDomain;  // left the segment: the root belongs to another one
+      return false;
+    }
+    if (std::abs(dt) < options_.tolerance * e.scale) return finish(o, d, t, hit, nb);
+    e = s.evaluateLocal(o + t * d, false, nb);
+    ++evaluations;
+    if (!e.defined()) {
+      hit.status = e.status;
+      return false;
+    }
+  }
+  hit.status = PointStatus::NoConvergence;
+  return false;
+}
+
+bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double a, double b,
+                                     RayHit& hit, PointSetSurface::Neighborhood& nb) const {
+  const PointSetSurface& s = *surface_;
+  const double h = s.typicalRadius();
+  const double delta = options_.segment_slack * h;
+  const double step = options_.march_step * h;
+  int evaluations = 0;
+  auto eval = [&](double t) {
+    ++evaluations;
+    return s.evaluateLocal(o + t * d, false, nb);
+  };
+  bool found = false;
+  double t = a;
+  SurfaceEvaluation e = eval(t);
+  if (options_.method == RayOperator::Marching) {
+    // Fixed steps; f oriented per evaluation so that n^T d < 0: then f < 0 before a crossing
+    // and f > 0 after it, whatever the orientation of the frame (math.md section 2).
+    bool have_prev = false;
+    double t_prev = 0.0, g_prev = 0.0;
+    for (int k = 0; k < options_.max_steps && !found; ++k) {
+      if (e.defined()) {
+        const double g = e.normal.dot(d) < 0.0 ? e.value : -e.value;
+        if (have_prev && g_prev < 0.0 && g >= 0.0) {
+          const double ts = t_prev + (t - t_prev) * (-g_prev) / (g - g_prev);  // linear refinement
+          SurfaceEvaluation es = eval(ts);
+          if (es.defined() && planeIterate(o, d, ts, es, t_prev - delta, t + delta, evaluations, hit, nb)) {
+            found = true;
+            break;
+          }
+        }
+        have_prev = true;
+        t_prev = t;
+        g_prev = g;
+      } else {
+        have_prev = false;
+        hit.status = e.status;
+      }
+      if (t >= b) break;
+      t = std::min(t + step, b);
+      e = eval(t);
+    }
+    if (!found && hit.status == PointStatus::Ok) hit.status = PointStatus::NoConvergence;
+  } else {
+    // The entry of a volume can lie just outside the domain (few supports reach it): step in.
+    while (!e.defined() && t < b) {
+      t = std::min(t + step, b);
+      e = eval(t);
+    }
+    if (!e.defined()) {
+      hit.status = e.status;
+    } else if (options_.method == RayOperator::PlaneIteration) {
+      found = planeIterate(o, d, t, e, a - delta, b + delta, evaluations, hit, nb);
+    } else {
+      // Sphere tracing: f ~ -(signed distance) with oriented normals, |grad f| ~ 1 near the
+      // surface, so a step of kappa |f| does not pass the first root from either side.
+      double f_prev = e.value;
+      int k = 0;
+      for (; k < options_.max_steps; ++k) {
+        const double f = e.value;
+        if (std::abs(f) < options_.tolerance * e.scale) {
+          found = finish(o, d, t, hit, nb);
+          break;
+        }
+        if ((f > 0.0) != (f_prev > 0.0)) {
+          // The step passed the root after all (f is only distance-like): finish on the plane.
+          found = planeIterate(o, d, t, e, a - delta, b + delta, evaluations, hit, nb);
+          break;
+        }
+        f_prev = f;
+        t += options_.kappa * std::abs(f);
+        if (t > b + delta) {
+          hit.status = PointStatus::OutOfDomain;
+          break;
+        }
+        e = eval(t);
+        if (!e.defined()) {
+          hit.status = e.status;
+          break;
+        }
+      }
+      if (k == options_.max_steps) hit.status = PointStatus::NoConvergence;
+    }
+  }
+  hit.iterations = found ? evaluations : hit.iterations + evaluations;
+  return found;
+}
+
+RayHit RayIntersection::intersect(const Ray& ray) const {
+  RayHit hit;
+  const double len = ray.direction.norm();
+  if (!ray.origin.allFinite() || !ray.direction.allFinite() || !(len > 0.0)) {
+    hit.status = PointStatus::InvalidInput;
+    return hit;
+  }
+  const PointSetSurface& s = *surface_;
+  const Eigen::Vector3d d = ray.direction / len;
+  const Eigen::Vector3d o = ray.origin - s.origin_;
+  // A fresh neighbourhood per ray, reused along it: the result depends on the ray alone.
+  PointSetSurface::Neighborhood& nb = PointSetSurface::freshNeighborhood();
+  int iterations = 0;
+  traverse(o, d, [&](double a, double b) {
+    ++hit.segments;
+    hit.iterations = 0;
+    const bool found = processSegment(o, d, a, b, hit, nb);
+    if (!found) iterations += hit.iterations;
+    return found;
+  });
+  if (!hit.hit()) hit.iterations = iterations;
+  return hit;
+}
+
+void RayIntersection::intersect(const std::vector<Ray>& rays, std::vector<RayHit>& hits) const {
+  hits.resize(rays.size());
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+#pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
+  for (std::int64_t i = 0; i < static_cast<std::int64_t>(rays.size()); ++i) hits[i] = intersect(rays[i]);
+}
+
+std::vector<std::pair<double, double>> RayIntersection::segments(const Ray& ray) const {
+  std::vector<std::pair<double, double>> out;
+  const double len = ray.direction.norm();
+  if (!ray.origin.allFinite() || !ray.direction.allFinite() || !(len > 0.0)) return out;
+  traverse(ray.origin - surface_->origin_, ray.direction / len, [&](double a, double b) {
+    out.emplace_back(a, b);
+    return false;
+  });
+  return out;
+}
+
+}  // namespace pss
