@@ -21,6 +21,23 @@ std::string num(double v) {
   return buf;
 }
 
+struct Entry {
+  float t;
+  std::uint32_t node;
+  bool operator<(const Entry& o) const { return t > o.t; }  // min-heap on the entry parameter
+};
+
+/** Per-thread buffers of the traversal (reused, so a ray allocates nothing). */
+struct Workspace {
+  std::vector<Entry> heap;
+  std::vector<std::pair<double, double>> pending;
+};
+
+Workspace& workspace() {
+  static thread_local Workspace w;
+  return w;
+}
+
 }  // namespace
 
 RayOperator rayOperatorFromString(const std::string& name) {
@@ -201,62 +218,72 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   const float fmin = static_cast<float>(options_.t_min) - 1e-4f * (1.0f + std::abs(static_cast<float>(options_.t_min)));
   const float fmax = std::isfinite(options_.t_max) ? static_cast<float>(options_.t_max) * 1.0001f + 1e-4f
                                                    : std::numeric_limits<float>::infinity();
-  struct Entry {
-    std::uint32_t node;
-    float t;
-  };
-  Entry stack[2 * BoundingVolumeHierarchy::kMaxDepth];
-  int top = 0;
+  // Front to back: boxes are opened in increasing entry parameter (a binary heap; a plain
+  // depth-first stack would open the far half of a near subtree before the near half of the
+  // next one). Every volume not yet met then starts at or after the heap's top, so a merged
+  // group of intervals that ends before it is complete, and the frontmost left.
+  Workspace& w = workspace();
+  std::vector<Entry>& heap = w.heap;
+  std::vector<std::pair<double, double>>& pending = w.pending;  // sorted by t_in
+  heap.clear();
+  pending.clear();
   float t_root;
   if (!BoundingVolumeHierarchy::intersect(nodes[0], of, inv, fmin, fmax, t_root)) return;
-  stack[top++] = {0, t_root};
-  // Candidate intervals not yet merged into a finished segment, sorted by t_in.
-  static thread_local std::vector<std::pair<double, double>> pending;
-  pending.clear();
+  heap.push_back({t_root, 0});
+  // The first merged group: pending[0, group_size), ending at group_end. Kept up to date on
+  // every insertion (amortised O(1)), so the completeness test after each pop is O(1).
+  double group_end = 0.0;
+  std::size_t group_size = 0;
+  auto extend = [&] {
+    while (group_size < pending.size() && pending[group_size].first <= group_end)
+      group_end = std::max(group_end, pending[group_size++].second);
+  };
+  auto insert = [&](double a, double b) {
+    pending.emplace_back(a, b);
+    std::size_t j = pending.size() - 1;
+    for (; j > 0 && pending[j - 1].first > a; --j) pending[j] = pending[j - 1];
+    pending[j] = {a, b};
+    if (pending.size() == 1 || (j == 0 && b < pending[1].first)) {
+      group_size = 1;  // a new first group before the old one
+      group_end = b;
+    } else if (a <= group_end || j == 0) {
+      ++group_size;  // inside, before or right after the first group, and touching it
+      group_end = std::max(group_end, b);
+    } else {
+      return;
+    }
+    extend();
+  };
   while (true) {
-    // Every volume not yet met starts at or after the smallest entry of the boxes on the stack:
-    // a merged group ending before that bound is complete and the frontmost left.
-    float bound = std::numeric_limits<float>::infinity();
-    for (int i = 0; i < top; ++i) bound = std::min(bound, stack[i].t);
-    while (!pending.empty()) {
-      const double a = pending[0].first;
-      double b = pending[0].second;
-      std::size_t k = 1;
-      while (k < pending.size() && pending[k].first <= b) b = std::max(b, pending[k++].second);
-      if (top > 0 && !(b < static_cast<double>(bound))) break;
-      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(k));
+    while (!pending.empty() && (heap.empty() || group_end < static_cast<double>(heap.front().t))) {
+      const double a = pending[0].first, b = group_end;
+      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(group_size));
+      group_size = 0;
+      if (!pending.empty()) {
+        group_size = 1;
+        group_end = pending[0].second;
+        extend();
+      }
       if (on_segment(a, b)) return;
     }
-    if (top == 0) return;
-    const Entry e = stack[--top];
+    if (heap.empty()) return;
+    std::pop_heap(heap.begin(), heap.end());
+    const Entry e = heap.back();
+    heap.pop_back();
     const BoundingVolumeHierarchy::Node& node = nodes[e.node];
     if (node.leaf()) {
       for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
         double t0, t1;
-        if (!primitiveInterval(k, o, d, t0, t1)) continue;
-        pending.emplace_back(t0, t1);
-        for (std::size_t j = pending.size() - 1; j > 0 && pending[j - 1].first > pending[j].first; --j)
-          std::swap(pending[j - 1], pending[j]);
+        if (primitiveInterval(k, o, d, t0, t1)) insert(t0, t1);
       }
       continue;
     }
-    const std::uint32_t left = e.node + 1, right = node.first;
-    float tl, tr;
-    const bool hl = BoundingVolumeHierarchy::intersect(nodes[left], of, inv, fmin, fmax, tl);
-    const bool hr = BoundingVolumeHierarchy::intersect(nodes[right], of, inv, fmin, fmax, tr);
-    // Nearer child on top, so it is opened first.
-    if (hl && hr) {
-      if (tl <= tr) {
-        stack[top++] = {right, tr};
-        stack[top++] = {left, tl};
-      } else {
-        stack[top++] = {left, tl};
-        stack[top++] = {right, tr};
+    for (const std::uint32_t child : {e.node + 1, node.first}) {
+      float tc;
+      if (BoundingVolumeHierarchy::intersect(nodes[child], of, inv, fmin, fmax, tc)) {
+        heap.push_back({tc, child});
+        std::push_heap(heap.begin(), heap.end());
       }
-    } else if (hl) {
-      stack[top++] = {left, tl};
-    } else if (hr) {
-      stack[top++] = {right, tr};
     }
   }
 }

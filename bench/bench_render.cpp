@@ -1,0 +1,113 @@
+// Suite "render": primary rays against the point set surface (pss::RayIntersection, plane
+// iteration) at 512 x 512, on the noisy sphere and torus of the projection suite (same samplers,
+// sigma 0.003, support radius 0.05). Rays per second count every primary ray cast, misses
+// included; the camera frames the cloud's bounding sphere (azimuth 30, elevation 20 degrees),
+// so roughly half of the rays hit. Cases without a suffix use positions only, as the projection
+// suite (support spheres as volumes); "_normals" cases keep the samplers' normals (slab-cut
+// discs as volumes).
+#include "bench_common.h"
+
+#include <pss/surface/pinhole_camera.h>
+#include <pss/surface/point_set_surface.h>
+#include <pss/surface/ray_intersection.h>
+#include "support/samplers.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+namespace pss {
+namespace bench {
+namespace {
+
+struct RenderCase {
+  std::string name;
+  pcl::PointCloud<pcl::PointNormal> cloud;
+  bool normals;
+};
+
+PointSetSurface::ConstPtr surfaceOf(const RenderCase& c, double radius) {
+  SurfaceSamples s;
+  for (const auto& p : c.cloud) {
+    s.positions.emplace_back(p.x, p.y, p.z);
+    if (c.normals) s.normals.emplace_back(p.normal_x, p.normal_y, p.normal_z);
+  }
+  s.mode = SupportMode::Global;
+  s.radius = radius;
+  return std::make_shared<const PointSetSurface>(s);
+}
+
+}  // namespace
+
+int runRender(int argc, char** argv) {
+  bool quick = false;
+  std::string only;
+  int repeats = 3;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
+    if (!std::strcmp(argv[i], "-repeats") && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
+    if (!std::strcmp(argv[i], "-quick")) quick = true;
+  }
+  const double radius = 0.05;
+  const double sigma = 0.003;
+  const std::size_t scale = quick ? 10 : 1;
+  const int width = 512, height = 512;
+  std::vector<RenderCase> cases;
+  const auto sphere = pss::test::sphere(100000 / scale, 1.0, sigma, 1);
+  const auto torus = pss::test::torus(200000 / scale, 1.0, 0.3, sigma, 2);
+  cases.push_back({"sphere", sphere, false});
+  cases.push_back({"torus", torus, false});
+  cases.push_back({"sphere_normals", sphere, true});
+  cases.push_back({"torus_normals", torus, true});
+
+  const int all = omp_get_num_procs();
+  std::vector<int> thread_counts = {1};
+  if (all > 1) thread_counts.push_back(all);
+  for (const RenderCase& c : cases) {
+    if (!only.empty() && c.name != only) continue;
+    const double b0 = now();
+    const PointSetSurface::ConstPtr surface = surfaceOf(c, radius);
+    const RayIntersection probe(surface);
+    const double build_s = now() - b0;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const auto& p : c.cloud) {
+      lo = lo.cwiseMin(Eigen::Vector3d(p.x, p.y, p.z));
+      hi = hi.cwiseMax(Eigen::Vector3d(p.x, p.y, p.z));
+    }
+    const PinholeCamera camera =
+        PinholeCamera::orbit(0.5 * (lo + hi), 0.5 * (hi - lo).norm(), 30.0, 20.0, width, height);
+    const std::vector<Ray> rays = camera.rays();
+    for (int t : thread_counts) {
+      RayIntersectionOptions o;
+      o.threads = t;
+      const RayIntersection caster(surface, o);
+      std::vector<RayHit> hits;
+      double best = 1e300;
+      for (int k = 0; k < repeats; ++k) {
+        const double t0 = now();
+        caster.intersect(rays, hits);
+        best = std::min(best, now() - t0);
+      }
+      std::vector<int> iterations;
+      for (const RayHit& h : hits)
+        if (h.hit()) iterations.push_back(h.iterations);
+      std::sort(iterations.begin(), iterations.end());
+      const double med = iterations.empty() ? std::nan("") : double(iterations[iterations.size() / 2]);
+      std::printf("BENCH render case=%s width=%d height=%d rays_per_s=%s median_iterations=%s threads=%d\n",
+                  c.name.c_str(), width, height, fmt(double(rays.size()) / best, 6).c_str(), fmt(med, 3).c_str(), t);
+      std::printf("BENCH render_detail case=%s threads=%d points=%zu hits=%zu build_s=%s render_s=%s\n", c.name.c_str(),
+                  t, c.cloud.size(), iterations.size(), fmt(build_s).c_str(), fmt(best).c_str());
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
+}  // namespace bench
+}  // namespace pss
