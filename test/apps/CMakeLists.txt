@@ -1,5 +1,6 @@
 # pss::io unit tests (the io module has no test directory of its own in test/CMakeLists.txt).
 pss_add_test(test_cloud_io test_cloud_io.cpp LIBS pss::io)
+pss_add_test(test_image_io test_image_io.cpp LIBS pss::io)
 
 # End-to-end tests of the command-line tools.
 if(TARGET pss_project)
@@ -12,4 +13,9 @@ if(TARGET pss_ellipsoids_tool AND TARGET pss_project)
   target_compile_definitions(test_pss_ellipsoids PRIVATE PSS_ELLIPSOIDS_EXE="$<TARGET_FILE:pss_ellipsoids_tool>"
                                                          PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>")
   add_dependencies(test_pss_ellipsoids pss_ellipsoids_tool pss_project)
+endif()
+if(TARGET pss_render)
+  pss_add_test(test_pss_render test_pss_render.cpp)
+  target_compile_definitions(test_pss_render PRIVATE PSS_RENDER_EXE="$<TARGET_FILE:pss_render>")
+  add_dependencies(test_pss_render pss_render)
 endif()
