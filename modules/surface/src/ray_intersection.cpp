@@ -30,7 +30,7 @@ struct Entry {
 /** Per-thread buffers of the traversal (reused, so a ray allocates nothing). */
 struct Workspace {
   std::vector<Entry> heap;
-  std::vector<std::pair<double, double>> pending;
+  std::vector<RayInterval> pending;
 };
 
 Workspace& workspace() {
@@ -91,6 +91,7 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
                             "sphere tracing needs consistently oriented normals (samples with normals and the "
                             "normals or oriented normal method), the surface uses covariance normals");
 
+  gradient_step_ = std::sqrt(o.tolerance);
   const std::size_t n = s.n_;
   slabs_ = s.has_normals_ && o.use_slabs;
   ellipsoids_ = s.mode_ == SupportMode::Ellipsoid;
@@ -165,8 +166,9 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
 }
 
 bool RayIntersection::primitiveInterval(std::uint32_t k, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                                        double& t0, double& t1) const {
+                                        RayInterval& out) const {
   const double ox = o.x() - cx_[k], oy = o.y() - cy_[k], oz = o.z() - cz_[k];
+  double t0, t1, depth;  // depth in [0, 1]: how centrally the ray passes the support
   if (ellipsoids_) {
     // |M (o - p + t d)| <= 1: the ray in the ellipsoid's unit-sphere frame.
     const double* m = &m_[9 * k];
@@ -180,6 +182,7 @@ bool RayIntersection::primitiveInterval(std::uint32_t k, const Eigen::Vector3d& 
     const double sq = std::sqrt(disc);
     t0 = (-B - sq) / A;
     t1 = (-B + sq) / A;
+    depth = disc / A;  // 1 - min_t |M (y(t) - p)|^2
   } else {
     const double B = ox * d.x() + oy * d.y() + oz * d.z();
     const double C = ox * ox + oy * oy + oz * oz - r2_[k];
@@ -188,7 +191,11 @@ bool RayIntersection::primitiveInterval(std::uint32_t k, const Eigen::Vector3d& 
     const double sq = std::sqrt(disc);
     t0 = -B - sq;
     t1 = -B + sq;
+    depth = disc / r2_[k];  // 1 - (distance of the ray from p / r)^2
   }
+  // Where the ray meets this sample's surface estimate: the middle of the chord, or with a
+  // slab its mid-plane (the sample's tangent plane).
+  double guess = 0.5 * (t0 + t1);
   if (slabs_) {
     const double dn = nx_[k] * d.x() + ny_[k] * d.y() + nz_[k] * d.z();
     const double hn = nx_[k] * ox + ny_[k] * oy + nz_[k] * oz;
@@ -200,11 +207,73 @@ bool RayIntersection::primitiveInterval(std::uint32_t k, const Eigen::Vector3d& 
       if (a > b) std::swap(a, b);
       t0 = std::max(t0, a);
       t1 = std::min(t1, b);
+      guess = -hn / dn;
     }
   }
   t0 = std::max(t0, options_.t_min);
   t1 = std::min(t1, options_.t_max);
-  return t0 <= t1;
+  if (!(t0 <= t1)) return false;
+  out.t_in = t0;
+  out.t_out = t1;
+  out.weight = depth * depth;
+  out.guess = std::min(std::max(guess, t0), t1);
+  return true;
+}
+
+int RayIntersection::leafIntervals(std::uint32_t first, std::uint32_t count, const Eigen::Vector3d& o,
+                                   const Eigen::Vector3d& d, RayInterval* out) const {
+  // primitiveInterval for the spheres (cut by slabs) of one leaf, without branches in the
+  // arithmetic so that the loop vectorises; the survivors are compacted afterwards.
+  double t0[kLeafBatch], t1[kLeafBatch], guess[kLeafBatch], weight[kLeafBatch];
+  const double tmin = options_.t_min, tmax = options_.t_max;
+  const double inf = std::numeric_limits<double>::infinity();
+  const double* cx = &cx_[first];
+  const double* cy = &cy_[first];
+  const double* cz = &cz_[first];
+  const double* r2 = &r2_[first];
+  const int n = static_cast<int>(count);
+  for (int j = 0; j < n; ++j) {
+    const double ox = o.x() - cx[j], oy = o.y() - cy[j], oz = o.z() - cz[j];
+    const double B = ox * d.x() + oy * d.y() + oz * d.z();
+    const double disc = B * B - (ox * ox + oy * oy + oz * oz - r2[j]);
+    const double sq = std::sqrt(std::max(disc, 0.0));
+    const double depth = disc / r2[j];
+    t0[j] = disc >= 0.0 ? -B - sq : inf;
+    t1[j] = disc >= 0.0 ? -B + sq : -inf;
+    guess[j] = -B;
+    weight[j] = depth * depth;
+  }
+  if (slabs_) {
+    const double* nx = &nx_[first];
+    const double* ny = &ny_[first];
+    const double* nz = &nz_[first];
+    const double* tau = &slab_[first];
+    for (int j = 0; j < n; ++j) {
+      const double ox = o.x() - cx[j], oy = o.y() - cy[j], oz = o.z() - cz[j];
+      const double dn = nx[j] * d.x() + ny[j] * d.y() + nz[j] * d.z();
+      const double hn = nx[j] * ox + ny[j] * oy + nz[j] * oz;
+      // 1/dn = +-inf when the ray is parallel to the slab: the bounds become +-inf (inside)
+      // or an empty range (outside), as the case analysis of primitiveInterval.
+      const double inv = 1.0 / dn;
+      double a = (-tau[j] - hn) * inv, b = (tau[j] - hn) * inv;
+      const double lo = std::min(a, b), hi = std::max(a, b);
+      const bool parallel_outside = dn == 0.0 && std::abs(hn) > tau[j];
+      t0[j] = std::max(t0[j], dn == 0.0 ? (parallel_outside ? inf : -inf) : lo);
+      t1[j] = std::min(t1[j], dn == 0.0 ? (parallel_outside ? -inf : inf) : hi);
+      guess[j] = dn == 0.0 ? guess[j] : -hn * inv;
+    }
+  }
+  int m = 0;
+  for (int j = 0; j < n; ++j) {
+    const double a = std::max(t0[j], tmin), b = std::min(t1[j], tmax);
+    if (!(a <= b)) continue;
+    out[m].t_in = a;
+    out[m].t_out = b;
+    out[m].weight = weight[j];
+    out[m].guess = std::min(std::max(guess[j], a), b);
+    ++m;
+  }
+  return m;
 }
 
 template <typename Segment>
@@ -224,7 +293,7 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   // group of intervals that ends before it is complete, and the frontmost left.
   Workspace& w = workspace();
   std::vector<Entry>& heap = w.heap;
-  std::vector<std::pair<double, double>>& pending = w.pending;  // sorted by t_in
+  std::vector<RayInterval>& pending = w.pending;  // sorted by t_in
   heap.clear();
   pending.clear();
   float t_root;
@@ -235,15 +304,16 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   double group_end = 0.0;
   std::size_t group_size = 0;
   auto extend = [&] {
-    while (group_size < pending.size() && pending[group_size].first <= group_end)
-      group_end = std::max(group_end, pending[group_size++].second);
+    while (group_size < pending.size() && pending[group_size].t_in <= group_end)
+      group_end = std::max(group_end, pending[group_size++].t_out);
   };
-  auto insert = [&](double a, double b) {
-    pending.emplace_back(a, b);
+  auto insert = [&](const RayInterval& iv) {
+    const double a = iv.t_in, b = iv.t_out;
+    pending.push_back(iv);
     std::size_t j = pending.size() - 1;
-    for (; j > 0 && pending[j - 1].first > a; --j) pending[j] = pending[j - 1];
-    pending[j] = {a, b};
-    if (pending.size() == 1 || (j == 0 && b < pending[1].first)) {
+    for (; j > 0 && pending[j - 1].t_in > a; --j) pending[j] = pending[j - 1];
+    pending[j] = iv;
+    if (pending.size() == 1 || (j == 0 && b < pending[1].t_in)) {
       group_size = 1;  // a new first group before the old one
       group_end = b;
     } else if (a <= group_end || j == 0) {
@@ -256,15 +326,22 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   };
   while (true) {
     while (!pending.empty() && (heap.empty() || group_end < static_cast<double>(heap.front().t))) {
-      const double a = pending[0].first, b = group_end;
+      // The merged segment, with the weighted mean of its samples' crossing estimates.
+      RayInterval seg{pending[0].t_in, group_end, 0.0, 0.0};
+      double wt = 0.0;
+      for (std::size_t k = 0; k < group_size; ++k) {
+        seg.weight += pending[k].weight;
+        wt += pending[k].weight * pending[k].guess;
+      }
+      seg.guess = seg.weight > 0.0 ? std::min(std::max(wt / seg.weight, seg.t_in), seg.t_out) : seg.t_in;
       pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(group_size));
       group_size = 0;
       if (!pending.empty()) {
         group_size = 1;
-        group_end = pending[0].second;
+        group_end = pending[0].t_out;
         extend();
       }
-      if (on_segment(a, b)) return;
+      if (on_segment(seg)) return;
     }
     if (heap.empty()) return;
     std::pop_heap(heap.begin(), heap.end());
@@ -272,9 +349,15 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
     heap.pop_back();
     const BoundingVolumeHierarchy::Node& node = nodes[e.node];
     if (node.leaf()) {
-      for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
-        double t0, t1;
-        if (primitiveInterval(k, o, d, t0, t1)) insert(t0, t1);
+      if (ellipsoids_ || node.count > kLeafBatch) {
+        for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
+          RayInterval iv;
+          if (primitiveInterval(k, o, d, iv)) insert(iv);
+        }
+      } else {
+        RayInterval batch[kLeafBatch];
+        const int m = leafIntervals(node.first, node.count, o, d, batch);
+        for (int j = 0; j < m; ++j) insert(batch[j]);
       }
       continue;
     }
@@ -288,11 +371,7 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   }
 }
 
-bool RayIntersection::finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
-                             PointSetSurface::Neighborhood& nb) const {
-  const PointSetSurface& s = *surface_;
-  const Eigen::Vector3d y = o + t * d;
-  const SurfaceEvaluation e = s.evaluateLocal(y, true, nb);
+bool RayIntersection::accept(const Eigen::Vector3d& y, double t, const SurfaceEvaluation& e, RayHit& hit) const {
   // Valid hits pass the domain and off-center tests of section 6 (status Ok).
   if (!e.ok()) {
     hit.status = e.status;
@@ -304,17 +383,24 @@ bool RayIntersection::finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
     return false;
   }
   hit.t = t;
-  hit.point = s.toWorld(y);
+  hit.point = surface_->toWorld(y);
   hit.normal = -e.gradient / gn;  // grad f ~ -n near the surface: orient like n(x)
   hit.frame_normal = e.normal;
   hit.status = PointStatus::Ok;
   return true;
 }
 
+bool RayIntersection::finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
+                             PointSetSurface::Neighborhood& nb) const {
+  const Eigen::Vector3d y = o + t * d;
+  return accept(y, t, surface_->evaluateLocal(y, true, nb), hit);
+}
+
 bool RayIntersection::planeIterate(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, SurfaceEvaluation e,
                                    double lo, double hi, int& evaluations, RayHit& hit,
                                    PointSetSurface::Neighborhood& nb) const {
   const PointSetSurface& s = *surface_;
+  bool with_gradient = false;  // whether e carries grad f
   for (int k = 0; k < options_.max_iterations; ++k) {
     // [SGP03, SMI03]: intersect the ray with the local plane (c(y), n(y)).
     const double dn = e.normal.dot(d);
@@ -328,8 +414,18 @@ bool RayIntersection::planeIterate(const Eigen::Vector3d& o, const Eigen::Vector
       hit.status = PointStatus::OutOfDomain;  // left the segment: the root belongs to another one
       return false;
     }
-    if (std::abs(dt) < options_.tolerance * e.scale) return finish(o, d, t, hit, nb);
-    e = s.evaluateLocal(o + t * d, false, nb);
+    if (std::abs(dt) < options_.tolerance * e.scale) {
+      // Converged (section 4: |t_{k+1} - t_k| < eps). The result is t_{k+1}; its normals are
+      // those of y(t_k) when that evaluation already has the gradient (they differ by O(eps)).
+      if (with_gradient) return accept(o + t * d, t, e, hit);
+      ++evaluations;
+      return finish(o, d, t, hit, nb);
+    }
+    // The iteration converges quadratically: once a step is below sqrt(eps) h the next one is
+    // expected below eps h, so evaluate the gradient with it (it is needed at the hit anyway)
+    // and save the separate final evaluation.
+    with_gradient = std::abs(dt) < gradient_step_ * e.scale;
+    e = s.evaluateLocal(o + t * d, with_gradient, nb);
     ++evaluations;
     if (!e.defined()) {
       hit.status = e.status;
@@ -340,9 +436,10 @@ bool RayIntersection::planeIterate(const Eigen::Vector3d& o, const Eigen::Vector
   return false;
 }
 
-bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double a, double b,
+bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const RayInterval& seg,
                                      RayHit& hit, PointSetSurface::Neighborhood& nb) const {
   const PointSetSurface& s = *surface_;
+  const double a = seg.t_in, b = seg.t_out;
   const double h = s.typicalRadius();
   const double delta = options_.segment_slack * h;
   const double step = options_.march_step * h;
@@ -352,8 +449,13 @@ bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vect
     return s.evaluateLocal(o + t * d, false, nb);
   };
   bool found = false;
-  double t = a;
+  // Plane iteration starts at the weighted mean of the samples' own crossings (their tangent
+  // planes, or chord middles) when asked, else at t_in as in section 4; marching and sphere
+  // tracing walk from t_in.
+  const bool from_guess = options_.method == RayOperator::PlaneIteration && options_.start_from_estimate;
+  double t = from_guess ? seg.guess : a;
   SurfaceEvaluation e = eval(t);
+  if (from_guess && !e.defined()) e = eval(t = a);  // the estimate can sit in a hole: fall back
   if (options_.method == RayOperator::Marching) {
     // Fixed steps; f oriented per evaluation so that n^T d < 0: then f < 0 before a crossing
     // and f > 0 after it, whatever the orientation of the frame (math.md section 2).
@@ -392,6 +494,16 @@ bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vect
       hit.status = e.status;
     } else if (options_.method == RayOperator::PlaneIteration) {
       found = planeIterate(o, d, t, e, a - delta, b + delta, evaluations, hit, nb);
+      if (!found && t != a) {
+        // The estimate did not lead to a valid hit: the iteration of section 4, from t_in.
+        t = a;
+        e = eval(t);
+        while (!e.defined() && t < b) {
+          t = std::min(t + step, b);
+          e = eval(t);
+        }
+        if (e.defined()) found = planeIterate(o, d, t, e, a - delta, b + delta, evaluations, hit, nb);
+      }
     } else {
       // Sphere tracing: f ~ -(signed distance) with oriented normals, |grad f| ~ 1 near the
       // surface, so a step of kappa |f| does not pass the first root from either side.
@@ -440,10 +552,10 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
   // A fresh neighbourhood per ray, reused along it: the result depends on the ray alone.
   PointSetSurface::Neighborhood& nb = PointSetSurface::freshNeighborhood();
   int iterations = 0;
-  traverse(o, d, [&](double a, double b) {
+  traverse(o, d, [&](const RayInterval& seg) {
     ++hit.segments;
     hit.iterations = 0;
-    const bool found = processSegment(o, d, a, b, hit, nb);
+    const bool found = processSegment(o, d, seg, hit, nb);
     if (!found) iterations += hit.iterations;
     return found;
   });
@@ -462,8 +574,8 @@ std::vector<std::pair<double, double>> RayIntersection::segments(const Ray& ray)
   std::vector<std::pair<double, double>> out;
   const double len = ray.direction.norm();
   if (!ray.origin.allFinite() || !ray.direction.allFinite() || !(len > 0.0)) return out;
-  traverse(ray.origin - surface_->origin_, ray.direction / len, [&](double a, double b) {
-    out.emplace_back(a, b);
+  traverse(ray.origin - surface_->origin_, ray.direction / len, [&](const RayInterval& seg) {
+    out.emplace_back(seg.t_in, seg.t_out);
     return false;
   });
   return out;

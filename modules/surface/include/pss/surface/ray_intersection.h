@@ -51,9 +51,13 @@ struct RayIntersectionOptions {
   double slab_margin = 0.1;      ///< tau_i = max |n_i^T (p_j - p_i)| + slab_margin x h_i (covers the sagitta)
   bool use_slabs = true;         ///< with normals cut the supports by the slabs (else plain supports)
   double kappa = 0.8;            ///< sphere tracing step factor, in (0, 1]
+  /** Plane iteration: start at the weighted mean of where the ray crosses the tangent planes
+   *  (or chord middles) of the segment's samples instead of at t_in. Same iteration and fixed
+   *  point, about one evaluation fewer per hit. */
+  bool start_from_estimate = true;
   double march_step = 0.25;      ///< marching step x h, in (0, 0.5]; also the step that finds the domain at a segment's entry
   int max_steps = 200;           ///< sphere tracing / marching steps per segment
-  int leaf_size = 4;             ///< volumes per leaf of the hierarchy
+  int leaf_size = 8;             ///< volumes per leaf of the hierarchy
   double t_min = 0.0;            ///< rays start at t_min
   double t_max = std::numeric_limits<double>::infinity();  ///< and end at t_max
   int threads = 0;               ///< OpenMP threads of the batch call; 0 = all (results do not depend on it)
@@ -67,10 +71,20 @@ struct RayHit {
   /** Exact surface normal grad f / |grad f| (section 5), oriented like n(x). */
   Eigen::Vector3d normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector3d frame_normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< n(x)
-  int iterations = 0;  ///< evaluations of f in the segment that gave the hit (all segments on a miss)
+  int iterations = 0;  ///< evaluations of f (the one with the gradient included) in the segment that gave the hit; all segments on a miss
   int segments = 0;    ///< merged candidate segments processed
   PointStatus status = PointStatus::OutOfDomain;
   bool hit() const { return status == PointStatus::Ok; }
+};
+
+/** \brief A candidate interval of a ray (one volume, or a merged segment) with an estimate of
+ *  where the surface crosses it. Plain data without initialisers: the traversal keeps
+ *  uninitialised batches of them on the stack. */
+struct RayInterval {
+  double t_in;    ///< entry parameter
+  double t_out;   ///< exit parameter
+  double guess;   ///< estimated crossing in [t_in, t_out]
+  double weight;  ///< weight of the estimate (how centrally the ray passes the support)
 };
 
 /** \brief Ray intersection with a built point set surface. Construction builds the sample
@@ -112,10 +126,14 @@ public:
 private:
   template <typename Segment>
   void traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Segment&& on_segment) const;
-  bool primitiveInterval(std::uint32_t k, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double& t0,
-                         double& t1) const;
-  bool processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double a, double b, RayHit& hit,
+  bool primitiveInterval(std::uint32_t k, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                         RayInterval& out) const;
+  static constexpr std::uint32_t kLeafBatch = 16;
+  int leafIntervals(std::uint32_t first, std::uint32_t count, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                    RayInterval* out) const;
+  bool processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const RayInterval& seg, RayHit& hit,
                       PointSetSurface::Neighborhood& nb) const;
+  bool accept(const Eigen::Vector3d& y, double t, const SurfaceEvaluation& e, RayHit& hit) const;
   bool planeIterate(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, SurfaceEvaluation e, double lo,
                     double hi, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
   bool finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
@@ -124,6 +142,7 @@ private:
   PointSetSurface::ConstPtr surface_;
   RayIntersectionOptions options_;
   BoundingVolumeHierarchy bvh_;
+  double gradient_step_ = 0.01;  ///< sqrt(tolerance): steps below this x h predict convergence
   bool slabs_ = false;
   bool ellipsoids_ = false;
   // Volumes in hierarchy order (structure of arrays): centre, slab normal, radius^2, slab
