@@ -21,15 +21,8 @@ std::string num(double v) {
   return buf;
 }
 
-struct Entry {
-  float t;
-  std::uint32_t node;
-  bool operator<(const Entry& o) const { return t > o.t; }  // min-heap on the entry parameter
-};
-
 /** Per-thread buffers of the traversal (reused, so a ray allocates nothing). */
 struct Workspace {
-  std::vector<Entry> heap;
   std::vector<RayInterval> pending;
 };
 
@@ -287,18 +280,29 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   const float fmin = static_cast<float>(options_.t_min) - 1e-4f * (1.0f + std::abs(static_cast<float>(options_.t_min)));
   const float fmax = std::isfinite(options_.t_max) ? static_cast<float>(options_.t_max) * 1.0001f + 1e-4f
                                                    : std::numeric_limits<float>::infinity();
-  // Front to back: boxes are opened in increasing entry parameter (a binary heap; a plain
-  // depth-first stack would open the far half of a near subtree before the near half of the
-  // next one). Every volume not yet met then starts at or after the heap's top, so a merged
-  // group of intervals that ends before it is complete, and the frontmost left.
+  // Front to back: a depth-first stack that opens the nearer child first. Every volume not
+  // yet met starts at or after the smallest box entry on the stack (kept per entry as the
+  // minimum of it and everything below), so a merged group of intervals that ends before
+  // that bound is complete, and the frontmost left. (A heap ordered by entry opens fewer
+  // boxes but costs more per box; measured ~30 % slower.)
   Workspace& w = workspace();
-  std::vector<Entry>& heap = w.heap;
   std::vector<RayInterval>& pending = w.pending;  // sorted by t_in
-  heap.clear();
   pending.clear();
   float t_root;
   if (!BoundingVolumeHierarchy::intersect(nodes[0], of, inv, fmin, fmax, t_root)) return;
-  heap.push_back({t_root, 0});
+  // Depth-first stack, nearer child on top; each entry also carries the smallest entry
+  // parameter of itself and everything below it, the bound on volumes not yet met.
+  struct Item {
+    float t, below;
+    std::uint32_t node;
+  };
+  Item stack[2 * BoundingVolumeHierarchy::kMaxDepth];
+  int top = 0;
+  stack[top++] = {t_root, t_root, 0};
+  auto push = [&](float t, std::uint32_t node) {
+    const float below = top > 0 ? std::min(t, stack[top - 1].below) : t;
+    stack[top++] = {t, below, node};
+  };
   // The first merged group: pending[0, group_size), ending at group_end. Kept up to date on
   // every insertion (amortised O(1)), so the completeness test after each pop is O(1).
   double group_end = 0.0;
@@ -325,7 +329,7 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
     extend();
   };
   while (true) {
-    while (!pending.empty() && (heap.empty() || group_end < static_cast<double>(heap.front().t))) {
+    while (!pending.empty() && (top == 0 || group_end < static_cast<double>(stack[top - 1].below))) {
       // The merged segment, with the weighted mean of its samples' crossing estimates.
       RayInterval seg{pending[0].t_in, group_end, 0.0, 0.0};
       double wt = 0.0;
@@ -343,10 +347,8 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
       }
       if (on_segment(seg)) return;
     }
-    if (heap.empty()) return;
-    std::pop_heap(heap.begin(), heap.end());
-    const Entry e = heap.back();
-    heap.pop_back();
+    if (top == 0) return;
+    const Item e = stack[--top];
     const BoundingVolumeHierarchy::Node& node = nodes[e.node];
     if (node.leaf()) {
       if (ellipsoids_ || node.count > kLeafBatch) {
@@ -361,12 +363,22 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
       }
       continue;
     }
-    for (const std::uint32_t child : {e.node + 1, node.first}) {
-      float tc;
-      if (BoundingVolumeHierarchy::intersect(nodes[child], of, inv, fmin, fmax, tc)) {
-        heap.push_back({tc, child});
-        std::push_heap(heap.begin(), heap.end());
+    const std::uint32_t left = e.node + 1, right = node.first;
+    float tl, tr;
+    const bool hl = BoundingVolumeHierarchy::intersect(nodes[left], of, inv, fmin, fmax, tl);
+    const bool hr = BoundingVolumeHierarchy::intersect(nodes[right], of, inv, fmin, fmax, tr);
+    if (hl && hr) {
+      if (tl <= tr) {
+        push(tr, right);
+        push(tl, left);
+      } else {
+        push(tl, left);
+        push(tr, right);
       }
+    } else if (hl) {
+      push(tl, left);
+    } else if (hr) {
+      push(tr, right);
     }
   }
 }
