@@ -16,3 +16,6 @@ pss_add_module(surface
 # never rely on floating-point traps. -fno-math-errno does the same for sqrt (Wendland).
 set_source_files_properties(src/accumulate_generic.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")
 set_source_files_properties(src/accumulate_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-fno-trapping-math;-fno-math-errno")
+# The volume tests of the ray traversal vectorise only without errno-setting sqrt and with
+# if-conversion of the selects (same reasoning as above).
+set_source_files_properties(src/ray_intersection.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")

@@ -213,21 +213,19 @@ bool RayIntersection::primitiveInterval(std::uint32_t k, const Eigen::Vector3d& 
   return true;
 }
 
-int RayIntersection::leafIntervals(std::uint32_t first, std::uint32_t count, const Eigen::Vector3d& o,
-                                   const Eigen::Vector3d& d, RayInterval* out) const {
-  // primitiveInterval for the spheres (cut by slabs) of one leaf, without branches in the
-  // arithmetic so that the loop vectorises; the survivors are compacted afterwards.
-  double t0[kLeafBatch], t1[kLeafBatch], guess[kLeafBatch], weight[kLeafBatch];
-  const double tmin = options_.t_min, tmax = options_.t_max;
+namespace {
+
+/** Sphere (and slab) intervals of n volumes: the arithmetic of RayIntersection::primitiveInterval
+ *  without branches, so that the loops vectorise (built for AVX2 and baseline, picked at load
+ *  time). Writes t0 > t1 for volumes the ray misses. */
+__attribute__((target_clones("avx2", "default"))) void sphereSlabIntervals(
+    int n, const double* cx, const double* cy, const double* cz, const double* r2, const double* nx,
+    const double* ny, const double* nz, const double* tau, double o0, double o1, double o2, double d0, double d1,
+    double d2, double* t0, double* t1, double* guess, double* weight) {
   const double inf = std::numeric_limits<double>::infinity();
-  const double* cx = &cx_[first];
-  const double* cy = &cy_[first];
-  const double* cz = &cz_[first];
-  const double* r2 = &r2_[first];
-  const int n = static_cast<int>(count);
   for (int j = 0; j < n; ++j) {
-    const double ox = o.x() - cx[j], oy = o.y() - cy[j], oz = o.z() - cz[j];
-    const double B = ox * d.x() + oy * d.y() + oz * d.z();
+    const double ox = o0 - cx[j], oy = o1 - cy[j], oz = o2 - cz[j];
+    const double B = ox * d0 + oy * d1 + oz * d2;
     const double disc = B * B - (ox * ox + oy * oy + oz * oz - r2[j]);
     const double sq = std::sqrt(std::max(disc, 0.0));
     const double depth = disc / r2[j];
@@ -236,26 +234,35 @@ int RayIntersection::leafIntervals(std::uint32_t first, std::uint32_t count, con
     guess[j] = -B;
     weight[j] = depth * depth;
   }
-  if (slabs_) {
-    const double* nx = &nx_[first];
-    const double* ny = &ny_[first];
-    const double* nz = &nz_[first];
-    const double* tau = &slab_[first];
-    for (int j = 0; j < n; ++j) {
-      const double ox = o.x() - cx[j], oy = o.y() - cy[j], oz = o.z() - cz[j];
-      const double dn = nx[j] * d.x() + ny[j] * d.y() + nz[j] * d.z();
-      const double hn = nx[j] * ox + ny[j] * oy + nz[j] * oz;
-      // 1/dn = +-inf when the ray is parallel to the slab: the bounds become +-inf (inside)
-      // or an empty range (outside), as the case analysis of primitiveInterval.
-      const double inv = 1.0 / dn;
-      double a = (-tau[j] - hn) * inv, b = (tau[j] - hn) * inv;
-      const double lo = std::min(a, b), hi = std::max(a, b);
-      const bool parallel_outside = dn == 0.0 && std::abs(hn) > tau[j];
-      t0[j] = std::max(t0[j], dn == 0.0 ? (parallel_outside ? inf : -inf) : lo);
-      t1[j] = std::min(t1[j], dn == 0.0 ? (parallel_outside ? -inf : inf) : hi);
-      guess[j] = dn == 0.0 ? guess[j] : -hn * inv;
-    }
+  if (!nx) return;
+  for (int j = 0; j < n; ++j) {
+    const double ox = o0 - cx[j], oy = o1 - cy[j], oz = o2 - cz[j];
+    const double dn = nx[j] * d0 + ny[j] * d1 + nz[j] * d2;
+    const double hn = nx[j] * ox + ny[j] * oy + nz[j] * oz;
+    // A ray parallel to the slab is inside it for all t or for none (case analysis of
+    // primitiveInterval); otherwise the slab gives [lo, hi].
+    const double inv = 1.0 / (dn == 0.0 ? 1.0 : dn);
+    const double a = (-tau[j] - hn) * inv, b = (tau[j] - hn) * inv;
+    const bool outside = std::abs(hn) > tau[j];
+    const double lo = dn == 0.0 ? (outside ? inf : -inf) : std::min(a, b);
+    const double hi = dn == 0.0 ? (outside ? -inf : inf) : std::max(a, b);
+    t0[j] = std::max(t0[j], lo);
+    t1[j] = std::min(t1[j], hi);
+    guess[j] = dn == 0.0 ? guess[j] : -hn * inv;
   }
+}
+
+}  // namespace
+
+int RayIntersection::leafIntervals(std::uint32_t first, std::uint32_t count, const Eigen::Vector3d& o,
+                                   const Eigen::Vector3d& d, RayInterval* out) const {
+  double t0[kLeafBatch], t1[kLeafBatch], guess[kLeafBatch], weight[kLeafBatch];
+  const int n = static_cast<int>(count);
+  sphereSlabIntervals(n, &cx_[first], &cy_[first], &cz_[first], &r2_[first], slabs_ ? &nx_[first] : nullptr,
+                      slabs_ ? &ny_[first] : nullptr, slabs_ ? &nz_[first] : nullptr,
+                      slabs_ ? &slab_[first] : nullptr, o.x(), o.y(), o.z(), d.x(), d.y(), d.z(), t0, t1, guess,
+                      weight);
+  const double tmin = options_.t_min, tmax = options_.t_max;
   int m = 0;
   for (int j = 0; j < n; ++j) {
     const double a = std::max(t0[j], tmin), b = std::min(t1[j], tmax);
