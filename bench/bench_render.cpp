@@ -1,8 +1,9 @@
 // Suite "render": primary rays against the point set surface (pss::RayIntersection, plane
 // iteration) at 512 x 512, on the noisy sphere and torus of the projection suite (same samplers,
 // sigma 0.003, support radius 0.05). Rays per second count every primary ray cast, misses
-// included; the camera frames the cloud's bounding sphere (azimuth 30, elevation 20 degrees),
-// so roughly half of the rays hit. Cases without a suffix use positions only, as the projection
+// included; the camera frames the cloud's bounding sphere as pss_render does (azimuth 30,
+// elevation 20 degrees, field of view 30 degrees): about 60 % of the rays hit the sphere,
+// 30 % the torus. Cases without a suffix use positions only, as the projection
 // suite (support spheres as volumes); "_normals" cases keep the samplers' normals (slab-cut
 // discs as volumes).
 #include "bench_common.h"
@@ -80,8 +81,11 @@ int runRender(int argc, char** argv) {
       lo = lo.cwiseMin(Eigen::Vector3d(p.x, p.y, p.z));
       hi = hi.cwiseMax(Eigen::Vector3d(p.x, p.y, p.z));
     }
-    const PinholeCamera camera =
-        PinholeCamera::orbit(0.5 * (lo + hi), 0.5 * (hi - lo).norm(), 30.0, 20.0, width, height);
+    // Framing as pss_render: the smallest sphere about the box centre that holds the cloud.
+    const Eigen::Vector3d centre = 0.5 * (lo + hi);
+    double bound = 0.0;
+    for (const auto& p : c.cloud) bound = std::max(bound, (Eigen::Vector3d(p.x, p.y, p.z) - centre).norm());
+    const PinholeCamera camera = PinholeCamera::orbit(centre, bound, 30.0, 20.0, width, height);
     const std::vector<Ray> rays = camera.rays();
     for (int t : thread_counts) {
       RayIntersectionOptions o;

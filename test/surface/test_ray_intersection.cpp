@@ -108,13 +108,18 @@ SphereRun aimAtCentre(const RayIntersection& rays, int count, std::uint64_t seed
 }
 
 TEST(RayIntersection, SphereHitAtBiasedRadius) {
-  const RayIntersection rays(sphereSurface());
-  const SphereRun run = aimAtCentre(rays, 400, 1);
-  std::printf("[ measured ] sphere plane iteration: |t - (D - r*)| max %.2e (delta %.2e), median iterations %d\n",
-              run.worst_t, kR - kRStar, median(run.iterations));
-  EXPECT_EQ(run.misses, 0);
-  EXPECT_LT(run.worst_t, 1e-3 * kR);
-  EXPECT_LE(median(run.iterations), 5);  // section 4
+  for (bool estimate : {true, false}) {  // start at the sample-plane estimate, or at t_in (section 4)
+    RayIntersectionOptions o;
+    o.start_from_estimate = estimate;
+    const RayIntersection rays(sphereSurface(), o);
+    const SphereRun run = aimAtCentre(rays, 400, 1);
+    std::printf("[ measured ] sphere plane iteration from %s: |t - (D - r*)| max %.2e (delta %.2e), median "
+                "iterations %d\n",
+                estimate ? "estimate" : "t_in", run.worst_t, kR - kRStar, median(run.iterations));
+    EXPECT_EQ(run.misses, 0);
+    EXPECT_LT(run.worst_t, 1e-3 * kR);
+    EXPECT_LE(median(run.iterations), 5);  // section 4
+  }
 }
 
 TEST(RayIntersection, SphereTracingAndMarching) {

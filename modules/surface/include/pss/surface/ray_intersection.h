@@ -52,8 +52,10 @@ struct RayIntersectionOptions {
   bool use_slabs = true;         ///< with normals cut the supports by the slabs (else plain supports)
   double kappa = 0.8;            ///< sphere tracing step factor, in (0, 1]
   /** Plane iteration: start at the weighted mean of where the ray crosses the tangent planes
-   *  (or chord middles) of the segment's samples instead of at t_in. Same iteration and fixed
-   *  point, about one evaluation fewer per hit. */
+   *  (or chord middles) of the segment's samples, weights (1 - (distance of the ray from
+   *  p_i / h_i)^2)^2, instead of at t_in as section 4 has it; when that start yields no valid
+   *  hit the segment is iterated again from t_in. Same iteration, fixed point and rejection
+   *  rules; about one evaluation (and one neighbourhood gather) fewer per hit. */
   bool start_from_estimate = true;
   double march_step = 0.25;      ///< marching step x h, in (0, 0.5]; also the step that finds the domain at a segment's entry
   int max_steps = 200;           ///< sphere tracing / marching steps per segment
