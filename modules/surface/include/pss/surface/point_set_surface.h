@@ -26,6 +26,7 @@ struct GradientFrame;
 struct GradientSums;
 class CurvatureField;
 }  // namespace detail
+class RayIntersection;
 
 /** \brief How n(x) is computed (math.md section 2). */
 enum class NormalMethod {
@@ -187,6 +188,7 @@ private:
   std::shared_ptr<const detail::CurvatureField> curvature_field_;  ///< bias correction only
 
   friend struct SurfaceAccess;
+  friend class RayIntersection;  ///< walks rays with one neighbourhood and reads the samples for its volumes
 };
 
 }  // namespace pss
