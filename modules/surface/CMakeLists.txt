@@ -7,6 +7,8 @@ pss_add_module(surface
     src/projection.cpp
     src/cloud_samples.cpp
     src/pss_projection.cpp
+    src/orient_normals.cpp
+    src/marching_cubes.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_SURFACE_LIBRARIES})
 # The hot loop is also built for AVX2+FMA and chosen at run time (__builtin_cpu_supports).
