@@ -5,3 +5,4 @@ pss_add_test(test_projection test_projection.cpp LIBS pss::surface)
 # The bundled scan is read with pcl::io (tests only).
 pss_add_test(test_pss_projection test_pss_projection.cpp LIBS pss::surface ${PCL_IO_LIBRARIES})
 pss_add_test(test_orient_normals test_orient_normals.cpp LIBS pss::surface ${PCL_IO_LIBRARIES} ${PCL_FEATURES_LIBRARIES})
+pss_add_test(test_pss_reconstruction test_pss_reconstruction.cpp LIBS pss::surface ${PCL_IO_LIBRARIES} ${PCL_KDTREE_LIBRARIES})

@@ -136,12 +136,18 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
       ++finite;
     }
   if (finite == 0) throw InvalidInputError(std::string(fn) + ": no finite anchor point");
-  const int B = o.band + 1;
+  // The iso surface lies |iso_level| off the zero set: widen the band by as many cells.
+  const double iso_cells = std::ceil(std::abs(o.iso_level) / cell);
+  if (!(iso_cells <= 64.0))
+    throw InvalidInputError(std::string(fn) + ": iso_level = " + std::to_string(o.iso_level) + " is " +
+                            std::to_string(iso_cells) + " cells off the samples; at most 64 are supported");
+  const int band = o.band + static_cast<int>(iso_cells);
+  const int B = band + 1;
   const double extent = ((hi - lo) / cell).maxCoeff() + 2.0 * B + 2.0;
   if (!(extent < double(1 << 20)))
     throw InvalidInputError(std::string(fn) + ": cell_size = " + std::to_string(cell) + " gives " +
                             std::to_string(extent) + " cells along an axis; at most 2^20 are supported");
-  const int side = 2 * o.band + 1;
+  const int side = 2 * band + 1;
   if (double(finite) * side * side * side > double(o.max_cells))
     throw InvalidInputError(std::string(fn) + ": the band may hold " + std::to_string(finite * side * side * side) +
                             " cells, more than max_cells = " + std::to_string(o.max_cells));
@@ -168,9 +174,9 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
     for (std::int64_t t = 0; t < m; ++t) {
       const Eigen::Array3i c = decode(occupied[t]);
       std::size_t w = static_cast<std::size_t>(t) * side * side * side;
-      for (int dz = -o.band; dz <= o.band; ++dz)
-        for (int dy = -o.band; dy <= o.band; ++dy)
-          for (int dx = -o.band; dx <= o.band; ++dx) cells[w++] = encode(c.x() + dx, c.y() + dy, c.z() + dz);
+      for (int dz = -band; dz <= band; ++dz)
+        for (int dy = -band; dy <= band; ++dy)
+          for (int dx = -band; dx <= band; ++dx) cells[w++] = encode(c.x() + dx, c.y() + dy, c.z() + dz);
     }
   }
   __gnu_parallel::sort(cells.begin(), cells.end());
@@ -192,12 +198,26 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
   stats.corners = corners.size();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> value(corners.size(), nan);  // g - iso, NaN when invalid
+  // Eq. 8.10 is a condition on surface points, where f = 0. A corner sits up to sqrt(3) cells
+  // off the surface, and ||c'|| grows with that normal offset too (c' = (x - c) / h for a
+  // global h), which would cut holes into a closed surface. So the limit is applied to the
+  // corner's foot on its local plane, x + f n: the tangential part of c', whose normal part
+  // is f / scale. On the surface both agree; near a boundary the tangential part is what grows.
+  const bool limit = surface.options().off_center_limit;
+  const double limit_value = 1.0 - surface.options().off_center_epsilon;
+  auto cornerValid = [&](const SurfaceEvaluation& e) {
+    if (!e.defined() || !std::isfinite(e.value)) return false;
+    if (!limit || e.ok()) return true;
+    const double normal_part = e.value / e.scale;
+    const double tangential2 = e.off_center * e.off_center - normal_part * normal_part;
+    return std::isfinite(tangential2) && tangential2 < limit_value * limit_value;
+  };
   {
     const std::int64_t m = static_cast<std::int64_t>(corners.size());
 #pragma omp parallel for schedule(dynamic, 512) num_threads(threads)
     for (std::int64_t t = 0; t < m; ++t) {
       const SurfaceEvaluation e = surface.evaluate(cornerPosition(corners[t]));
-      if (e.ok() && std::isfinite(e.value)) value[t] = -e.value - o.iso_level;
+      if (cornerValid(e)) value[t] = -e.value - o.iso_level;
     }
   }
   for (double v : value)

@@ -4,9 +4,12 @@
  *
  *  The grid is examined only where the samples are: the cells holding a sample, dilated by
  *  `band` cells, found by sorting cell keys (no dense box). The signed-distance-like value
- *  g(x) = -f(x) is evaluated once per corner; a corner outside the domain or failing the
- *  off-center limit (eq. 8.10) is invalid and every cell touching it is skipped, so the mesh
- *  stays open where the samples end. The surface of a cell is built face by face: each face
+ *  g(x) = -f(x) is evaluated once per corner; a corner outside the domain, with a degenerate
+ *  frame, or failing the off-center limit (eq. 8.10) is invalid and every cell touching it is
+ *  skipped, so the mesh stays open where the samples end. The limit is applied to the corner's
+ *  foot on its local plane, x + f(x) n(x) (the tangential part of c'): on the surface that is
+ *  eq. 8.10 itself, while the raw ||c'(x)|| of a corner also grows with its distance from the
+ *  surface and would cut holes into closed surfaces at cell sizes near h / 2. The surface of a cell is built face by face: each face
  *  cut by the surface gets one or two segments (a face with four crossings is resolved by the
  *  asymptotic decider on its own four values, so both cells sharing it agree); the segments
  *  close into loops around the cell. Every vertex lies on a grid edge (linear interpolation of
@@ -33,7 +36,7 @@ namespace pss {
 struct MarchingCubesOptions {
   double cell_size = 0.0;   ///< edge length of the cubic cells (> 0 required); math.md section 11 suggests h / 2
   double iso_level = 0.0;   ///< the mesh is g = -f = iso_level; negative values move it inwards (against the normals)
-  int band = 1;             ///< cells within this many cells of a sample's cell are examined (>= 0)
+  int band = 1;             ///< cells within this many cells (plus ceil(|iso_level| / cell_size)) of an anchor's cell are examined, 0..8
   bool project_vertices = false;  ///< project every vertex onto f = 0 (section 3; needs iso_level 0)
   ProjectionOptions projection;   ///< operator and tolerance of that projection (curvature is never computed)
   int threads = 0;          ///< OpenMP threads, 0 = all; the mesh does not depend on it

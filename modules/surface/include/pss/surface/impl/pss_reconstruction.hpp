@@ -1,0 +1,187 @@
+#pragma once
+#include <pss/surface/pss_reconstruction.h>
+
+#include <pss/common/exceptions.h>
+#include <pss/common/neighborhood.h>
+#include <pss/surface/cloud_samples.h>
+
+#include <pcl/PCLPointField.h>
+#include <pcl/console/print.h>
+#include <pcl/type_traits.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+
+namespace pss {
+
+template <typename PointNT>
+IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
+  const char* fn = "PSSReconstruction::reconstruct";
+  const PSSReconstructionOptions& o = options_;
+  if (o.surface.normal_method == NormalMethod::Covariance)
+    throw InvalidInputError(std::string(fn) + ": normal_method covariance has no consistent sign; use auto, normals or oriented");
+  if (o.grid_resolution < 0)
+    throw InvalidInputError(std::string(fn) + ": grid_resolution = " + std::to_string(o.grid_resolution) + " must not be negative");
+  if (o.cell_size < 0.0 || !std::isfinite(o.cell_size))
+    throw InvalidInputError(std::string(fn) + ": cell_size = " + std::to_string(o.cell_size) + " must not be negative");
+  if (!(o.cell_scale > 0.0) || !std::isfinite(o.cell_scale))
+    throw InvalidInputError(std::string(fn) + ": cell_scale = " + std::to_string(o.cell_scale) + " must be positive");
+
+  SampleExtraction ex;
+  const bool own = hasOwnSupport<PointNT>() && o.use_point_supports && radius_ <= 0.0 && k_ <= 0;
+  SurfaceSamples samples = samplesFromCloud(*input_, fake_indices_ ? nullptr : indices_.get(), ex, own);
+  skipped_ = ex.skipped;
+  if (samples.positions.size() < 4)
+    throw InvalidInputError(std::string(fn) + ": the input has " + std::to_string(samples.positions.size()) +
+                            " finite points; a surface needs at least 4");
+  if (!own) {
+    if (radius_ > 0.0 && std::isfinite(radius_)) {
+      samples.mode = SupportMode::Global;
+      samples.radius = radius_;
+    } else if (k_ > 0) {
+      if (k_ < 3) throw InvalidInputError(std::string(fn) + ": k = " + std::to_string(k_) + " must be at least 3");
+      if (!(o.radius_scale > 0.0)) throw InvalidInputError(std::string(fn) + ": radius_scale must be positive");
+      if (static_cast<int>(samples.positions.size()) <= k_)
+        throw InvalidInputError(std::string(fn) + ": k = " + std::to_string(k_) + " needs more than k finite points, got " +
+                                std::to_string(samples.positions.size()));
+      pcl::PointCloud<pcl::PointXYZ> finite;
+      finite.resize(samples.positions.size());
+      const Eigen::Vector3d origin = samples.positions.front();
+      for (std::size_t i = 0; i < samples.positions.size(); ++i) {
+        const Eigen::Vector3d d = samples.positions[i] - origin;
+        finite[i] = pcl::PointXYZ(float(d.x()), float(d.y()), float(d.z()));
+      }
+      const std::vector<double> dk = kthNeighborDistances(finite, k_, nullptr, o.threads);
+      samples.mode = SupportMode::PerPoint;
+      samples.radii.resize(dk.size());
+      for (std::size_t i = 0; i < dk.size(); ++i) samples.radii[i] = o.radius_scale * dk[i];
+      std::vector<double> sorted(samples.radii);
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double med = sorted[sorted.size() / 2];
+      if (!(med > 0.0))
+        throw InvalidInputError(std::string(fn) + ": more than half of the points coincide with their k = " +
+                                std::to_string(k_) + " nearest neighbours");
+      for (double& r : samples.radii)
+        if (!(r > 0.0)) r = med;
+    } else {
+      throw InvalidInputError(std::string(fn) + ": search radius = " + std::to_string(radius_) + " and k = " +
+                              std::to_string(k_) + "; set a positive radius or k >= 3");
+    }
+  }
+  // Signed f needs oriented normals: estimate and orient them when the input has none.
+  normals_estimated_ = false;
+  orientation_ = OrientNormalsResult();
+  if (!samples.hasNormals()) {
+    if (o.surface.normal_method == NormalMethod::InputNormals || o.surface.normal_method == NormalMethod::OrientedAverage)
+      PCL_DEBUG("[pss::PSSReconstruction] the input has no usable normals; estimating them\n");
+    if (static_cast<int>(samples.positions.size()) <= o.normal_k || o.normal_k < 2)
+      throw InvalidInputError(std::string(fn) + ": normal_k = " + std::to_string(o.normal_k) +
+                              " must be at least 2 and below the number of points (" +
+                              std::to_string(samples.positions.size()) + ")");
+    samples.normals = estimateNormals(samples.positions, o.normal_k, o.threads);
+    orientation_ = orientNormals(samples.positions, samples.normals, o.orientation);
+    // Degenerate neighbourhoods gave zero normals; the surface needs unit ones everywhere.
+    for (auto& n : samples.normals)
+      if (!(n.squaredNorm() > 0.0)) n = Eigen::Vector3d::UnitZ();
+    normals_estimated_ = true;
+  } else if (o.orient_normals) {
+    orientation_ = orientNormals(samples.positions, samples.normals, o.orientation);
+  }
+
+  auto surface = std::make_shared<PointSetSurface>(samples, o.surface);
+  surface_ = surface;
+
+  if (o.cell_size > 0.0) {
+    cell_size_ = o.cell_size;
+  } else if (o.grid_resolution > 0) {
+    Eigen::Vector3d lo = samples.positions.front(), hi = lo;
+    for (const auto& p : samples.positions) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    cell_size_ = (hi - lo).maxCoeff() / o.grid_resolution;
+  } else {
+    cell_size_ = o.cell_scale * surface->typicalRadius();
+  }
+  MarchingCubesOptions mc;
+  mc.cell_size = cell_size_;
+  mc.iso_level = o.iso_level;
+  mc.band = o.band;
+  mc.project_vertices = o.project_vertices;
+  mc.projection = o.projection;
+  mc.threads = o.threads;
+  mc.max_cells = o.max_cells;
+  stats_ = MarchingCubesStats();
+  IndexedMesh mesh = meshPointSetSurface(*surface, samples.positions, mc, &stats_);
+  if (stats_.projection_failures > 0)
+    PCL_DEBUG("[pss::PSSReconstruction] %zu of %zu vertices failed to project\n", stats_.projection_failures,
+              mesh.vertices.size());
+  return mesh;
+}
+
+template <typename PointNT>
+void PSSReconstruction<PointNT>::performReconstruction(pcl::PolygonMesh& output) {
+  const IndexedMesh mesh = buildMesh();
+  pcl::PCLPointCloud2& cloud = output.cloud;
+  cloud = pcl::PCLPointCloud2();
+  cloud.header = input_->header;
+  const char* names[] = {"x", "y", "z", "normal_x", "normal_y", "normal_z"};
+  for (int f = 0; f < 6; ++f) {
+    pcl::PCLPointField field;
+    field.name = names[f];
+    field.offset = static_cast<std::uint32_t>(4 * f);
+    field.datatype = pcl::PCLPointField::FLOAT32;
+    field.count = 1;
+    cloud.fields.push_back(field);
+  }
+  cloud.point_step = 24;
+  cloud.width = static_cast<std::uint32_t>(mesh.vertices.size());
+  cloud.height = 1;
+  cloud.row_step = cloud.point_step * cloud.width;
+  cloud.is_bigendian = false;
+  cloud.data.resize(static_cast<std::size_t>(cloud.row_step));
+  bool dense = true;
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const float v[6] = {float(mesh.vertices[i].x()), float(mesh.vertices[i].y()), float(mesh.vertices[i].z()),
+                        float(mesh.normals[i].x()),  float(mesh.normals[i].y()),  float(mesh.normals[i].z())};
+    dense = dense && std::isfinite(v[3]);
+    std::memcpy(&cloud.data[i * 24], v, sizeof(v));
+  }
+  cloud.is_dense = dense;
+  output.polygons.resize(mesh.triangles.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    auto& v = output.polygons[t].vertices;
+    v.resize(3);
+    for (int c = 0; c < 3; ++c) v[c] = static_cast<pcl::index_t>(mesh.triangles[t][c]);
+  }
+}
+
+template <typename PointNT>
+void PSSReconstruction<PointNT>::performReconstruction(pcl::PointCloud<PointNT>& points,
+                                                       std::vector<pcl::Vertices>& polygons) {
+  const IndexedMesh mesh = buildMesh();
+  points.clear();
+  points.resize(mesh.vertices.size());
+  points.header = input_->header;
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    PointNT& p = points[i];
+    p.x = float(mesh.vertices[i].x());
+    p.y = float(mesh.vertices[i].y());
+    p.z = float(mesh.vertices[i].z());
+    if constexpr (pcl::traits::has_normal<PointNT>::value) {
+      p.normal_x = float(mesh.normals[i].x());
+      p.normal_y = float(mesh.normals[i].y());
+      p.normal_z = float(mesh.normals[i].z());
+    }
+  }
+  polygons.resize(mesh.triangles.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    polygons[t].vertices.resize(3);
+    for (int c = 0; c < 3; ++c) polygons[t].vertices[c] = static_cast<pcl::index_t>(mesh.triangles[t][c]);
+  }
+}
+
+}  // namespace pss

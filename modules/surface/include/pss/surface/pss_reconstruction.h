@@ -1,0 +1,130 @@
+#pragma once
+/** \file pss_reconstruction.h
+ *  \brief PCL adapter: a welded triangle mesh of the point set surface by sparse marching cubes
+ *  (math.md section 11), on pcl::SurfaceReconstruction like pcl::MarchingCubesHoppe.
+ *
+ *  \code
+ *  pss::PSSReconstruction<pcl::PointNormal> mesher;
+ *  mesher.setInputCloud(cloud);            // oriented normals, or none (then estimated + oriented)
+ *  mesher.setSearchRadius(0.05);           // or setKSearch(16) for per-point radii
+ *  pss::PSSReconstructionOptions o;
+ *  o.grid_resolution = 128;                // cell = longest bounding-box side / 128
+ *  mesher.setOptions(o);
+ *  pcl::PolygonMesh mesh;
+ *  mesher.reconstruct(mesh);               // indexed, x y z normal_x normal_y normal_z
+ *  \endcode
+ *
+ *  Normals: marching cubes needs f with a consistent sign. Inputs with normals must have them
+ *  oriented (or set orient_normals to orient them with pss::orientNormals first). Inputs
+ *  without usable normals (pcl::PointXYZ, or any NaN / zero normal) get PCA normals from
+ *  normal_k neighbours, oriented by pss::orientNormals; getNormalsEstimated() tells. The
+ *  covariance normal variant (unsigned) is refused. The output cloud holds x y z and the exact
+ *  outward normal -grad f / |grad f| of every vertex (float32, packed); polygons are triangles,
+ *  counter-clockwise seen from outside. The mesh is open where the surface's domain or the
+ *  off-center limit ends. Results do not depend on the thread count. */
+#include <pss/surface/marching_cubes.h>
+#include <pss/surface/orient_normals.h>
+#include <pss/surface/point_set_surface.h>
+
+#include <pcl/PolygonMesh.h>
+#include <pcl/Vertices.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/search.h>
+#include <pcl/surface/reconstruction.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace pss {
+
+/** \brief Options of PSSReconstruction beyond PCL's standard knobs. */
+struct PSSReconstructionOptions {
+  SurfaceOptions surface;      ///< the surface definition; normal_method must be signed (not Covariance)
+  double cell_size = 0.0;      ///< > 0: edge length of the cells (takes precedence)
+  int grid_resolution = 0;     ///< > 0 (and no cell_size): cell = longest side of the samples' bounding box / grid_resolution
+  double cell_scale = 0.5;     ///< neither given: cell = cell_scale x median support radius (h / 2, math.md section 11)
+  double iso_level = 0.0;      ///< mesh the level set -f = iso_level (negative: inwards)
+  int band = 1;                ///< cells within this many cells (plus ceil(|iso_level| / cell)) of a sample's cell are examined, 0..8
+  bool project_vertices = false;  ///< project the vertices onto f = 0 (needs iso_level 0)
+  ProjectionOptions projection;   ///< operator and tolerance of that projection
+  double radius_scale = 1.5;   ///< with setKSearch: h_i = radius_scale x distance to the k-th neighbour
+  bool use_point_supports = true;  ///< pss::PointRadius / pss::PointEllipsoid inputs use their own supports
+  bool orient_normals = false;     ///< orient the input's own normals with pss::orientNormals first
+  int normal_k = 16;               ///< neighbours of the PCA normals estimated for inputs without normals
+  OrientNormalsOptions orientation;  ///< how estimated (or orient_normals) normals are oriented
+  int threads = 0;             ///< OpenMP threads, 0 = all (OMP_NUM_THREADS honoured)
+  std::size_t max_cells = 200000000;  ///< refuse a band of more cells than this
+};
+
+template <typename PointNT>
+class PSSReconstruction : public pcl::SurfaceReconstruction<PointNT> {
+public:
+  using Ptr = std::shared_ptr<PSSReconstruction<PointNT>>;
+  using ConstPtr = std::shared_ptr<const PSSReconstruction<PointNT>>;
+  using SearchPtr = typename pcl::search::Search<PointNT>::Ptr;
+
+  /** The kd-tree of pcl::SurfaceReconstruction is not needed (the surface has its own index). */
+  PSSReconstruction() { this->check_tree_ = false; }
+  ~PSSReconstruction() override = default;
+
+  /** \brief Global support radius h (eq. 8.1). Clears any k set before. */
+  void setSearchRadius(double radius) {
+    radius_ = radius;
+    k_ = 0;
+  }
+  double getSearchRadius() const { return radius_; }
+
+  /** \brief Per-point radii h_i = radius_scale x distance to the k-th neighbour (eq. 8.5).
+   *  Clears any radius set before. */
+  void setKSearch(int k) {
+    k_ = k;
+    radius_ = 0.0;
+  }
+  int getKSearch() const { return k_; }
+
+  void setOptions(const PSSReconstructionOptions& options) { options_ = options; }
+  const PSSReconstructionOptions& getOptions() const { return options_; }
+
+  /** \brief The surface built by the last reconstruct() call. */
+  std::shared_ptr<const PointSetSurface> getSurface() const { return surface_; }
+  /** \brief Cell size used by the last call. */
+  double getCellSize() const { return cell_size_; }
+  /** \brief Counts of the last call (cells, corners, skipped cells, projection failures). */
+  const MarchingCubesStats& getStats() const { return stats_; }
+  /** \brief Whether the last call estimated (and oriented) normals itself. */
+  bool getNormalsEstimated() const { return normals_estimated_; }
+  /** \brief What the orientation of the last call did (zero when none ran). */
+  const OrientNormalsResult& getOrientation() const { return orientation_; }
+  /** \brief Input points skipped as samples (non-finite coordinates or supports). */
+  std::size_t getSkippedInputCount() const { return skipped_; }
+
+protected:
+  std::string getClassName() const override { return "PSSReconstruction"; }
+  void performReconstruction(pcl::PolygonMesh& output) override;
+  void performReconstruction(pcl::PointCloud<PointNT>& points, std::vector<pcl::Vertices>& polygons) override;
+
+private:
+  IndexedMesh buildMesh();
+
+  double radius_ = 0.0;
+  int k_ = 0;
+  PSSReconstructionOptions options_;
+  std::shared_ptr<const PointSetSurface> surface_;
+  double cell_size_ = 0.0;
+  MarchingCubesStats stats_;
+  bool normals_estimated_ = false;
+  OrientNormalsResult orientation_;
+  std::size_t skipped_ = 0;
+
+  using pcl::PCLBase<PointNT>::input_;
+  using pcl::PCLBase<PointNT>::indices_;
+  using pcl::PCLBase<PointNT>::fake_indices_;
+};
+
+}  // namespace pss
+
+#ifdef PSS_NO_PRECOMPILE
+#include <pss/surface/impl/pss_reconstruction.hpp>
+#endif
