@@ -1,5 +1,6 @@
 pss_add_module(io
   SOURCES
     src/cloud_io.cpp
+    src/mesh_io.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_IO_LIBRARIES})

@@ -1,0 +1,124 @@
+#include <pss/io/mesh_io.h>
+
+#include <pss/common/exceptions.h>
+
+#include <pcl/io/obj_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/io/vtk_io.h>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace pss {
+namespace io {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+mode_t currentUmask() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("Umask:", 0) == 0) return static_cast<mode_t>(std::strtol(line.c_str() + 6, nullptr, 8));
+  return 022;
+}
+
+bool syncPath(const std::string& path, int flags) {
+  const int fd = ::open(path.c_str(), flags);
+  if (fd < 0) return false;
+  const bool ok = ::fsync(fd) == 0;
+  ::close(fd);
+  return ok;
+}
+
+}  // namespace
+
+MeshFormat meshFormatFromPath(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".ply") return MeshFormat::Ply;
+  if (ext == ".vtk") return MeshFormat::Vtk;
+  if (ext == ".obj") return MeshFormat::Obj;
+  throw InvalidInputError("pss::io::meshFormatFromPath: " + quoted(path) + " has the extension " +
+                          quoted(ext.empty() ? std::string("(none)") : ext) + "; expected .ply, .vtk or .obj");
+}
+
+void saveMesh(const std::string& path, const pcl::PolygonMesh& mesh, const SaveMeshOptions& options) {
+  const std::string fn = "pss::io::saveMesh";
+  const MeshFormat format = meshFormatFromPath(path);
+  const std::size_t n = static_cast<std::size_t>(mesh.cloud.width) * mesh.cloud.height;
+  if (n == 0 || mesh.polygons.empty())
+    throw InvalidInputError(fn + ": refusing to write an empty mesh (" + std::to_string(n) + " vertices, " +
+                            std::to_string(mesh.polygons.size()) + " polygons) to " + quoted(path));
+  if (mesh.cloud.data.size() < n * mesh.cloud.point_step)
+    throw InvalidInputError(fn + ": the mesh cloud for " + quoted(path) + " has less data than width x height points");
+  for (const char* name : {"x", "y", "z"}) {
+    bool found = false;
+    for (const auto& f : mesh.cloud.fields) found = found || f.name == name;
+    if (!found) throw InvalidInputError(fn + ": the mesh cloud for " + quoted(path) + " has no field " + name);
+  }
+  for (std::size_t p = 0; p < mesh.polygons.size(); ++p)
+    for (const auto v : mesh.polygons[p].vertices)
+      if (v < 0 || static_cast<std::size_t>(v) >= n)
+        throw InvalidInputError(fn + ": polygon " + std::to_string(p) + " refers to vertex " + std::to_string(v) +
+                                " of " + std::to_string(n));
+
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw IOError(fn + ": cannot write " + quoted(path) + ": the directory " + quoted(dir.string()) + " does not exist");
+  if (fs::is_directory(target, ec)) throw IOError(fn + ": cannot write " + quoted(path) + ": it is a directory");
+
+  mode_t mode = 0666 & ~currentUmask();
+  struct stat old_stat;
+  if (::stat(path.c_str(), &old_stat) == 0) mode = old_stat.st_mode & 07777;
+  std::string tmp = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
+  const int fd = ::mkstemp(&tmp[0]);
+  if (fd < 0) throw IOError(fn + ": cannot create a temporary file in " + quoted(dir.string()) + ": " + std::strerror(errno));
+  ::fchmod(fd, mode);
+  ::close(fd);
+  const auto fail = [&](const std::string& why) {
+    std::remove(tmp.c_str());
+    return IOError(fn + ": cannot write " + quoted(path) + ": " + why);
+  };
+  int rc = -1;
+  try {
+    switch (format) {
+      case MeshFormat::Ply:
+        rc = options.binary ? pcl::io::savePLYFileBinary(tmp, mesh) : pcl::io::savePLYFile(tmp, mesh, options.precision);
+        break;
+      case MeshFormat::Vtk:
+        rc = pcl::io::saveVTKFile(tmp, mesh, options.precision);
+        break;
+      case MeshFormat::Obj:
+        rc = pcl::io::saveOBJFile(tmp, mesh, options.precision);
+        break;
+    }
+  } catch (const std::exception& e) {
+    throw fail(e.what());
+  }
+  if (rc < 0) throw fail("PCL's writer failed (disk full or not writable?)");
+  // PCL's writers report some failures only on the console: an empty file is one.
+  struct stat written;
+  if (::stat(tmp.c_str(), &written) != 0 || written.st_size == 0) throw fail("PCL's writer produced no data");
+  if (!syncPath(tmp, O_RDONLY)) throw fail(std::string("fsync failed: ") + std::strerror(errno));
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw fail(std::string("rename failed: ") + std::strerror(errno));
+  syncPath(dir.string(), O_RDONLY | O_DIRECTORY);  // best effort: make the rename durable
+}
+
+}  // namespace io
+}  // namespace pss

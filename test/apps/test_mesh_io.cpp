@@ -1,0 +1,135 @@
+// Unit tests of pss::io::saveMesh (modules/io/include/pss/io/mesh_io.h): the three formats round
+// trip or parse, the extension picks the format, misuse and unwritable targets throw, no
+// temporary file is left behind and a failed write leaves the old file alone.
+#include <pss/common/exceptions.h>
+#include <pss/io/mesh_io.h>
+
+#include <pcl/conversions.h>
+#include <pcl/io/obj_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/point_types.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+class MeshIo : public ::testing::Test {
+protected:
+  void SetUp() override {
+    std::string tmpl = (fs::temp_directory_path() / "pss_mesh_io_test_XXXXXX").string();
+    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
+    dir_ = tmpl;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  int temporaries() const {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (e.path().filename().string().find(".tmp.") != std::string::npos) ++n;
+    return n;
+  }
+  fs::path dir_;
+};
+
+// A tetrahedron with outward normals at the vertices.
+pcl::PolygonMesh tetrahedron() {
+  pcl::PointCloud<pcl::PointNormal> c;
+  const float v[4][3] = {{1, 1, 1}, {1, -1, -1}, {-1, 1, -1}, {-1, -1, 1}};
+  for (const auto& p : v) {
+    pcl::PointNormal q;
+    q.x = p[0], q.y = p[1], q.z = p[2];
+    const float s = 1.0f / std::sqrt(3.0f);
+    q.normal_x = s * p[0], q.normal_y = s * p[1], q.normal_z = s * p[2];
+    c.push_back(q);
+  }
+  pcl::PolygonMesh m;
+  pcl::toPCLPointCloud2(c, m.cloud);
+  const int f[4][3] = {{0, 1, 2}, {0, 3, 1}, {0, 2, 3}, {1, 3, 2}};
+  for (const auto& t : f) {
+    pcl::Vertices vs;
+    vs.vertices = {t[0], t[1], t[2]};
+    m.polygons.push_back(vs);
+  }
+  return m;
+}
+
+std::string slurp(const std::string& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST_F(MeshIo, PlyRoundTripBinaryAndAscii) {
+  const pcl::PolygonMesh m = tetrahedron();
+  for (bool binary : {true, false}) {
+    pss::io::SaveMeshOptions o;
+    o.binary = binary;
+    pss::io::saveMesh(path("t.ply"), m, o);
+    pcl::PolygonMesh back;
+    ASSERT_GE(pcl::io::loadPLYFile(path("t.ply"), back), 0);
+    EXPECT_EQ(back.cloud.width * back.cloud.height, 4u);
+    ASSERT_EQ(back.polygons.size(), 4u);
+    EXPECT_EQ(back.polygons[1].vertices, m.polygons[1].vertices);
+    pcl::PointCloud<pcl::PointNormal> pts;
+    pcl::fromPCLPointCloud2(back.cloud, pts);
+    EXPECT_FLOAT_EQ(pts[2].y, 1.0f);
+    EXPECT_NEAR(pts[2].normal_z, -1.0f / std::sqrt(3.0f), 1e-6);
+    EXPECT_EQ(slurp(path("t.ply")).find(binary ? "binary_little_endian" : "ascii") != std::string::npos, true);
+  }
+  EXPECT_EQ(temporaries(), 0);
+}
+
+TEST_F(MeshIo, VtkAndObj) {
+  const pcl::PolygonMesh m = tetrahedron();
+  pss::io::saveMesh(path("t.vtk"), m);
+  const std::string vtk = slurp(path("t.vtk"));
+  EXPECT_NE(vtk.find("POINTS 4"), std::string::npos);
+  EXPECT_NE(vtk.find("POLYGONS 4 16"), std::string::npos);
+  pss::io::saveMesh(path("T.OBJ"), m);  // extension case-insensitive
+  pcl::PolygonMesh back;
+  ASSERT_GE(pcl::io::loadOBJFile(path("T.OBJ"), back), 0);
+  EXPECT_EQ(back.polygons.size(), 4u);
+  EXPECT_EQ(back.cloud.width * back.cloud.height, 4u);
+  EXPECT_EQ(temporaries(), 0);
+}
+
+TEST_F(MeshIo, FormatFromPath) {
+  EXPECT_EQ(pss::io::meshFormatFromPath("a.ply"), pss::io::MeshFormat::Ply);
+  EXPECT_EQ(pss::io::meshFormatFromPath("dir.x/a.Vtk"), pss::io::MeshFormat::Vtk);
+  EXPECT_EQ(pss::io::meshFormatFromPath("a.obj"), pss::io::MeshFormat::Obj);
+  EXPECT_THROW(pss::io::meshFormatFromPath("a.pcd"), pss::InvalidInputError);
+  EXPECT_THROW(pss::io::meshFormatFromPath("a"), pss::InvalidInputError);
+}
+
+TEST_F(MeshIo, MisuseAndFailures) {
+  const pcl::PolygonMesh m = tetrahedron();
+  EXPECT_THROW(pss::io::saveMesh(path("t.stl"), m), pss::InvalidInputError);
+  EXPECT_THROW(pss::io::saveMesh(path("t.ply"), pcl::PolygonMesh()), pss::InvalidInputError);
+  pcl::PolygonMesh no_faces = m;
+  no_faces.polygons.clear();
+  EXPECT_THROW(pss::io::saveMesh(path("t.ply"), no_faces), pss::InvalidInputError);
+  pcl::PolygonMesh bad = m;
+  bad.polygons[2].vertices[1] = 7;
+  EXPECT_THROW(pss::io::saveMesh(path("t.ply"), bad), pss::InvalidInputError);
+  EXPECT_THROW(pss::io::saveMesh(path("missing/t.ply"), m), pss::IOError);
+  fs::create_directory(path("d.ply"));
+  EXPECT_THROW(pss::io::saveMesh(path("d.ply"), m), pss::IOError);
+  EXPECT_FALSE(fs::exists(path("t.ply")));  // nothing written by the failed calls
+  EXPECT_EQ(temporaries(), 0);
+  // A failed write does not touch an existing file.
+  pss::io::saveMesh(path("keep.ply"), m);
+  const std::string before = slurp(path("keep.ply"));
+  EXPECT_THROW(pss::io::saveMesh(path("keep.ply"), bad), pss::InvalidInputError);
+  EXPECT_EQ(slurp(path("keep.ply")), before);
+}
+
+}  // namespace
