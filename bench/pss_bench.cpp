@@ -11,6 +11,7 @@ namespace bench {
 int runProjection(int argc, char** argv);
 int runEllipsoids(int argc, char** argv);
 int runCompact(int argc, char** argv);
+int runMesh(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -19,6 +20,7 @@ int main(int argc, char** argv) {
       {"projection", pss::bench::runProjection},
       {"ellipsoids", pss::bench::runEllipsoids},
       {"compact", pss::bench::runCompact},
+      {"mesh", pss::bench::runMesh},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");
