@@ -10,3 +10,8 @@ set_target_properties(pss_ellipsoids_tool PROPERTIES OUTPUT_NAME pss_ellipsoids)
 target_link_libraries(pss_ellipsoids_tool PRIVATE pss::ellipsoids pss::io)
 target_compile_options(pss_ellipsoids_tool PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_ellipsoids_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(pss_mesh pss_mesh.cpp)
+target_link_libraries(pss_mesh PRIVATE pss::surface pss::io)
+target_compile_options(pss_mesh PRIVATE -Wall -Wextra -Wno-unused-parameter)
+install(TARGETS pss_mesh RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -22,6 +22,7 @@
  *  outward normal -grad f / |grad f| of every vertex (float32, packed); polygons are triangles,
  *  counter-clockwise seen from outside. The mesh is open where the surface's domain or the
  *  off-center limit ends. Results do not depend on the thread count. */
+#include <pss/common/point_types.h>
 #include <pss/surface/marching_cubes.h>
 #include <pss/surface/orient_normals.h>
 #include <pss/surface/point_set_surface.h>
@@ -127,4 +128,8 @@ private:
 
 #ifdef PSS_NO_PRECOMPILE
 #include <pss/surface/impl/pss_reconstruction.hpp>
+#else
+// Instantiated in the library (pcl_surface and pcl_search have no bodies for these types).
+extern template class pcl::SurfaceReconstruction<pss::PointRadius>;
+extern template class pcl::SurfaceReconstruction<pss::PointEllipsoid>;
 #endif
