@@ -88,7 +88,7 @@ void printHelp() {
   print_info("    -cell S          = cell edge length S\n");
   print_info("                       neither: cell = ");
   print_value("%g", kDefaultCellScale);
-  print_info(" x median support radius (h/2, math.md section 11)\n");
+  print_info(" x median support radius (h/2, math.md section 11; ellipsoids: smallest half-axis)\n");
   print_info("    -radius R        = global support radius h (eq. 8.1)\n");
   print_info("    -k K             = per-point radii h_i = S x distance to the K-th neighbour (eq. 8.5), K >= 3\n");
   print_info("    -radius_scale S  = the factor S of -k (default: ");

@@ -371,6 +371,27 @@ TEST(PSSReconstruction, PointTypes) {
   b.reconstruct(mb);
   EXPECT_FALSE(b.getNormalsEstimated());
   EXPECT_EQ(topology(unpack(mb)).euler(), 2);
+  // pss::PointEllipsoid with its own (flat) ellipsoids.
+  pcl::PointCloud<pss::PointEllipsoid>::Ptr ell(new pcl::PointCloud<pss::PointEllipsoid>);
+  for (const auto& q : ref) {
+    pss::PointEllipsoid e;
+    e.x = q.x, e.y = q.y, e.z = q.z;
+    const Eigen::Vector3f n(q.normal_x, q.normal_y, q.normal_z);
+    const Eigen::Vector3f t1 = n.unitOrthogonal(), t2 = n.cross(t1);
+    e.normal_x = n.x(), e.normal_y = n.y(), e.normal_z = n.z();
+    e.t1_x = t1.x(), e.t1_y = t1.y(), e.t1_z = t1.z();
+    e.t2_x = t2.x(), e.t2_y = t2.y(), e.t2_z = t2.z();
+    e.a1 = e.a2 = 0.15f, e.a3 = 0.1f;
+    ell->push_back(e);
+  }
+  PSSReconstruction<pss::PointEllipsoid> d;
+  d.setInputCloud(ell);
+  pcl::PolygonMesh md;
+  d.reconstruct(md);
+  const Topology te = topology(unpack(md));
+  te.print("ellipsoid sphere");
+  EXPECT_TRUE(te.closedManifold());
+  EXPECT_EQ(te.euler(), 2);
   // The PointCloud + polygons overload.
   pcl::PointCloud<pcl::PointNormal> pts;
   std::vector<pcl::Vertices> polys;

@@ -200,24 +200,23 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
   std::vector<double> value(corners.size(), nan);  // g - iso, NaN when invalid
   // Eq. 8.10 is a condition on surface points, where f = 0. A corner sits up to sqrt(3) cells
   // off the surface, and ||c'|| grows with that normal offset too (c' = (x - c) / h for a
-  // global h), which would cut holes into a closed surface. So the limit is applied to the
-  // corner's foot on its local plane, x + f n: the tangential part of c', whose normal part
-  // is f / scale. On the surface both agree; near a boundary the tangential part is what grows.
-  const bool limit = surface.options().off_center_limit;
-  const double limit_value = 1.0 - surface.options().off_center_epsilon;
-  auto cornerValid = [&](const SurfaceEvaluation& e) {
-    if (!e.defined() || !std::isfinite(e.value)) return false;
-    if (!limit || e.ok()) return true;
-    const double normal_part = e.value / e.scale;
-    const double tangential2 = e.off_center * e.off_center - normal_part * normal_part;
-    return std::isfinite(tangential2) && tangential2 < limit_value * limit_value;
+  // global h), which would cut holes into a closed surface. So a corner that fails the limit
+  // is judged by its foot on its local plane, x + f(x) n(x): on the surface both agree, near a
+  // boundary the foot fails as well. One more evaluation, for those corners only.
+  auto cornerValue = [&](const Eigen::Vector3d& x) {
+    const SurfaceEvaluation e = surface.evaluate(x);
+    if (!e.defined() || !std::isfinite(e.value)) return nan;
+    if (e.status == PointStatus::OffCenter) {
+      const Eigen::Vector3d foot = x + e.value * e.normal;
+      if (!surface.evaluate(foot).ok()) return nan;
+    }
+    return -e.value - o.iso_level;
   };
   {
     const std::int64_t m = static_cast<std::int64_t>(corners.size());
 #pragma omp parallel for schedule(dynamic, 512) num_threads(threads)
     for (std::int64_t t = 0; t < m; ++t) {
-      const SurfaceEvaluation e = surface.evaluate(cornerPosition(corners[t]));
-      if (cornerValid(e)) value[t] = -e.value - o.iso_level;
+      value[t] = cornerValue(cornerPosition(corners[t]));
     }
   }
   for (double v : value)

@@ -6,10 +6,10 @@
  *  `band` cells, found by sorting cell keys (no dense box). The signed-distance-like value
  *  g(x) = -f(x) is evaluated once per corner; a corner outside the domain, with a degenerate
  *  frame, or failing the off-center limit (eq. 8.10) is invalid and every cell touching it is
- *  skipped, so the mesh stays open where the samples end. The limit is applied to the corner's
- *  foot on its local plane, x + f(x) n(x) (the tangential part of c'): on the surface that is
- *  eq. 8.10 itself, while the raw ||c'(x)|| of a corner also grows with its distance from the
- *  surface and would cut holes into closed surfaces at cell sizes near h / 2. The surface of a cell is built face by face: each face
+ *  skipped, so the mesh stays open where the samples end. A corner failing the limit is judged
+ *  by its foot on its local plane, x + f(x) n(x): on the surface that is eq. 8.10 itself, while
+ *  the raw ||c'(x)|| of a corner also grows with its distance from the surface and would cut
+ *  holes into closed surfaces at cell sizes near h / 2. The surface of a cell is built face by face: each face
  *  cut by the surface gets one or two segments (a face with four crossings is resolved by the
  *  asymptotic decider on its own four values, so both cells sharing it agree); the segments
  *  close into loops around the cell. Every vertex lies on a grid edge (linear interpolation of

@@ -45,7 +45,7 @@ struct PSSReconstructionOptions {
   SurfaceOptions surface;      ///< the surface definition; normal_method must be signed (not Covariance)
   double cell_size = 0.0;      ///< > 0: edge length of the cells (takes precedence)
   int grid_resolution = 0;     ///< > 0 (and no cell_size): cell = longest side of the samples' bounding box / grid_resolution
-  double cell_scale = 0.5;     ///< neither given: cell = cell_scale x median support radius (h / 2, math.md section 11)
+  double cell_scale = 0.5;     ///< neither given: cell = cell_scale x median support radius (h / 2, math.md section 11); ellipsoids: x median smallest half-axis
   double iso_level = 0.0;      ///< mesh the level set -f = iso_level (negative: inwards)
   int band = 1;                ///< cells within this many cells (plus ceil(|iso_level| / cell)) of a sample's cell are examined, 0..8
   bool project_vertices = false;  ///< project the vertices onto f = 0 (needs iso_level 0)

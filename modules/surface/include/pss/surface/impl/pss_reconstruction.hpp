@@ -103,6 +103,14 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
       hi = hi.cwiseMax(p);
     }
     cell_size_ = (hi - lo).maxCoeff() / o.grid_resolution;
+  } else if (samples.mode == SupportMode::Ellipsoid) {
+    // A cell crossing the surface has corners up to sqrt(3) cells off it; along the normal a
+    // flat ellipsoid reaches only its smallest half-axis, so that is the radius to scale.
+    std::vector<double> smallest(samples.inverse_transforms.size());
+    for (std::size_t i = 0; i < smallest.size(); ++i)
+      smallest[i] = 1.0 / samples.inverse_transforms[i].rowwise().norm().maxCoeff();
+    std::nth_element(smallest.begin(), smallest.begin() + smallest.size() / 2, smallest.end());
+    cell_size_ = o.cell_scale * smallest[smallest.size() / 2];
   } else {
     cell_size_ = o.cell_scale * surface->typicalRadius();
   }
