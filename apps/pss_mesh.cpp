@@ -315,8 +315,6 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(finite) + " finite point" +
                                  (finite == 1 ? "" : "s") + "; meshing it needs at least " + std::to_string(need) +
                                  " (pass a smaller -k, -normal_k or a -radius)");
-  const bool needs_normals = s.normals == pss::NormalMethod::InputNormals || s.normals == pss::NormalMethod::OrientedAverage;
-  (void)needs_normals;  // without input normals both variants use the estimated, oriented ones
 
   pss::PSSReconstruction<PointT> rec;
   rec.setInputCloud(cloud);
