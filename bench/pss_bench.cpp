@@ -12,6 +12,7 @@ int runProjection(int argc, char** argv);
 int runEllipsoids(int argc, char** argv);
 int runCompact(int argc, char** argv);
 int runRender(int argc, char** argv);
+int runMesh(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
       {"ellipsoids", pss::bench::runEllipsoids},
       {"compact", pss::bench::runCompact},
       {"render", pss::bench::runRender},
+      {"mesh", pss::bench::runMesh},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");

@@ -10,6 +10,9 @@ pss_add_module(surface
     src/pss_projection.cpp
     src/bounding_volume_hierarchy.cpp
     src/ray_intersection.cpp
+    src/orient_normals.cpp
+    src/marching_cubes.cpp
+    src/pss_reconstruction.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_SURFACE_LIBRARIES})
 # The hot loop is also built for AVX2+FMA and chosen at run time (__builtin_cpu_supports).

@@ -1,6 +1,7 @@
 # pss::io unit tests (the io module has no test directory of its own in test/CMakeLists.txt).
 pss_add_test(test_cloud_io test_cloud_io.cpp LIBS pss::io)
 pss_add_test(test_image_io test_image_io.cpp LIBS pss::io)
+pss_add_test(test_mesh_io test_mesh_io.cpp LIBS pss::io)
 
 # End-to-end tests of the command-line tools.
 if(TARGET pss_project)
@@ -18,4 +19,9 @@ if(TARGET pss_render)
   pss_add_test(test_pss_render test_pss_render.cpp)
   target_compile_definitions(test_pss_render PRIVATE PSS_RENDER_EXE="$<TARGET_FILE:pss_render>")
   add_dependencies(test_pss_render pss_render)
+endif()
+if(TARGET pss_mesh)
+  pss_add_test(test_pss_mesh test_pss_mesh.cpp LIBS ${PCL_IO_LIBRARIES})
+  target_compile_definitions(test_pss_mesh PRIVATE PSS_MESH_EXE="$<TARGET_FILE:pss_mesh>")
+  add_dependencies(test_pss_mesh pss_mesh)
 endif()
