@@ -1,5 +1,7 @@
 #include <pss/io/image_io.h>
 
+#include "atomic_file.h"
+
 #include <pss/common/exceptions.h>
 
 #include <pcl/io/png_io.h>
@@ -21,23 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string quoted(const std::string& path) { return "'" + path + "'"; }
-
-mode_t currentUmask() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.rfind("Umask:", 0) == 0) return static_cast<mode_t>(std::strtol(line.c_str() + 6, nullptr, 8));
-  return 022;
-}
-
-bool syncPath(const std::string& path, int flags) {
-  const int fd = ::open(path.c_str(), flags);
-  if (fd < 0) return false;
-  const bool ok = ::fsync(fd) == 0;
-  ::close(fd);
-  return ok;
-}
+using detail::quoted;
 
 std::uint32_t bigEndian(const unsigned char* p) {
   return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | std::uint32_t(p[3]);
@@ -74,34 +60,10 @@ void saveRgbPng(const std::string& path, const RgbImage& image) {
     throw InvalidInputError(fn + ": the image for " + quoted(path) + " has " + std::to_string(image.data.size()) +
                             " bytes, expected 3 x " + std::to_string(image.width) + " x " +
                             std::to_string(image.height));
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw IOError(fn + ": cannot write " + quoted(path) + ": the directory " + quoted(dir.string()) + " does not exist");
-  if (fs::is_directory(target, ec)) throw IOError(fn + ": cannot write " + quoted(path) + ": it is a directory");
-
-  mode_t mode = 0666 & ~currentUmask();
-  struct stat old_stat;
-  if (::stat(path.c_str(), &old_stat) == 0) mode = old_stat.st_mode & 07777;
-  std::string tmp = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
-  const int fd = ::mkstemp(&tmp[0]);
-  if (fd < 0) throw IOError(fn + ": cannot create a temporary file in " + quoted(dir.string()) + ": " + std::strerror(errno));
-  ::fchmod(fd, mode);
-  ::close(fd);
-  const auto fail = [&](const std::string& why) {
-    std::remove(tmp.c_str());
-    return IOError(fn + ": cannot write " + quoted(path) + ": " + why);
-  };
-  try {
+  detail::writeAtomically(fn, path, [&](const std::string& tmp) -> std::string {
     pcl::io::saveRgbPNGFile(tmp, image.data.data(), image.width, image.height);
-  } catch (const std::exception& e) {
-    throw fail(e.what());
-  }
-  if (!looksComplete(tmp, image.width, image.height)) throw fail("the PNG encoder failed (disk full or not writable?)");
-  if (!syncPath(tmp, O_RDONLY)) throw fail(std::string("fsync failed: ") + std::strerror(errno));
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw fail(std::string("rename failed: ") + std::strerror(errno));
-  syncPath(dir.string(), O_RDONLY | O_DIRECTORY);  // make the rename itself durable; best effort
+    return looksComplete(tmp, image.width, image.height) ? "" : "the PNG encoder failed (disk full or not writable?)";
+  });
 }
 
 }  // namespace io

@@ -1,5 +1,7 @@
 #include <pss/io/mesh_io.h>
 
+#include "atomic_file.h"
+
 #include <pss/common/exceptions.h>
 
 #include <pcl/io/obj_io.h>
@@ -26,23 +28,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string quoted(const std::string& s) { return "'" + s + "'"; }
-
-mode_t currentUmask() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.rfind("Umask:", 0) == 0) return static_cast<mode_t>(std::strtol(line.c_str() + 6, nullptr, 8));
-  return 022;
-}
-
-bool syncPath(const std::string& path, int flags) {
-  const int fd = ::open(path.c_str(), flags);
-  if (fd < 0) return false;
-  const bool ok = ::fsync(fd) == 0;
-  ::close(fd);
-  return ok;
-}
+using detail::quoted;
 
 }  // namespace
 
@@ -76,27 +62,8 @@ void saveMesh(const std::string& path, const pcl::PolygonMesh& mesh, const SaveM
         throw InvalidInputError(fn + ": polygon " + std::to_string(p) + " refers to vertex " + std::to_string(v) +
                                 " of " + std::to_string(n));
 
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw IOError(fn + ": cannot write " + quoted(path) + ": the directory " + quoted(dir.string()) + " does not exist");
-  if (fs::is_directory(target, ec)) throw IOError(fn + ": cannot write " + quoted(path) + ": it is a directory");
-
-  mode_t mode = 0666 & ~currentUmask();
-  struct stat old_stat;
-  if (::stat(path.c_str(), &old_stat) == 0) mode = old_stat.st_mode & 07777;
-  std::string tmp = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
-  const int fd = ::mkstemp(&tmp[0]);
-  if (fd < 0) throw IOError(fn + ": cannot create a temporary file in " + quoted(dir.string()) + ": " + std::strerror(errno));
-  ::fchmod(fd, mode);
-  ::close(fd);
-  const auto fail = [&](const std::string& why) {
-    std::remove(tmp.c_str());
-    return IOError(fn + ": cannot write " + quoted(path) + ": " + why);
-  };
-  int rc = -1;
-  try {
+  detail::writeAtomically(fn, path, [&](const std::string& tmp) -> std::string {
+    int rc = -1;
     switch (format) {
       case MeshFormat::Ply:
         rc = options.binary ? pcl::io::savePLYFileBinary(tmp, mesh) : pcl::io::savePLYFile(tmp, mesh, options.precision);
@@ -108,16 +75,12 @@ void saveMesh(const std::string& path, const pcl::PolygonMesh& mesh, const SaveM
         rc = pcl::io::saveOBJFile(tmp, mesh, options.precision);
         break;
     }
-  } catch (const std::exception& e) {
-    throw fail(e.what());
-  }
-  if (rc < 0) throw fail("PCL's writer failed (disk full or not writable?)");
-  // PCL's writers report some failures only on the console: an empty file is one.
-  struct stat written;
-  if (::stat(tmp.c_str(), &written) != 0 || written.st_size == 0) throw fail("PCL's writer produced no data");
-  if (!syncPath(tmp, O_RDONLY)) throw fail(std::string("fsync failed: ") + std::strerror(errno));
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw fail(std::string("rename failed: ") + std::strerror(errno));
-  syncPath(dir.string(), O_RDONLY | O_DIRECTORY);  // best effort: make the rename durable
+    if (rc < 0) return "PCL's writer failed (disk full or not writable?)";
+    // PCL's writers report some failures only on the console: an empty file is one.
+    struct stat written;
+    if (::stat(tmp.c_str(), &written) != 0 || written.st_size == 0) return "PCL's writer produced no data";
+    return "";
+  });
 }
 
 }  // namespace io
