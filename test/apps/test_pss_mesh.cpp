@@ -5,6 +5,8 @@
 #include <pcl/io/obj_io.h>
 #include <pcl/io/ply_io.h>
 
+#include "tool_test_support.h"
+
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -25,23 +27,8 @@ namespace {
 
 const std::string kData = PSS_DATA_DIR;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-  std::vector<std::string> errLines() const {
-    std::vector<std::string> lines;
-    std::istringstream in(err);
-    std::string l;
-    while (std::getline(in, l))
-      if (!l.empty()) lines.push_back(l);
-    return lines;
-  }
-};
-
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using Result = pss::test::ToolResult;
+using pss::test::readFile;
 
 std::string pcdHeader(std::size_t points) {
   return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " + std::to_string(points) +
@@ -82,20 +69,7 @@ protected:
     fs::create_directories(out_);
   }
 
-  Result run(std::string args) const {
-    for (std::size_t p; (p = args.find("OUT")) != std::string::npos;) args.replace(p, 3, out_.string());
-    for (std::size_t p; (p = args.find("DATA")) != std::string::npos;) args.replace(p, 4, kData);
-    const std::string cmd = "cd '" + dir_.string() + "' && '" PSS_MESH_EXE "' " + args + " > '" +
-                            (out_ / "stdout.txt").string() + "' 2> '" + (out_ / "stderr.txt").string() + "' < /dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = readFile(out_ / "stdout.txt");
-    r.err = readFile(out_ / "stderr.txt");
-    fs::remove(out_ / "stdout.txt");
-    fs::remove(out_ / "stderr.txt");
-    return r;
-  }
+  Result run(const std::string& args) const { return pss::test::runTool(PSS_MESH_EXE, dir_, out_, kData, args); }
 
   std::vector<std::string> outputs() const {
     std::vector<std::string> names;

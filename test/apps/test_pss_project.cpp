@@ -7,6 +7,8 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
+#include "tool_test_support.h"
+
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -26,23 +28,8 @@ namespace {
 
 const std::string kData = PSS_DATA_DIR;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-  std::vector<std::string> errLines() const {
-    std::vector<std::string> lines;
-    std::istringstream in(err);
-    std::string l;
-    while (std::getline(in, l))
-      if (!l.empty()) lines.push_back(l);
-    return lines;
-  }
-};
-
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using Result = pss::test::ToolResult;
+using pss::test::readFile;
 
 // Deterministic pseudo-random numbers in [-1, 1] (no std::rand state).
 double hashNoise(int i, int j) {
@@ -192,20 +179,7 @@ protected:
   }
 
   /** Runs the tool in the fixture directory; "OUT" in args names the per-test output directory. */
-  Result run(std::string args) const {
-    for (std::size_t p; (p = args.find("OUT")) != std::string::npos;) args.replace(p, 3, out_.string());
-    for (std::size_t p; (p = args.find("DATA")) != std::string::npos;) args.replace(p, 4, kData);
-    const std::string cmd = "cd '" + dir_.string() + "' && '" PSS_PROJECT_EXE "' " + args + " > '" +
-                            (out_ / "stdout.txt").string() + "' 2> '" + (out_ / "stderr.txt").string() + "' < /dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = readFile(out_ / "stdout.txt");
-    r.err = readFile(out_ / "stderr.txt");
-    fs::remove(out_ / "stdout.txt");
-    fs::remove(out_ / "stderr.txt");
-    return r;
-  }
+  Result run(const std::string& args) const { return pss::test::runTool(PSS_PROJECT_EXE, dir_, out_, kData, args); }
 
   /** Every file the tool left in the output directory. */
   std::vector<std::string> outputs() const {

@@ -1,6 +1,8 @@
 // End-to-end tests of the pss_render command-line tool: a bundled scan renders to a complete
 // PNG whose bytes do not depend on the thread count; every bad input or option gives exit code
 // != 0, exactly one line on stderr naming the problem, and no output file.
+#include "tool_test_support.h"
+
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -19,23 +21,8 @@ namespace {
 
 const std::string kData = PSS_DATA_DIR;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-  std::vector<std::string> errLines() const {
-    std::vector<std::string> lines;
-    std::istringstream in(err);
-    std::string l;
-    while (std::getline(in, l))
-      if (!l.empty()) lines.push_back(l);
-    return lines;
-  }
-};
-
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using Result = pss::test::ToolResult;
+using pss::test::readFile;
 
 std::uint32_t bigEndian(const std::string& s, std::size_t at) {
   const auto* p = reinterpret_cast<const unsigned char*>(s.data() + at);
@@ -63,18 +50,8 @@ protected:
     fs::create_directories(out_);
   }
 
-  Result run(std::string args, const std::string& env = "") const {
-    for (std::size_t p; (p = args.find("OUT")) != std::string::npos;) args.replace(p, 3, out_.string());
-    for (std::size_t p; (p = args.find("DATA")) != std::string::npos;) args.replace(p, 4, kData);
-    const std::string cmd = "cd '" + dir_.string() + "' && " + env + " '" PSS_RENDER_EXE "' " + args + " > '" +
-                            (dir_ / "stdout.txt").string() + "' 2> '" + (dir_ / "stderr.txt").string() +
-                            "' < /dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = readFile(dir_ / "stdout.txt");
-    r.err = readFile(dir_ / "stderr.txt");
-    return r;
+  Result run(const std::string& args, const std::string& env = "") const {
+    return pss::test::runTool(PSS_RENDER_EXE, dir_, out_, kData, args, env);
   }
 
   std::vector<std::string> outputs() const {

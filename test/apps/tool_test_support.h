@@ -1,0 +1,60 @@
+#pragma once
+// Shared scaffolding of the end-to-end tests of the command-line tools: run a tool in a
+// directory with "OUT" and "DATA" in its arguments replaced, capture exit code, stdout and
+// stderr.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace pss {
+namespace test {
+
+/** Exit code and output of one run of a tool. */
+struct ToolResult {
+  int code = -1;
+  std::string out, err;
+  /** The non-empty lines of stderr. */
+  std::vector<std::string> errLines() const {
+    std::vector<std::string> lines;
+    std::istringstream in(err);
+    std::string l;
+    while (std::getline(in, l))
+      if (!l.empty()) lines.push_back(l);
+    return lines;
+  }
+};
+
+/** The whole file, bytes as they are ("" when it cannot be read). */
+inline std::string readFile(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/** Runs \a exe in \a cwd with \a args, where "OUT" stands for \a out and "DATA" for \a data;
+ *  \a env is put before the command (e.g. "OMP_NUM_THREADS=1"). stdout and stderr are
+ *  captured through files in \a out, removed afterwards. */
+inline ToolResult runTool(const std::string& exe, const std::filesystem::path& cwd, const std::filesystem::path& out,
+                          const std::string& data, std::string args, const std::string& env = "") {
+  for (std::size_t p; (p = args.find("OUT")) != std::string::npos;) args.replace(p, 3, out.string());
+  for (std::size_t p; (p = args.find("DATA")) != std::string::npos;) args.replace(p, 4, data);
+  const std::filesystem::path so = out / ".stdout.txt", se = out / ".stderr.txt";
+  const std::string cmd = "cd '" + cwd.string() + "' && " + env + " '" + exe + "' " + args + " > '" + so.string() +
+                          "' 2> '" + se.string() + "' < /dev/null";
+  const int status = std::system(cmd.c_str());
+  ToolResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = readFile(so);
+  r.err = readFile(se);
+  std::filesystem::remove(so);
+  std::filesystem::remove(se);
+  return r;
+}
+
+}  // namespace test
+}  // namespace pss
