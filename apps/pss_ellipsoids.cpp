@@ -215,13 +215,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
     QuietPcl quiet(s.verbose);
     pss::io::saveCloud(s.output, out, !s.ascii);
   }
-  print_info("Saved ");
-  print_value("%s ", s.output.c_str());
-  print_info("[");
-  print_value("%g", tt.toc());
-  print_info(" ms : ");
-  print_value("%zu", out.size());
-  print_info(" points]\n");
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(out.size()) + " points");
   return 0;
 }
 
@@ -229,18 +223,7 @@ int runTool(const Settings& s) {
   pss::tools::checkOutputPath(s.output);
 
   pcl::PCLPointCloud2 blob;
-  double load_ms = 0.0;
-  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob, load_ms);
-  print_info("Loaded input ");
-  print_value("%s ", s.input.c_str());
-  print_info("[");
-  print_value("%g", load_ms);
-  print_info(" ms : ");
-  print_value("%zu", fields.points);
-  print_info(" points]\n");
-  if (fields.points == 0) throw pss::InvalidInputError("input cloud '" + s.input + "' is empty");
-  if (!fields.has_xyz)
-    throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");
+  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
   if (fields.has_normals) return run<pcl::PointNormal>(s, blob, "pcl::PointNormal");
   return run<pcl::PointXYZ>(s, blob, "pcl::PointXYZ");
 }

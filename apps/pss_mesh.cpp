@@ -32,6 +32,7 @@ using namespace pcl::console;
 using pss::tools::messageOf;
 using pss::tools::parseDouble;
 using pss::tools::parseInt;
+using pss::tools::parseName;
 using pss::tools::QuietPcl;
 using pss::tools::UsageError;
 
@@ -133,15 +134,6 @@ void printHelp() {
   print_info("    -h, --help       = this help\n");
   print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
   print_info("  on failure no output file is written.\n");
-}
-
-template <typename F>
-auto parseName(const std::string& option, const std::string& text, F parse) {
-  try {
-    return parse(text);
-  } catch (const pcl::PCLException&) {
-    throw UsageError("option " + option + ": unknown value '" + text + "'");
-  }
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
@@ -268,18 +260,6 @@ private:
   bool done_ = false;
   std::thread worker_;
 };
-
-void printLoaded(const std::string& file, double ms, const pss::io::CloudFields& f) {
-  print_info("Loaded ");
-  print_value("%s ", file.c_str());
-  print_info("[");
-  print_value("%g", ms);
-  print_info(" ms : ");
-  print_value("%zu", f.points);
-  print_info(" points]\n");
-  print_info("Available dimensions: ");
-  print_value("%s\n", f.list().c_str());
-}
 
 /** Edges in one triangle only (open boundary) and in more than two. */
 std::pair<std::size_t, std::size_t> edgeCounts(const pcl::PolygonMesh& mesh) {
@@ -435,23 +415,14 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     QuietPcl quiet(s.verbose);
     pss::io::saveMesh(s.output, mesh, so);
   }
-  print_info("Saved ");
-  print_value("%s ", s.output.c_str());
-  print_info("[");
-  print_value("%g", tt.toc());
-  print_info(" ms]\n");
+  pss::tools::printSaved(s.output, tt.toc());
   return 0;
 }
 
 int runTool(const Settings& s) {
   pss::tools::checkOutputPath(s.output);
   pcl::PCLPointCloud2 blob;
-  double load_ms = 0.0;
-  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob, load_ms);
-  printLoaded(s.input, load_ms, fields);
-  if (fields.points == 0) throw pss::InvalidInputError("input cloud '" + s.input + "' is empty");
-  if (!fields.has_xyz)
-    throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");
+  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
   if (fields.has_ellipsoid) return run<pss::PointEllipsoid>(s, blob, fields, "pss::PointEllipsoid");
   if (fields.has_radius) return run<pss::PointRadius>(s, blob, fields, "pss::PointRadius");
   if (fields.has_normals) return run<pcl::PointNormal>(s, blob, fields, "pcl::PointNormal");

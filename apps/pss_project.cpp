@@ -39,6 +39,7 @@ using namespace pcl::console;
 using pss::tools::messageOf;
 using pss::tools::parseDouble;
 using pss::tools::parseInt;
+using pss::tools::parseName;
 using pss::tools::QuietPcl;
 using pss::tools::UsageError;
 
@@ -130,15 +131,6 @@ void printHelp() {
   print_info("    -h, --help       = this help\n");
   print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
   print_info("  on failure no output file is written.\n");
-}
-
-template <typename F>
-auto parseName(const std::string& option, const std::string& text, F parse) {
-  try {
-    return parse(text);
-  } catch (const pcl::PCLException&) {
-    throw UsageError("option " + option + ": unknown value '" + text + "'");
-  }
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
@@ -257,23 +249,6 @@ private:
   std::thread worker_;
 };
 
-void printLoaded(const std::string& what, const std::string& file, double ms, const pss::io::CloudFields& f) {
-  print_info("Loaded %s ", what.c_str());
-  print_value("%s ", file.c_str());
-  print_info("[");
-  print_value("%g", ms);
-  print_info(" ms : ");
-  print_value("%zu", f.points);
-  print_info(" points");
-  if (f.height > 1) {
-    print_info(", organized ");
-    print_value("%u x %u", f.width, f.height);
-  }
-  print_info("]\n");
-  print_info("Available dimensions: ");
-  print_value("%s\n", f.list().c_str());
-}
-
 /** A packed blob without the field \a name. */
 pcl::PCLPointCloud2 withoutField(const pcl::PCLPointCloud2& in, const std::string& name) {
   pcl::PCLPointCloud2 out = in;
@@ -390,10 +365,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   if (!s.query.empty()) {
     query.reset(new pcl::PointCloud<pcl::PointXYZ>);
     pcl::PCLPointCloud2 qblob;
-    double query_ms = 0.0;
-    const pss::io::CloudFields qf = pss::tools::loadInput(s.query, s.verbose, qblob, query_ms);
-    printLoaded("query", s.query, query_ms, qf);
-    if (qf.points == 0) throw pss::InvalidInputError("query cloud '" + s.query + "' is empty");
+    pss::tools::loadInput(s.query, s.verbose, qblob, "query");
     pss::io::fromCloud2(qblob, *query, s.query);
   }
 
@@ -545,15 +517,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     QuietPcl quiet(s.verbose);
     pss::io::saveCloud(s.output, result, so);
   }
-  print_info("Saved ");
-  print_value("%s ", s.output.c_str());
-  print_info("[");
-  print_value("%g", tt.toc());
-  print_info(" ms : ");
-  print_value("%zu", out.size());
-  print_info(" points: ");
-  print_value("%s", pcl::getFieldsList(result).c_str());
-  print_info("]\n");
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(out.size()) + " points: " + pcl::getFieldsList(result));
   return 0;
 }
 
@@ -561,12 +525,7 @@ int runTool(const Settings& s) {
   pss::tools::checkOutputPath(s.output);
 
   pcl::PCLPointCloud2 blob;
-  double load_ms = 0.0;
-  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob, load_ms);
-  printLoaded("input", s.input, load_ms, fields);
-  if (fields.points == 0) throw pss::InvalidInputError("input cloud '" + s.input + "' is empty");
-  if (!fields.has_xyz)
-    throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");
+  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
 
   if (fields.has_ellipsoid) return run<pss::PointEllipsoid>(s, blob, fields, "pss::PointEllipsoid");
   if (fields.has_radius) return run<pss::PointRadius>(s, blob, fields, "pss::PointRadius");

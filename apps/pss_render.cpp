@@ -33,6 +33,7 @@ using namespace pcl::console;
 using pss::tools::messageOf;
 using pss::tools::parseDouble;
 using pss::tools::parseInt;
+using pss::tools::parseName;
 using pss::tools::UsageError;
 
 namespace {
@@ -108,15 +109,6 @@ void printHelp() {
   print_info("    -h, --help       = this help\n");
   print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
   print_info("  on failure no output file is written.\n");
-}
-
-template <typename F>
-auto parseName(const std::string& option, const std::string& text, F parse) {
-  try {
-    return parse(text);
-  } catch (const pcl::PCLException&) {
-    throw UsageError("option " + option + ": unknown value '" + text + "'");
-  }
 }
 
 bool endsWithPng(const std::string& path) {
@@ -369,31 +361,14 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
 
   tt.tic();
   pss::io::saveRgbPng(s.output, image);
-  print_info("Saved ");
-  print_value("%s ", s.output.c_str());
-  print_info("[");
-  print_value("%g", tt.toc());
-  print_info(" ms : ");
-  print_value("%d x %d", s.width, s.height);
-  print_info(" RGB]\n");
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(s.width) + " x " + std::to_string(s.height) + " RGB");
   return 0;
 }
 
 int runTool(const Settings& s) {
   pss::tools::checkOutputPath(s.output);
   pcl::PCLPointCloud2 blob;
-  double load_ms = 0.0;
-  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob, load_ms);
-  print_info("Loaded input ");
-  print_value("%s ", s.input.c_str());
-  print_info("[");
-  print_value("%g", load_ms);
-  print_info(" ms : ");
-  print_value("%zu", fields.points);
-  print_info(" points]\n");
-  if (fields.points == 0) throw pss::InvalidInputError("input cloud '" + s.input + "' is empty");
-  if (!fields.has_xyz)
-    throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");
+  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
   const bool needs_normals =
       s.normals == pss::NormalMethod::InputNormals || s.normals == pss::NormalMethod::OrientedAverage;
   if (needs_normals && !fields.has_normals)

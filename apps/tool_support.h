@@ -83,17 +83,63 @@ inline void checkOutputPath(const std::string& output) {
   if (std::filesystem::is_directory(out, ec)) throw pss::IOError("cannot write '" + output + "': it is a directory");
 }
 
-/** Loads \a path (PCD or PLY, checked by pss::io) with PCL's console quiet unless \a verbose;
- *  \a ms receives the time taken. */
-inline pss::io::CloudFields loadInput(const std::string& path, bool verbose, pcl::PCLPointCloud2& blob, double& ms) {
-  pcl::console::TicToc tt;
+/** Parses a named choice with \a parse (e.g. pss::kernelFromString); an unknown name is a
+ *  usage error naming the option. */
+template <typename F>
+auto parseName(const std::string& option, const std::string& text, F parse) {
+  try {
+    return parse(text);
+  } catch (const pcl::PCLException&) {
+    throw UsageError("option " + option + ": unknown value '" + text + "'");
+  }
+}
+
+/** Loads \a path (PCD or PLY, checked by pss::io) with PCL's console quiet unless \a verbose,
+ *  prints "Loaded <what> <path> [ms : N points]" and the available fields, and refuses an
+ *  empty cloud and one without x y z. */
+inline pss::io::CloudFields loadInput(const std::string& path, bool verbose, pcl::PCLPointCloud2& blob,
+                                      const std::string& what = "input") {
+  using namespace pcl::console;
+  TicToc tt;
   tt.tic();
   {
     QuietPcl quiet(verbose);
     pss::io::loadCloud(path, blob);
   }
-  ms = tt.toc();
-  return pss::io::describeFields(blob);
+  const double ms = tt.toc();
+  const pss::io::CloudFields f = pss::io::describeFields(blob);
+  print_info("Loaded %s ", what.c_str());
+  print_value("%s ", path.c_str());
+  print_info("[");
+  print_value("%g", ms);
+  print_info(" ms : ");
+  print_value("%zu", f.points);
+  print_info(" points");
+  if (f.height > 1) {
+    print_info(", organized ");
+    print_value("%u x %u", f.width, f.height);
+  }
+  print_info("]\n");
+  print_info("Available dimensions: ");
+  print_value("%s\n", f.list().c_str());
+  if (f.points == 0) throw pss::InvalidInputError(what + " cloud '" + path + "' is empty");
+  if (!f.has_xyz) throw pss::InvalidInputError("'" + path + "' has no x y z fields (it has: " + f.list() + ")");
+  return f;
+}
+
+/** Prints "Saved <path> [ms : detail]" (or "[ms]" without detail). */
+inline void printSaved(const std::string& path, double ms, const std::string& detail = "") {
+  using namespace pcl::console;
+  print_info("Saved ");
+  print_value("%s ", path.c_str());
+  print_info("[");
+  print_value("%g", ms);
+  print_info(" ms");
+  if (!detail.empty()) {
+    print_info(" : ");
+    print_value("%s", detail.c_str());
+  }
+  print_info("]\n");
 }
 
 /** The main() of a tool: help without arguments or with -h, usage errors as exit code 2,
