@@ -329,6 +329,21 @@ TEST(RayIntersection, BatchIndependentOfThreads) {
   EXPECT_LT(hits, 2000);
 }
 
+// The occupancy grid (default) and the hierarchy give the same hits, to the tolerance.
+TEST(RayIntersection, GridAgreesWithHierarchy) {
+  RayIntersectionOptions by_bvh;
+  by_bvh.use_grid = false;
+  const RayIntersection grid(sphereSurface()), bvh(sphereSurface(), by_bvh);
+  Rng rng(10);
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d u = randomUnit(rng), v = randomOrthogonal(rng, u);
+    const Ray ray{3.0 * u + rng.uniform(0.0, 1.3) * v, -u};
+    const RayHit a = grid.intersect(ray), b = bvh.intersect(ray);
+    ASSERT_EQ(a.hit(), b.hit()) << "ray " << i;
+    if (a.hit()) EXPECT_NEAR(a.t, b.t, 1e-6);
+  }
+}
+
 // The merged segments come in increasing t_in and do not overlap.
 TEST(RayIntersection, SegmentsSortedAndMerged) {
   const RayIntersection rays(sphereSurface());

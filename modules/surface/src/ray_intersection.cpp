@@ -24,6 +24,7 @@ std::string num(double v) {
 /** Per-thread buffers of the traversal (reused, so a ray allocates nothing). */
 struct Workspace {
   std::vector<RayInterval> pending;
+  std::vector<std::pair<double, double>> crossings;  ///< grid walk: (t, weight) of the run's cell planes
 };
 
 Workspace& workspace() {
@@ -76,6 +77,8 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
   if (!std::isfinite(o.t_min) || !(o.t_max >= o.t_min))
     throw InvalidInputError(fn + std::string("[t_min, t_max] = [") + num(o.t_min) + ", " + num(o.t_max) +
                             "] must be a range with a finite start");
+  if (!(o.grid_cell > 0.0) || !std::isfinite(o.grid_cell))
+    throw InvalidInputError(fn + std::string("grid_cell = ") + num(o.grid_cell) + " must be positive");
   if (o.threads < 0)
     throw InvalidInputError(fn + std::string("threads = ") + std::to_string(o.threads) + " must be >= 0");
   const PointSetSurface& s = *surface_;
@@ -143,6 +146,7 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
     hi[i] = p + ext;
   }
   bvh_.build(lo, hi, o.leaf_size);
+  if (o.use_grid) buildGrid(lo, hi);
 
   // Volumes in hierarchy order: a leaf's volumes are contiguous.
   const std::vector<std::uint32_t>& order = bvh_.order();
@@ -274,6 +278,173 @@ int RayIntersection::leafIntervals(std::uint32_t first, std::uint32_t count, con
     ++m;
   }
   return m;
+}
+
+void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const std::vector<Eigen::Vector3d>& hi) {
+  const PointSetSurface& s = *surface_;
+  const std::size_t n = s.n_;
+  Eigen::Vector3d blo = lo[0], bhi = hi[0];
+  for (std::size_t i = 0; i < n; ++i) blo = blo.cwiseMin(lo[i]), bhi = bhi.cwiseMax(hi[i]);
+  // A pad far above rounding and far below any cell: flags stay conservative.
+  const double pad = 1e-9 * std::max((bhi - blo).norm(), 1e-300);
+  blo.array() -= pad;
+  bhi.array() += pad;
+  const Eigen::Vector3d ext = bhi - blo;
+  double cell = options_.grid_cell * s.typicalRadius();
+  auto count = [&](double c) {
+    double total = 1.0;
+    for (int k = 0; k < 3; ++k) total *= std::floor(ext(k) / c) + 1.0;
+    return total;
+  };
+  while (count(cell) > double(1 << 25)) cell *= 1.25;
+  grid_cell_ = cell;
+  grid_origin_ = blo;
+  for (int k = 0; k < 3; ++k) grid_dims_[k] = static_cast<std::int64_t>(std::floor(ext(k) / cell)) + 1;
+  const std::int64_t nx = grid_dims_[0], ny = grid_dims_[1];
+  grid_.assign(static_cast<std::size_t>(nx * ny * grid_dims_[2]), 0u);
+  auto cellOf = [&](double v, int k) {
+    const double g = std::floor((v - grid_origin_(k)) / cell);
+    return std::min(std::max(static_cast<std::int64_t>(g), std::int64_t(0)), grid_dims_[k] - 1);
+  };
+  // Flags: the cells of a volume's box that also meet its ball (radius r holds every support)
+  // and, with slabs, its slab. Each test is conservative, so every point of a volume lies in
+  // a flagged cell.
+  const double half = 0.5 * cell;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
+    const double r = s.radius_[i] + pad;
+    std::int64_t a[3], b[3];
+    for (int k = 0; k < 3; ++k) a[k] = cellOf(lo[i](k) - pad, k), b[k] = cellOf(hi[i](k) + pad, k);
+    for (std::int64_t z = a[2]; z <= b[2]; ++z)
+      for (std::int64_t y = a[1]; y <= b[1]; ++y)
+        for (std::int64_t x = a[0]; x <= b[0]; ++x) {
+          const Eigen::Vector3d cl = grid_origin_ + cell * Eigen::Vector3d(double(x), double(y), double(z));
+          double d2 = 0.0;
+          for (int k = 0; k < 3; ++k) {
+            const double g = std::max(std::max(cl(k) - p(k), p(k) - (cl(k) + cell)), 0.0);
+            d2 += g * g;
+          }
+          if (d2 > r * r) continue;
+          if (slabs_) {
+            const Eigen::Vector3d nn(s.nx_[i], s.ny_[i], s.nz_[i]);
+            const Eigen::Vector3d cc = cl + Eigen::Vector3d::Constant(half);
+            if (std::abs(nn.dot(cc - p)) > tau_[i] + half * nn.cwiseAbs().sum() + pad) continue;
+          }
+          std::uint32_t& v = grid_[static_cast<std::size_t>((z * ny + y) * nx + x)];
+          if (v == 0) v = 1;
+        }
+  }
+  // Surface planes: in every cell that holds sample centres, (c(x), n(x)) at their centroid.
+  std::vector<Eigen::Vector3d> sum;
+  std::vector<int> members;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
+    std::uint32_t& v = grid_[static_cast<std::size_t>((cellOf(p.z(), 2) * ny + cellOf(p.y(), 1)) * nx + cellOf(p.x(), 0))];
+    if (v < 2) {
+      v = 2 + static_cast<std::uint32_t>(sum.size());
+      sum.push_back(Eigen::Vector3d::Zero());
+      members.push_back(0);
+    }
+    sum[v - 2] += p;
+    ++members[v - 2];
+  }
+  grid_plane_.assign(6 * sum.size(), 0.0);
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+  for (std::int64_t k = 0; k < static_cast<std::int64_t>(sum.size()); ++k) {
+    // A fresh neighbourhood per cell: the planes do not depend on the thread count.
+    const SurfaceEvaluation e = s.evaluateLocal(sum[k] / double(members[k]), false, PointSetSurface::freshNeighborhood());
+    if (!e.defined()) continue;  // zero normal: the cell gives no estimate
+    for (int j = 0; j < 3; ++j) grid_plane_[6 * k + j] = e.centroid(j), grid_plane_[6 * k + 3 + j] = e.normal(j);
+  }
+}
+
+template <typename Segment>
+void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Segment&& on_segment) const {
+  if (grid_.empty()) return;
+  const double cell = grid_cell_;
+  // The ray within the grid's box and [t_min, t_max].
+  double t0 = options_.t_min, t1 = options_.t_max;
+  double inv[3];
+  for (int k = 0; k < 3; ++k) {
+    const double lo = grid_origin_(k), hi = lo + double(grid_dims_[k]) * cell;
+    inv[k] = 1.0 / d(k);
+    if (d(k) == 0.0) {
+      if (!(o(k) >= lo && o(k) <= hi)) return;
+      continue;
+    }
+    double a = (lo - o(k)) * inv[k], b = (hi - o(k)) * inv[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  }
+  if (!(t0 <= t1)) return;
+  // 3-D DDA from the cell of o + t0 d; each cell's parameter range is [t_enter, t_exit).
+  const Eigen::Vector3d start = o + t0 * d;
+  std::int64_t idx[3], step[3];
+  double next[3];
+  for (int k = 0; k < 3; ++k) {
+    const double g = std::floor((start(k) - grid_origin_(k)) / cell);
+    idx[k] = std::min(std::max(static_cast<std::int64_t>(g), std::int64_t(0)), grid_dims_[k] - 1);
+    step[k] = d(k) > 0.0 ? 1 : d(k) < 0.0 ? -1 : 0;
+    next[k] = step[k] == 0 ? std::numeric_limits<double>::infinity()
+                           : (grid_origin_(k) + double(idx[k] + (step[k] > 0 ? 1 : 0)) * cell - o(k)) * inv[k];
+  }
+  const std::int64_t nx = grid_dims_[0], ny = grid_dims_[1];
+
+  const double h = surface_->typicalRadius();
+  bool in_run = false;
+  double run_in = 0.0;
+  std::vector<std::pair<double, double>>& crossings = workspace().crossings;
+  // A run of flagged cells is a segment. The ray crosses its cells' planes (c, n) at t_k,
+  // weights w_k = (1 - (distance of the ray from c / h)^2)^2 |n^T d|; a run can hold a front
+  // and a back sheet (a chord shorter than the supports), so the start estimate is the
+  // weighted mean of the crossings within h / 2 of the first one of weight >= 0.1.
+  auto emit = [&](double a, double b) {
+    RayInterval seg{a, b, a, 0.0};
+    double first = std::numeric_limits<double>::infinity();
+    for (const auto& c : crossings)
+      if (c.second >= 0.1) first = std::min(first, c.first);
+    if (std::isfinite(first)) {
+      double wt = 0.0;
+      for (const auto& c : crossings)
+        if (c.first < first + 0.5 * h) seg.weight += c.second, wt += c.second * c.first;
+      seg.guess = std::min(std::max(wt / seg.weight, a), b);
+    }
+    return on_segment(seg);
+  };
+  double t_enter = t0;
+  while (true) {
+    const int axis = next[0] <= next[1] ? (next[0] <= next[2] ? 0 : 2) : (next[1] <= next[2] ? 1 : 2);
+    const std::uint32_t v = grid_[static_cast<std::size_t>((idx[2] * ny + idx[1]) * nx + idx[0])];
+    if (v != 0) {
+      if (!in_run) {
+        in_run = true;
+        run_in = t_enter;
+        crossings.clear();
+      }
+      if (v >= 2) {
+        const double* pl = &grid_plane_[6 * static_cast<std::size_t>(v - 2)];
+        const double dn = pl[3] * d.x() + pl[4] * d.y() + pl[5] * d.z();
+        const double vx = pl[0] - o.x(), vy = pl[1] - o.y(), vz = pl[2] - o.z();
+        const double along = vx * d.x() + vy * d.y() + vz * d.z();
+        const double q = (vx * vx + vy * vy + vz * vz - along * along) / (h * h);
+        if (std::abs(dn) > 1e-3 && q < 1.0) {
+          crossings.emplace_back((pl[3] * vx + pl[4] * vy + pl[5] * vz) / dn, (1.0 - q) * (1.0 - q) * std::abs(dn));
+        }
+      }
+    } else if (in_run) {
+      in_run = false;
+      if (emit(run_in, t_enter)) return;
+    }
+    const double t_exit = std::max(std::min(next[axis], t1), t_enter);
+    if (next[axis] >= t1) break;  // the ray ends in this cell
+    idx[axis] += step[axis];
+    if (idx[axis] < 0 || idx[axis] >= grid_dims_[axis]) break;
+    next[axis] = (grid_origin_(axis) + double(idx[axis] + (step[axis] > 0 ? 1 : 0)) * cell - o(axis)) * inv[axis];
+    t_enter = t_exit;
+  }
+  if (in_run) emit(run_in, std::max(t1, run_in));
 }
 
 template <typename Segment>
@@ -456,7 +627,7 @@ bool RayIntersection::planeIterate(const Eigen::Vector3d& o, const Eigen::Vector
 }
 
 bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const RayInterval& seg,
-                                     RayHit& hit, PointSetSurface::Neighborhood& nb) const {
+                                     RayHit& hit, PointSetSurface::Neighborhood& nb, bool* entered) const {
   const PointSetSurface& s = *surface_;
   const double a = seg.t_in, b = seg.t_out;
   const double h = s.typicalRadius();
@@ -465,7 +636,9 @@ bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vect
   int evaluations = 0;
   auto eval = [&](double t) {
     ++evaluations;
-    return s.evaluateLocal(o + t * d, false, nb);
+    SurfaceEvaluation e = s.evaluateLocal(o + t * d, false, nb);
+    if (entered && e.defined()) *entered = true;
+    return e;
   };
   bool found = false;
   // Plane iteration starts at the weighted mean of the samples' own crossings (their tangent
@@ -571,13 +744,36 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
   // A fresh neighbourhood per ray, reused along it: the result depends on the ray alone.
   PointSetSurface::Neighborhood& nb = PointSetSurface::freshNeighborhood();
   int iterations = 0;
-  traverse(o, d, [&](const RayInterval& seg) {
+  bool entered = false;
+  auto on_segment = [&](const RayInterval& seg) {
     ++hit.segments;
     hit.iterations = 0;
-    const bool found = processSegment(o, d, seg, hit, nb);
+    const bool found = processSegment(o, d, seg, hit, nb, &entered);
     if (!found) iterations += hit.iterations;
     return found;
-  });
+  };
+  if (!options_.use_grid) {
+    traverse(o, d, on_segment);
+  } else {
+    walkGrid(o, d, [&](const RayInterval& run) {
+      entered = false;
+      if (on_segment(run)) return true;
+      // No fallback when the run never reached the domain (steps of march_step x h), or when no
+      // cell plane lies within h of the ray (planes sit about a cell apart on the surface, so
+      // a ray that crosses it passes near one): a miss.
+      if (!entered || !(run.weight > 0.0)) return false;
+      // A run can join several merged segments (a silhouette, close sheets), and a start in
+      // the wrong one can fail: then the hierarchy's segments inside the run, front to back.
+      // Every volume interval met in a run lies in it, so these are exactly the hierarchy's.
+      bool found = false;
+      traverse(o, d, [&](const RayInterval& seg) {
+        if (seg.t_in > run.t_out) return true;
+        if (seg.t_in < run.t_in) return false;
+        return found = on_segment(seg);
+      });
+      return found;
+    });
+  }
   if (!hit.hit()) hit.iterations = iterations;
   return hit;
 }

@@ -60,6 +60,15 @@ struct RayIntersectionOptions {
   double march_step = 0.25;      ///< marching step x h, in (0, 0.5]; also the step that finds the domain at a segment's entry
   int max_steps = 200;           ///< sphere tracing / marching steps per segment
   int leaf_size = 8;             ///< volumes per leaf of the hierarchy
+  /** Candidate segments of intersect() from an occupancy grid instead of the hierarchy: cells
+   *  of edge grid_cell x h flagged where some volume may overlap them (box, ball and slab
+   *  tests, conservative), walked front to back along the ray (3-D DDA); each run of flagged
+   *  cells is one segment, which holds every volume interval met in it. The plane-iteration
+   *  start is the weighted mean of where the ray crosses the surface planes (c(x), n(x)) the
+   *  grid stores for the cells holding samples (evaluated at their samples' centroid). Same
+   *  front-to-back processing and rejection rules; segments() still reports the hierarchy's. */
+  bool use_grid = true;
+  double grid_cell = 0.5;        ///< cell edge of the occupancy grid x h (the typical radius); enlarged to keep the grid under 2^25 cells
   double t_min = 0.0;            ///< rays start at t_min
   double t_max = std::numeric_limits<double>::infinity();  ///< and end at t_max
   int threads = 0;               ///< OpenMP threads of the batch call; 0 = all (results do not depend on it)
@@ -74,7 +83,7 @@ struct RayHit {
   Eigen::Vector3d normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector3d frame_normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< n(x)
   int iterations = 0;  ///< evaluations of f (the one with the gradient included) in the segment that gave the hit; all segments on a miss
-  int segments = 0;    ///< merged candidate segments processed
+  int segments = 0;    ///< candidate segments processed (merged volumes, or runs of grid cells with use_grid)
   PointStatus status = PointStatus::OutOfDomain;
   bool hit() const { return status == PointStatus::Ok; }
 };
@@ -127,14 +136,18 @@ public:
 
 private:
   template <typename Segment>
+  void walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Segment&& on_segment) const;
+  void buildGrid(const std::vector<Eigen::Vector3d>& lo, const std::vector<Eigen::Vector3d>& hi);
+  template <typename Segment>
   void traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Segment&& on_segment) const;
   bool primitiveInterval(std::uint32_t k, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                          RayInterval& out) const;
   static constexpr std::uint32_t kLeafBatch = 16;
   int leafIntervals(std::uint32_t first, std::uint32_t count, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                     RayInterval* out) const;
+  /** \a entered, when given, is set once an evaluation of the segment lies in the domain. */
   bool processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const RayInterval& seg, RayHit& hit,
-                      PointSetSurface::Neighborhood& nb) const;
+                      PointSetSurface::Neighborhood& nb, bool* entered = nullptr) const;
   bool accept(const Eigen::Vector3d& y, double t, const SurfaceEvaluation& e, RayHit& hit) const;
   bool planeIterate(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, SurfaceEvaluation e, double lo,
                     double hi, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
@@ -152,6 +165,13 @@ private:
   std::vector<double> cx_, cy_, cz_, nx_, ny_, nz_, r2_, slab_;
   std::vector<double> m_;
   std::vector<double> tau_;  ///< per surface sample (surface order)
+  // Occupancy grid (use_grid): dense cells, x fastest; 0 empty, 1 flagged, 2 + k flagged with
+  // surface plane k (centre and unit normal in grid_plane_, 6 per plane).
+  Eigen::Vector3d grid_origin_ = Eigen::Vector3d::Zero();
+  double grid_cell_ = 0.0;
+  std::int64_t grid_dims_[3] = {0, 0, 0};
+  std::vector<std::uint32_t> grid_;
+  std::vector<double> grid_plane_;
 };
 
 }  // namespace pss
