@@ -756,6 +756,7 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
     traverse(o, d, on_segment);
   } else {
     walkGrid(o, d, [&](const RayInterval& run) {
+      if (options_.skip_far_runs && !(run.weight > 0.0)) return false;
       entered = false;
       if (on_segment(run)) return true;
       // No fallback when the run never reached the domain (steps of march_step x h), or when no

@@ -68,6 +68,11 @@ struct RayIntersectionOptions {
    *  grid stores for the cells holding samples (evaluated at their samples' centroid). Same
    *  front-to-back processing and rejection rules; segments() still reports the hierarchy's. */
   bool use_grid = true;
+  /** With use_grid, skip a run when no cell plane lies within h of the ray: the planes are
+   *  centroids c(x) of the samples of cells of edge grid_cell x h, so a ray that crosses the
+   *  surface passes near one; what is skipped are rays grazing the outer edge of the flagged
+   *  cells, which would otherwise step through them at march_step x h. */
+  bool skip_far_runs = true;
   double grid_cell = 0.5;        ///< cell edge of the occupancy grid x h (the typical radius); enlarged to keep the grid under 2^25 cells
   double t_min = 0.0;            ///< rays start at t_min
   double t_max = std::numeric_limits<double>::infinity();  ///< and end at t_max
