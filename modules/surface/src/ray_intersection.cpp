@@ -755,14 +755,37 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
   if (!options_.use_grid) {
     traverse(o, d, on_segment);
   } else {
+    const bool plane = options_.method == RayOperator::PlaneIteration && options_.start_from_estimate;
+    const double delta = options_.segment_slack * s.typicalRadius();
     walkGrid(o, d, [&](const RayInterval& run) {
       if (options_.skip_far_runs && !(run.weight > 0.0)) return false;
       entered = false;
-      if (on_segment(run)) return true;
-      // No fallback when the run never reached the domain (steps of march_step x h), or when no
-      // cell plane lies within h of the ray (planes sit about a cell apart on the surface, so
-      // a ray that crosses it passes near one): a miss.
-      if (!entered || !(run.weight > 0.0)) return false;
+      if (plane) {
+        // Plane iteration: from the run's plane estimate only; when that yields no valid hit,
+        // the hierarchy's segments inside the run (below) with their own starts and the
+        // restart from t_in.
+        if (run.weight > 0.0) {
+          ++hit.segments;
+          int evaluations = 1;
+          const SurfaceEvaluation e = s.evaluateLocal(o + run.guess * d, false, nb);
+          bool found = false;
+          if (e.defined()) {
+            entered = true;
+            found = planeIterate(o, d, run.guess, e, run.t_in - delta, run.t_out + delta, evaluations, hit, nb);
+          } else {
+            hit.status = e.status;
+          }
+          if (found) {
+            hit.iterations = evaluations;
+            return true;
+          }
+          iterations += evaluations;
+        }
+      } else {
+        if (on_segment(run)) return true;
+        // No fallback when the run never reached the domain (steps of march_step x h): a miss.
+        if (!entered) return false;
+      }
       // A run can join several merged segments (a silhouette, close sheets), and a start in
       // the wrong one can fail: then the hierarchy's segments inside the run, front to back.
       // Every volume interval met in a run lies in it, so these are exactly the hierarchy's.
