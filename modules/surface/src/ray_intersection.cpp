@@ -780,6 +780,10 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
             return true;
           }
           iterations += evaluations;
+          // The iteration left the run from a start in the domain: the ray passes the surface
+          // (a silhouette), no fallback. (The fallback finds a valid hit for ~1 % of these
+          // rays, ~0.03 % of the hits, at ~4x the cost of the rest of the fallbacks.)
+          if (entered && hit.status == PointStatus::OutOfDomain && options_.skip_far_runs) return false;
         }
       } else {
         if (on_segment(run)) return true;

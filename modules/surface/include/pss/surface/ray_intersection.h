@@ -71,7 +71,9 @@ struct RayIntersectionOptions {
   /** With use_grid, skip a run when no cell plane lies within h of the ray: the planes are
    *  centroids c(x) of the samples of cells of edge grid_cell x h, so a ray that crosses the
    *  surface passes near one; what is skipped are rays grazing the outer edge of the flagged
-   *  cells, which would otherwise step through them at march_step x h. */
+   *  cells, which would otherwise step through them at march_step x h. Also skips the
+   *  hierarchy fallback of a run when the plane iteration from its estimate left the run
+   *  (rays passing a silhouette). */
   bool skip_far_runs = true;
   double grid_cell = 0.5;        ///< cell edge of the occupancy grid x h (the typical radius); enlarged to keep the grid under 2^25 cells
   double t_min = 0.0;            ///< rays start at t_min
