@@ -329,18 +329,25 @@ TEST(RayIntersection, BatchIndependentOfThreads) {
   EXPECT_LT(hits, 2000);
 }
 
-// The occupancy grid (default) and the hierarchy give the same hits, to the tolerance.
+// The occupancy grid (default) and the hierarchy give the same hits, to the tolerance, with
+// slabs and with plain supports, with and without skipped runs.
 TEST(RayIntersection, GridAgreesWithHierarchy) {
-  RayIntersectionOptions by_bvh;
+  RayIntersectionOptions by_bvh, all_runs;
   by_bvh.use_grid = false;
-  const RayIntersection grid(sphereSurface()), bvh(sphereSurface(), by_bvh);
-  Rng rng(10);
-  for (int i = 0; i < 1000; ++i) {
-    const Eigen::Vector3d u = randomUnit(rng), v = randomOrthogonal(rng, u);
-    const Ray ray{3.0 * u + rng.uniform(0.0, 1.3) * v, -u};
-    const RayHit a = grid.intersect(ray), b = bvh.intersect(ray);
-    ASSERT_EQ(a.hit(), b.hit()) << "ray " << i;
-    if (a.hit()) EXPECT_NEAR(a.t, b.t, 1e-6);
+  all_runs.skip_far_runs = false;
+  const PointSetSurface::ConstPtr plain = build(globalSamples(pss::test::fibonacciSphere(40000, kR), kH, false));
+  for (const PointSetSurface::ConstPtr& surface : {sphereSurface(), plain}) {
+    for (const RayIntersectionOptions& o : {RayIntersectionOptions(), all_runs}) {
+      const RayIntersection grid(surface, o), bvh(surface, by_bvh);
+      Rng rng(10);
+      for (int i = 0; i < 1000; ++i) {
+        const Eigen::Vector3d u = randomUnit(rng), v = randomOrthogonal(rng, u);
+        const Ray ray{3.0 * u + rng.uniform(0.0, 1.3) * v, -u};
+        const RayHit a = grid.intersect(ray), b = bvh.intersect(ray);
+        ASSERT_EQ(a.hit(), b.hit()) << "ray " << i;
+        if (a.hit()) EXPECT_NEAR(a.t, b.t, 1e-6);  // the same (frontmost) root
+      }
+    }
   }
 }
 
@@ -417,6 +424,7 @@ TEST(RayIntersection, OptionChecksAndBadRays) {
   bad([](RayIntersectionOptions& o) { o.min_cosine = 1.0; }, "min_cosine");
   bad([](RayIntersectionOptions& o) { o.t_max = -1; }, "t_max");
   bad([](RayIntersectionOptions& o) { o.threads = -1; }, "threads");
+  bad([](RayIntersectionOptions& o) { o.grid_cell = 0.0; }, "grid_cell");
   {
     RayIntersectionOptions o;
     o.method = RayOperator::SphereTracing;

@@ -9,7 +9,16 @@
  *  radius, or the ellipsoid H_i). The hierarchy is traversed front to back, overlapping
  *  intervals are merged and the merged segments are processed in increasing t_in; the first
  *  segment that yields a valid hit (f = 0, in the domain, off-center limit of eq. 8.10) gives
- *  the frontmost hit. */
+ *  the frontmost hit.
+ *
+ *  By default (RayIntersectionOptions::use_grid) intersect() takes its segments from an
+ *  occupancy grid instead: cells of edge ~h/2 flagged where a volume may overlap them, walked
+ *  front to back by a 3-D DDA; a run of flagged cells holds every volume interval met in it
+ *  and is processed like a merged segment, from an estimate taken from surface planes stored
+ *  per cell (the frontmost cluster of their crossings). When that start yields no valid hit
+ *  (other than by leaving the run), the hierarchy's merged segments inside the run are
+ *  processed as above. The walk visits the cells in order along the ray and every query stays
+ *  a function of its ray alone. */
 #include <pss/common/status.h>
 #include <pss/surface/bounding_volume_hierarchy.h>
 #include <pss/surface/point_set_surface.h>
