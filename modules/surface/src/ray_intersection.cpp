@@ -391,7 +391,6 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
                            : (grid_origin_(k) + double(idx[k] + (step[k] > 0 ? 1 : 0)) * cell - o(k)) * inv[k];
   }
   const std::int64_t nx = grid_dims_[0], ny = grid_dims_[1];
-
   const double h = surface_->typicalRadius();
   bool in_run = false;
   double run_in = 0.0;
@@ -399,7 +398,9 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   // A run of flagged cells is a segment. The ray crosses its cells' planes (c, n) at t_k,
   // weights w_k = (1 - (distance of the ray from c / h)^2)^2 |n^T d|; a run can hold a front
   // and a back sheet (a chord shorter than the supports), so the start estimate is the
-  // weighted mean of the crossings within h / 2 of the first one of weight >= 0.1.
+  // weighted mean of the crossings within h / 2 of the first one of weight >= 0.1 (weight 0,
+  // no estimate, when there is none: a ray passing the planes far or at a grazing angle).
+  // (A threshold relative to the largest weight was measured ~25 % slower, with fewer hits.)
   auto emit = [&](double a, double b) {
     RayInterval seg{a, b, a, 0.0};
     double first = std::numeric_limits<double>::infinity();
@@ -429,9 +430,8 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
         const double vx = pl[0] - o.x(), vy = pl[1] - o.y(), vz = pl[2] - o.z();
         const double along = vx * d.x() + vy * d.y() + vz * d.z();
         const double q = (vx * vx + vy * vy + vz * vz - along * along) / (h * h);
-        if (std::abs(dn) > 1e-3 && q < 1.0) {
+        if (std::abs(dn) > 1e-3 && q < 1.0)
           crossings.emplace_back((pl[3] * vx + pl[4] * vy + pl[5] * vz) / dn, (1.0 - q) * (1.0 - q) * std::abs(dn));
-        }
       }
     } else if (in_run) {
       in_run = false;

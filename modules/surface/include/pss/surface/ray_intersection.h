@@ -77,10 +77,12 @@ struct RayIntersectionOptions {
    *  grid stores for the cells holding samples (evaluated at their samples' centroid). Same
    *  front-to-back processing and rejection rules; segments() still reports the hierarchy's. */
   bool use_grid = true;
-  /** With use_grid, skip a run when no cell plane lies within h of the ray: the planes are
-   *  centroids c(x) of the samples of cells of edge grid_cell x h, so a ray that crosses the
-   *  surface passes near one; what is skipped are rays grazing the outer edge of the flagged
-   *  cells, which would otherwise step through them at march_step x h. Also skips the
+  /** With use_grid, skip a run without a start estimate: no cell plane with weight
+   *  (1 - (distance of the ray from c / h)^2)^2 |n^T d| >= 0.1. The plane centres are c(x) at
+   *  the centroids of the samples of cells of edge grid_cell x h, so a ray that crosses the
+   *  surface at a fair angle passes near one; what is skipped are rays through the outer edge
+   *  of the flagged cells and rays grazing the surface (|n^T d| < 0.1), which would otherwise
+   *  step through the run at march_step x h. Also skips the
    *  hierarchy fallback of a run when the plane iteration from its estimate left the run
    *  (rays passing a silhouette). */
   bool skip_far_runs = true;
