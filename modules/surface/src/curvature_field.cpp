@@ -1,6 +1,7 @@
 #include "curvature_field.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -71,6 +72,32 @@ void CurvatureField::build(const std::vector<Eigen::Vector3d>& positions, const 
       values_[s] = med * ref;
     }
   }
+  dense_.clear();
+  if (cells.empty()) return;
+  std::int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
+  auto unpack = [](std::int64_t kk, std::int64_t c[3]) {
+    c[0] = (kk >> 42) - kBias;
+    c[1] = ((kk >> 21) & ((std::int64_t(1) << 21) - 1)) - kBias;
+    c[2] = (kk & ((std::int64_t(1) << 21) - 1)) - kBias;
+  };
+  for (const std::int64_t kk : cells) {
+    std::int64_t c[3];
+    unpack(kk, c);
+    for (int d = 0; d < 3; ++d) lo[d] = std::min(lo[d], c[d]), hi[d] = std::max(hi[d], c[d]);
+  }
+  std::int64_t total = 1;
+  for (int d = 0; d < 3; ++d) {
+    lo_[d] = lo[d];
+    dims_[d] = hi[d] - lo[d] + 1;
+    total *= dims_[d];
+  }
+  if (total > std::max<std::int64_t>(std::int64_t(1) << 21, 8 * static_cast<std::int64_t>(cells.size()))) return;
+  dense_.assign(static_cast<std::size_t>(total), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  for (std::size_t s = 0; s < cells.size(); ++s) {
+    std::int64_t c[3];
+    unpack(cells[s], c);
+    dense_[static_cast<std::size_t>((c[0] - lo_[0]) + dims_[0] * ((c[1] - lo_[1]) + dims_[1] * (c[2] - lo_[2])))] = values_[s];
+  }
 }
 
 Eigen::Vector3d CurvatureField::at(const Eigen::Vector3d& x) const {
@@ -85,9 +112,17 @@ Eigen::Vector3d CurvatureField::at(const Eigen::Vector3d& x) const {
   double ws = 0.0;
   for (int corner = 0; corner < 8; ++corner) {
     const int a = corner & 1, b = (corner >> 1) & 1, e = (corner >> 2) & 1;
-    const auto it = slot_.find(key(c[0] + a, c[1] + b, c[2] + e));
-    if (it == slot_.end()) continue;
-    const Eigen::Vector3d& v = values_[it->second];
+    const Eigen::Vector3d* vp;
+    if (!dense_.empty()) {
+      const std::int64_t x = c[0] + a - lo_[0], y = c[1] + b - lo_[1], z = c[2] + e - lo_[2];
+      if (x < 0 || y < 0 || z < 0 || x >= dims_[0] || y >= dims_[1] || z >= dims_[2]) continue;
+      vp = &dense_[static_cast<std::size_t>(x + dims_[0] * (y + dims_[1] * z))];
+    } else {
+      const auto it = slot_.find(key(c[0] + a, c[1] + b, c[2] + e));
+      if (it == slot_.end()) continue;
+      vp = &values_[it->second];
+    }
+    const Eigen::Vector3d& v = *vp;
     if (!v.allFinite()) continue;
     const double w = (a ? f.x() : 1.0 - f.x()) * (b ? f.y() : 1.0 - f.y()) * (e ? f.z() : 1.0 - f.z());
     sum += w * v;

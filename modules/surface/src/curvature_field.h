@@ -47,6 +47,10 @@ private:
   double cell_ = 1.0;
   std::unordered_map<std::int64_t, std::uint32_t> slot_;
   std::vector<Eigen::Vector3d> values_;  ///< H n per occupied cell (NaN: too few estimates)
+  // Queries read a dense box of cells when it is small enough (the usual case): one index
+  // computation per corner instead of a hash lookup.
+  std::int64_t lo_[3] = {0, 0, 0}, dims_[3] = {0, 0, 0};
+  std::vector<Eigen::Vector3d> dense_;  ///< empty: use slot_
 };
 
 }  // namespace detail

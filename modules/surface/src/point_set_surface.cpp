@@ -553,9 +553,9 @@ SurfaceCurvature PointSetSurface::curvature(const Eigen::Vector3d& x) const {
 }
 
 void PointSetSurface::buildCurvatureField() {
-  // Estimates at every fourth stored sample: the index order is spatial, so the subset is
+  // Estimates at every eighth stored sample: the index order is spatial, so the subset is
   // spread evenly, and a 3 x 3 x 3 block of support-sized cells still holds dozens of them.
-  constexpr std::size_t stride = 4;
+  constexpr std::size_t stride = 8;
   const std::int64_t m = static_cast<std::int64_t>((n_ + stride - 1) / stride);
   std::vector<Eigen::Vector3d> pos(m), nor(m, Eigen::Vector3d::Zero());
   std::vector<double> mean(m, kNaN);

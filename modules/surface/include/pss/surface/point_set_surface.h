@@ -59,7 +59,7 @@ struct SurfaceOptions {
   /** Correct the smoothing bias of projections [recon]: the weighted centroid of a curved
    *  patch lies off the surface by H m2 / 2 along n (H mean curvature, m2 the tangential
    *  second moment of the weights; math.md section 2, r*). With this set the surface builds a
-   *  smoothed mean-curvature field once (one gradient evaluation at every fourth sample,
+   *  smoothed mean-curvature field once (one gradient evaluation at every eighth sample,
    *  medians over blocks of 3 x 3 x 3 support-sized cells) and project() moves its result by
    *  H m2 / 2 along n. The result is then nearer the sampled surface, and no longer on f = 0. */
   bool bias_correction = false;
