@@ -1,8 +1,10 @@
 #include "bench_common.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <sys/resource.h>
@@ -51,6 +53,16 @@ std::string fmt(double v, int precision) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.*g", precision, v);
   return buf;
+}
+
+SuiteOptions parseSuiteOptions(int argc, char** argv) {
+  SuiteOptions o;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "-case") && i + 1 < argc) o.only = argv[++i];
+    if (!std::strcmp(argv[i], "-repeats") && i + 1 < argc) o.repeats = std::max(1, std::atoi(argv[++i]));
+    if (!std::strcmp(argv[i], "-quick")) o.quick = true;
+  }
+  return o;
 }
 
 }  // namespace bench

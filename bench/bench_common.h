@@ -23,6 +23,14 @@ double peakMemoryMiB();
  *  or "" when it does not exist. */
 std::string sharedDataDir();
 
+/** The options every suite takes: -quick, -case NAME, -repeats N (others are left to the suite). */
+struct SuiteOptions {
+  bool quick = false;  ///< smaller clouds: a smoke run, not for the record
+  std::string only;    ///< run only this case ("" = all)
+  int repeats = 3;     ///< best of this many runs per measurement
+};
+SuiteOptions parseSuiteOptions(int argc, char** argv);
+
 /** Formats a number for a BENCH line ("nan" for NaN). */
 std::string fmt(double v, int precision = 4);
 

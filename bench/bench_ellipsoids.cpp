@@ -77,14 +77,10 @@ double timePcl(const Cloud::Ptr& cloud, int k, int threads, int repeats) {
 }  // namespace
 
 int runEllipsoids(int argc, char** argv) {
-  bool quick = false;
-  std::string only;
-  int repeats = 3;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
-    if (!std::strcmp(argv[i], "-repeats") && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
-    if (!std::strcmp(argv[i], "-quick")) quick = true;
-  }
+  const SuiteOptions so = parseSuiteOptions(argc, argv);
+  const bool quick = so.quick;
+  const std::string only = so.only;
+  const int repeats = so.repeats;
   const int k = 16;
   struct Case {
     std::string name;

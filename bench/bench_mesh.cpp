@@ -76,14 +76,10 @@ MeshRun timed(const MeshCase& c, int repeats, Build build) {
 }  // namespace
 
 int runMesh(int argc, char** argv) {
-  bool quick = false;
-  std::string only;
-  int repeats = 3;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
-    if (!std::strcmp(argv[i], "-repeats") && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
-    if (!std::strcmp(argv[i], "-quick")) quick = true;
-  }
+  const SuiteOptions so = parseSuiteOptions(argc, argv);
+  const bool quick = so.quick;
+  const std::string only = so.only;
+  const int repeats = so.repeats;
   const double radius = 0.05;
   const double sigma = 0.003;
   const int res = 128;

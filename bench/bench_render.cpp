@@ -47,14 +47,10 @@ PointSetSurface::ConstPtr surfaceOf(const RenderCase& c, double radius) {
 }  // namespace
 
 int runRender(int argc, char** argv) {
-  bool quick = false;
-  std::string only;
-  int repeats = 3;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
-    if (!std::strcmp(argv[i], "-repeats") && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
-    if (!std::strcmp(argv[i], "-quick")) quick = true;
-  }
+  const SuiteOptions so = parseSuiteOptions(argc, argv);
+  const bool quick = so.quick;
+  const std::string only = so.only;
+  const int repeats = so.repeats;
   const double radius = 0.05;
   const double sigma = 0.003;
   const std::size_t scale = quick ? 10 : 1;
