@@ -8,6 +8,10 @@
 #include <pss/surface/bounding_volume_hierarchy.h>
 #include <pss/surface/point_set_surface.h>
 #include <pss/surface/ray_intersection.h>
+#include <pss/surface/pinhole_camera.h>
+#include <pss/common/neighborhood.h>
+
+#include <pcl/io/pcd_io.h>
 
 #include "support/samplers.h"
 
@@ -349,6 +353,51 @@ TEST(RayIntersection, GridAgreesWithHierarchy) {
       }
     }
   }
+}
+
+// A sparse real scan (bun0: 397 points, per-point radii from the 16th neighbour, so supports in
+// its sparse parts are several grid cells wide): the grid must not lose the hierarchy's hits.
+// Here f has several roots within one candidate segment; the plane iteration finds the one
+// nearest its start, so the grid's start (per-cell planes, frontmost cluster) and the
+// hierarchy's (per-sample crossings) can end on different roots: the grid's should then be
+// the nearer one. With skip_far_runs (the default) runs in sparse regions are never skipped,
+// and what the heuristic drops elsewhere stays below 1 % of the hits.
+TEST(RayIntersection, GridKeepsTheHitsOfASparseRealScan) {
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  ASSERT_EQ(pcl::io::loadPCDFile(std::string(PSS_DATA_DIR) + "/bun0.pcd", cloud), 0);
+  pss::SurfaceSamples s;
+  for (const auto& p : cloud) s.positions.emplace_back(p.x, p.y, p.z);
+  const std::vector<double> dk = pss::kthNeighborDistances(cloud, 16);
+  s.mode = pss::SupportMode::PerPoint;
+  for (double d : dk) s.radii.push_back(1.5 * d);
+  const PointSetSurface::ConstPtr surface = build(s);
+  Eigen::Vector3d lo = s.positions[0], hi = lo;
+  for (const auto& p : s.positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  const pss::PinholeCamera cam = pss::PinholeCamera::orbit(0.5 * (lo + hi), 0.5 * (hi - lo).norm(), 30, 20, 128, 128);
+  const std::vector<Ray> rays = cam.rays();
+  RayIntersectionOptions by_bvh, all_runs;
+  by_bvh.use_grid = false;
+  all_runs.skip_far_runs = false;
+  std::vector<RayHit> reference, full, fast;
+  RayIntersection(surface, by_bvh).intersect(rays, reference);
+  RayIntersection(surface, all_runs).intersect(rays, full);
+  RayIntersection(surface).intersect(rays, fast);
+  int n_ref = 0, n_fast = 0, agree = 0, differ = 0, nearer = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    n_ref += reference[i].hit();
+    n_fast += fast[i].hit();
+    agree += reference[i].hit() == full[i].hit();
+    if (reference[i].hit() && full[i].hit() && std::abs(full[i].t - reference[i].t) > 1e-6) {
+      ++differ;
+      nearer += full[i].t < reference[i].t;
+    }
+  }
+  std::printf("[ measured ] bun0 128 x 128: hierarchy %d hits, grid %d hits (skip_far_runs), all runs agree on %d of %zu; "
+              "other root on %d (nearer %d)\n", n_ref, n_fast, agree, rays.size(), differ, nearer);
+  ASSERT_GT(n_ref, 1000);
+  EXPECT_GE(agree, 0.995 * rays.size());  // hit or miss: grazing rays may tip either way
+  EXPECT_GE(nearer, 0.8 * differ);        // another root: mostly a nearer one
+  EXPECT_GE(n_fast, 0.99 * n_ref);
 }
 
 // The merged segments come in increasing t_in and do not overlap.

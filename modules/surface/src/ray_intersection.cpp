@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <string>
 
@@ -348,14 +349,42 @@ void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const st
     sum[v - 2] += p;
     ++members[v - 2];
   }
-  grid_plane_.assign(6 * sum.size(), 0.0);
+  // Where the samples are sparse compared with the cells (supports much larger than the
+  // typical one), a run of flagged cells can pass no cell that holds samples and would get no
+  // start estimate. Flagged cells without a sample-holding cell in their 3 x 3 x 3 block get a
+  // plane of their own, evaluated at the cell centre (on dense samplings there are none).
+  const std::size_t sample_planes = sum.size();
+  grid_sample_planes_ = sample_planes;
+  std::vector<Eigen::Vector3d> at(sum.size());
+  for (std::size_t k = 0; k < sum.size(); ++k) at[k] = sum[k] / double(members[k]);
+  const std::int64_t nz = grid_dims_[2];
+  for (std::int64_t z = 0; z < nz; ++z)
+    for (std::int64_t y = 0; y < ny; ++y)
+      for (std::int64_t x = 0; x < nx; ++x) {
+        std::uint32_t& v = grid_[static_cast<std::size_t>((z * ny + y) * nx + x)];
+        if (v != 1) continue;
+        bool near = false;
+        for (std::int64_t dz = -1; dz <= 1 && !near; ++dz)
+          for (std::int64_t dy = -1; dy <= 1 && !near; ++dy)
+            for (std::int64_t dx = -1; dx <= 1 && !near; ++dx) {
+              const std::int64_t xx = x + dx, yy = y + dy, zz = z + dz;
+              if (xx < 0 || yy < 0 || zz < 0 || xx >= nx || yy >= ny || zz >= nz) continue;
+              const std::uint32_t w = grid_[static_cast<std::size_t>((zz * ny + yy) * nx + xx)];
+              near = w >= 2 && w - 2 < sample_planes;
+            }
+        if (near) continue;
+        v = 2 + static_cast<std::uint32_t>(at.size());
+        at.push_back(grid_origin_ + cell * Eigen::Vector3d(double(x) + 0.5, double(y) + 0.5, double(z) + 0.5));
+      }
+  grid_plane_.assign(7 * at.size(), 0.0);
   const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
-  for (std::int64_t k = 0; k < static_cast<std::int64_t>(sum.size()); ++k) {
+  for (std::int64_t k = 0; k < static_cast<std::int64_t>(at.size()); ++k) {
     // A fresh neighbourhood per cell: the planes do not depend on the thread count.
-    const SurfaceEvaluation e = s.evaluateLocal(sum[k] / double(members[k]), false, PointSetSurface::freshNeighborhood());
+    const SurfaceEvaluation e = s.evaluateLocal(at[k], false, PointSetSurface::freshNeighborhood());
     if (!e.defined()) continue;  // zero normal: the cell gives no estimate
-    for (int j = 0; j < 3; ++j) grid_plane_[6 * k + j] = e.centroid(j), grid_plane_[6 * k + 3 + j] = e.normal(j);
+    for (int j = 0; j < 3; ++j) grid_plane_[7 * k + j] = e.centroid(j), grid_plane_[7 * k + 3 + j] = e.normal(j);
+    grid_plane_[7 * k + 6] = e.scale;  // the local support radius: sparse regions have larger planes
   }
 }
 
@@ -396,13 +425,18 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   double run_in = 0.0;
   std::vector<std::pair<double, double>>& crossings = workspace().crossings;
   // A run of flagged cells is a segment. The ray crosses its cells' planes (c, n) at t_k,
-  // weights w_k = (1 - (distance of the ray from c / h)^2)^2 |n^T d|; a run can hold a front
+  // weights w_k = (1 - (distance of the ray from c / h_c)^2)^2 |n^T d| (h_c the local support
+  // radius at c); a run can hold a front
   // and a back sheet (a chord shorter than the supports), so the start estimate is the
   // weighted mean of the crossings within h / 2 of the first one of weight >= 0.1 (weight 0,
   // no estimate, when there is none: a ray passing the planes far or at a grazing angle).
   // (A threshold relative to the largest weight was measured ~25 % slower, with fewer hits.)
+  // A run that crosses no cell holding samples (a sparse region: supports much larger than
+  // the cells) is marked sparse: skip_far_runs does not apply to it, and without an estimate
+  // it goes to the hierarchy, whose per-sample estimates do not depend on the cells.
+  bool dense_run = false;
   auto emit = [&](double a, double b) {
-    RayInterval seg{a, b, a, 0.0};
+    RayInterval seg{a, b, a, 0.0, !dense_run};
     double first = std::numeric_limits<double>::infinity();
     for (const auto& c : crossings)
       if (c.second >= 0.1) first = std::min(first, c.first);
@@ -423,14 +457,19 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
         in_run = true;
         run_in = t_enter;
         crossings.clear();
+        dense_run = false;
       }
       if (v >= 2) {
-        const double* pl = &grid_plane_[6 * static_cast<std::size_t>(v - 2)];
+        const double* pl = &grid_plane_[7 * static_cast<std::size_t>(v - 2)];
+        if (v - 2 < grid_sample_planes_ && pl[6] > 0.0) dense_run = true;
         const double dn = pl[3] * d.x() + pl[4] * d.y() + pl[5] * d.z();
         const double vx = pl[0] - o.x(), vy = pl[1] - o.y(), vz = pl[2] - o.z();
         const double along = vx * d.x() + vy * d.y() + vz * d.z();
-        const double q = (vx * vx + vy * vy + vz * vz - along * along) / (h * h);
-        if (std::abs(dn) > 1e-3 && q < 1.0)
+        // Distance of the ray from the plane's centre in units of its local support radius
+        // (not the typical one: where samples are sparse the radii, and the gaps between cells
+        // holding samples, are larger).
+        const double q = (vx * vx + vy * vy + vz * vz - along * along) / (pl[6] * pl[6]);
+        if (std::abs(dn) > 1e-3 && pl[6] > 0.0 && q < 1.0)
           crossings.emplace_back((pl[3] * vx + pl[4] * vy + pl[5] * vz) / dn, (1.0 - q) * (1.0 - q) * std::abs(dn));
       }
     } else if (in_run) {
@@ -509,7 +548,7 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   while (true) {
     while (!pending.empty() && (top == 0 || group_end < static_cast<double>(stack[top - 1].below))) {
       // The merged segment, with the weighted mean of its samples' crossing estimates.
-      RayInterval seg{pending[0].t_in, group_end, 0.0, 0.0};
+      RayInterval seg{pending[0].t_in, group_end, 0.0, 0.0, false};
       double wt = 0.0;
       for (std::size_t k = 0; k < group_size; ++k) {
         seg.weight += pending[k].weight;
@@ -758,7 +797,7 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
     const bool plane = options_.method == RayOperator::PlaneIteration && options_.start_from_estimate;
     const double delta = options_.segment_slack * s.typicalRadius();
     walkGrid(o, d, [&](const RayInterval& run) {
-      if (options_.skip_far_runs && !(run.weight > 0.0)) return false;
+      if (options_.skip_far_runs && !run.sparse && !(run.weight > 0.0)) return false;  // passes far from a dense run
       entered = false;
       if (plane) {
         // Plane iteration: from the run's plane estimate only; when that yields no valid hit,
@@ -783,7 +822,7 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
           // The iteration left the run from a start in the domain: the ray passes the surface
           // (a silhouette), no fallback. (The fallback finds a valid hit for ~1 % of these
           // rays, ~0.03 % of the hits, at ~4x the cost of the rest of the fallbacks.)
-          if (entered && hit.status == PointStatus::OutOfDomain && options_.skip_far_runs) return false;
+          if (entered && hit.status == PointStatus::OutOfDomain && options_.skip_far_runs && !run.sparse) return false;
         }
       } else {
         if (on_segment(run)) return true;

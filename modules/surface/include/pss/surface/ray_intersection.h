@@ -78,7 +78,7 @@ struct RayIntersectionOptions {
    *  front-to-back processing and rejection rules; segments() still reports the hierarchy's. */
   bool use_grid = true;
   /** With use_grid, skip a run without a start estimate: no cell plane with weight
-   *  (1 - (distance of the ray from c / h)^2)^2 |n^T d| >= 0.1. The plane centres are c(x) at
+   *  (1 - (distance of the ray from c / h_c)^2)^2 |n^T d| >= 0.1 (h_c the local support radius at c). The plane centres are c(x) at
    *  the centroids of the samples of cells of edge grid_cell x h, so a ray that crosses the
    *  surface at a fair angle passes near one; what is skipped are rays through the outer edge
    *  of the flagged cells and rays grazing the surface (|n^T d| < 0.1), which would otherwise
@@ -114,6 +114,7 @@ struct RayInterval {
   double t_out;   ///< exit parameter
   double guess;   ///< estimated crossing in [t_in, t_out]
   double weight;  ///< weight of the estimate (how centrally the ray passes the support)
+  bool sparse;    ///< grid run crossing no cell that holds samples (skip_far_runs does not apply)
 };
 
 /** \brief Ray intersection with a built point set surface. Construction builds the sample
@@ -184,12 +185,13 @@ private:
   std::vector<double> m_;
   std::vector<double> tau_;  ///< per surface sample (surface order)
   // Occupancy grid (use_grid): dense cells, x fastest; 0 empty, 1 flagged, 2 + k flagged with
-  // surface plane k (centre and unit normal in grid_plane_, 6 per plane).
+  // surface plane k (centre, unit normal and local support radius in grid_plane_, 7 per plane).
   Eigen::Vector3d grid_origin_ = Eigen::Vector3d::Zero();
   double grid_cell_ = 0.0;
   std::int64_t grid_dims_[3] = {0, 0, 0};
   std::vector<std::uint32_t> grid_;
   std::vector<double> grid_plane_;
+  std::size_t grid_sample_planes_ = 0;  ///< planes 0..this-1 sit in cells holding samples, the rest fill sparse gaps
 };
 
 }  // namespace pss
