@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
 #include <string>
 
@@ -303,6 +302,9 @@ void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const st
   for (int k = 0; k < 3; ++k) grid_dims_[k] = static_cast<std::int64_t>(std::floor(ext(k) / cell)) + 1;
   const std::int64_t nx = grid_dims_[0], ny = grid_dims_[1];
   grid_.assign(static_cast<std::size_t>(nx * ny * grid_dims_[2]), 0u);
+  // Cells flagged by a support larger than the typical (median) one lie in a sparse region.
+  grid_sparse_.assign(grid_.size(), 0);
+  const double sparse_radius = 1.1 * s.typicalRadius();
   auto cellOf = [&](double v, int k) {
     const double g = std::floor((v - grid_origin_(k)) / cell);
     return std::min(std::max(static_cast<std::int64_t>(g), std::int64_t(0)), grid_dims_[k] - 1);
@@ -333,6 +335,7 @@ void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const st
           }
           std::uint32_t& v = grid_[static_cast<std::size_t>((z * ny + y) * nx + x)];
           if (v == 0) v = 1;
+          if (s.radius_[i] > sparse_radius) grid_sparse_[static_cast<std::size_t>((z * ny + y) * nx + x)] = 1;
         }
   }
   // Surface planes: in every cell that holds sample centres, (c(x), n(x)) at their centroid.
@@ -431,12 +434,12 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   // weighted mean of the crossings within h / 2 of the first one of weight >= 0.1 (weight 0,
   // no estimate, when there is none: a ray passing the planes far or at a grazing angle).
   // (A threshold relative to the largest weight was measured ~25 % slower, with fewer hits.)
-  // A run that crosses no cell holding samples (a sparse region: supports much larger than
-  // the cells) is marked sparse: skip_far_runs does not apply to it, and without an estimate
-  // it goes to the hierarchy, whose per-sample estimates do not depend on the cells.
-  bool dense_run = false;
+  // A run through a sparse region (a cell flagged by a support of more than 1.1 times the
+  // typical radius) is marked sparse: skip_far_runs does not apply to it, and without an
+  // estimate it goes to the hierarchy, whose per-sample estimates do not depend on the cells.
+  bool sparse_run = false;
   auto emit = [&](double a, double b) {
-    RayInterval seg{a, b, a, 0.0, !dense_run};
+    RayInterval seg{a, b, a, 0.0, sparse_run};
     double first = std::numeric_limits<double>::infinity();
     for (const auto& c : crossings)
       if (c.second >= 0.1) first = std::min(first, c.first);
@@ -451,17 +454,18 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   double t_enter = t0;
   while (true) {
     const int axis = next[0] <= next[1] ? (next[0] <= next[2] ? 0 : 2) : (next[1] <= next[2] ? 1 : 2);
-    const std::uint32_t v = grid_[static_cast<std::size_t>((idx[2] * ny + idx[1]) * nx + idx[0])];
+    const std::size_t cell_index = static_cast<std::size_t>((idx[2] * ny + idx[1]) * nx + idx[0]);
+    const std::uint32_t v = grid_[cell_index];
     if (v != 0) {
       if (!in_run) {
         in_run = true;
         run_in = t_enter;
         crossings.clear();
-        dense_run = false;
+        sparse_run = false;
       }
+      sparse_run = sparse_run || grid_sparse_[cell_index] != 0;
       if (v >= 2) {
         const double* pl = &grid_plane_[7 * static_cast<std::size_t>(v - 2)];
-        if (v - 2 < grid_sample_planes_ && pl[6] > 0.0) dense_run = true;
         const double dn = pl[3] * d.x() + pl[4] * d.y() + pl[5] * d.z();
         const double vx = pl[0] - o.x(), vy = pl[1] - o.y(), vz = pl[2] - o.z();
         const double along = vx * d.x() + vy * d.y() + vz * d.z();

@@ -84,7 +84,9 @@ struct RayIntersectionOptions {
    *  of the flagged cells and rays grazing the surface (|n^T d| < 0.1), which would otherwise
    *  step through the run at march_step x h. Also skips the
    *  hierarchy fallback of a run when the plane iteration from its estimate left the run
-   *  (rays passing a silhouette). */
+   *  (rays passing a silhouette). Never applied to runs through sparse regions (cells flagged
+   *  by a support of more than 1.1 times the median radius), where cells holding samples are
+   *  too far apart for the estimate to be a safe test. */
   bool skip_far_runs = true;
   double grid_cell = 0.5;        ///< cell edge of the occupancy grid x h (the typical radius); enlarged to keep the grid under 2^25 cells
   double t_min = 0.0;            ///< rays start at t_min
@@ -192,6 +194,7 @@ private:
   std::vector<std::uint32_t> grid_;
   std::vector<double> grid_plane_;
   std::size_t grid_sample_planes_ = 0;  ///< planes 0..this-1 sit in cells holding samples, the rest fill sparse gaps
+  std::vector<std::uint8_t> grid_sparse_;  ///< per cell: flagged by a support > 1.1 x the typical (median) radius
 };
 
 }  // namespace pss
