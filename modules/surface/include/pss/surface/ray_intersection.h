@@ -116,7 +116,7 @@ struct RayInterval {
   double t_out;   ///< exit parameter
   double guess;   ///< estimated crossing in [t_in, t_out]
   double weight;  ///< weight of the estimate (how centrally the ray passes the support)
-  bool sparse;    ///< grid run crossing no cell that holds samples (skip_far_runs does not apply)
+  bool sparse;    ///< grid run through a sparse region (skip_far_runs does not apply)
 };
 
 /** \brief Ray intersection with a built point set surface. Construction builds the sample
