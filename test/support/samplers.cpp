@@ -139,6 +139,17 @@ double torusDistance(const Eigen::Vector3d& x, double R, double r) {
   return std::abs(std::sqrt(q * q + x.z() * x.z()) - r);
 }
 
+pss::SurfaceSamples globalSamples(const pcl::PointCloud<pcl::PointNormal>& cloud, double h, bool normals) {
+  pss::SurfaceSamples s;
+  for (const auto& p : cloud) {
+    s.positions.emplace_back(p.x, p.y, p.z);
+    if (normals) s.normals.emplace_back(p.normal_x, p.normal_y, p.normal_z);
+  }
+  s.mode = pss::SupportMode::Global;
+  s.radius = h;
+  return s;
+}
+
 pcl::PointCloud<pcl::PointXYZ> positionsOnly(const pcl::PointCloud<pcl::PointNormal>& c) {
   pcl::PointCloud<pcl::PointXYZ> out;
   out.reserve(c.size());

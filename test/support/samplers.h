@@ -7,6 +7,8 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <pss/surface/surface_samples.h>
+
 #include <Eigen/Core>
 
 #include <cstdint>
@@ -58,6 +60,9 @@ double torusDistance(const Eigen::Vector3d& x, double R, double r);
 
 /** \brief Drops the normals. */
 pcl::PointCloud<pcl::PointXYZ> positionsOnly(const pcl::PointCloud<pcl::PointNormal>& c);
+
+/** Samples of \a cloud with the global support radius \a h (eq. 8.1), with its normals when \a normals. */
+pss::SurfaceSamples globalSamples(const pcl::PointCloud<pcl::PointNormal>& cloud, double h, bool normals = true);
 
 }  // namespace test
 }  // namespace pss

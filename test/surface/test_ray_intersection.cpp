@@ -40,16 +40,7 @@ using pss::SurfaceOptions;
 using pss::SurfaceSamples;
 using pss::test::Rng;
 
-SurfaceSamples globalSamples(const pcl::PointCloud<pcl::PointNormal>& cloud, double h, bool normals = true) {
-  SurfaceSamples s;
-  for (const auto& p : cloud) {
-    s.positions.emplace_back(p.x, p.y, p.z);
-    if (normals) s.normals.emplace_back(p.normal_x, p.normal_y, p.normal_z);
-  }
-  s.mode = SupportMode::Global;
-  s.radius = h;
-  return s;
-}
+using pss::test::globalSamples;
 
 PointSetSurface::ConstPtr build(const SurfaceSamples& s, const SurfaceOptions& o = SurfaceOptions()) {
   return std::make_shared<const PointSetSurface>(s, o);
