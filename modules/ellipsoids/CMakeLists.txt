@@ -1,6 +1,7 @@
 pss_add_module(ellipsoids
   SOURCES
     src/covariance_ellipsoid.cpp
+    src/grid_knn.cpp
     src/knn_graph.cpp
     src/covariance_ellipsoid_estimation.cpp
   DEPS pss::common

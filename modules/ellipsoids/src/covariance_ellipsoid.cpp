@@ -9,6 +9,8 @@
 
 #include <pss/common/morton.h>
 
+#include "knn_graph.h"
+
 #include <omp.h>
 
 #include <algorithm>
@@ -147,17 +149,15 @@ void orientEllipsoidNormals(std::vector<EllipsoidEstimate>& estimates, const std
       flip(estimates[i].ellipsoid);
 }
 
-void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const std::vector<Eigen::Vector3d>& positions,
-                                   const NeighborGraph& graph) {
-  const int n = static_cast<int>(est.size());
-  // The walk touches a normal per edge: keep them in one compact array (24 bytes a sample
-  // instead of a whole estimate), NaN-free, with the sign applied so far.
-  std::vector<Eigen::Vector3d> nrm(n);
-  std::vector<char> usable(n);
-  for (int i = 0; i < n; ++i) {
-    usable[i] = est[i].status != EllipsoidStatus::Degenerate;
-    nrm[i] = usable[i] ? est[i].ellipsoid.normal : Eigen::Vector3d::Zero();
-  }
+namespace {
+
+// Prim's walk of propagateEllipsoidOrientation over any neighbour iteration
+// for_each(i, f) (f called with every neighbour j of i). nrm holds the normals (zero where
+// unusable) and comes back oriented; returns the samples whose sign changed.
+template <class ForEach>
+std::vector<char> propagateOrientation(std::vector<Eigen::Vector3d>& nrm, const std::vector<char>& usable,
+                                       const std::vector<Eigen::Vector3d>& positions, const ForEach& for_each) {
+  const int n = static_cast<int>(nrm.size());
   std::vector<int> order;
   order.reserve(n);
   for (int i = 0; i < n; ++i)
@@ -208,9 +208,8 @@ void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const st
         flipped[i] ^= 1;
       }
       const Eigen::Vector3d ni = nrm[i];
-      for (const int* it = graph.begin(i); it != graph.end(i); ++it) {
-        const int j = *it;
-        if (done[j] || !usable[j]) continue;
+      for_each(i, [&](int j) {
+        if (done[j] || !usable[j]) return;
         const int l = level(1.0 - std::abs(ni.dot(nrm[j])));
         if (l < key[j]) {
           key[j] = l;
@@ -218,9 +217,29 @@ void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const st
           ++queued;
           lowest = std::min(lowest, l);
         }
-      }
+      });
     }
   }
+  return flipped;
+}
+
+}  // namespace
+
+void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const std::vector<Eigen::Vector3d>& positions,
+                                   const NeighborGraph& graph) {
+  const int n = static_cast<int>(est.size());
+  // The walk touches a normal per edge: keep them in one compact array (24 bytes a sample
+  // instead of a whole estimate), NaN-free, with the sign applied so far.
+  std::vector<Eigen::Vector3d> nrm(n);
+  std::vector<char> usable(n);
+  for (int i = 0; i < n; ++i) {
+    usable[i] = est[i].status != EllipsoidStatus::Degenerate;
+    nrm[i] = usable[i] ? est[i].ellipsoid.normal : Eigen::Vector3d::Zero();
+  }
+  const std::vector<char> flipped = propagateOrientation(nrm, usable, positions, [&](int i, const auto& f) {
+    for (const int* it = graph.begin(i); it != graph.end(i); ++it)
+      if (*it >= 0 && *it < n) f(*it);
+  });
   for (int i = 0; i < n; ++i)
     if (flipped[i]) flip(est[i].ellipsoid);
 }
@@ -298,49 +317,63 @@ NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads) {
   return out;
 }
 
-namespace {
-
-// The estimation proper, on points whose index order is the caller's choice (spatial order
-// when it is ours: see below).
-std::vector<EllipsoidEstimate> estimateInOrder(const std::vector<Eigen::Vector3d>& positions,
-                                               const std::vector<Eigen::Vector3d>& normals, int k,
-                                               const CovarianceEllipsoidOptions& o,
-                                               const std::vector<std::vector<int>>* knn, NeighborGraph* graph_out) {
-  const int n = static_cast<int>(positions.size());
-  NeighborGraph graph;
-  {
-    const NeighborGraph plain = knn ? NeighborGraph::fromLists(*knn) : kNearestNeighborGraph(positions, k, o.threads);
-    graph = o.symmetrize ? symmetrizeNeighborGraph(plain, o.threads) : plain;
+std::vector<std::vector<int>> SymmetricNeighborGraph::toLists() const {
+  const std::size_t n = size();
+  std::vector<std::vector<int>> out(n);
+  for (std::size_t w = 0; w < n; ++w) {
+    const std::size_t i = order.empty() ? w : static_cast<std::size_t>(order[w]);
+    auto& list = out[i];
+    forEach(w, [&](int j) { list.push_back(order.empty() ? j : order[j]); });
+    std::sort(list.begin(), list.end());
   }
-
-  std::vector<EllipsoidEstimate> out(n);
-#pragma omp parallel num_threads(threadCount(o.threads))
-  {
-    Eigen::Matrix3Xd buf;
-#pragma omp for schedule(dynamic, 512)
-    for (int i = 0; i < n; ++i) {
-      const int* list = graph.begin(i);
-      const Eigen::Index deg = static_cast<Eigen::Index>(graph.degree(i));
-      if (buf.cols() < deg) buf.resize(3, std::max<Eigen::Index>(deg, 2 * buf.cols()));  // grows rarely
-      for (Eigen::Index j = 0; j < deg; ++j) buf.col(j) = positions[list[j]];
-      out[i] = estimateCovarianceEllipsoid(positions[i], buf.leftCols(deg), o);
-    }
-  }
-  if (!normals.empty())
-    orientEllipsoidNormals(out, normals);
-  else if (o.orient)
-    propagateEllipsoidOrientation(out, positions, graph);
-  if (graph_out) *graph_out = std::move(graph);
   return out;
 }
 
-}  // namespace
+namespace {
 
-std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
-                                                            const std::vector<Eigen::Vector3d>& normals, int k,
-                                                            const CovarianceEllipsoidOptions& o,
-                                                            const std::vector<std::vector<int>>* knn,
-                                                            NeighborGraph* graph_out) {
+// N_i = kNN(i) u { j : i in kNN(j) } without materialising the union (see
+// SymmetricNeighborGraph): one flag per kNN entry, and the reverse edges that are not mutual.
+SymmetricNeighborGraph symmetricGraph(NeighborGraph knn, bool symmetrize, int threads) {
+  SymmetricNeighborGraph g;
+  const int n = static_cast<int>(knn.size());
+  g.keep.assign(knn.indices.size(), 0);
+  // 1 = kept, 2 = kept and i missing from kNN(j) (then i goes to extra(j)).
+#pragma omp parallel for schedule(dynamic, 4096) num_threads(threadCount(threads))
+  for (int i = 0; i < n; ++i) {
+    const int o = knn.offsets[i], e = knn.offsets[i + 1];
+    for (int a = o; a < e; ++a) {
+      const int j = knn.indices[a];
+      if (j < 0 || j >= n || j == i || std::find(knn.indices.begin() + o, knn.indices.begin() + a, j) != knn.indices.begin() + a)
+        continue;
+      unsigned char flag = 1;
+      if (symmetrize) {
+        const auto first = knn.indices.begin() + knn.offsets[j], last = knn.indices.begin() + knn.offsets[j + 1];
+        if (std::find(first, last, i) == last) flag = 2;
+      }
+      g.keep[a] = flag;
+    }
+  }
+  if (symmetrize) {
+    // Filled in increasing i, serially: each extra(j) comes out ascending, for any thread count.
+    g.extra_offsets.assign(n + 1, 0);
+    for (int i = 0; i < n; ++i)
+      for (int a = knn.offsets[i]; a < knn.offsets[i + 1]; ++a)
+        if (g.keep[a] == 2) ++g.extra_offsets[knn.indices[a] + 1];
+    for (int i = 0; i < n; ++i) g.extra_offsets[i + 1] += g.extra_offsets[i];
+    g.extra.resize(g.extra_offsets[n]);
+    std::vector<int> fill(g.extra_offsets.begin(), g.extra_offsets.end() - 1);
+    for (int i = 0; i < n; ++i)
+      for (int a = knn.offsets[i]; a < knn.offsets[i + 1]; ++a)
+        if (g.keep[a] == 2) g.extra[fill[knn.indices[a]]++] = i;
+  } else {
+    g.extra_offsets.assign(n + 1, 0);
+  }
+  g.knn = std::move(knn);
+  return g;
+}
+
+void validate(const std::vector<Eigen::Vector3d>& positions, const std::vector<Eigen::Vector3d>& normals, int k,
+              const CovarianceEllipsoidOptions& o, const std::vector<std::vector<int>>* knn) {
   const std::string fn = "estimateCovarianceEllipsoids: ";
   const int n = static_cast<int>(positions.size());
   if (n == 0) throw InvalidInputError(fn + "the point set is empty");
@@ -360,50 +393,113 @@ std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Ei
     throw InvalidInputError(fn + "min_coverage = " + std::to_string(o.min_coverage) + " must be in [0, 1]");
   if (!(o.normal_axis_ratio >= 0.0) || !(o.sagitta_factor >= 0.0) || !(o.sphere_ratio >= 0.0))
     throw InvalidInputError(fn + "normal_axis_ratio, sagitta_factor and sphere_ratio must be >= 0");
+}
 
-  if (knn) return estimateInOrder(positions, normals, k, o, knn, graph_out);
-  // Work in Morton order: neighbours are then near in memory, so the symmetrisation, the
-  // covariance gathers and the orientation walk stay in cache instead of missing on every
-  // edge of a scan stored in acquisition (or random) order. Ties of the kNN are broken by the
-  // spatial index instead of the input index; nothing else depends on the order.
-  Eigen::Vector3d lo = positions[0], hi = positions[0];
-  for (const auto& p : positions) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const double cell = std::max((hi - lo).maxCoeff(), 1e-300) / 1023.0;
-  std::vector<std::pair<std::uint64_t, int>> keyed(n);
-  for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, cell), i};
-  std::sort(keyed.begin(), keyed.end());
-  std::vector<int> perm(n), rank(n);
-  std::vector<Eigen::Vector3d> sp(n), sn(normals.empty() ? 0 : n);
-  for (int q = 0; q < n; ++q) {
-    perm[q] = keyed[q].second;
-    rank[perm[q]] = q;
-    sp[q] = positions[perm[q]];
-    if (!normals.empty()) sn[q] = normals[perm[q]];
-  }
-  NeighborGraph sorted_graph;
-  const std::vector<EllipsoidEstimate> sorted = estimateInOrder(sp, sn, k, o, nullptr, graph_out ? &sorted_graph : nullptr);
-  std::vector<EllipsoidEstimate> out(n);
-  for (int q = 0; q < n; ++q) out[perm[q]] = sorted[q];
-  if (graph_out) {
-    // Back to input indices, each list ascending as documented.
-    NeighborGraph g;
-    g.offsets.assign(n + 1, 0);
-    for (int i = 0; i < n; ++i) g.offsets[i + 1] = g.offsets[i] + static_cast<int>(sorted_graph.degree(rank[i]));
-    g.indices.resize(g.offsets[n]);
-#pragma omp parallel for schedule(dynamic, 4096) num_threads(threadCount(o.threads))
-    for (int i = 0; i < n; ++i) {
-      int* dst = g.indices.data() + g.offsets[i];
-      const int* first = sorted_graph.begin(rank[i]);
-      const int* last = sorted_graph.end(rank[i]);
-      for (const int* it = first; it != last; ++it) *dst++ = perm[*it];
-      std::sort(g.indices.data() + g.offsets[i], dst);
+class VectorSink : public detail::EllipsoidSink {
+public:
+  explicit VectorSink(std::size_t n) : out(n) {}
+  void put(int i, const EllipsoidEstimate& e) override { out[i] = e; }
+  void flip(int i) override { pss::flip(out[i].ellipsoid); }
+  std::vector<EllipsoidEstimate> out;
+};
+
+}  // namespace
+
+namespace detail {
+
+void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions, const std::vector<Eigen::Vector3d>& normals,
+                                  int k, const CovarianceEllipsoidOptions& o, const std::vector<std::vector<int>>* knn,
+                                  EllipsoidSink& sink, SymmetricNeighborGraph* graph_out) {
+  validate(positions, normals, k, o, knn);
+  const int n = static_cast<int>(positions.size());
+  // Our own graph is built in Morton order: neighbours are then near in memory, so the kNN
+  // queries, the symmetrisation, the covariance gathers and the orientation walk stay in cache
+  // instead of missing on every edge of a scan stored in acquisition (or random) order. Ties
+  // of the kNN are broken by the spatial index instead of the input index; nothing else
+  // depends on the order. A caller's graph is used in the caller's order.
+  std::vector<int> order;  // working index -> caller index (empty: identity)
+  std::vector<Eigen::Vector3d> sorted_positions;
+  // Fine cells of 2^-20 of the extent: the kNN grid uses Morton blocks of them as its cells.
+  Eigen::Vector3d lo = positions[0];
+  double cell = 1.0;
+  if (!knn) {
+    Eigen::Vector3d hi = positions[0];
+    for (const auto& p : positions) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
     }
-    *graph_out = std::move(g);
+    cell = std::max((hi - lo).maxCoeff(), 1e-300) / 1048576.0;
+    std::vector<std::pair<std::uint64_t, int>> keyed(n);
+    for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, cell), i};
+    std::sort(keyed.begin(), keyed.end());
+    order.resize(n);
+    sorted_positions.resize(n);
+    for (int q = 0; q < n; ++q) {
+      order[q] = keyed[q].second;
+      sorted_positions[q] = positions[order[q]];
+    }
   }
-  return out;
+  const std::vector<Eigen::Vector3d>& pos = knn ? positions : sorted_positions;
+  auto caller = [&](int w) { return order.empty() ? w : order[w]; };
+
+  SymmetricNeighborGraph graph =
+      symmetricGraph(knn ? NeighborGraph::fromLists(*knn) : kNearestNeighborGraphOnGrid(pos, k, o.threads, lo, cell),
+                     o.symmetrize, o.threads);
+
+  // Estimates straight to the sink; the normals stay here, compactly, for the orientation walk.
+  const bool orient_by_reference = !normals.empty();
+  const bool propagate = !orient_by_reference && o.orient;
+  std::vector<Eigen::Vector3d> nrm(propagate ? n : 0);
+  std::vector<char> usable(propagate ? n : 0);
+#pragma omp parallel num_threads(threadCount(o.threads))
+  {
+    Eigen::Matrix3Xd buf(3, 64);
+#pragma omp for schedule(dynamic, 512)
+    for (int w = 0; w < n; ++w) {
+      Eigen::Index deg = 0;
+      graph.forEach(w, [&](int j) {
+        if (deg == buf.cols()) buf.conservativeResize(3, 2 * buf.cols());  // grows rarely
+        buf.col(deg++) = pos[j];
+      });
+      EllipsoidEstimate e = estimateCovarianceEllipsoid(pos[w], buf.leftCols(deg), o);
+      const int i = caller(w);
+      if (e.status != EllipsoidStatus::Degenerate) {
+        if (orient_by_reference && e.ellipsoid.normal.dot(normals[i]) < 0.0) flip(e.ellipsoid);
+        if (propagate) {
+          nrm[w] = e.ellipsoid.normal;
+          usable[w] = 1;
+        }
+      } else if (propagate) {
+        nrm[w] = Eigen::Vector3d::Zero();
+        usable[w] = 0;
+      }
+      sink.put(i, e);
+    }
+  }
+  if (propagate) {
+    const std::vector<char> flipped =
+        propagateOrientation(nrm, usable, pos, [&](int i, const auto& f) { graph.forEach(i, f); });
+    for (int w = 0; w < n; ++w)
+      if (flipped[w]) sink.flip(caller(w));
+  }
+  if (graph_out) {
+    graph.order = std::move(order);
+    *graph_out = std::move(graph);
+  }
+}
+
+}  // namespace detail
+
+std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
+                                                            const std::vector<Eigen::Vector3d>& normals, int k,
+                                                            const CovarianceEllipsoidOptions& o,
+                                                            const std::vector<std::vector<int>>* knn,
+                                                            NeighborGraph* graph_out) {
+  VectorSink sink(positions.size());
+  SymmetricNeighborGraph graph;
+  detail::estimateCovarianceEllipsoids(positions, normals, k, o, knn, sink, graph_out ? &graph : nullptr);
+  if (graph_out) *graph_out = NeighborGraph::fromLists(graph.toLists());
+  return std::move(sink.out);
 }
 
 }  // namespace pss

@@ -1,7 +1,9 @@
-// k-nearest-neighbour graph over a nanoflann k-d tree (header-only, libnanoflann-dev).
+// k-nearest neighbours by a nanoflann k-d tree (header-only, libnanoflann-dev): the fallback of
+// the grid search (grid_knn.cpp), and the public kNN graph on top of that search.
 #include "pss/common/exceptions.h"
 #include "pss/common/morton.h"
 #include "pss/ellipsoids/covariance_ellipsoid.h"
+#include "knn_graph.h"
 
 #include <nanoflann.hpp>
 
@@ -32,11 +34,9 @@ using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<fl
 
 }  // namespace
 
-NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads) {
+void kNearestNeighborsByTree(const std::vector<Eigen::Vector3d>& positions, int k, int threads,
+                             const std::vector<int>* queries, NeighborGraph& out) {
   const int n = static_cast<int>(positions.size());
-  if (k < 1 || k >= n)
-    throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
-                            std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : positions) mean += p;
   mean /= n;
@@ -48,32 +48,68 @@ NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& position
   tree.buildIndex();
   // Queries in Morton order of their cells: consecutive queries visit the same tree nodes
   // (the results are stored by index, so the order changes nothing else).
-  Eigen::Vector3d lo = positions[0], hi = positions[0];
-  for (const auto& p : positions) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
+  std::vector<int> sorted;
+  if (queries) {
+    sorted = *queries;
+  } else {
+    Eigen::Vector3d lo = positions[0], hi = positions[0];
+    for (const auto& p : positions) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const double extent = std::max((hi - lo).maxCoeff(), 1e-300);
+    std::vector<std::pair<std::uint64_t, int>> keyed(n);
+    for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, extent / 1023.0), i};
+    std::sort(keyed.begin(), keyed.end());
+    sorted.resize(n);
+    for (int q = 0; q < n; ++q) sorted[q] = keyed[q].second;
   }
-  const double extent = std::max((hi - lo).maxCoeff(), 1e-300);
-  std::vector<std::pair<std::uint64_t, int>> keyed(n);
-  for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, extent / 1023.0), i};
-  std::sort(keyed.begin(), keyed.end());
-  NeighborGraph out;
-  out.offsets.resize(n + 1);
-  for (int i = 0; i <= n; ++i) out.offsets[i] = i * k;
-  out.indices.assign(static_cast<std::size_t>(n) * k, 0);
+  const int m = static_cast<int>(sorted.size());
 #pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
   {
     std::vector<unsigned> idx(k + 1);
     std::vector<float> d2(k + 1);
 #pragma omp for schedule(dynamic, 1024)
-    for (int q = 0; q < n; ++q) {
-      const int i = keyed[q].second;
+    for (int q = 0; q < m; ++q) {
+      const int i = sorted[q];
       const std::size_t found = tree.knnSearch(xyz.data() + 3 * static_cast<std::size_t>(i), k + 1, idx.data(), d2.data());
-      int* list = out.indices.data() + static_cast<std::size_t>(i) * k;
-      int m = 0;
-      for (std::size_t j = 0; j < found && m < k; ++j)
-        if (static_cast<int>(idx[j]) != i) list[m++] = static_cast<int>(idx[j]);
+      int* list = out.indices.data() + out.offsets[i];
+      int c = 0;
+      for (std::size_t j = 0; j < found && c < k; ++j)
+        if (static_cast<int>(idx[j]) != i) list[c++] = static_cast<int>(idx[j]);
     }
+  }
+}
+
+NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads) {
+  const int n = static_cast<int>(positions.size());
+  if (k < 1 || k >= n)
+    throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
+                            std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
+  // The grid search wants Morton order: sort, search, map back.
+  Eigen::Vector3d lo = positions[0], hi = positions[0];
+  for (const auto& p : positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double fine = std::max((hi - lo).maxCoeff(), 1e-300) / 1048576.0;
+  std::vector<std::pair<std::uint64_t, int>> keyed(n);
+  for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, fine), i};
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<Eigen::Vector3d> sorted(n);
+  std::vector<int> rank(n);
+  for (int q = 0; q < n; ++q) {
+    sorted[q] = positions[keyed[q].second];
+    rank[keyed[q].second] = q;
+  }
+  const NeighborGraph g = kNearestNeighborGraphOnGrid(sorted, k, threads, lo, fine);
+  NeighborGraph out;
+  out.offsets = g.offsets;
+  out.indices.resize(g.indices.size());
+  for (int i = 0; i < n; ++i) {
+    const int* src = g.begin(rank[i]);
+    int* dst = out.indices.data() + static_cast<std::size_t>(i) * k;
+    for (int a = 0; a < k; ++a) dst[a] = keyed[src[a]].second;
   }
   return out;
 }

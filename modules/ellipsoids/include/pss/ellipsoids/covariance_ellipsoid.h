@@ -57,6 +57,33 @@ struct NeighborGraph {
   static NeighborGraph fromLists(const std::vector<std::vector<int>>& lists);
 };
 
+/** \brief The symmetrised neighbour graph N_i = kNN(i) u { j : i in kNN(j) } in compact form:
+ *  the kNN lists as they are, a flag per entry (self, repeats and out-of-range entries are
+ *  dropped), and, per sample, the reverse edges that its own kNN list lacks. About a third of
+ *  the memory of the materialised union, and nothing to merge: N_i is the kept entries of
+ *  kNN(i) followed by extra(i). Indices are those of the working order of the estimation;
+ *  \a order maps them back to the caller's (empty = the same). */
+struct SymmetricNeighborGraph {
+  NeighborGraph knn;
+  std::vector<unsigned char> keep;       ///< per entry of knn.indices: non-zero = part of N_i
+  std::vector<int> extra_offsets{0};     ///< CSR offsets of the extra reverse edges
+  std::vector<int> extra;                ///< extra(i) ascending
+  std::vector<int> order;                ///< working index -> caller index (empty: identity)
+
+  std::size_t size() const { return knn.size(); }
+  /** Calls f(j) for every j in N_i (working indices): kNN order first, then extra(i). */
+  template <class F>
+  void forEach(std::size_t i, F&& f) const {
+    const int o = knn.offsets[i], e = knn.offsets[i + 1];
+    for (int a = o; a < e; ++a)
+      if (keep[a]) f(knn.indices[a]);
+    if (!extra.empty())
+      for (int a = extra_offsets[i]; a < extra_offsets[i + 1]; ++a) f(extra[a]);
+  }
+  /** The neighbour lists in the caller's indices, each sorted ascending. */
+  std::vector<std::vector<int>> toLists() const;
+};
+
 /** \brief Outcome of one estimate. */
 enum class EllipsoidStatus {
   Ok,          ///< anisotropic ellipsoid
@@ -102,10 +129,12 @@ void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& estimates, co
  *  pss::symmetrize, built through a CSR reverse index and in parallel). */
 NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads = 0);
 
-/** \brief k nearest neighbours (self excluded) of every position, over a nanoflann k-d tree
- *  built once (a third of the time of pcl::search::KdTree here). Ties at equal distance are
- *  broken by the tree's fixed traversal, so the lists do not depend on the thread count.
- *  Every list holds exactly k entries, sorted by distance.
+/** \brief k nearest neighbours (self excluded) of every position: a uniform grid of Morton
+ *  blocks with the cell edge near the typical k-th neighbour distance (exact; queries whose
+ *  neighbours lie beyond three rings of cells go to a nanoflann k-d tree). The neighbours are
+ *  the k smallest (squared distance rounded up to float, index in Morton order), so equal
+ *  distances are broken the same way for any thread count. Every list holds exactly k
+ *  entries, sorted by distance.
  *  \throws InvalidInputError when k < 1 or k >= positions.size(). */
 NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads = 0);
 
@@ -118,6 +147,27 @@ NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& position
  *  \param[in] knn       precomputed kNN lists (one per sample, self excluded) or null
  *  \throws InvalidInputError on an empty set, k < 3, k >= size, non-finite positions or a
  *  normals/knn size mismatch. */
+namespace detail {
+/** \brief Receiver of the estimates of the pipeline below, so that callers with an output of
+ *  their own (the PCL adapter's cloud) need no intermediate array of EllipsoidEstimate. */
+class EllipsoidSink {
+public:
+  virtual ~EllipsoidSink() = default;
+  /** The estimate of caller index i, oriented by the reference normals when there are any;
+   *  called once per index, from several threads at once. */
+  virtual void put(int i, const EllipsoidEstimate& estimate) = 0;
+  /** Flip n and t2 of caller index i (propagated orientation); called after every put(),
+   *  serially, at most once per index. */
+  virtual void flip(int i) = 0;
+};
+
+/** \brief estimateCovarianceEllipsoids into a sink; the graph, when asked for, is moved out
+ *  in compact form. Same checks and exceptions. */
+void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions, const std::vector<Eigen::Vector3d>& normals,
+                                  int k, const CovarianceEllipsoidOptions& options, const std::vector<std::vector<int>>* knn,
+                                  EllipsoidSink& sink, SymmetricNeighborGraph* graph_out);
+}  // namespace detail
+
 std::vector<EllipsoidEstimate> estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
                                                             const std::vector<Eigen::Vector3d>& normals, int k,
                                                             const CovarianceEllipsoidOptions& options = CovarianceEllipsoidOptions(),

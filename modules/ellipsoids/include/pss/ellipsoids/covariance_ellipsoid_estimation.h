@@ -58,7 +58,7 @@ protected:
 private:
   CovarianceEllipsoidOptions options_;
   std::vector<EllipsoidStatus> status_;
-  NeighborGraph graph_;
+  SymmetricNeighborGraph graph_;
   bool used_input_normals_ = false;
 
   using pcl::Feature<PointInT, PointEllipsoid>::input_;

@@ -81,27 +81,60 @@ void CovarianceEllipsoidEstimation<PointInT>::computeFeature(PointCloudOut& outp
       }
     }
   }
-  const std::vector<EllipsoidEstimate> est =
-      estimateCovarianceEllipsoids(positions, normals, k_, options_, tree_ ? &knn : nullptr, &graph_);
-
+  // Estimates go straight into the output cloud when it holds every input point in order
+  // (the usual case): no intermediate array of estimates.
   const std::size_t m = indices_->size();
+  bool identity = m == n;
+  for (std::size_t o = 0; o < m && identity; ++o) identity = (*indices_)[o] == static_cast<pcl::index_t>(o);
   status_.assign(m, EllipsoidStatus::Degenerate);
-  bool dense = true;
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (std::size_t o = 0; o < m; ++o) {
-    const auto& e = est[(*indices_)[o]];
-    status_[o] = e.status;
+  auto write = [nan](PointEllipsoid& q, const EllipsoidEstimate& e) {
     if (e.status == EllipsoidStatus::Degenerate) {
-      PointEllipsoid& q = output[o];
       q.x = q.y = q.z = nan;
       q.normal_x = q.normal_y = q.normal_z = nan;
       q.t1_x = q.t1_y = q.t1_z = q.t2_x = q.t2_y = q.t2_z = nan;
       q.a1 = q.a2 = q.a3 = nan;
-      dense = false;
     } else {
-      output[o] = toPointEllipsoid(e.ellipsoid);
+      q = toPointEllipsoid(e.ellipsoid);
+    }
+  };
+  struct CloudSink : detail::EllipsoidSink {
+    PointCloudOut& out;
+    std::vector<EllipsoidStatus>& status;
+    decltype(write)& put_one;
+    CloudSink(PointCloudOut& o, std::vector<EllipsoidStatus>& s, decltype(write)& w) : out(o), status(s), put_one(w) {}
+    void put(int i, const EllipsoidEstimate& e) override {
+      status[i] = e.status;
+      put_one(out[i], e);
+    }
+    void flip(int i) override {
+      PointEllipsoid& q = out[i];
+      q.normal_x = -q.normal_x, q.normal_y = -q.normal_y, q.normal_z = -q.normal_z;
+      q.t2_x = -q.t2_x, q.t2_y = -q.t2_y, q.t2_z = -q.t2_z;
+    }
+  };
+  if (identity) {
+    CloudSink sink(output, status_, write);
+    detail::estimateCovarianceEllipsoids(positions, normals, k_, options_, tree_ ? &knn : nullptr, sink, &graph_);
+  } else {
+    struct VectorSink : detail::EllipsoidSink {
+      std::vector<EllipsoidEstimate> out;
+      explicit VectorSink(std::size_t count) : out(count) {}
+      void put(int i, const EllipsoidEstimate& e) override { out[i] = e; }
+      void flip(int i) override {
+        out[i].ellipsoid.normal = -out[i].ellipsoid.normal;
+        out[i].ellipsoid.t2 = -out[i].ellipsoid.t2;
+      }
+    } sink(n);
+    detail::estimateCovarianceEllipsoids(positions, normals, k_, options_, tree_ ? &knn : nullptr, sink, &graph_);
+    for (std::size_t o = 0; o < m; ++o) {
+      const auto& e = sink.out[(*indices_)[o]];
+      status_[o] = e.status;
+      write(output[o], e);
     }
   }
+  bool dense = true;
+  for (const auto st : status_) dense = dense && st != EllipsoidStatus::Degenerate;
   output.is_dense = dense;
 }
 
