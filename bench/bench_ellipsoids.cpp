@@ -114,8 +114,12 @@ int runEllipsoids(int argc, char** argv) {
     if (!only.empty() && only != c.name) continue;
     for (int threads : thread_counts) {
       const double n = double(c.cloud->size());
-      const double ours = timePss(c.cloud, k, threads, repeats);
-      const double peer = timePcl(c.cloud, k, threads, repeats);
+      // Interleaved, best of each: both see the same machine state (load, heap, caches).
+      double ours = std::numeric_limits<double>::infinity(), peer = ours;
+      for (int r = 0; r < repeats; ++r) {
+        ours = std::min(ours, timePss(c.cloud, k, threads, 1));
+        peer = std::min(peer, timePcl(c.cloud, k, threads, 1));
+      }
       std::printf("BENCH ellipsoids case=%s k=%d threads=%d pts_per_s=%s pcl_normals_pts_per_s=%s ratio=%s points=%zu\n",
                   c.name.c_str(), k, threads, fmt(n / ours).c_str(), fmt(n / peer).c_str(), fmt(peer / ours, 3).c_str(),
                   c.cloud->size());

@@ -182,6 +182,33 @@ TEST(CovarianceEllipsoidEstimation, OrientationPropagatesWithoutNormals) {
   EXPECT_EQ(outward, int(out.size()));  // the top sample points up, the rest follow: all outward
 }
 
+// Clouds of many orientation blocks (16384 samples each): the blocks' trees must join into one
+// consistent orientation, on a sphere (all outward: the top sample points up) and on a torus
+// in scrambled input order (consistent: all outward or all inward; the torus is not
+// simply connected, so a sign error would show as a seam).
+TEST(CovarianceEllipsoidEstimation, OrientationIsConsistentAcrossBlocks) {
+  {
+    const auto xyz = pss::test::positionsOnly(pss::test::fibonacciSphere(60000, 1.0));
+    const auto out = estimate(xyz, 16);
+    int outward = 0;
+    for (const auto& p : out) outward += (p.x * p.normal_x + p.y * p.normal_y + p.z * p.normal_z) > 0 ? 1 : 0;
+    EXPECT_EQ(outward, int(out.size()));
+  }
+  {
+    auto xyz = pss::test::positionsOnly(pss::test::torus(50000, 1.0, 0.35, 0.0, 9));
+    pss::test::Rng rng(2);
+    for (std::size_t i = xyz.size() - 1; i > 0; --i) std::swap(xyz[i], xyz[static_cast<std::size_t>(rng.uniform() * (i + 1))]);
+    const auto out = estimate(xyz, 16);
+    int outward = 0;
+    for (const auto& p : out) {
+      const Eigen::Vector3d x(p.x, p.y, p.z);
+      const Eigen::Vector3d c = Eigen::Vector3d(x.x(), x.y(), 0).normalized();  // tube centre
+      outward += (x - c).dot(Eigen::Vector3d(p.normal_x, p.normal_y, p.normal_z)) > 0 ? 1 : 0;
+    }
+    EXPECT_TRUE(outward == int(out.size()) || outward == 0) << outward << " of " << out.size() << " outward";
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Cylinder as far-apart rings (seed Fig. 8.8).
 

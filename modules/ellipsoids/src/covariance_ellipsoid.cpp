@@ -151,33 +151,38 @@ void orientEllipsoidNormals(std::vector<EllipsoidEstimate>& estimates, const std
 
 namespace {
 
-// Prim's walk of propagateEllipsoidOrientation over any neighbour iteration
-// for_each(i, f) (f called with every neighbour j of i). nrm holds the normals (zero where
-// unusable) and comes back oriented; returns the samples whose sign changed.
-template <class ForEach>
-std::vector<char> propagateOrientation(std::vector<Eigen::Vector3d>& nrm, const std::vector<char>& usable,
-                                       const std::vector<Eigen::Vector3d>& positions, const ForEach& for_each) {
-  const int n = static_cast<int>(nrm.size());
+constexpr int kLevels = 1024;
+
+// Edge cost 1 - |n_i . n_j| quantised on the scale of the angle (sqrt of the cost, 1024
+// levels, about 0.1 degree apart near zero).
+int costLevel(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const double q = std::sqrt(std::max(1.0 - std::abs(a.dot(b)), 0.0)) * (kLevels - 1);
+  return q < kLevels - 1 ? static_cast<int>(q) : kLevels - 1;
+}
+
+// Prim's walk of propagateEllipsoidOrientation over the samples [s, e) and the edges among
+// them, for any neighbour iteration for_each(i, f) (f called with every neighbour j of i).
+// nrm holds the normals (zero where unusable) and comes back oriented; flipped[i] is set
+// where the sign changed and comp[i] to the index (from 0) of the tree that reached i.
+// Returns the number of trees.
+template <class Normals, class Flags, class Positions, class ForEach>
+int propagateOrientation(Normals& nrm, const Flags& usable, const Positions& positions, const ForEach& for_each, int s,
+                         int e, std::vector<char>& flipped, std::vector<int>& comp) {
+  const int n = e - s;
   std::vector<int> order;
   order.reserve(n);
-  for (int i = 0; i < n; ++i)
+  for (int i = s; i < e; ++i)
     if (usable[i]) order.push_back(i);
   // Seeds in decreasing z: the first unvisited sample is the highest of its component.
   std::sort(order.begin(), order.end(), [&](int a, int b) {
     if (positions[a].z() != positions[b].z()) return positions[a].z() > positions[b].z();
     return a < b;
   });
-  std::vector<char> done(n, 0), flipped(n, 0);
-  // Prim with a bucket queue: the edge cost 1 - |n_i . n_j| is quantised on the scale of the
-  // angle (sqrt of the cost, 1024 levels, about 0.1 degree apart near zero), so a push and a
-  // pop cost O(1) instead of a heap's O(log E). Within a level the newest entry goes first;
-  // the walk is serial, so the result is deterministic. A tree within one level of the
-  // minimum spanning tree orients as well: what matters is to cross sharp bends last.
-  constexpr int kLevels = 1024;
-  auto level = [](double cost) {
-    const double q = std::sqrt(std::max(cost, 0.0)) * (kLevels - 1);
-    return q < kLevels - 1 ? static_cast<int>(q) : kLevels - 1;
-  };
+  std::vector<char> done(n, 0);
+  // Prim with a bucket queue over the quantised costs: a push and a pop cost O(1) instead of
+  // a heap's O(log E). Within a level the newest entry goes first; the walk is serial, so
+  // the result is deterministic. A tree within one level of the minimum spanning tree
+  // orients as well: what matters is to cross sharp bends last.
   struct Item {
     int sample, parent;
   };
@@ -185,13 +190,14 @@ std::vector<char> propagateOrientation(std::vector<Eigen::Vector3d>& nrm, const 
   std::vector<int> key(n, kLevels);
   int lowest = kLevels;  // no non-empty bucket below this one
   std::size_t queued = 0;
+  int trees = 0;
   for (int seed : order) {
-    if (done[seed]) continue;
+    if (done[seed - s]) continue;
     if (nrm[seed].z() < 0.0) {
       nrm[seed] = -nrm[seed];
       flipped[seed] = 1;
     }
-    key[seed] = 0;
+    key[seed - s] = 0;
     buckets[0].push_back({seed, -1});
     lowest = 0;
     queued = 1;
@@ -201,25 +207,128 @@ std::vector<char> propagateOrientation(std::vector<Eigen::Vector3d>& nrm, const 
       buckets[lowest].pop_back();
       --queued;
       const int i = top.sample;
-      if (done[i]) continue;
-      done[i] = 1;
+      if (done[i - s]) continue;
+      done[i - s] = 1;
+      comp[i] = trees;
       if (top.parent >= 0 && nrm[i].dot(nrm[top.parent]) < 0.0) {
         nrm[i] = -nrm[i];
         flipped[i] ^= 1;
       }
       const Eigen::Vector3d ni = nrm[i];
       for_each(i, [&](int j) {
-        if (done[j] || !usable[j]) return;
-        const int l = level(1.0 - std::abs(ni.dot(nrm[j])));
-        if (l < key[j]) {
-          key[j] = l;
+        if (j < s || j >= e || done[j - s] || !usable[j]) return;
+        const int l = costLevel(ni, nrm[j]);
+        if (l < key[j - s]) {
+          key[j - s] = l;
           buckets[l].push_back({j, i});
           ++queued;
           lowest = std::min(lowest, l);
         }
       });
     }
+    ++trees;
   }
+  return trees;
+}
+
+// The same orientation in parallel, for samples in a spatial (Morton) order: Prim within
+// fixed blocks of the order (independent of the thread count), then the blocks' trees joined
+// by Kruskal over the edges between them, cheapest first, each tree's sign fixed relative to
+// the tree it joins (union-find with parity); finally, per connected component, the highest
+// sample gets n_z >= 0 as in the serial walk. The result is a spanning forest whose parts are
+// minimum spanning trees, joined by the cheapest crossings: a sharp bend is still crossed
+// last within a block, and between blocks only where no cheaper crossing joins them.
+template <class Normals, class Flags, class Positions, class ForEach>
+std::vector<char> propagateOrientationInBlocks(Normals& nrm, const Flags& usable, const Positions& positions,
+                                               const ForEach& for_each, int threads) {
+  const int n = static_cast<int>(nrm.size());
+  constexpr int kBlock = 16384;
+  const int blocks = (n + kBlock - 1) / kBlock;
+  std::vector<char> flipped(n, 0);
+  std::vector<int> comp(n, -1), trees(blocks, 0);
+  struct Edge {
+    int level, i, j;
+    bool operator<(const Edge& o) const {
+      return level != o.level ? level < o.level : (i != o.i ? i < o.i : j < o.j);
+    }
+  };
+  std::vector<std::vector<Edge>> cross(blocks);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threadCount(threads))
+  for (int b = 0; b < blocks; ++b) {
+    const int s = b * kBlock, e = std::min(n, s + kBlock);
+    trees[b] = propagateOrientation(nrm, usable, positions, for_each, s, e, flipped, comp);
+  }
+  std::vector<int> base(blocks + 1, 0);
+  for (int b = 0; b < blocks; ++b) base[b + 1] = base[b] + trees[b];
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threadCount(threads))
+  for (int b = 0; b < blocks; ++b) {
+    const int s = b * kBlock, e = std::min(n, s + kBlock);
+    for (int i = s; i < e; ++i) {
+      if (!usable[i]) continue;
+      comp[i] += base[b];
+      // Edges leaving the block, lower end first (an edge seen from both ends is harmless).
+      for_each(i, [&](int j) {
+        if ((j < s || j >= e) && usable[j])
+          cross[b].push_back({costLevel(nrm[i], nrm[j]), std::min(i, j), std::max(i, j)});
+      });
+    }
+  }
+  std::vector<Edge> edges;
+  for (const auto& c : cross) edges.insert(edges.end(), c.begin(), c.end());
+  std::sort(edges.begin(), edges.end());
+  // Union-find over the trees; parity[t] = sign of t relative to its parent.
+  const int total = base[blocks];
+  std::vector<int> parent(total), size(total, 1);
+  std::vector<char> parity(total, 0);
+  for (int t = 0; t < total; ++t) parent[t] = t;
+  auto find = [&](int t, char& p) {
+    p = 0;
+    while (parent[t] != t) {
+      p ^= parity[t];
+      t = parent[t];
+    }
+    return t;
+  };
+  for (const Edge& ed : edges) {
+    char pa, pb;
+    const int ra = find(comp[ed.i], pa), rb = find(comp[ed.j], pb);
+    if (ra == rb) continue;
+    // Signs s_a ^ s_b must equal "the normals disagree" for this edge.
+    const char disagree = nrm[ed.i].dot(nrm[ed.j]) < 0.0;
+    const int big = size[ra] >= size[rb] ? ra : rb, small = big == ra ? rb : ra;
+    parent[small] = big;
+    parity[small] = static_cast<char>(pa ^ pb ^ disagree);
+    size[big] += size[small];
+  }
+  // Each tree's sign relative to its root, then the highest sample of each root's component.
+  std::vector<char> tree_sign(total);
+  std::vector<int> root(total);
+  for (int t = 0; t < total; ++t) {
+    char p;
+    root[t] = find(t, p);
+    tree_sign[t] = p;
+  }
+  std::vector<int> top(total, -1);
+  for (int i = 0; i < n; ++i) {
+    if (!usable[i]) continue;
+    int& h = top[root[comp[i]]];
+    if (h < 0 || positions[i].z() > positions[h].z()) h = i;  // ties: the lowest index
+  }
+  std::vector<char> root_sign(total, 0);
+  for (int r = 0; r < total; ++r)
+    if (top[r] >= 0) {
+      const int h = top[r];
+      const double z = tree_sign[comp[h]] ? -nrm[h].z() : nrm[h].z();
+      root_sign[r] = z < 0.0;
+    }
+#pragma omp parallel for schedule(static) num_threads(threadCount(threads))
+  for (int i = 0; i < n; ++i)
+    if (usable[i]) {
+      const int t = comp[i];
+      const char f = static_cast<char>(tree_sign[t] ^ root_sign[root[t]]);
+      if (f) nrm[i] = -nrm[i];
+      flipped[i] ^= f;
+    }
   return flipped;
 }
 
@@ -236,10 +345,15 @@ void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& est, const st
     usable[i] = est[i].status != EllipsoidStatus::Degenerate;
     nrm[i] = usable[i] ? est[i].ellipsoid.normal : Eigen::Vector3d::Zero();
   }
-  const std::vector<char> flipped = propagateOrientation(nrm, usable, positions, [&](int i, const auto& f) {
-    for (const int* it = graph.begin(i); it != graph.end(i); ++it)
-      if (*it >= 0 && *it < n) f(*it);
-  });
+  std::vector<char> flipped(n, 0);
+  std::vector<int> comp(n, -1);
+  propagateOrientation(
+      nrm, usable, positions,
+      [&](int i, const auto& f) {
+        for (const int* it = graph.begin(i); it != graph.end(i); ++it)
+          if (*it >= 0 && *it < n) f(*it);
+      },
+      0, n, flipped, comp);
   for (int i = 0; i < n; ++i)
     if (flipped[i]) flip(est[i].ellipsoid);
 }
@@ -333,40 +447,58 @@ namespace {
 
 // N_i = kNN(i) u { j : i in kNN(j) } without materialising the union (see
 // SymmetricNeighborGraph): one flag per kNN entry, and the reverse edges that are not mutual.
-SymmetricNeighborGraph symmetricGraph(NeighborGraph knn, bool symmetrize, int threads) {
+SymmetricNeighborGraph symmetricGraph(NeighborGraph knn, bool symmetrize, bool clean, int threads) {
   SymmetricNeighborGraph g;
   const int n = static_cast<int>(knn.size());
-  g.keep.assign(knn.indices.size(), 0);
-  // 1 = kept, 2 = kept and i missing from kNN(j) (then i goes to extra(j)).
-#pragma omp parallel for schedule(dynamic, 4096) num_threads(threadCount(threads))
+  const int nthreads = threadCount(threads);
+  const int* idx = knn.indices.data();
+  const int* off = knn.offsets.data();
+  g.keep.resize(knn.indices.size());
+  // 1 = kept, 2 = kept and i missing from kNN(j) (then i goes to extra(j)). A caller's lists
+  // may hold i itself, repeats or bad indices: those are dropped (0); ours hold none.
+#pragma omp parallel for schedule(dynamic, 4096) num_threads(nthreads)
   for (int i = 0; i < n; ++i) {
-    const int o = knn.offsets[i], e = knn.offsets[i + 1];
-    for (int a = o; a < e; ++a) {
-      const int j = knn.indices[a];
-      if (j < 0 || j >= n || j == i || std::find(knn.indices.begin() + o, knn.indices.begin() + a, j) != knn.indices.begin() + a)
-        continue;
-      unsigned char flag = 1;
-      if (symmetrize) {
-        const auto first = knn.indices.begin() + knn.offsets[j], last = knn.indices.begin() + knn.offsets[j + 1];
-        if (std::find(first, last, i) == last) flag = 2;
+    for (int a = off[i]; a < off[i + 1]; ++a) {
+      const int j = idx[a];
+      bool ok = true;
+      if (!clean) {
+        ok = j >= 0 && j < n && j != i;
+        for (int b = off[i]; b < a && ok; ++b) ok = idx[b] != j;
+      }
+      unsigned char flag = ok ? 1 : 0;
+      if (ok && symmetrize) {
+        int hit = 0;
+        for (int b = off[j]; b < off[j + 1]; ++b) hit |= idx[b] == i;  // branch-free scan
+        if (!hit) flag = 2;
       }
       g.keep[a] = flag;
     }
   }
+  g.extra_offsets.assign(n + 1, 0);
   if (symmetrize) {
-    // Filled in increasing i, serially: each extra(j) comes out ascending, for any thread count.
-    g.extra_offsets.assign(n + 1, 0);
+    LargeVector<int>& xo = g.extra_offsets;
+#pragma omp parallel for schedule(dynamic, 4096) num_threads(nthreads)
     for (int i = 0; i < n; ++i)
-      for (int a = knn.offsets[i]; a < knn.offsets[i + 1]; ++a)
-        if (g.keep[a] == 2) ++g.extra_offsets[knn.indices[a] + 1];
-    for (int i = 0; i < n; ++i) g.extra_offsets[i + 1] += g.extra_offsets[i];
-    g.extra.resize(g.extra_offsets[n]);
-    std::vector<int> fill(g.extra_offsets.begin(), g.extra_offsets.end() - 1);
+      for (int a = off[i]; a < off[i + 1]; ++a)
+        if (g.keep[a] == 2) {
+#pragma omp atomic
+          ++xo[idx[a] + 1];
+        }
+    for (int i = 0; i < n; ++i) xo[i + 1] += xo[i];
+    g.extra.resize(xo[n]);
+    LargeVector<int> fill(xo.begin(), xo.end() - 1);
+#pragma omp parallel for schedule(dynamic, 4096) num_threads(nthreads)
     for (int i = 0; i < n; ++i)
-      for (int a = knn.offsets[i]; a < knn.offsets[i + 1]; ++a)
-        if (g.keep[a] == 2) g.extra[fill[knn.indices[a]]++] = i;
-  } else {
-    g.extra_offsets.assign(n + 1, 0);
+      for (int a = off[i]; a < off[i + 1]; ++a)
+        if (g.keep[a] == 2) {
+          int at;
+#pragma omp atomic capture
+          at = fill[idx[a]]++;
+          g.extra[at] = i;
+        }
+    // The fill order depends on the threads; sorted, each extra(j) is the same for any count.
+#pragma omp parallel for schedule(dynamic, 4096) num_threads(nthreads)
+    for (int j = 0; j < n; ++j) std::sort(g.extra.begin() + xo[j], g.extra.begin() + xo[j + 1]);
   }
   g.knn = std::move(knn);
   return g;
@@ -417,8 +549,8 @@ void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
   // instead of missing on every edge of a scan stored in acquisition (or random) order. Ties
   // of the kNN are broken by the spatial index instead of the input index; nothing else
   // depends on the order. A caller's graph is used in the caller's order.
-  std::vector<int> order;  // working index -> caller index (empty: identity)
-  std::vector<Eigen::Vector3d> sorted_positions;
+  LargeVector<int> order;  // working index -> caller index (empty: identity)
+  LargeVector<Eigen::Vector3d> sorted_positions;
   // Fine cells of 2^-20 of the extent: the kNN grid uses Morton blocks of them as its cells.
   Eigen::Vector3d lo = positions[0];
   double cell = 1.0;
@@ -429,7 +561,7 @@ void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
       hi = hi.cwiseMax(p);
     }
     cell = std::max((hi - lo).maxCoeff(), 1e-300) / 1048576.0;
-    std::vector<std::pair<std::uint64_t, int>> keyed(n);
+    LargeVector<std::pair<std::uint64_t, int>> keyed(n);
     for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, cell), i};
     std::sort(keyed.begin(), keyed.end());
     order.resize(n);
@@ -439,18 +571,19 @@ void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
       sorted_positions[q] = positions[order[q]];
     }
   }
-  const std::vector<Eigen::Vector3d>& pos = knn ? positions : sorted_positions;
+  if (knn) sorted_positions.assign(positions.begin(), positions.end());
+  const LargeVector<Eigen::Vector3d>& pos = sorted_positions;
   auto caller = [&](int w) { return order.empty() ? w : order[w]; };
 
   SymmetricNeighborGraph graph =
       symmetricGraph(knn ? NeighborGraph::fromLists(*knn) : kNearestNeighborGraphOnGrid(pos, k, o.threads, lo, cell),
-                     o.symmetrize, o.threads);
+                     o.symmetrize, /*clean=*/knn == nullptr, o.threads);
 
   // Estimates straight to the sink; the normals stay here, compactly, for the orientation walk.
   const bool orient_by_reference = !normals.empty();
   const bool propagate = !orient_by_reference && o.orient;
-  std::vector<Eigen::Vector3d> nrm(propagate ? n : 0);
-  std::vector<char> usable(propagate ? n : 0);
+  LargeVector<Eigen::Vector3d> nrm(propagate ? n : 0);
+  LargeVector<char> usable(propagate ? n : 0);
 #pragma omp parallel num_threads(threadCount(o.threads))
   {
     Eigen::Matrix3Xd buf(3, 64);
@@ -477,8 +610,8 @@ void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
     }
   }
   if (propagate) {
-    const std::vector<char> flipped =
-        propagateOrientation(nrm, usable, pos, [&](int i, const auto& f) { graph.forEach(i, f); });
+    const std::vector<char> flipped = propagateOrientationInBlocks(
+        nrm, usable, pos, [&](int i, const auto& f) { graph.forEach(i, f); }, o.threads);
     for (int w = 0; w < n; ++w)
       if (flipped[w]) sink.flip(caller(w));
   }

@@ -86,7 +86,7 @@ private:
 
 }  // namespace
 
-NeighborGraph kNearestNeighborGraphOnGrid(const std::vector<Eigen::Vector3d>& pos, int k, int threads,
+NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& pos, int k, int threads,
                                           const Eigen::Vector3d& lo, double fine) {
   const int n = static_cast<int>(pos.size());
   if (k < 1 || k >= n)

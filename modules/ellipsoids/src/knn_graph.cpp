@@ -34,7 +34,7 @@ using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<fl
 
 }  // namespace
 
-void kNearestNeighborsByTree(const std::vector<Eigen::Vector3d>& positions, int k, int threads,
+void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int k, int threads,
                              const std::vector<int>* queries, NeighborGraph& out) {
   const int n = static_cast<int>(positions.size());
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -96,7 +96,7 @@ NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& position
   std::vector<std::pair<std::uint64_t, int>> keyed(n);
   for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, fine), i};
   std::sort(keyed.begin(), keyed.end());
-  std::vector<Eigen::Vector3d> sorted(n);
+  LargeVector<Eigen::Vector3d> sorted(n);
   std::vector<int> rank(n);
   for (int q = 0; q < n; ++q) {
     sorted[q] = positions[keyed[q].second];

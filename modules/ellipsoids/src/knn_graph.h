@@ -2,6 +2,8 @@
 // Internal k-nearest-neighbour searches of the ellipsoid estimation.
 #include "pss/ellipsoids/covariance_ellipsoid.h"
 
+#include <pss/common/large_buffer.h>
+
 #include <Eigen/Core>
 
 #include <vector>
@@ -10,7 +12,7 @@ namespace pss {
 
 /** The k nearest neighbours (self excluded) of the samples \a queries (null: all) by a
  *  nanoflann k-d tree, written to the rows of \a out (each row holds room for k). */
-void kNearestNeighborsByTree(const std::vector<Eigen::Vector3d>& positions, int k, int threads,
+void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int k, int threads,
                              const std::vector<int>* queries, NeighborGraph& out);
 
 /** The kNN graph of positions sorted by mortonKey(x, lo, fine_cell), over a uniform grid whose
@@ -20,7 +22,7 @@ void kNearestNeighborsByTree(const std::vector<Eigen::Vector3d>& positions, int 
  *  Queries whose neighbours lie beyond three rings of cells (outliers, strongly varying
  *  density) are answered by the k-d tree. Lists sorted by distance.
  *  \\throws InvalidInputError when k < 1 or k >= positions.size(). */
-NeighborGraph kNearestNeighborGraphOnGrid(const std::vector<Eigen::Vector3d>& positions, int k, int threads,
+NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& positions, int k, int threads,
                                           const Eigen::Vector3d& lo, double fine_cell);
 
 }  // namespace pss

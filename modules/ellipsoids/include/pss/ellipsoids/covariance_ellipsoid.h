@@ -18,6 +18,7 @@
  *  Then, where fewer than min_coverage of N_i lie inside, the ellipsoid is enlarged uniformly
  *  until they do (see CovarianceEllipsoidOptions::min_coverage).
  *  Ellipsoids with a2 / a1 >= sphere_ratio become spheres of radius a1 (conservative). */
+#include <pss/common/large_buffer.h>
 #include <pss/common/support.h>
 
 #include <Eigen/Core>
@@ -47,8 +48,8 @@ struct CovarianceEllipsoidOptions {
 /** \brief Neighbour lists in compressed form: the neighbours of sample i are
  *  indices[offsets[i] .. offsets[i + 1]). */
 struct NeighborGraph {
-  std::vector<int> offsets{0};
-  std::vector<int> indices;
+  LargeVector<int> offsets{0};
+  LargeVector<int> indices;
   std::size_t size() const { return offsets.size() - 1; }
   const int* begin(std::size_t i) const { return indices.data() + offsets[i]; }
   const int* end(std::size_t i) const { return indices.data() + offsets[i + 1]; }
@@ -65,10 +66,10 @@ struct NeighborGraph {
  *  \a order maps them back to the caller's (empty = the same). */
 struct SymmetricNeighborGraph {
   NeighborGraph knn;
-  std::vector<unsigned char> keep;       ///< per entry of knn.indices: non-zero = part of N_i
-  std::vector<int> extra_offsets{0};     ///< CSR offsets of the extra reverse edges
-  std::vector<int> extra;                ///< extra(i) ascending
-  std::vector<int> order;                ///< working index -> caller index (empty: identity)
+  LargeVector<unsigned char> keep;       ///< per entry of knn.indices: non-zero = part of N_i
+  LargeVector<int> extra_offsets{0};     ///< CSR offsets of the extra reverse edges
+  LargeVector<int> extra;                ///< extra(i) ascending
+  LargeVector<int> order;                ///< working index -> caller index (empty: identity)
 
   std::size_t size() const { return knn.size(); }
   /** Calls f(j) for every j in N_i (working indices): kNN order first, then extra(i). */
@@ -140,7 +141,12 @@ NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& position
 
 /** \brief The whole pipeline on plain data: kNN graph (or the given one), symmetrisation,
  *  per-sample estimates in parallel, orientation from \a normals (when not empty) or by
- *  propagation (options.orient).
+ *  propagation (options.orient). The work runs in Morton order of the samples (unless \a knn
+ *  is given); the propagation there is parallel: the walk of propagateEllipsoidOrientation
+ *  within fixed blocks of 16384 samples of that order, then the blocks' trees joined by
+ *  Kruskal over the edges between blocks (cheapest first, signs by union-find with parity),
+ *  and the highest sample of each connected component pointing up. Results do not depend on
+ *  the thread count.
  *  \param[in] positions samples (finite)
  *  \param[in] normals   reference normals, one per sample, or empty
  *  \param[in] k         neighbours per sample (>= 3)
