@@ -67,6 +67,12 @@ void printHelp() {
   print_value("%g", d.scale);
   print_info(")\n    -coverage F      = enlarge until at least F of the neighbours are inside, 0 <= F <= 1 (default: ");
   print_value("%g", d.min_coverage);
+  print_info(")\n    -sectors S       = estimate from the nearest neighbours in each of S tangent sectors, S >= 3:\n");
+  print_info("                       ellipses that span the local spacing in every direction, for\n");
+  print_info("                       anisotropic samplings; 0 = the whole neighbourhood (default: ");
+  print_value("%d", d.sectors);
+  print_info(")\n    -sector_count C  = neighbours kept per sector, C >= 1 (default: ");
+  print_value("%d", d.sector_count);
   print_info(")\n    -no_symmetrize   = use the plain kNN lists (default: symmetrised)\n");
   print_info("    -no_orient       = without input normals, leave the normal signs arbitrary\n");
   print_info("    -threads N       = OpenMP threads, N >= 1 (default: all cores, or OMP_NUM_THREADS); the\n");
@@ -93,8 +99,8 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
       if (a == "-no_orient") { s.options.orient = false; continue; }
       if (a == "-ascii") { s.ascii = true; continue; }
       if (a == "-v") { s.verbose = true; continue; }
-      static const char* const with_value[] = {"-k", "-eta", "-sagitta", "-sphere_ratio", "-scale", "-coverage",
-                                               "-threads"};
+      static const char* const with_value[] = {"-k",       "-eta",     "-sagitta",     "-sphere_ratio", "-scale",
+                                               "-coverage", "-threads", "-sectors", "-sector_count"};
       bool known = false;
       for (const char* o : with_value) known = known || a == o;
       if (!known) throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
@@ -119,6 +125,13 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
       } else if (a == "-coverage") {
         s.options.min_coverage = nonNegative(parseDouble(a, v));
         if (s.options.min_coverage > 1.0) throw UsageError("option -coverage: " + v + " must be at most 1");
+      } else if (a == "-sectors") {
+        s.options.sectors = parseInt(a, v);
+        if (s.options.sectors < 0 || s.options.sectors == 1 || s.options.sectors == 2)
+          throw UsageError("option -sectors: " + v + " must be 0 or at least 3");
+      } else if (a == "-sector_count") {
+        s.options.sector_count = parseInt(a, v);
+        if (s.options.sector_count < 1) throw UsageError("option -sector_count: " + v + " must be at least 1");
       } else if (a == "-threads") {
         s.options.threads = parseInt(a, v);
         if (s.options.threads < 1) throw UsageError("option -threads: " + v + " must be at least 1");
@@ -168,6 +181,10 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   print_value("%g", s.options.sphere_ratio);
   print_info(", coverage ");
   print_value("%g", s.options.min_coverage);
+  if (s.options.sectors > 0) {
+    print_info(", sectors ");
+    print_value("%d x %d", s.options.sectors, s.options.sector_count);
+  }
   print_info(", threads ");
   print_value("%d\n", threads);
 

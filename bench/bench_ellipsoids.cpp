@@ -3,7 +3,8 @@
 //    MST orientation) against pcl::NormalEstimation / NormalEstimationOMP with the same k, on
 //    the same clouds; points per second, best of N runs.
 //  compact: the fewest samples with which the ellipsoidal PSS and the spherical PSS reach the
-//    same mean error to the analytic surface (cylinder, torus); see runCompact.
+//    same mean error to the analytic surface (cylinder, torus), each with the better of the
+//    two neighbourhoods of the estimation (kNN covariance, sector neighbourhood); see runCompact.
 #include "bench_common.h"
 
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
@@ -192,12 +193,14 @@ double meanError(const Shape& s, const pcl::PointCloud<pss::PointEllipsoid>& ell
   return sum / n;
 }
 
-pcl::PointCloud<pss::PointEllipsoid> estimate(const pcl::PointCloud<pcl::PointNormal>& c, bool spheres, int k) {
+pcl::PointCloud<pss::PointEllipsoid> estimate(const pcl::PointCloud<pcl::PointNormal>& c, bool spheres, int k,
+                                              int sectors) {
   pss::CovarianceEllipsoidEstimation<pcl::PointNormal> est;
   est.setInputCloud(c.makeShared());
   est.setKSearch(k);
   pss::CovarianceEllipsoidOptions opt;
   if (spheres) opt.sphere_ratio = 0.0;  // every support the sphere of radius a1 (conservative)
+  opt.sectors = sectors;  // 0: the seed's kNN covariance; 8: the sector neighbourhood
   est.setOptions(opt);
   pcl::PointCloud<pss::PointEllipsoid> out;
   est.compute(out);
@@ -208,12 +211,13 @@ pcl::PointCloud<pss::PointEllipsoid> estimate(const pcl::PointCloud<pcl::PointNo
 
 int runCompact(int argc, char** argv) {
   std::string only;
-  bool verbose = false;
+  bool verbose = false, all = false;
   int k = 16;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-case") && i + 1 < argc) only = argv[++i];
     if (!std::strcmp(argv[i], "-k") && i + 1 < argc) k = std::max(3, std::atoi(argv[++i]));
     if (!std::strcmp(argv[i], "-v")) verbose = true;
+    if (!std::strcmp(argv[i], "-all")) all = true;  // with -v: every configuration, none skipped
   }
   const double R = 1.0, L = 4.0, Rt = 1.0, rt = 0.35;
   std::vector<Shape> shapes;
@@ -238,23 +242,32 @@ int runCompact(int argc, char** argv) {
   const std::vector<int> counts{8, 12, 16, 24, 32, 48, 64, 96, 128, 192};
   for (const auto& s : shapes) {
     if (!only.empty() && only != s.name) continue;
+    // Each representation with either neighbourhood of the estimation (the seed's kNN
+    // covariance, or the sector neighbourhood of CovarianceEllipsoidOptions::sectors): the
+    // fewest samples of the better one counts.
     std::size_t best[2] = {0, 0};
+    const char* mode[2] = {"none", "none"};
     for (int rep = 0; rep < 2; ++rep) {  // 0 ellipsoids, 1 spheres
-      for (int nu : counts)
-        for (int nv : counts) {
-          const std::size_t n = std::size_t(nu) * nv;
-          if (best[rep] && n >= best[rep]) continue;
-          const auto cloud = gridSamples(s, 384, nu, nv);
-          const double err = meanError(s, estimate(cloud, rep == 1, k));
-          if (verbose)
-            std::printf("  %s %s %d x %d = %zu: mean err %s\n", s.name.c_str(), rep ? "spheres" : "ellipsoids", nu, nv,
-                        n, fmt(err).c_str());
-          if (std::isfinite(err) && err <= s.target_err) best[rep] = n;
-        }
+      for (int sectors : {0, 8})
+        for (int nu : counts)
+          for (int nv : counts) {
+            const std::size_t n = std::size_t(nu) * nv;
+            if (!all && best[rep] && n >= best[rep]) continue;
+            const auto cloud = gridSamples(s, 384, nu, nv);
+            const double err = meanError(s, estimate(cloud, rep == 1, k, sectors));
+            if (verbose)
+              std::printf("  %s %s %s %d x %d = %zu: mean err %s\n", s.name.c_str(), rep ? "spheres" : "ellipsoids",
+                          sectors ? "sectors" : "knn", nu, nv, n, fmt(err).c_str());
+            if (std::isfinite(err) && err <= s.target_err && (!best[rep] || n < best[rep])) {
+              best[rep] = n;
+              mode[rep] = sectors ? "sectors" : "knn";
+            }
+          }
     }
     const double ratio = best[0] && best[1] ? double(best[0]) / double(best[1]) : std::nan("");
-    std::printf("BENCH compact case=%s target_err=%s ellipsoid_samples=%zu sphere_samples=%zu ratio=%s k=%d\n",
-                s.name.c_str(), fmt(s.target_err).c_str(), best[0], best[1], fmt(ratio, 3).c_str(), k);
+    std::printf("BENCH compact case=%s target_err=%s ellipsoid_samples=%zu sphere_samples=%zu ratio=%s k=%d "
+                "ellipsoid_neighbourhood=%s sphere_neighbourhood=%s\n",
+                s.name.c_str(), fmt(s.target_err).c_str(), best[0], best[1], fmt(ratio, 3).c_str(), k, mode[0], mode[1]);
     std::fflush(stdout);
   }
   return 0;

@@ -152,6 +152,8 @@ const BadCase kBadCases[] = {
     {"AllIdentical", "same.pcd OUT/o.pcd", "'same.pcd'", 1},
     {"KOverflow", "good.pcd OUT/o.pcd -k 99999999999", "option -k: '99999999999' is not an integer", 2},
     {"ThreadsNotANumber", "good.pcd OUT/o.pcd -threads many", "'many' is not an integer", 2},
+    {"TwoSectors", "good.pcd OUT/o.pcd -sectors 2", "option -sectors: 2 must be 0 or at least 3", 2},
+    {"NoNeighbourPerSector", "good.pcd OUT/o.pcd -sectors 8 -sector_count 0", "option -sector_count: 0 must be at least 1", 2},
 };
 
 void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
@@ -181,7 +183,8 @@ TEST_F(PssEllipsoids, HelpListsEveryOptionWithItsDefault) {
   EXPECT_EQ(r.code, 0);
   for (const char* o : {"-k K", "(default: 16)", "-eta E", "(default: 0.5)", "-sagitta C", "(default: 2)",
                         "-sphere_ratio Q", "(default: 0.9)", "-scale S", "(default: 1)", "-coverage F",
-                        "(default: 0.8)", "-no_symmetrize", "-no_orient", "-threads N", "-ascii"})
+                        "(default: 0.8)", "-sectors S", "(default: 0)", "-sector_count C", "(default: 2)",
+                        "-no_symmetrize", "-no_orient", "-threads N", "-ascii"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
@@ -218,11 +221,25 @@ TEST_F(PssEllipsoids, FailureLeavesAnExistingOutputAndTheInputUntouched) {
 }
 
 TEST_F(PssEllipsoids, ThreadCountDoesNotChangeOneByte) {
-  ASSERT_EQ(run("DATA/bun0.pcd OUT/t1.pcd -threads 1").code, 0);
-  ASSERT_EQ(run("DATA/bun0.pcd OUT/t2.pcd -threads 2").code, 0);
-  const std::string a = readFile(out_ / "t1.pcd"), b = readFile(out_ / "t2.pcd");
-  EXPECT_GT(a.size(), 397u * 60u);
-  EXPECT_TRUE(a == b);
+  for (const char* mode : {"", " -sectors 8"}) {
+    ASSERT_EQ(run(std::string("DATA/bun0.pcd OUT/t1.pcd -threads 1") + mode).code, 0);
+    ASSERT_EQ(run(std::string("DATA/bun0.pcd OUT/t2.pcd -threads 2") + mode).code, 0);
+    const std::string a = readFile(out_ / "t1.pcd"), b = readFile(out_ / "t2.pcd");
+    EXPECT_GT(a.size(), 397u * 60u);
+    EXPECT_TRUE(a == b) << mode;
+  }
+}
+
+// The sector neighbourhood on a real scan (bun0, 397 points of the Stanford bunny in PCL's
+// test data): every estimate finite, and the tool says which neighbourhood it used.
+TEST_F(PssEllipsoids, SectorNeighbourhoodOnARealScan) {
+  const Result r = run("DATA/bun0.pcd OUT/s.pcd -sectors 8");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("sectors 8 x 2"), std::string::npos) << r.out;
+  pcl::PointCloud<pss::PointEllipsoid> e;
+  pss::io::loadCloud((out_ / "s.pcd").string(), e);
+  ASSERT_EQ(e.size(), 397u);
+  for (const auto& p : e) ASSERT_TRUE(std::isfinite(p.a1) && p.a1 >= p.a2 && p.a3 > 0);
 }
 
 }  // namespace

@@ -219,11 +219,12 @@ struct RingStats {
 };
 
 // Rings of 60 points (in-ring spacing s = 2 pi R / 60 = 0.105 R) at spacing dz.
-RingStats ringStats(double dz, int rings = 14, int per_ring = 60, double R = 1.0) {
+RingStats ringStats(double dz, const pss::CovarianceEllipsoidOptions& opt = {}, int rings = 14, int per_ring = 60,
+                    double R = 1.0) {
   const auto cloud = pss::test::cylinderRings(rings, per_ring, R, 0.0, dz);
   std::vector<std::vector<int>> graph;
-  const auto status = statusOf(cloud, 16, &graph);
-  const auto ell = estimate(cloud, 16);
+  const auto status = statusOf(cloud, 16, &graph, opt);
+  const auto ell = estimate(cloud, 16, opt);
   RingStats s;
   int n = 0;
   for (int r = 2; r < rings - 2; ++r)
@@ -271,11 +272,16 @@ std::shared_ptr<pss::PointSetSurface> surfaceOf(const Ellipsoids& ell, const pss
   return std::make_shared<pss::PointSetSurface>(samples, opt);
 }
 
-TEST(EllipsoidSurface, CylinderRingsReproduceTheRadius) {
+// Worst |r - r*| of surface points projected over four ring spacings, r* the biased radius.
+struct RingSurface {
+  double worst = 0, delta = 0;
+  int failed = 0;
+};
+RingSurface ringSurface(double dz, const pss::CovarianceEllipsoidOptions& opt = {}) {
   const int rings = 14, per_ring = 60;
-  const double R = 1.0, dz = 0.3;
+  const double R = 1.0;
   const auto cloud = pss::test::cylinderRings(rings, per_ring, R, 0.0, dz);
-  const auto ell = estimate(cloud, 16);
+  const auto ell = estimate(cloud, 16, opt);
   const auto surf = surfaceOf(ell);
   // Bias (math.md section 2): the centroid moves towards the axis by k E_w[v^2] / 2 with v the
   // circumferential offset; for poly4 over an ellipse of circumferential half-axis a2 with
@@ -306,14 +312,66 @@ TEST(EllipsoidSurface, CylinderRingsReproduceTheRadius) {
       sum += rad - r_star;
       ++n;
     }
-  std::printf("cylinder surface: mean a2 %.4f, r* = %.5f (delta %.5f), mean r - r* %.2e, max |r - r*| %.2e, "
-              "max |r - R| %.2e, %d failed of %d\n",
-              a2, r_star, delta, sum / n, worst, worst_naive, failed, n + failed);
-  EXPECT_EQ(failed, 0);
+  std::printf("cylinder surface dz=%.2f%s: mean a2 %.4f, r* = %.5f (delta %.5f), mean r - r* %.2e, "
+              "max |r - r*| %.2e, max |r - R| %.2e, %d failed of %d\n",
+              dz, opt.sectors ? " (sectors)" : "", a2, r_star, delta, sum / n, worst, worst_naive, failed, n + failed);
+  return {worst, delta, failed};
+}
+
+TEST(EllipsoidSurface, CylinderRingsReproduceTheRadius) {
+  const RingSurface s = ringSurface(0.3);
+  EXPECT_EQ(s.failed, 0);
   // Tolerance: 10 % of delta for the spread of a2 and the discrete in-ring sums, plus the
   // axial ripple of only ~3 rings under each support (measured: max |r - r*| = 6.1e-4 R against
   // max |r - R| = 4.9e-3 R, so the bias model is confirmed).
-  EXPECT_LT(worst, 0.1 * delta + 7.5e-4 * R);
+  EXPECT_LT(s.worst, 0.1 * s.delta + 7.5e-4);
+}
+
+// The sector neighbourhood [recon] on rings 4.8 s apart (Fig. 8.8: the compact case): the 16
+// nearest neighbours are mostly in-ring, so the seed's kNN covariance gives ellipses about as
+// long around as along; the sector set spans the ring spacing along the axis and the in-ring
+// spacing around: with in-ring points at s and 2s and the adjacent rings' points at dz in the
+// set, the variances are about 12.5 s^2 along the axis and 1.5 s^2 around, a1 / a2 = 2.9; and
+// the surface still reproduces r*.
+TEST(CovarianceEllipsoidEstimation, SectorNeighbourhoodSpansTheRingSpacing) {
+  pss::CovarianceEllipsoidOptions sectors;
+  sectors.sectors = 8;
+  const RingStats knn = ringStats(0.5), sec = ringStats(0.5, sectors);
+  std::printf("cylinder rings dz=0.50 (4.8 s): a1/a2 mean %.3f (kNN) vs %.3f (sectors), min |t1.z| %.4f\n",
+              knn.ratio_mean, sec.ratio_mean, sec.along_min);
+  EXPECT_LT(knn.ratio_mean, 1.5);
+  EXPECT_TRUE(sec.all_ok);
+  EXPECT_GT(sec.normal_min, 0.999);
+  EXPECT_GT(sec.along_min, 0.97);  // a1 along the axis
+  EXPECT_GT(sec.ratio_min, 2.0);
+  const RingSurface surf = ringSurface(0.5, sectors);
+  EXPECT_EQ(surf.failed, 0);
+  // The same tolerance as for dz = 0.3 with kNN supports: the longer axial half-axis keeps
+  // ~3 rings under each support, so the axial ripple does not grow with the ring spacing.
+  EXPECT_LT(surf.worst, 0.1 * surf.delta + 7.5e-4);
+}
+
+TEST(CovarianceEllipsoidEstimation, SectorNeighbourhoodOfAPlaneGridIsNearlyIsotropic) {
+  const auto grid = pss::test::planeGrid(0, 2, 0, 2, 0.05);
+  pss::CovarianceEllipsoidOptions opt;
+  opt.sectors = 8;
+  const auto status = statusOf(grid, 16, nullptr, opt);
+  const auto ell = estimate(grid, 16, opt);
+  std::size_t n = 0, spheres = 0;
+  double ratio_min = 1;
+  for (std::size_t i = 0; i < ell.size(); ++i) {
+    if (!interior(ell[i], 0, 2, 0, 2, 0.3)) continue;
+    ++n;
+    spheres += status[i] == EllipsoidStatus::Sphere ? 1 : 0;
+    ratio_min = std::min(ratio_min, double(ell[i].a2 / ell[i].a1));
+    EXPECT_NEAR(ell[i].normal_z, 1.0, 1e-6);
+  }
+  std::printf("plane grid, sectors: %zu of %zu spheres, a2/a1 >= %.3f\n", spheres, n, ratio_min);
+  // The square lattice has 8 neighbours tied at sqrt(5) s: a sector of 2 keeps (1, 1) and one
+  // of (2, 1), (1, 2). At worst every diagonal sector keeps the one along x: variances 30 s^2
+  // against 18 s^2 (axis sectors (1, 0), (2, 0) on both axes), a2/a1 = sqrt(18/30) = 0.775;
+  // a tangent frame off the lattice axes moves a few more points across sector edges.
+  EXPECT_GE(ratio_min, 0.75);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -504,6 +562,12 @@ TEST(CovarianceEllipsoidEstimation, BadInputThrows) {
   bad = {};
   bad.min_coverage = 1.5;
   expectInvalid([&] { estimate(sphere, 16, bad); }, "min_coverage");
+  bad = {};
+  bad.sectors = 2;
+  expectInvalid([&] { estimate(sphere, 16, bad); }, "sectors = 2");
+  bad.sectors = 8;
+  bad.sector_count = 0;
+  expectInvalid([&] { estimate(sphere, 16, bad); }, "sector_count");
   pss::CovarianceEllipsoidEstimation<pcl::PointXYZ> est;
   Ellipsoids out;
   expectInvalid([&] { est.compute(out); }, "no input");

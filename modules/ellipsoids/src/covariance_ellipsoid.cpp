@@ -65,8 +65,51 @@ int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_thread
 
 }  // namespace
 
+namespace {
+EllipsoidEstimate estimateFrom(const Eigen::Vector3d& p, const Eigen::Ref<const Eigen::Matrix3Xd>& nb,
+                               const CovarianceEllipsoidOptions& o);
+}  // namespace
+
 EllipsoidEstimate estimateCovarianceEllipsoid(const Eigen::Vector3d& p, const Eigen::Ref<const Eigen::Matrix3Xd>& nb,
                                               const CovarianceEllipsoidOptions& o) {
+  const int k = static_cast<int>(nb.cols());
+  if (o.sectors <= 0 || k < 3) return estimateFrom(p, nb, o);
+  // Sector neighbourhood (CovarianceEllipsoidOptions::sectors): in the tangent plane of the
+  // whole neighbourhood, the sector_count nearest in each of `sectors` equal angular sectors,
+  // the first centred on t1 (grid rows then fall in sector centres, not on their edges).
+  Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();
+  for (int j = 0; j < k; ++j) {
+    const Eigen::Vector3d d = nb.col(j) - p;
+    sigma.noalias() += d * d.transpose();
+  }
+  const SymmetricEigen3 eig = eigenSymmetric3(sigma);
+  if (!(eig.values(1) > 1e-6 * eig.values(2))) return estimateFrom(p, nb, o);
+  const Eigen::Vector3d u = eig.vectors.col(2).normalized(), v = eig.vectors.col(0).cross(u).normalized();
+  const int S = o.sectors, per = std::max(1, o.sector_count);
+  thread_local std::vector<std::pair<double, int>> best;
+  best.assign(static_cast<std::size_t>(S) * per, {std::numeric_limits<double>::infinity(), -1});
+  for (int j = 0; j < k; ++j) {
+    const Eigen::Vector3d d = nb.col(j) - p;
+    const double a = std::atan2(v.dot(d), u.dot(d));
+    int sec = static_cast<int>(std::floor(a / (2 * M_PI) * S + 0.5));
+    sec = ((sec % S) + S) % S;
+    std::pair<double, int> c{d.squaredNorm(), j};
+    auto* b = best.data() + static_cast<std::size_t>(sec) * per;
+    for (int q = 0; q < per; ++q)
+      if (c < b[q]) std::swap(c, b[q]);
+  }
+  thread_local Eigen::Matrix3Xd sel;
+  sel.resize(3, S * per);
+  int m = 0;
+  for (const auto& b : best)
+    if (b.second >= 0) sel.col(m++) = nb.col(b.second);
+  if (m < 3) return estimateFrom(p, nb, o);
+  return estimateFrom(p, sel.leftCols(m), o);
+}
+
+namespace {
+EllipsoidEstimate estimateFrom(const Eigen::Vector3d& p, const Eigen::Ref<const Eigen::Matrix3Xd>& nb,
+                               const CovarianceEllipsoidOptions& o) {
   EllipsoidEstimate est;
   est.ellipsoid.center = p;
   const int k = static_cast<int>(nb.cols());
@@ -134,6 +177,7 @@ EllipsoidEstimate estimateCovarianceEllipsoid(const Eigen::Vector3d& p, const Ei
   }
   return est;
 }
+}  // namespace
 
 namespace {
 void flip(Ellipsoid& e) {
@@ -525,6 +569,10 @@ void validate(const std::vector<Eigen::Vector3d>& positions, const std::vector<E
     throw InvalidInputError(fn + "min_coverage = " + std::to_string(o.min_coverage) + " must be in [0, 1]");
   if (!(o.normal_axis_ratio >= 0.0) || !(o.sagitta_factor >= 0.0) || !(o.sphere_ratio >= 0.0))
     throw InvalidInputError(fn + "normal_axis_ratio, sagitta_factor and sphere_ratio must be >= 0");
+  if (o.sectors < 0 || o.sectors == 1 || o.sectors == 2)
+    throw InvalidInputError(fn + "sectors = " + std::to_string(o.sectors) + " must be 0 (off) or at least 3");
+  if (o.sectors > 0 && o.sector_count < 1)
+    throw InvalidInputError(fn + "sector_count = " + std::to_string(o.sector_count) + " must be at least 1");
 }
 
 class VectorSink : public detail::EllipsoidSink {

@@ -17,7 +17,8 @@
  *  not a1^2 / (2R), which would make the ellipsoid needlessly thick.
  *  Then, where fewer than min_coverage of N_i lie inside, the ellipsoid is enlarged uniformly
  *  until they do (see CovarianceEllipsoidOptions::min_coverage).
- *  Ellipsoids with a2 / a1 >= sphere_ratio become spheres of radius a1 (conservative). */
+ *  Ellipsoids with a2 / a1 >= sphere_ratio become spheres of radius a1 (conservative).
+ *  With CovarianceEllipsoidOptions::sectors, all of the above runs on the sector neighbourhood. */
 #include <pss/common/large_buffer.h>
 #include <pss/common/support.h>
 
@@ -41,6 +42,18 @@ struct CovarianceEllipsoidOptions {
    *  cylinder rings) and neighbouring supports barely overlap. */
   double min_coverage = 0.8;
   bool symmetrize = true;          ///< N_i = kNN(i) union { j : i in kNN(j) } (seed 8.3.1)
+  /** Sector neighbourhood [recon] (0 = off, the seed's estimation; else >= 3): Sigma_i of
+   *  eq. 8.11 over the sector_count nearest of N_i in each of this many equal angular sectors
+   *  of the tangent plane (the plane of Sigma over all of N_i), instead of over all of N_i.
+   *  kNN sets are balls: on a sampling denser in one direction than in the other they hold
+   *  mostly the dense direction's points, so their covariance is long along the dense one (or
+   *  degenerate when no other row is reached). The sector set holds the nearest neighbours in
+   *  every direction, so the ellipse spans the local spacing in each: long where the samples
+   *  are sparse, short where they are dense, which is the compact representation of seed 8.2
+   *  (a cylinder from rings far apart, Fig. 8.8). min_coverage then applies to the sector set.
+   *  8 sectors of 2 suit grids and scans. */
+  int sectors = 0;
+  int sector_count = 2;            ///< neighbours kept per sector (>= 1)
   bool orient = true;              ///< without input normals: consistent orientation by MST propagation
   int threads = 0;                 ///< OpenMP threads, 0 = all (results do not depend on it)
 };
