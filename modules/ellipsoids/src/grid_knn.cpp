@@ -177,6 +177,7 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
   // Box distances come from a different rounding than point distances: a hair of slack so
   // that a point on a cell face is never pruned.
   const double slack = 1.0 + 1e-9;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   constexpr int kMaxRing = 3;
 
   std::vector<std::vector<int>> far(nthreads);
@@ -210,6 +211,14 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
             const int nc = lookup(cx + dx, cy + dy, cz + dz);
             if (nc >= 0) ring1.push_back({nc, dx + 1, dy + 1, dz + 1});
           }
+      // Fewer than k + 1 points in the cell's block of 27: its queries are isolated (outliers,
+      // a sparse background): all of them to the k-d tree at once.
+      int block = start[q + 1] - start[q];
+      for (const Near& nb : ring1) block += start[nb.cell + 1] - start[nb.cell];
+      if (block < kk) {
+        for (int i = start[q]; i < start[q + 1]; ++i) my_far.push_back(i);
+        continue;
+      }
       for (int i = start[q]; i < start[q + 1]; ++i) {
         const Eigen::Vector3d& p = pos[i];
         const Eigen::Vector3d g = p - lo;
@@ -286,10 +295,11 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
             if (r == kMaxRing) break;
             ++r;
             tau = worst;  // exact bound now: only the ring is missing
+          } else if (tau < kInf) {
+            tau = kInf;  // fewer than k + 1 within tau: take every point of the searched cube
           } else {
-            if (r == kMaxRing && tau > margin(r)) break;  // all of the cube searched: too few
-            tau *= 2.0;
-            while (r < kMaxRing && tau > margin(r)) ++r;
+            if (r == kMaxRing) break;  // the whole cube holds fewer than k + 1
+            ++r;
           }
         }
         if (!found) {
@@ -308,9 +318,28 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
   }
   std::vector<int> rest;
   for (const auto& f : far) rest.insert(rest.end(), f.begin(), f.end());
-  if (!rest.empty()) {
-    std::sort(rest.begin(), rest.end());
+  if (rest.empty()) return out;
+  std::sort(rest.begin(), rest.end());
+  // A few far queries (outliers of a scan): a scan over all samples each, cheaper than
+  // building a tree; many (a sparse background): the k-d tree.
+  if (static_cast<double>(rest.size()) * n > 3.2e7) {
     kNearestNeighborsByTree(pos, k, threads, &rest, out);
+    return out;
+  }
+#pragma omp parallel num_threads(nthreads)
+  {
+    std::vector<std::uint64_t> all(n);
+#pragma omp for schedule(dynamic, 1)
+    for (int f = 0; f < static_cast<int>(rest.size()); ++f) {
+      const int i = rest[f];
+      for (int j = 0; j < n; ++j) all[j] = distanceKey((pos[j] - pos[i]).squaredNorm(), j);
+      std::nth_element(all.begin(), all.begin() + (kk - 1), all.end());
+      std::sort(all.begin(), all.begin() + kk);
+      int* list = out.indices.data() + static_cast<std::size_t>(i) * k;
+      int w = 0;
+      for (int a = 0; a < kk && w < k; ++a)
+        if (keyIndex(all[a]) != i) list[w++] = keyIndex(all[a]);
+    }
   }
   return out;
 }

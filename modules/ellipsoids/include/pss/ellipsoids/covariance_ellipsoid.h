@@ -144,8 +144,9 @@ void propagateEllipsoidOrientation(std::vector<EllipsoidEstimate>& estimates, co
 NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads = 0);
 
 /** \brief k nearest neighbours (self excluded) of every position: a uniform grid of Morton
- *  blocks with the cell edge near the typical k-th neighbour distance (exact; queries whose
- *  neighbours lie beyond three rings of cells go to a nanoflann k-d tree). The neighbours are
+ *  blocks with the cell edge near the typical k-th neighbour distance (exact; isolated queries,
+ *  and those whose neighbours lie beyond three rings of cells, are answered by a scan of all
+ *  samples when few, else by a nanoflann k-d tree). The neighbours are
  *  the k smallest (squared distance rounded up to float, index in Morton order), so equal
  *  distances are broken the same way for any thread count. Every list holds exactly k
  *  entries, sorted by distance.
