@@ -3,6 +3,8 @@ pss_add_module(ellipsoids
     src/covariance_ellipsoid.cpp
     src/grid_knn.cpp
     src/knn_graph.cpp
+    src/neighbor_graph.cpp
+    src/orientation.cpp
     src/covariance_ellipsoid_estimation.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_FEATURES_LIBRARIES})

@@ -23,6 +23,11 @@ void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int 
  *  and queries whose neighbours lie beyond three rings of blocks are answered by a scan of all
  *  samples when they are few, else by the k-d tree. Lists sorted by distance.
  *  \\throws InvalidInputError when k < 1 or k >= positions.size(). */
+/** The compact symmetrised graph of \a knn (SymmetricNeighborGraph): with symmetrize false
+ *  only the flags. \a clean: the lists hold no self, repeat or out-of-range entry (ours), so
+ *  those checks are skipped. Parallel; the same for any thread count. */
+SymmetricNeighborGraph symmetricGraph(NeighborGraph knn, bool symmetrize, bool clean, int threads);
+
 NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& positions, int k, int threads,
                                           const Eigen::Vector3d& lo, double fine_cell);
 

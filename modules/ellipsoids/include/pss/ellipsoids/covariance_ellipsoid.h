@@ -181,6 +181,15 @@ public:
   virtual void flip(int i) = 0;
 };
 
+/** \brief A sink into a vector of estimates, one per caller index. */
+class EstimateVectorSink : public EllipsoidSink {
+public:
+  explicit EstimateVectorSink(std::size_t n) : out(n) {}
+  void put(int i, const EllipsoidEstimate& estimate) override;
+  void flip(int i) override;
+  std::vector<EllipsoidEstimate> out;
+};
+
 /** \brief estimateCovarianceEllipsoids into a sink; the graph, when asked for, is moved out
  *  in compact form. Same checks and exceptions. */
 void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions, const std::vector<Eigen::Vector3d>& normals,

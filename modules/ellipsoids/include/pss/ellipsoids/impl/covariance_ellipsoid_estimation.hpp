@@ -117,15 +117,7 @@ void CovarianceEllipsoidEstimation<PointInT>::computeFeature(PointCloudOut& outp
     CloudSink sink(output, status_, write);
     detail::estimateCovarianceEllipsoids(positions, normals, k_, options_, tree_ ? &knn : nullptr, sink, &graph_);
   } else {
-    struct VectorSink : detail::EllipsoidSink {
-      std::vector<EllipsoidEstimate> out;
-      explicit VectorSink(std::size_t count) : out(count) {}
-      void put(int i, const EllipsoidEstimate& e) override { out[i] = e; }
-      void flip(int i) override {
-        out[i].ellipsoid.normal = -out[i].ellipsoid.normal;
-        out[i].ellipsoid.t2 = -out[i].ellipsoid.t2;
-      }
-    } sink(n);
+    detail::EstimateVectorSink sink(n);
     detail::estimateCovarianceEllipsoids(positions, normals, k_, options_, tree_ ? &knn : nullptr, sink, &graph_);
     for (std::size_t o = 0; o < m; ++o) {
       const auto& e = sink.out[(*indices_)[o]];
