@@ -232,23 +232,14 @@ void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
   Eigen::Vector3d lo = positions[0];
   double cell = 1.0;
   if (!knn) {
-    Eigen::Vector3d hi = positions[0];
-    for (const auto& p : positions) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
-    cell = std::max((hi - lo).maxCoeff(), 1e-300) / 1048576.0;
-    LargeVector<std::pair<std::uint64_t, int>> keyed(n);
-    for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, cell), i};
-    std::sort(keyed.begin(), keyed.end());
-    order.resize(n);
-    sorted_positions.resize(n);
-    for (int q = 0; q < n; ++q) {
-      order[q] = keyed[q].second;
-      sorted_positions[q] = positions[order[q]];
-    }
+    MortonOrder mo = mortonOrder(positions);
+    lo = mo.lo;
+    cell = mo.fine;
+    order = std::move(mo.order);
+    sorted_positions = std::move(mo.sorted);
+  } else {
+    sorted_positions.assign(positions.begin(), positions.end());
   }
-  if (knn) sorted_positions.assign(positions.begin(), positions.end());
   const LargeVector<Eigen::Vector3d>& pos = sorted_positions;
   auto caller = [&](int w) { return order.empty() ? w : order[w]; };
 

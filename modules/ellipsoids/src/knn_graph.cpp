@@ -81,35 +81,46 @@ void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int 
   }
 }
 
+MortonOrder mortonOrder(const std::vector<Eigen::Vector3d>& positions) {
+  MortonOrder mo;
+  const int n = static_cast<int>(positions.size());
+  if (n == 0) return mo;
+  Eigen::Vector3d lo = positions[0], hi = positions[0];
+  for (const auto& p : positions) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  mo.lo = lo;
+  mo.fine = std::max((hi - lo).maxCoeff(), 1e-300) / 1048576.0;
+  LargeVector<std::pair<std::uint64_t, int>> keyed(n);
+  for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, mo.fine), i};
+  std::sort(keyed.begin(), keyed.end());
+  mo.order.resize(n);
+  mo.sorted.resize(n);
+  for (int q = 0; q < n; ++q) {
+    mo.order[q] = keyed[q].second;
+    mo.sorted[q] = positions[mo.order[q]];
+  }
+  return mo;
+}
+
 NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads) {
   const int n = static_cast<int>(positions.size());
   if (k < 1 || k >= n)
     throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
                             std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
   // The grid search wants Morton order: sort, search, map back.
-  Eigen::Vector3d lo = positions[0], hi = positions[0];
-  for (const auto& p : positions) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const double fine = std::max((hi - lo).maxCoeff(), 1e-300) / 1048576.0;
-  std::vector<std::pair<std::uint64_t, int>> keyed(n);
-  for (int i = 0; i < n; ++i) keyed[i] = {mortonKey(positions[i], lo, fine), i};
-  std::sort(keyed.begin(), keyed.end());
-  LargeVector<Eigen::Vector3d> sorted(n);
+  const MortonOrder mo = mortonOrder(positions);
   std::vector<int> rank(n);
-  for (int q = 0; q < n; ++q) {
-    sorted[q] = positions[keyed[q].second];
-    rank[keyed[q].second] = q;
-  }
-  const NeighborGraph g = kNearestNeighborGraphOnGrid(sorted, k, threads, lo, fine);
+  for (int q = 0; q < n; ++q) rank[mo.order[q]] = q;
+  const NeighborGraph g = kNearestNeighborGraphOnGrid(mo.sorted, k, threads, mo.lo, mo.fine);
   NeighborGraph out;
   out.offsets = g.offsets;
   out.indices.resize(g.indices.size());
   for (int i = 0; i < n; ++i) {
     const int* src = g.begin(rank[i]);
     int* dst = out.indices.data() + static_cast<std::size_t>(i) * k;
-    for (int a = 0; a < k; ++a) dst[a] = keyed[src[a]].second;
+    for (int a = 0; a < k; ++a) dst[a] = mo.order[src[a]];
   }
   return out;
 }

@@ -10,6 +10,16 @@
 
 namespace pss {
 
+/** The spatial working order of the estimation and of the grid kNN: samples sorted by
+ *  mortonKey(x, lo, fine) with lo the bounding-box corner and fine 2^-20 of its extent. */
+struct MortonOrder {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();
+  double fine = 1.0;
+  LargeVector<int> order;                ///< working index -> input index
+  LargeVector<Eigen::Vector3d> sorted;   ///< positions in working order
+};
+MortonOrder mortonOrder(const std::vector<Eigen::Vector3d>& positions);
+
 /** The k nearest neighbours (self excluded) of the samples \a queries (null: all) by a
  *  nanoflann k-d tree, written to the rows of \a out (each row holds room for k). */
 void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int k, int threads,
