@@ -1,5 +1,6 @@
 // pss_ellipsoids: one covariance ellipsoid per point of a clean cloud (seed 8.3.1), written as
 // pss::PointEllipsoid for pss_project, in the style of PCL's command-line tools.
+#include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/point_types.h>
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
@@ -170,7 +171,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   if (static_cast<std::size_t>(s.k) >= cloud->size())
     throw pss::InvalidInputError("option -k: " + std::to_string(s.k) + " needs more than " + std::to_string(s.k) +
                                  " finite points, '" + s.input + "' has " + std::to_string(cloud->size()));
-  const int threads = s.options.threads > 0 ? s.options.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(s.options.threads);
   print_info("Estimating ellipsoids as ");
   print_value("%s", type);
   print_info(": k ");

@@ -1,5 +1,6 @@
 // pss_mesh: a welded triangle mesh of the point set surface of a cloud (Adamson & Alexa) by sparse
 // marching cubes, in the style of PCL's command-line tools (pcl_marching_cubes_reconstruction).
+#include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/point_types.h>
 #include <pss/common/weight_kernels.h>
@@ -322,7 +323,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   o.use_point_supports = own_support;
   rec.setOptions(o);
 
-  const int threads = s.threads > 0 ? s.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(s.threads);
   print_info("Input as ");
   print_value("%s", type_name);
   print_info(", support: ");

@@ -1,6 +1,7 @@
 // pss_project: project a point cloud onto its point set surface (Adamson & Alexa), in the
 // style of PCL's command-line tools (pcl_mls_smoothing and friends).
-#include <pss/common/eigen3.h>
+#include <pss/common/detail/util.h>
+#include <pss/common/symmetric_eigen.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
@@ -391,7 +392,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   o.use_point_supports = own_support;
   proj.setOptions(o);
 
-  const int threads = s.threads > 0 ? s.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(s.threads);
   const std::size_t queries = query ? query->size() : cloud->size();
   print_info("Input as ");
   print_value("%s", type_name);

@@ -2,6 +2,7 @@
 // in the style of PCL's command-line tools. Primary rays from an orbit camera that frames
 // the cloud, frontmost hits by plane iteration (math.md section 4), shaded by the exact
 // surface normal.
+#include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
@@ -114,7 +115,7 @@ void printHelp() {
 bool endsWithPng(const std::string& path) {
   if (path.size() < 4) return false;
   std::string ext = path.substr(path.size() - 4);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  ext = detail::toLower(ext);
   return ext == ".png";
 }
 
@@ -282,7 +283,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
   const pss::PinholeCamera camera =
       pss::PinholeCamera::orbit(centre, radius, s.azimuth, s.elevation, s.width, s.height, s.fov);
 
-  const int threads = s.threads > 0 ? s.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(s.threads);
   print_info("Surface of ");
   print_value("%zu", samples.size());
   print_info(" samples as ");

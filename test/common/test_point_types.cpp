@@ -1,8 +1,8 @@
-// Tests of pss/common/point_types.h and pss/common/support.h: registration with PCL (PCD round
+// Tests of pss/common/point_types.h and pss/common/ellipsoid.h: registration with PCL (PCD round
 // trips through pcl::io), the ellipsoid transform, its inverse and its bounding box.
 #define PCL_NO_PRECOMPILE  // custom point types need PCL's template bodies
 #include <pss/common/point_types.h>
-#include <pss/common/support.h>
+#include <pss/common/ellipsoid.h>
 
 #include "support/samplers.h"
 

@@ -1,7 +1,7 @@
 // Tests of pss/ellipsoids: covariance ellipsoids of clean samples (seed 8.3.1, math.md section 7)
 // and the anisotropic surface built from them (seed 8.2, 8.2.1, math.md sections 2 and 6).
 #include <pss/common/exceptions.h>
-#include <pss/common/support.h>
+#include <pss/common/ellipsoid.h>
 #include <pss/ellipsoids/covariance_ellipsoid.h>
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
 #include <pss/surface/cloud_samples.h>

@@ -1,9 +1,9 @@
 // Tests of pss/surface/point_set_surface.h: the implicit function f(x) = n(x)^T (c(x) - x)
 // (math.md section 2), its domain, its analytic gradient (section 5), the normal variants,
 // the off-center limit (section 6) and input validation.
-#include <pss/common/eigen3.h>
+#include <pss/common/symmetric_eigen.h>
 #include <pss/common/exceptions.h>
-#include <pss/common/support.h>
+#include <pss/common/ellipsoid.h>
 #include <pss/common/weight_kernels.h>
 #include <pss/surface/point_set_surface.h>
 

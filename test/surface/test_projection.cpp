@@ -1,7 +1,7 @@
 // Tests of pss/surface/projection.h through PointSetSurface::project (math.md sections 2, 3, 5):
 // exact reproduction of a plane, the biased radius r* of spheres, cylinders and tori, principal
 // curvatures, iteration counts, the domain and the option checks.
-#include <pss/common/eigen3.h>
+#include <pss/common/symmetric_eigen.h>
 #include <pss/common/exceptions.h>
 #include <pss/surface/point_set_surface.h>
 #include <pss/surface/projection.h>

@@ -5,7 +5,7 @@
 #include <pss/common/exceptions.h>
 #include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
-#include <pss/common/support.h>
+#include <pss/common/ellipsoid.h>
 #include <pss/surface/pss_projection.h>
 
 #include "support/samplers.h"

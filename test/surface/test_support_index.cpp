@@ -2,7 +2,7 @@
 // whose support contains it (brute force), for spheres and strongly elongated ellipsoids; and the
 // surface's neighbour count equals the brute-force count.
 #include <pss/common/exceptions.h>
-#include <pss/common/support.h>
+#include <pss/common/ellipsoid.h>
 #include <pss/surface/point_set_surface.h>
 #include <pss/surface/support_index.h>
 

@@ -1,5 +1,6 @@
 // Custom point types need PCL's template bodies for the search classes.
 #define PCL_NO_PRECOMPILE
+#include <pss/common/detail/util.h>
 #include "pss/common/neighborhood.h"
 
 #include "pss/common/exceptions.h"
@@ -29,7 +30,6 @@ typename pcl::search::Search<PointT>::Ptr prepareSearch(const pcl::PointCloud<Po
   return search;
 }
 
-int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
 
 }  // namespace
 
@@ -44,7 +44,7 @@ std::vector<std::vector<int>> kNearestNeighbors(const pcl::PointCloud<PointT>& c
                             std::to_string(n - 1) + "] for a cloud of " + std::to_string(n) + " points");
   search = prepareSearch(cloud, search);
   std::vector<std::vector<int>> out(n);
-#pragma omp parallel num_threads(threadCount(threads))
+#pragma omp parallel num_threads(detail::threadCount(threads))
   {
     pcl::Indices idx;
     std::vector<float> d2;
@@ -95,7 +95,7 @@ std::vector<std::vector<int>> radiusNeighbors(const pcl::PointCloud<PointT>& clo
     throw InvalidInputError("radiusNeighbors: radius = " + std::to_string(radius) + " must be positive");
   search = prepareSearch(cloud, search);
   std::vector<std::vector<int>> out(n);
-#pragma omp parallel num_threads(threadCount(threads))
+#pragma omp parallel num_threads(detail::threadCount(threads))
   {
     pcl::Indices idx;
     std::vector<float> d2;

@@ -1,3 +1,4 @@
+#include <pss/common/detail/util.h>
 #include "pss/common/weight_kernels.h"
 
 #include "pss/common/exceptions.h"
@@ -39,7 +40,7 @@ double WeightKernel::boundaryOffCenter() const {
 
 Kernel kernelFromString(const std::string& name) {
   std::string s = name;
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  s = detail::toLower(s);
   if (s == "poly4") return Kernel::Poly4;
   if (s == "wendland") return Kernel::Wendland;
   if (s == "gaussian") return Kernel::Gaussian;

@@ -1,6 +1,7 @@
+#include <pss/common/detail/util.h>
 #include "pss/ellipsoids/covariance_ellipsoid.h"
 
-#include "pss/common/eigen3.h"
+#include "pss/common/symmetric_eigen.h"
 #include "pss/common/exceptions.h"
 #include "pss/common/neighborhood.h"
 
@@ -62,7 +63,6 @@ bool fitQuadric(const Eigen::Vector3d& p, const Eigen::Ref<const Eigen::Matrix3X
   return q.allFinite();
 }
 
-int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
 
 }  // namespace
 
@@ -252,7 +252,7 @@ void estimateCovarianceEllipsoids(const std::vector<Eigen::Vector3d>& positions,
   const bool propagate = !orient_by_reference && o.orient;
   LargeVector<Eigen::Vector3d> nrm(propagate ? n : 0);
   LargeVector<char> usable(propagate ? n : 0);
-#pragma omp parallel num_threads(threadCount(o.threads))
+#pragma omp parallel num_threads(detail::threadCount(o.threads))
   {
     Eigen::Matrix3Xd buf(3, 64);
 #pragma omp for schedule(dynamic, 512)

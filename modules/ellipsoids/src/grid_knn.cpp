@@ -6,6 +6,7 @@
 // k-th neighbour distance, so that almost every query is answered by its own cell and the 26
 // around it, which are looked up once per cell and shared by all of its queries; cells that
 // cannot hold a nearer point than the current k-th are skipped by their box distance.
+#include <pss/common/detail/util.h>
 #include "pss/common/exceptions.h"
 #include "pss/common/morton.h"
 #include "knn_graph.h"
@@ -25,9 +26,7 @@ namespace {
 
 constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
 
-std::uint64_t cellKey(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
-  return spreadBits21(x) | spreadBits21(y) << 1 | spreadBits21(z) << 2;
-}
+std::uint64_t cellKey(std::uint64_t x, std::uint64_t y, std::uint64_t z) { return mortonEncode(x, y, z); }
 
 // Squared distances rounded up to float, so that a key's distance never understates the
 // true one (the pruning tests below compare it with exact box distances).
@@ -92,7 +91,7 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
   if (k < 1 || k >= n)
     throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
                             std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
-  const int nthreads = threads > 0 ? threads : omp_get_max_threads();
+  const int nthreads = detail::threadCount(threads);
   NeighborGraph out;
   out.offsets.resize(n + 1);
   for (int i = 0; i <= n; ++i) out.offsets[i] = i * k;

@@ -1,5 +1,6 @@
 // k-nearest neighbours by a nanoflann k-d tree (header-only, libnanoflann-dev): the fallback of
 // the grid search (grid_knn.cpp), and the public kNN graph on top of that search.
+#include <pss/common/detail/util.h>
 #include "pss/common/exceptions.h"
 #include "pss/common/morton.h"
 #include "pss/ellipsoids/covariance_ellipsoid.h"
@@ -65,7 +66,7 @@ void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int 
     for (int q = 0; q < n; ++q) sorted[q] = keyed[q].second;
   }
   const int m = static_cast<int>(sorted.size());
-#pragma omp parallel num_threads(threads > 0 ? threads : omp_get_max_threads())
+#pragma omp parallel num_threads(detail::threadCount(threads))
   {
     std::vector<unsigned> idx(k + 1);
     std::vector<float> d2(k + 1);

@@ -1,4 +1,5 @@
 // Neighbour graphs of the estimation: CSR lists, the symmetrised union, and its compact form.
+#include <pss/common/detail/util.h>
 #include "knn_graph.h"
 
 #include <omp.h>
@@ -9,7 +10,6 @@
 namespace pss {
 
 namespace {
-int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
 }  // namespace
 
 std::vector<std::vector<int>> NeighborGraph::toLists() const {
@@ -49,7 +49,7 @@ NeighborGraph symmetrizeNeighborGraph(const NeighborGraph& knn, int threads) {
   for (int i = 0; i < n; ++i) room[i + 1] = room[i] + static_cast<int>(knn.degree(i)) + (roff[i + 1] - roff[i]);
   std::vector<int> buf(room[n]);
   std::vector<int> len(n);
-#pragma omp parallel num_threads(threadCount(threads))
+#pragma omp parallel num_threads(detail::threadCount(threads))
   {
     std::vector<int> own;
 #pragma omp for schedule(dynamic, 4096)
@@ -102,7 +102,7 @@ std::vector<std::vector<int>> SymmetricNeighborGraph::toLists() const {
 SymmetricNeighborGraph symmetricGraph(NeighborGraph knn, bool symmetrize, bool clean, int threads) {
   SymmetricNeighborGraph g;
   const int n = static_cast<int>(knn.size());
-  const int nthreads = threadCount(threads);
+  const int nthreads = detail::threadCount(threads);
   const int* idx = knn.indices.data();
   const int* off = knn.offsets.data();
   g.keep.resize(knn.indices.size());

@@ -1,6 +1,7 @@
 #pragma once
 // Internal: consistent orientation of the estimated normals by propagation over a neighbour
 // graph (Prim's walk, and its parallel form over blocks of a spatial order).
+#include <pss/common/detail/util.h>
 #include "pss/ellipsoids/covariance_ellipsoid.h"
 
 #include <omp.h>
@@ -19,7 +20,6 @@ inline void flip(Ellipsoid& e) {
   e.t2 = -e.t2;  // keeps t1 x t2 = n
 }
 
-inline int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
 
 
 inline constexpr int kLevels = 1024;
@@ -124,14 +124,14 @@ std::vector<char> propagateOrientationInBlocks(Normals& nrm, const Flags& usable
     }
   };
   std::vector<std::vector<Edge>> cross(blocks);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threadCount(threads))
+#pragma omp parallel for schedule(dynamic, 1) num_threads(detail::threadCount(threads))
   for (int b = 0; b < blocks; ++b) {
     const int s = b * kBlock, e = std::min(n, s + kBlock);
     trees[b] = propagateOrientation(nrm, usable, positions, for_each, s, e, flipped, comp);
   }
   std::vector<int> base(blocks + 1, 0);
   for (int b = 0; b < blocks; ++b) base[b + 1] = base[b] + trees[b];
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threadCount(threads))
+#pragma omp parallel for schedule(dynamic, 1) num_threads(detail::threadCount(threads))
   for (int b = 0; b < blocks; ++b) {
     const int s = b * kBlock, e = std::min(n, s + kBlock);
     for (int i = s; i < e; ++i) {
@@ -192,7 +192,7 @@ std::vector<char> propagateOrientationInBlocks(Normals& nrm, const Flags& usable
       const double z = tree_sign[comp[h]] ? -nrm[h].z() : nrm[h].z();
       root_sign[r] = z < 0.0;
     }
-#pragma omp parallel for schedule(static) num_threads(threadCount(threads))
+#pragma omp parallel for schedule(static) num_threads(detail::threadCount(threads))
   for (int i = 0; i < n; ++i)
     if (usable[i]) {
       const int t = comp[i];

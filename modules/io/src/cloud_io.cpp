@@ -1,5 +1,6 @@
 // Checked PCD/PLY reading and atomic writing; explicit instantiations for the library's types.
 #define PCL_NO_PRECOMPILE
+#include <pss/common/detail/util.h>
 #include <pss/io/cloud_io.h>
 #include <pss/io/impl/cloud_io.hpp>
 
@@ -34,7 +35,7 @@ namespace {
 using detail::quoted;
 
 std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  s = detail::toLower(s);
   return s;
 }
 

@@ -1,3 +1,4 @@
+#include <pss/common/detail/util.h>
 #include <pss/io/mesh_io.h>
 
 #include "atomic_file.h"
@@ -34,7 +35,7 @@ using detail::quoted;
 
 MeshFormat meshFormatFromPath(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  ext = detail::toLower(ext);
   if (ext == ".ply") return MeshFormat::Ply;
   if (ext == ".vtk") return MeshFormat::Vtk;
   if (ext == ".obj") return MeshFormat::Obj;

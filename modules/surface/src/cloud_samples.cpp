@@ -1,7 +1,7 @@
 #include "pss/surface/cloud_samples.h"
 
 #include <pss/common/point_types.h>
-#include <pss/common/support.h>
+#include <pss/common/ellipsoid.h>
 
 #include <pcl/common/point_tests.h>
 #include <pcl/point_types.h>

@@ -1,3 +1,4 @@
+#include <pss/common/detail/util.h>
 #include "pss/surface/marching_cubes.h"
 
 #include <pss/common/exceptions.h>
@@ -18,21 +19,10 @@ namespace {
 
 using Key = std::uint64_t;
 
-std::uint64_t compactBits21(std::uint64_t v) {
-  v &= 0x1249249249249249ULL;
-  v = (v ^ (v >> 2)) & 0x10c30c30c30c30c3ULL;
-  v = (v ^ (v >> 4)) & 0x100f00f00f00f00fULL;
-  v = (v ^ (v >> 8)) & 0x1f0000ff0000ffULL;
-  v = (v ^ (v >> 16)) & 0x1f00000000ffffULL;
-  v = (v ^ (v >> 32)) & 0x1fffffULL;
-  return v;
-}
-
 // Morton keys of integer grid coordinates: sorted keys visit the band in a spatially coherent
 // order, which keeps the surface's neighbourhood reuse effective during the corner evaluations.
 Key encode(std::int64_t i, std::int64_t j, std::int64_t k) {
-  return spreadBits21(static_cast<std::uint64_t>(i)) | spreadBits21(static_cast<std::uint64_t>(j)) << 1 |
-         spreadBits21(static_cast<std::uint64_t>(k)) << 2;
+  return mortonEncode(static_cast<std::uint64_t>(i), static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(k));
 }
 Eigen::Array3i decode(Key key) {
   return Eigen::Array3i(static_cast<int>(compactBits21(key)), static_cast<int>(compactBits21(key >> 1)),
@@ -98,7 +88,6 @@ struct Chunk {
   std::size_t skipped = 0;
 };
 
-int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_threads(); }
 
 }  // namespace
 
@@ -122,7 +111,7 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
                             "normals (OrientedAverage, or InputNormals with oriented input normals)");
   const CubeTables& T = tables();
   const double cell = o.cell_size;
-  const int threads = threadCount(o.threads);
+  const int threads = detail::threadCount(o.threads);
   MarchingCubesStats stats;
 
   // Grid: corner (i, j, k) at lo + cell (i - B, j - B, k - B), so that dilated indices stay >= 0.

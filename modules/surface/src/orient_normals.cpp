@@ -1,6 +1,7 @@
+#include <pss/common/detail/util.h>
 #include "pss/surface/orient_normals.h"
 
-#include <pss/common/eigen3.h>
+#include <pss/common/symmetric_eigen.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
@@ -190,7 +191,7 @@ std::vector<Eigen::Vector3d> estimateNormals(const std::vector<Eigen::Vector3d>&
       kNearestNeighbors(centredCloud(positions), k, nullptr, threads);
   const std::int64_t n = static_cast<std::int64_t>(positions.size());
   std::vector<Eigen::Vector3d> normals(n, Eigen::Vector3d::Zero());
-#pragma omp parallel for schedule(static) num_threads(threads > 0 ? threads : omp_get_max_threads())
+#pragma omp parallel for schedule(static) num_threads(detail::threadCount(threads))
   for (std::int64_t i = 0; i < n; ++i) {
     Eigen::Vector3d mean = positions[i];
     for (int j : knn[i]) mean += positions[j];

@@ -1,10 +1,11 @@
+#include <pss/common/detail/util.h>
 #include "pss/surface/point_set_surface.h"
 
 #include "curvature_field.h"
 
 #include "accumulate.h"
 
-#include <pss/common/eigen3.h>
+#include <pss/common/symmetric_eigen.h>
 #include <pss/common/exceptions.h>
 
 #include <Eigen/Eigenvalues>
@@ -35,7 +36,7 @@ std::string num(double v) {
 
 NormalMethod normalMethodFromString(const std::string& name) {
   std::string s = name;
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  s = detail::toLower(s);
   if (s == "auto") return NormalMethod::Auto;
   if (s == "covariance") return NormalMethod::Covariance;
   if (s == "normals" || s == "input_normals") return NormalMethod::InputNormals;
@@ -108,7 +109,7 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   // Construction is O(n) passes over the samples, one sort and one gather: the loops that
   // cannot throw run on options.threads threads (each element is written by one iteration,
   // so nothing depends on the thread count).
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(options.threads);
   const std::int64_t count = static_cast<std::int64_t>(n);
   px_.resize(n);
   py_.resize(n);
@@ -559,7 +560,7 @@ void PointSetSurface::buildCurvatureField() {
   const std::int64_t m = static_cast<std::int64_t>((n_ + stride - 1) / stride);
   std::vector<Eigen::Vector3d> pos(m), nor(m, Eigen::Vector3d::Zero());
   std::vector<double> mean(m, kNaN);
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(options_.threads);
 #pragma omp parallel num_threads(threads)
   {
     Neighborhood nb;

@@ -1,3 +1,4 @@
+#include <pss/common/detail/util.h>
 #include "pss/surface/projection.h"
 
 #include "pss/surface/point_set_surface.h"
@@ -14,7 +15,7 @@ namespace pss {
 
 ProjectionOperator projectionOperatorFromString(const std::string& name) {
   std::string s = name;
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  s = detail::toLower(s);
   if (s == "simple") return ProjectionOperator::Simple;
   if (s == "almost" || s == "almost_orthogonal" || s == "almost-orthogonal") return ProjectionOperator::AlmostOrthogonal;
   if (s == "orthogonal") return ProjectionOperator::Orthogonal;

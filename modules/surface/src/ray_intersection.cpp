@@ -1,3 +1,4 @@
+#include <pss/common/detail/util.h>
 #include "pss/surface/ray_intersection.h"
 
 #include <pss/common/exceptions.h>
@@ -36,7 +37,7 @@ Workspace& workspace() {
 
 RayOperator rayOperatorFromString(const std::string& name) {
   std::string s = name;
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  s = detail::toLower(s);
   if (s == "plane" || s == "plane_iteration") return RayOperator::PlaneIteration;
   if (s == "sphere" || s == "sphere_tracing") return RayOperator::SphereTracing;
   if (s == "march" || s == "marching") return RayOperator::Marching;
@@ -380,7 +381,7 @@ void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const st
         at.push_back(grid_origin_ + cell * Eigen::Vector3d(double(x) + 0.5, double(y) + 0.5, double(z) + 0.5));
       }
   grid_plane_.assign(7 * at.size(), 0.0);
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(options_.threads);
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
   for (std::int64_t k = 0; k < static_cast<std::int64_t>(at.size()); ++k) {
     // A fresh neighbourhood per cell: the planes do not depend on the thread count.
@@ -851,7 +852,7 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
 
 void RayIntersection::intersect(const std::vector<Ray>& rays, std::vector<RayHit>& hits) const {
   hits.resize(rays.size());
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(options_.threads);
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
   for (std::int64_t i = 0; i < static_cast<std::int64_t>(rays.size()); ++i) hits[i] = intersect(rays[i]);
 }

@@ -1,3 +1,4 @@
+#include <pss/common/detail/util.h>
 #include "pss/surface/support_index.h"
 
 #include <pss/common/exceptions.h>
@@ -48,7 +49,7 @@ void SupportIndex::Level::cellRange(std::int64_t x, std::int64_t y, std::int64_t
 
 void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
                          const std::vector<Eigen::Vector3d>& half_extents, int threads) {
-  if (threads <= 0) threads = omp_get_max_threads();
+  threads = detail::threadCount(threads);
   const std::size_t n = centers.size();
   if (n == 0 || half_extents.size() != n)
     throw InvalidInputError("SupportIndex::build: need one half-extent per centre and at least one centre");

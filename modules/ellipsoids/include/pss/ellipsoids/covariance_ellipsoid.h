@@ -20,7 +20,7 @@
  *  Ellipsoids with a2 / a1 >= sphere_ratio become spheres of radius a1 (conservative).
  *  With CovarianceEllipsoidOptions::sectors, all of the above runs on the sector neighbourhood. */
 #include <pss/common/large_buffer.h>
-#include <pss/common/support.h>
+#include <pss/common/ellipsoid.h>
 
 #include <Eigen/Core>
 #include <Eigen/StdVector>

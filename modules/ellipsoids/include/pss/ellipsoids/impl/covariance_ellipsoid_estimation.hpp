@@ -1,4 +1,5 @@
 #pragma once
+#include <pss/common/detail/util.h>
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
 
 #include <pss/common/exceptions.h>
@@ -68,7 +69,7 @@ void CovarianceEllipsoidEstimation<PointInT>::computeFeature(PointCloudOut& outp
     tree_->setInputCloud(input_);
     knn.resize(n);
     const int k = k_;
-#pragma omp parallel num_threads(options_.threads > 0 ? options_.threads : omp_get_max_threads())
+#pragma omp parallel num_threads(detail::threadCount(options_.threads))
     {
       pcl::Indices idx;
       std::vector<float> d2;

@@ -1,4 +1,5 @@
 #pragma once
+#include <pss/common/detail/util.h>
 #include <pss/surface/pss_projection.h>
 
 #include <pss/common/exceptions.h>
@@ -106,7 +107,7 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
   curvatures_.width = output.width;
   curvatures_.height = output.height;
 
-  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const int threads = detail::threadCount(options_.threads);
   const ProjectionOptions popt = options_.projection;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::int64_t count = static_cast<std::int64_t>(m);

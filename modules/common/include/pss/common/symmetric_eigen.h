@@ -1,5 +1,5 @@
 #pragma once
-/** \file eigen3.h
+/** \file symmetric_eigen.h
  *  \brief 3x3 symmetric eigen decomposition and helpers (math.md sections 2 and 5). */
 #include <Eigen/Core>
 

@@ -1,4 +1,4 @@
-#include "pss/common/eigen3.h"
+#include "pss/common/symmetric_eigen.h"
 
 #include <Eigen/Eigenvalues>
 

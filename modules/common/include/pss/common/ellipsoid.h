@@ -1,5 +1,5 @@
 #pragma once
-/** \file support.h
+/** \file ellipsoid.h
  *  \brief Per-sample support shapes: sphere of radius h_i (eq. 8.5) or ellipsoid H_i (eq. 8.6).
  *
  *  A support is stored as the inverse transform M_i = H_i^{-1}, so that the normalised

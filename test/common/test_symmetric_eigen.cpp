@@ -1,6 +1,6 @@
-// Tests of pss/common/eigen3.h: symmetric 3x3 eigen decomposition, eigenvector derivative,
+// Tests of pss/common/symmetric_eigen.h: symmetric 3x3 eigen decomposition, eigenvector derivative,
 // orthonormal frames.
-#include <pss/common/eigen3.h>
+#include <pss/common/symmetric_eigen.h>
 
 #include "support/samplers.h"
 
@@ -52,7 +52,7 @@ TEST(Eigen3, DecompositionOfRandomSymmetricMatrices) {
   }
 }
 
-// Accuracy contract of the closed form (eigen3.h): an eigenvalue separated from the others by
+// Accuracy contract of the closed form (symmetric_eigen.h): an eigenvalue separated from the others by
 // gap_k is accurate to ~eps ||M||^2 / gap_k (measured: 4.7e-11 at gap 1e-6 ||M||, 5e-13 at 1e-4),
 // until the pair is treated as repeated (measured plateau 8e-9 ||M|| ~ sqrt(eps)); so
 //   |lambda_k - exact| and ||M e_k - lambda_k e_k|| <= min(1e-15 ||M||^2/gap_k + 1e-14 ||M||, 1e-7 ||M||)

@@ -1,4 +1,4 @@
-#include "pss/common/support.h"
+#include "pss/common/ellipsoid.h"
 
 #include "pss/common/point_types.h"
 
