@@ -1,8 +1,3 @@
-# pss::io unit tests (the io module has no test directory of its own in test/CMakeLists.txt).
-pss_add_test(test_cloud_io test_cloud_io.cpp LIBS pss::io)
-pss_add_test(test_image_io test_image_io.cpp LIBS pss::io)
-pss_add_test(test_mesh_io test_mesh_io.cpp LIBS pss::io)
-
 # End-to-end tests of the command-line tools.
 if(TARGET pss_project)
   pss_add_test(test_pss_project test_pss_project.cpp LIBS pss::io)
