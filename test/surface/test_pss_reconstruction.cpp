@@ -9,6 +9,7 @@
 #include <pss/surface/marching_cubes.h>
 #include <pss/surface/pss_reconstruction.h>
 
+#include "support/mesh_checks.h"
 #include "support/samplers.h"
 
 #include <pcl/io/pcd_io.h>
@@ -32,10 +33,10 @@ using pss::PSSReconstruction;
 using pss::PSSReconstructionOptions;
 using CloudN = pcl::PointCloud<pcl::PointNormal>;
 
-struct Mesh {
-  std::vector<Eigen::Vector3d> v, n;
-  std::vector<std::array<std::uint32_t, 3>> f;
-};
+using pss::test::inwardFaces;
+using pss::test::Mesh;
+using pss::test::Topology;
+using pss::test::topology;
 
 Mesh unpack(const pcl::PolygonMesh& m) {
   Mesh out;
@@ -53,64 +54,6 @@ Mesh unpack(const pcl::PolygonMesh& m) {
     out.f.push_back({std::uint32_t(p.vertices[0]), std::uint32_t(p.vertices[1]), std::uint32_t(p.vertices[2])});
   }
   return out;
-}
-
-struct Topology {
-  std::size_t V = 0, E = 0, F = 0;
-  std::size_t boundary_edges = 0;     // in one face
-  std::size_t nonmanifold_edges = 0;  // in three or more faces
-  std::size_t misoriented_edges = 0;  // interior edges used twice in the same direction
-  std::size_t degenerate_faces = 0;   // repeated vertex index
-  std::size_t unused_vertices = 0;
-  long euler() const { return long(V) - long(E) + long(F); }
-  void print(const char* what) const {
-    std::printf("[ measured ] %s: V=%zu E=%zu F=%zu chi=%ld boundary=%zu nonmanifold=%zu misoriented=%zu degenerate=%zu "
-                "unused=%zu\n",
-                what, V, E, F, euler(), boundary_edges, nonmanifold_edges, misoriented_edges, degenerate_faces,
-                unused_vertices);
-  }
-  bool closedManifold() const {
-    return boundary_edges == 0 && nonmanifold_edges == 0 && misoriented_edges == 0 && degenerate_faces == 0 &&
-           unused_vertices == 0;
-  }
-};
-
-Topology topology(const Mesh& m) {
-  Topology t;
-  t.V = m.v.size();
-  t.F = m.f.size();
-  std::map<std::pair<std::uint32_t, std::uint32_t>, std::pair<int, int>> edges;  // (min,max) -> (forward, backward)
-  std::vector<char> used(m.v.size(), 0);
-  for (const auto& f : m.f) {
-    if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) ++t.degenerate_faces;
-    for (int c = 0; c < 3; ++c) {
-      const std::uint32_t a = f[c], b = f[(c + 1) % 3];
-      used[a] = 1;
-      auto& e = edges[{std::min(a, b), std::max(a, b)}];
-      (a < b ? e.first : e.second)++;
-    }
-  }
-  t.E = edges.size();
-  for (const auto& [key, e] : edges) {
-    const int total = e.first + e.second;
-    if (total == 1) ++t.boundary_edges;
-    if (total >= 3) ++t.nonmanifold_edges;
-    if (total == 2 && e.first != 1) ++t.misoriented_edges;
-  }
-  for (char u : used)
-    if (!u) ++t.unused_vertices;
-  return t;
-}
-
-// Faces whose geometric normal points towards `inside` (e.g. the centre of a sphere).
-std::size_t inwardFaces(const Mesh& m, const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& outward) {
-  std::size_t bad = 0;
-  for (const auto& f : m.f) {
-    const Eigen::Vector3d c = (m.v[f[0]] + m.v[f[1]] + m.v[f[2]]) / 3.0;
-    const Eigen::Vector3d nf = (m.v[f[1]] - m.v[f[0]]).cross(m.v[f[2]] - m.v[f[0]]);
-    if (nf.norm() > 0 && nf.dot(outward(c)) <= 0) ++bad;
-  }
-  return bad;
 }
 
 CloudN::Ptr ptr(const CloudN& c) { return CloudN::Ptr(new CloudN(c)); }
