@@ -1,6 +1,6 @@
-// Tests of pss/surface/ray_intersection.h and bounding_volume_hierarchy.h (math.md sections 2,
-// 4 and 6): the hit distance on a sphere at the biased radius r*, hits and misses by impact
-// parameter, rays from inside, the exact plane, the frontmost of two sheets, iteration counts,
+// Tests of pss/surface/ray_intersection.h (math.md sections 2, 4 and 6; the hierarchy has its own
+// test_bounding_volume_hierarchy.cpp): the hit distance on a sphere at the biased radius r*, hits
+// and misses by impact parameter, rays from inside, the exact plane, the frontmost of two sheets, iteration counts,
 // the open boundary of a square patch, the three operators, thread-count independence and the
 // option checks.
 #include <pss/common/exceptions.h>
@@ -404,43 +404,6 @@ TEST(RayIntersection, SegmentsSortedAndMerged) {
   EXPECT_GT(seg[0].second, 3.0 - kRStar);
   // The slabs are thin: much less than the support radius around the crossing.
   EXPECT_LT(seg[0].second - seg[0].first, kH);
-}
-
-TEST(BoundingVolumeHierarchy, LeavesCoverEveryBoxOnce) {
-  Rng rng(10);
-  std::vector<Eigen::Vector3d> lo, hi;
-  for (int i = 0; i < 1000; ++i) {
-    const Eigen::Vector3d c(rng.uniform(), rng.uniform(), rng.uniform());
-    lo.push_back(c - Eigen::Vector3d::Constant(0.01));
-    hi.push_back(c + Eigen::Vector3d::Constant(0.02));
-  }
-  pss::BoundingVolumeHierarchy bvh;
-  bvh.build(lo, hi, 4);
-  std::vector<int> seen(1000, 0);
-  int depth_max = 0;
-  std::function<void(std::uint32_t, int)> walk = [&](std::uint32_t i, int depth) {
-    depth_max = std::max(depth_max, depth);
-    const auto& node = bvh.nodes()[i];
-    if (node.leaf()) {
-      EXPECT_LE(node.count, 4u);
-      for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
-        const std::uint32_t b = bvh.order()[k];
-        ++seen[b];
-        for (int a = 0; a < 3; ++a) {
-          EXPECT_LE(node.lo[a], lo[b](a));
-          EXPECT_GE(node.hi[a], hi[b](a));
-        }
-      }
-      return;
-    }
-    walk(i + 1, depth + 1);
-    walk(node.first, depth + 1);
-  };
-  walk(0, 0);
-  for (int c : seen) EXPECT_EQ(c, 1);
-  EXPECT_LE(depth_max, 10);  // median splits: ceil(log2(1000 / 4)) + 1
-  EXPECT_THROW(bvh.build({}, {}), pss::InvalidInputError);
-  EXPECT_THROW(bvh.build(hi, lo), pss::InvalidInputError);
 }
 
 // ---------------------------------------------------------------------------------------------
