@@ -9,8 +9,7 @@ function(pss_add_test name)
   cmake_parse_arguments(T "" "" "LIBS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE pss_test_support ${T_LIBS} GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE PSS_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
-                                             PSS_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  target_compile_definitions(${name} PRIVATE PSS_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endfunction()
 
