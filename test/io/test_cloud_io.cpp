@@ -6,6 +6,8 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
+#include "support/scratch_dir.h"
+
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
@@ -21,24 +23,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class CloudIo : public ::testing::Test {
+class CloudIo : public pss::test::ScratchDirTest {
 protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "pss_io_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  const char* prefix() const override { return "pss_io_test"; }
   void write(const std::string& name, const std::string& text) const { std::ofstream(path(name)) << text; }
-  /** Files in the directory whose name contains ".tmp." (left-over temporaries). */
-  int temporaries() const {
-    int n = 0;
-    for (const auto& e : fs::directory_iterator(dir_))
-      if (e.path().filename().string().find(".tmp.") != std::string::npos) ++n;
-    return n;
-  }
-  fs::path dir_;
 };
 
 template <typename F>

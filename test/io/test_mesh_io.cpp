@@ -9,6 +9,8 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 
+#include "support/scratch_dir.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -21,22 +23,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class MeshIo : public ::testing::Test {
+class MeshIo : public pss::test::ScratchDirTest {
 protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "pss_mesh_io_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  int temporaries() const {
-    int n = 0;
-    for (const auto& e : fs::directory_iterator(dir_))
-      if (e.path().filename().string().find(".tmp.") != std::string::npos) ++n;
-    return n;
-  }
-  fs::path dir_;
+  const char* prefix() const override { return "pss_mesh_io_test"; }
 };
 
 // A tetrahedron with outward normals at the vertices.
