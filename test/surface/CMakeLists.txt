@@ -1,5 +1,6 @@
 # Unit tests of modules/surface (one binary per header, mirroring include/pss/surface).
 pss_add_test(test_support_index test_support_index.cpp LIBS pss::surface)
+pss_add_test(test_surface_samples test_surface_samples.cpp LIBS pss::surface)
 pss_add_test(test_point_set_surface test_point_set_surface.cpp LIBS pss::surface)
 pss_add_test(test_projection test_projection.cpp LIBS pss::surface)
 # The bundled scan is read with pcl::io (tests only).
