@@ -140,7 +140,7 @@ TEST(WeightKernels, Poly4SmoothAtSupportEdge) {
 //   tau_0 = int_0^pi int_0^1 theta(r) r sin(phi) r dr dphi / int_0^pi int_0^1 theta(r) r dr dphi
 //         = 2 int theta r^2 dr / (pi int theta r dr).
 // Poly4: int (1-r^2)^4 r dr = 1/10, int (1-r^2)^4 r^2 dr = B(3/2,5)/2 = 384/10395, so
-// tau_0 = 7680 / (10395 pi) = 0.235173 (math.md table: 0.235). The library integrates
+// tau_0 = 7680 / (10395 pi) = 0.235173 (math.md section 6, table: 0.235). The library integrates
 // numerically to 1e-4 (its doc), which is the tolerance.
 TEST(WeightKernels, BoundaryOffCenterPoly4) {
   const double exact = 7680.0 / (10395.0 * M_PI);
