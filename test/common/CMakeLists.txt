@@ -5,3 +5,6 @@ pss_add_test(test_large_buffer test_large_buffer.cpp LIBS pss::common)
 # PCD round trips of the custom point types need pcl_io (tests only; modules never link it).
 pss_add_test(test_point_types test_point_types.cpp LIBS pss::common ${PCL_IO_LIBRARIES})
 pss_add_test(test_neighborhood test_neighborhood.cpp LIBS pss::common)
+pss_add_test(test_neighbor_graph test_neighbor_graph.cpp LIBS pss::common)
+pss_add_test(test_normal_orientation test_normal_orientation.cpp LIBS pss::common)
+pss_add_test(test_morton test_morton.cpp LIBS pss::common)

@@ -80,31 +80,7 @@ TEST(Neighborhood, ThreadCountDoesNotChangeResults) {
   EXPECT_EQ(pss::kthNeighborDistances(cloud, 4, nullptr, 1), pss::kthNeighborDistances(cloud, 4, nullptr, 2));
 }
 
-TEST(Neighborhood, Symmetrize) {
-  // 0 -> {1}, 1 -> {2}, 2 -> {1}, 3 -> {0, 2}
-  const std::vector<std::vector<int>> knn = {{1}, {2}, {1}, {2, 0}};
-  const auto s = pss::symmetrize(knn);
-  const std::vector<std::vector<int>> expected = {{1, 3}, {0, 2}, {1, 3}, {0, 2}};
-  EXPECT_EQ(s, expected);
-}
-
-TEST(Neighborhood, SymmetrizeOnRealGraph) {
-  const auto cloud = randomCloud(300, 4);
-  const auto knn = pss::kNearestNeighbors(cloud, 6);
-  const auto s = pss::symmetrize(knn);
-  for (int i = 0; i < int(s.size()); ++i) {
-    EXPECT_TRUE(std::is_sorted(s[i].begin(), s[i].end()));
-    EXPECT_EQ(std::adjacent_find(s[i].begin(), s[i].end()), s[i].end()) << "duplicates";
-    // N_i contains kNN(i) and is symmetric: j in N_i <=> i in N_j (math.md section 7).
-    for (int j : knn[i]) EXPECT_TRUE(std::binary_search(s[i].begin(), s[i].end(), j));
-    for (int j : s[i]) {
-      EXPECT_TRUE(std::binary_search(s[j].begin(), s[j].end(), i));
-      const bool forward = std::find(knn[i].begin(), knn[i].end(), j) != knn[i].end();
-      const bool backward = std::find(knn[j].begin(), knn[j].end(), i) != knn[j].end();
-      EXPECT_TRUE(forward || backward);
-    }
-  }
-}
+// The symmetrisation tests moved to test_neighbor_graph.cpp (pss::symmetrizeNeighborGraph).
 
 TEST(Neighborhood, RadiusMatchesBruteForce) {
   const auto cloud = randomCloud(600, 5);

@@ -4,6 +4,7 @@
 #include <pss/common/ellipsoid.h>
 #include <pss/ellipsoids/covariance_ellipsoid.h>
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
+#include <pss/ellipsoids/covariance_ellipsoid_pipeline.h>
 #include <pss/surface/cloud_samples.h>
 #include <pss/surface/point_set_surface.h>
 
@@ -48,7 +49,7 @@ std::vector<EllipsoidStatus> statusOf(const pcl::PointCloud<pcl::PointNormal>& c
   est.setOptions(opt);
   Ellipsoids out;
   est.compute(out);
-  if (graph) *graph = est.getNeighborGraph();
+  if (graph) *graph = est.getNeighborGraph().toLists();
   return est.getStatus();
 }
 
@@ -637,57 +638,4 @@ TEST(CovarianceEllipsoidEstimation, SearchMethodAndIndices) {
   EXPECT_TRUE(sameBits(part[1], ref[17]));
 }
 
-// The grid kNN against brute force, where a grid is weakest: three densities a thousand times
-// apart (a tight blob, a sphere, sparse outliers far out: these go to the scan of all
-// samples), a plane lattice full of equal distances, repeated points; and a sparse background
-// of many points (these go to the k-d tree).
-void expectExactKnn(const std::vector<Eigen::Vector3d>& pts, int k, int stride) {
-  const int n = static_cast<int>(pts.size());
-  const pss::NeighborGraph g1 = pss::kNearestNeighborGraph(pts, k, 1);
-  const pss::NeighborGraph g2 = pss::kNearestNeighborGraph(pts, k, 2);
-  ASSERT_EQ(g1.size(), static_cast<std::size_t>(n));
-  EXPECT_EQ(g1.indices, g2.indices);  // identical for any thread count
-  std::size_t wrong = 0;
-  std::vector<double> all(n - 1);
-  for (int i = 0; i < n; i += stride) {
-    ASSERT_EQ(g1.degree(i), static_cast<std::size_t>(k));
-    std::vector<double> got;
-    for (const int* it = g1.begin(i); it != g1.end(i); ++it) {
-      ASSERT_NE(*it, i);
-      got.push_back((pts[*it] - pts[i]).squaredNorm());
-    }
-    EXPECT_TRUE(std::is_sorted(got.begin(), got.end(), [](double a, double b) { return a < b * (1 - 1e-6); })) << i;
-    std::vector<int> ids(g1.begin(i), g1.end(i));
-    std::sort(ids.begin(), ids.end());
-    EXPECT_TRUE(std::adjacent_find(ids.begin(), ids.end()) == ids.end()) << "repeated neighbour of " << i;
-    int a = 0;
-    for (int j = 0; j < n; ++j)
-      if (j != i) all[a++] = (pts[j] - pts[i]).squaredNorm();
-    std::nth_element(all.begin(), all.begin() + (k - 1), all.end());
-    const double kth = all[k - 1];
-    // The k-th distance is the brute-force one (up to the float rounding of the keys).
-    if (std::abs(*std::max_element(got.begin(), got.end()) - kth) > 1e-6 * kth + 1e-300) ++wrong;
-  }
-  EXPECT_EQ(wrong, 0u);
-}
-
-TEST(KNearestNeighborGraph, ExactAgainstBruteForceOnHardInputs) {
-  pss::test::Rng rng(3);
-  std::vector<Eigen::Vector3d> pts;
-  for (int i = 0; i < 1500; ++i) pts.emplace_back(0.01 * rng.normal(), 0.01 * rng.normal(), 3 + 0.01 * rng.normal());
-  for (const auto& p : pss::test::sphere(2000, 1.0, 0.0, 4)) pts.emplace_back(p.x, p.y, p.z);
-  for (int i = 0; i < 40; ++i) pts.emplace_back(rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-50, 50));
-  for (int i = 0; i < 30; ++i)
-    for (int j = 0; j < 30; ++j) pts.emplace_back(5 + 0.1 * i, 0.1 * j, -4);
-  for (int i = 0; i < 25; ++i) pts.emplace_back(-3, -3, -3);  // 25 copies: more than k + 1
-  expectExactKnn(pts, 16, 1);
-}
-
-TEST(KNearestNeighborGraph, ExactWithASparseBackground) {
-  pss::test::Rng rng(4);
-  std::vector<Eigen::Vector3d> pts;
-  for (const auto& p : pss::test::sphere(15000, 1.0, 0.002, 5)) pts.emplace_back(p.x, p.y, p.z);
-  for (int i = 0; i < 3000; ++i) pts.emplace_back(rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-20, 20));
-  expectExactKnn(pts, 16, 11);
-}
 }  // namespace

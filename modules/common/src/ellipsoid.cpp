@@ -88,4 +88,13 @@ PointEllipsoid toPointEllipsoid(const Ellipsoid& e) {
   return p;
 }
 
+void flip(PointEllipsoid& p) {
+  p.normal_x = -p.normal_x;
+  p.normal_y = -p.normal_y;
+  p.normal_z = -p.normal_z;
+  p.t2_x = -p.t2_x;  // keeps [t1 t2 n] right-handed
+  p.t2_y = -p.t2_y;
+  p.t2_z = -p.t2_z;
+}
+
 }  // namespace pss

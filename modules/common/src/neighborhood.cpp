@@ -30,7 +30,6 @@ typename pcl::search::Search<PointT>::Ptr prepareSearch(const pcl::PointCloud<Po
   return search;
 }
 
-
 }  // namespace
 
 template <typename PointT>
@@ -72,18 +71,6 @@ std::vector<double> kthNeighborDistances(const pcl::PointCloud<PointT>& cloud, i
     d[i] = std::sqrt(dx * dx + dy * dy + dz * dz);
   }
   return d;
-}
-
-std::vector<std::vector<int>> symmetrize(const std::vector<std::vector<int>>& knn) {
-  std::vector<std::vector<int>> out(knn);
-  for (std::size_t i = 0; i < knn.size(); ++i)
-    for (int j : knn[i])
-      if (j >= 0 && static_cast<std::size_t>(j) < knn.size()) out[j].push_back(static_cast<int>(i));
-  for (auto& list : out) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
-  return out;
 }
 
 template <typename PointT>

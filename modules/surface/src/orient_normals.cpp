@@ -1,28 +1,38 @@
+// The normal orientation of pss/common/normal_orientation.h on plain data and clouds, the PCA
+// normals it is usually applied to, and a measure of consistency.
 #include <pss/common/detail/util.h>
 #include "pss/surface/orient_normals.h"
 
-#include <pss/common/symmetric_eigen.h>
+#include <pss/common/ellipsoid.h>
 #include <pss/common/exceptions.h>
+#include <pss/common/neighbor_graph.h>
 #include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
+#include <pss/common/symmetric_eigen.h>
 
 #include <pcl/point_types.h>
-#include <pcl/type_traits.h>
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
-#include <functional>
-#include <queue>
 #include <string>
-#include <tuple>
+#include <type_traits>
 
 namespace pss {
 namespace {
 
 bool usableNormal(const Eigen::Vector3d& n) { return n.allFinite() && n.squaredNorm() > 1e-24; }
 
-/** The kNN search runs on floats; centring first keeps far-from-origin scans accurate. */
+// The samples with a finite position and a usable normal.
+std::vector<int> usableSamples(const std::vector<Eigen::Vector3d>& positions, const std::vector<Eigen::Vector3d>& normals) {
+  std::vector<int> use;
+  for (std::size_t i = 0; i < positions.size(); ++i)
+    if (positions[i].allFinite() && usableNormal(normals[i])) use.push_back(static_cast<int>(i));
+  return use;
+}
+
+/** The PCA normals' kNN search runs on floats; centring first keeps far-from-origin scans accurate. */
 pcl::PointCloud<pcl::PointXYZ> centredCloud(const std::vector<Eigen::Vector3d>& positions) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : positions) mean += p;
@@ -36,11 +46,6 @@ pcl::PointCloud<pcl::PointXYZ> centredCloud(const std::vector<Eigen::Vector3d>& 
   return cloud;
 }
 
-std::vector<std::vector<int>> knnGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads) {
-  const int kk = std::min<int>(k, static_cast<int>(positions.size()) - 1);
-  return symmetrize(kNearestNeighbors(centredCloud(positions), kk, nullptr, threads));
-}
-
 }  // namespace
 
 OrientNormalsResult orientNormals(const std::vector<Eigen::Vector3d>& positions, std::vector<Eigen::Vector3d>& normals,
@@ -50,108 +55,33 @@ OrientNormalsResult orientNormals(const std::vector<Eigen::Vector3d>& positions,
                             std::to_string(positions.size()) + " positions");
   if (options.k < 1) throw InvalidInputError("orientNormals: k = " + std::to_string(options.k) + " must be at least 1");
   OrientNormalsResult result;
-  // Only samples with a finite position and a usable normal take part.
-  std::vector<int> use;
-  for (std::size_t i = 0; i < positions.size(); ++i) {
-    if (positions[i].allFinite() && usableNormal(normals[i]))
-      use.push_back(static_cast<int>(i));
-    else
-      ++result.skipped;
-  }
+  const std::vector<int> use = usableSamples(positions, normals);
+  result.skipped = positions.size() - use.size();
   if (use.size() < 2)
     throw InvalidInputError("orientNormals: " + std::to_string(use.size()) +
                             " samples with a finite position and normal; need at least 2");
   const int n = static_cast<int>(use.size());
-  std::vector<Eigen::Vector3d> p(n), u(n);
-  for (int i = 0; i < n; ++i) {
-    p[i] = positions[use[i]];
-    u[i] = normals[use[i]].normalized();
-  }
-  const std::vector<std::vector<int>> adj = knnGraph(p, options.k, options.threads);
-
-  // Connected components, labelled in index order (so their order does not depend on anything else).
-  std::vector<int> comp(n, -1);
-  std::vector<std::vector<int>> members;
-  for (int s = 0; s < n; ++s) {
-    if (comp[s] >= 0) continue;
-    const int c = static_cast<int>(members.size());
-    members.emplace_back();
-    std::vector<int> stack{s};
-    comp[s] = c;
-    while (!stack.empty()) {
-      const int v = stack.back();
-      stack.pop_back();
-      members[c].push_back(v);
-      for (int w : adj[v])
-        if (comp[w] < 0) {
-          comp[w] = c;
-          stack.push_back(w);
-        }
-    }
-  }
-  result.components = members.size();
-
-  std::vector<char> flip(n, 0), done(n, 0);
-  // (weight, vertex, parent): the smallest weight first, ties by index, so the tree is unique.
-  using Item = std::tuple<double, int, int>;
-  for (const std::vector<int>& m : members) {
-    // The seed and its sign.
-    int seed = m.front();
-    double sign = 1.0;
-    auto maxZ = [&] {
-      int best = m.front();
-      for (int v : m)
-        if (p[v].z() > p[best].z() || (p[v].z() == p[best].z() && v < best)) best = v;
-      return best;
-    };
-    if (options.seed == OrientationSeed::Viewpoint) {
-      for (int v : m)
-        if ((p[v] - options.viewpoint).squaredNorm() < (p[seed] - options.viewpoint).squaredNorm()) seed = v;
-      sign = u[seed].dot(options.viewpoint - p[seed]) >= 0.0 ? 1.0 : -1.0;
-    } else {
-      bool use_max_z = options.seed == OrientationSeed::MaxZ;
-      if (!use_max_z) {
-        Eigen::Vector3d c = Eigen::Vector3d::Zero();
-        for (int v : m) c += p[v];
-        c /= static_cast<double>(m.size());
-        for (int v : m)
-          if ((p[v] - c).squaredNorm() > (p[seed] - c).squaredNorm()) seed = v;
-        const Eigen::Vector3d d = p[seed] - c;
-        const double cosine = d.norm() > 0.0 ? u[seed].dot(d) / d.norm() : 0.0;
-        // A tangent normal at the farthest point: an open, flat-ish patch; there "outward" means nothing.
-        if (std::abs(cosine) < 0.1)
-          use_max_z = true;
-        else
-          sign = cosine > 0.0 ? 1.0 : -1.0;
-      }
-      if (use_max_z) {
-        seed = maxZ();
-        sign = u[seed].z() >= 0.0 ? 1.0 : -1.0;
-      }
-    }
-    if (sign < 0.0) {
-      flip[seed] = 1;
-      u[seed] = -u[seed];
-    }
-    // Prim's minimum spanning tree from the seed; each vertex takes its sign from its tree parent.
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
-    queue.emplace(0.0, seed, -1);
-    while (!queue.empty()) {
-      const auto [w, v, parent] = queue.top();
-      queue.pop();
-      if (done[v]) continue;
-      done[v] = 1;
-      if (parent >= 0 && u[parent].dot(u[v]) < 0.0) {
-        flip[v] = 1;
-        u[v] = -u[v];
-      }
-      for (int x : adj[v])
-        if (!done[x]) queue.emplace(1.0 - std::abs(u[v].dot(u[x])), x, v);
-    }
-  }
-  for (int i = 0; i < n; ++i)
-    if (flip[i]) {
-      normals[use[i]] = -normals[use[i]];
+  std::vector<Eigen::Vector3d> p(n);
+  for (int i = 0; i < n; ++i) p[i] = positions[use[i]];
+  // Working order: Morton order of the usable samples (compact blocks for the orientation).
+  const MortonOrder mo = mortonOrder(p);
+  const int kk = std::min(options.k, n - 1);
+  const SymmetricNeighborGraph graph =
+      symmetricNeighborGraph(kNearestNeighborGraph(mo, kk, options.threads), true, /*clean=*/true, options.threads);
+  LargeVector<Eigen::Vector3d> u(n);
+  const LargeVector<char> usable(n, 1);
+  for (int w = 0; w < n; ++w) u[w] = normals[use[mo.order[w]]].normalized();
+  NormalOrientationOptions o;
+  o.seed = options.seed;
+  o.viewpoint = options.viewpoint;
+  o.threads = options.threads;
+  o.exact_costs = true;  // the exact minimum spanning forest: the orientations of the past
+  const NormalOrientationResult r = propagateNormalOrientation(u, usable, mo.sorted, graph, o);
+  result.components = r.components;
+  for (int w = 0; w < n; ++w)
+    if (r.flipped[w]) {
+      Eigen::Vector3d& v = normals[use[mo.order[w]]];
+      v = -v;
       ++result.flipped;
     }
   return result;
@@ -170,13 +100,12 @@ OrientNormalsResult orientNormals(pcl::PointCloud<PointT>& cloud, const OrientNo
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (!(nor[i].dot(before[i]) < 0.0)) continue;
     PointT& q = cloud[i];
-    q.normal_x = -q.normal_x;
-    q.normal_y = -q.normal_y;
-    q.normal_z = -q.normal_z;
     if constexpr (std::is_same<PointT, PointEllipsoid>::value) {
-      q.t2_x = -q.t2_x;  // keeps [t1 t2 n] right-handed
-      q.t2_y = -q.t2_y;
-      q.t2_z = -q.t2_z;
+      flip(q);  // t2 with the normal: [t1 t2 n] stays right-handed
+    } else {
+      q.normal_x = -q.normal_x;
+      q.normal_y = -q.normal_y;
+      q.normal_z = -q.normal_z;
     }
   }
   return r;
@@ -187,8 +116,9 @@ std::vector<Eigen::Vector3d> estimateNormals(const std::vector<Eigen::Vector3d>&
   if (static_cast<int>(positions.size()) <= k)
     throw InvalidInputError("estimateNormals: k = " + std::to_string(k) + " needs more than k samples, got " +
                             std::to_string(positions.size()));
-  const std::vector<std::vector<int>> knn =
-      kNearestNeighbors(centredCloud(positions), k, nullptr, threads);
+  // pcl::search's lists, in its order: the sums below follow it, and so do the bits of every
+  // mesh made from these normals.
+  const std::vector<std::vector<int>> knn = kNearestNeighbors(centredCloud(positions), k, nullptr, threads);
   const std::int64_t n = static_cast<std::int64_t>(positions.size());
   std::vector<Eigen::Vector3d> normals(n, Eigen::Vector3d::Zero());
 #pragma omp parallel for schedule(static) num_threads(detail::threadCount(threads))
@@ -209,16 +139,16 @@ double orientationConsistency(const std::vector<Eigen::Vector3d>& positions, con
   if (positions.size() != normals.size())
     throw InvalidInputError("orientationConsistency: " + std::to_string(normals.size()) + " normals for " +
                             std::to_string(positions.size()) + " positions");
-  std::vector<int> use;
-  for (std::size_t i = 0; i < positions.size(); ++i)
-    if (positions[i].allFinite() && usableNormal(normals[i])) use.push_back(static_cast<int>(i));
+  const std::vector<int> use = usableSamples(positions, normals);
   if (use.size() < 2) return 1.0;
   std::vector<Eigen::Vector3d> p(use.size());
   for (std::size_t i = 0; i < use.size(); ++i) p[i] = positions[use[i]];
-  const auto adj = knnGraph(p, std::max(1, k), threads);
+  const int kk = std::min(std::max(1, k), static_cast<int>(p.size()) - 1);
+  const NeighborGraph adj = symmetrizeNeighborGraph(kNearestNeighborGraph(p, kk, threads), threads);
   std::size_t edges = 0, good = 0;
   for (std::size_t i = 0; i < adj.size(); ++i)
-    for (int j : adj[i]) {
+    for (const int* it = adj.begin(i); it != adj.end(i); ++it) {
+      const int j = *it;
       if (static_cast<std::size_t>(j) <= i) continue;
       ++edges;
       if (normals[use[i]].dot(normals[use[j]]) >= 0.0) ++good;

@@ -27,6 +27,12 @@ struct Ellipsoid {
   Eigen::Matrix3d inverseTransform() const;
   /** Half-extent of the axis-aligned bounding box: sqrt((H H^T)_kk) (math.md section 1). */
   Eigen::Vector3d boundingHalfExtent() const;
+  /** \brief Reverses the normal, and t2 with it, so that [t1 t2 n] stays right-handed (the
+   *  same ellipsoid, the other orientation). */
+  void flip() {
+    normal = -normal;
+    t2 = -t2;
+  }
   /** True when the axes are unit, mutually orthogonal (1e-3) and the half-axes positive and finite. */
   bool isValid() const;
 };
@@ -35,5 +41,7 @@ struct Ellipsoid {
 Ellipsoid toEllipsoid(const PointEllipsoid& p);
 /** \brief Writes an Ellipsoid into the PCL point type. */
 PointEllipsoid toPointEllipsoid(const Ellipsoid& e);
+/** \brief Ellipsoid::flip on the PCL point type: normal_* and t2_* negated. */
+void flip(PointEllipsoid& p);
 
 }  // namespace pss

@@ -1,6 +1,8 @@
 #pragma once
 /** \file neighborhood.h
- *  \brief Neighbourhood gathering over any pcl::search::Search (kNN and radius). */
+ *  \brief Neighbourhood gathering over any pcl::search::Search (kNN lists, k-th neighbour
+ *  distances, radius neighbours, spacing): what setSearchMethod and the per-point radii need.
+ *  The kNN graph on plain data, and its symmetrisation, are in pss/common/neighbor_graph.h. */
 #include <pcl/point_cloud.h>
 #include <pcl/search/search.h>
 
@@ -20,15 +22,16 @@ std::vector<double> kthNeighborDistances(const pcl::PointCloud<PointT>& cloud, i
                                          typename pcl::search::Search<PointT>::Ptr search = nullptr,
                                          int threads = 0);
 
-/** \brief k nearest neighbours of every point (self excluded), one list per point. */
+/** \brief k nearest neighbours of every point (self excluded), one list per point, in the
+ *  order of \a search (nearest first). The kNN graph on plain data is kNearestNeighborGraph
+ *  (pss/common/neighbor_graph.h); this one serves search methods set by the caller and the PCA
+ *  normals of pss::estimateNormals, whose sums follow this order (equal distances are ordered
+ *  as the search orders them).
+ *  \throws InvalidInputError on an empty cloud or a bad k */
 template <typename PointT>
 std::vector<std::vector<int>> kNearestNeighbors(const pcl::PointCloud<PointT>& cloud, int k,
                                                 typename pcl::search::Search<PointT>::Ptr search = nullptr,
                                                 int threads = 0);
-
-/** \brief Symmetrised kNN graph: N_i = kNN(i) union { j : i in kNN(j) } (math.md section 7),
- *  each list sorted ascending. */
-std::vector<std::vector<int>> symmetrize(const std::vector<std::vector<int>>& knn);
 
 /** \brief Neighbours within \a radius of every point (self excluded), sorted by index. */
 template <typename PointT>

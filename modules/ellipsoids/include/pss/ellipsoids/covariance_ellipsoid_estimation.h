@@ -17,7 +17,9 @@
  *  from the whole input. A point whose neighbours are (nearly) collinear is NaN in the output
  *  (is_dense = false, status Degenerate). Results are identical for any thread count. */
 #include <pss/common/point_types.h>
+#include <pss/common/neighbor_graph.h>
 #include <pss/ellipsoids/covariance_ellipsoid.h>
+#include <pss/ellipsoids/covariance_ellipsoid_options.h>
 
 #include <pcl/features/feature.h>
 #include <pcl/point_cloud.h>
@@ -45,8 +47,11 @@ public:
 
   /** \brief Status of every output point of the last compute() call. */
   const std::vector<EllipsoidStatus>& getStatus() const { return status_; }
-  /** \brief Symmetrised neighbour lists of every input point (input indices) of the last call. */
-  std::vector<std::vector<int>> getNeighborGraph() const { return graph_.toLists(); }
+  /** \brief The symmetrised neighbour graph N_i of every input point in the last call, kept
+   *  from the estimation (no copy). Its indices are those of the estimation's working order;
+   *  SymmetricNeighborGraph::order maps them to input indices, and toLists() gives the lists
+   *  in input indices, each sorted ascending. Valid until the next compute(). */
+  const SymmetricNeighborGraph& getNeighborGraph() const { return graph_; }
   /** \brief How the normals were oriented in the last call: true = by the input normals. */
   bool usedInputNormals() const { return used_input_normals_; }
 

@@ -6,9 +6,10 @@
  *  The signed variants of the surface (OrientedAverage, or InputNormals oriented by
  *  sum w_i n_i) and everything that needs a signed f (marching cubes, sphere tracing) need
  *  normals whose sign agrees between neighbours. orientNormals builds the symmetrised kNN
- *  graph, takes a minimum spanning tree with edge weight 1 - |n_i . n_j| (so orientation is
- *  passed along nearly parallel normals first) and propagates the sign from one seed per
- *  connected component.
+ *  graph (pss/common/neighbor_graph.h) and runs propagateNormalOrientation
+ *  (pss/common/normal_orientation.h) on it: a minimum spanning tree with edge weight
+ *  1 - |n_i . n_j| (so orientation is passed along nearly parallel normals first), the sign
+ *  propagated from one seed per connected component (OrientationSeed).
  *
  *  \code
  *  pcl::PointCloud<pcl::PointNormal> cloud = ...;   // normals from pcl::NormalEstimation
@@ -16,6 +17,8 @@
  *  o.k = 12;
  *  const pss::OrientNormalsResult r = pss::orientNormals(cloud, o);   // in place
  *  \endcode */
+#include <pss/common/normal_orientation.h>
+
 #include <pcl/point_cloud.h>
 
 #include <Eigen/Core>
@@ -24,13 +27,6 @@
 #include <vector>
 
 namespace pss {
-
-/** \brief How the sign of each connected component is fixed. */
-enum class OrientationSeed {
-  FarthestFromCentroid,  ///< the sample farthest from the component's centroid points away from it (outward on closed surfaces); near-tangent cases fall back to MaxZ
-  MaxZ,                  ///< the sample of largest z gets n_z >= 0 (Hoppe's choice)
-  Viewpoint              ///< the sample nearest to the viewpoint points towards it (scans)
-};
 
 /** \brief Options of orientNormals. */
 struct OrientNormalsOptions {
@@ -48,9 +44,9 @@ struct OrientNormalsResult {
 };
 
 /** \brief Orients \a normals in place (Hoppe 1992): minimum spanning tree of the symmetrised
- *  kNN graph with weight 1 - |n_i . n_j|, sign propagated from the seed of every component.
- *  Deterministic: ties are broken by index, the kNN search is per point, so the result does
- *  not depend on the thread count. Cost O(n k log(n k)).
+ *  kNN graph with weight 1 - |n_i . n_j|, sign propagated from the seed of every component
+ *  (propagateNormalOrientation, on the usable samples in Morton order). Deterministic: the
+ *  result does not depend on the thread count. Cost O(n k) plus the Morton sort.
  *  \param[in]     positions sample positions
  *  \param[in,out] normals   one normal per sample (need not be unit); only signs change
  *  \throws InvalidInputError when the sizes differ, k < 1, or fewer than 2 usable samples */

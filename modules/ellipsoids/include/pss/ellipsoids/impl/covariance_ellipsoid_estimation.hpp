@@ -1,6 +1,7 @@
 #pragma once
 #include <pss/common/detail/util.h>
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
+#include <pss/ellipsoids/covariance_ellipsoid_pipeline.h>
 
 #include <pss/common/exceptions.h>
 
@@ -63,12 +64,14 @@ void CovarianceEllipsoidEstimation<PointInT>::computeFeature(PointCloudOut& outp
     used_input_normals_ = usable;
   }
 
-  std::vector<std::vector<int>> knn;
+  NeighborGraph knn;
   if (tree_) {
-    // The caller's search method (e.g. pcl::search::Octree, OrganizedNeighbor).
+    // The caller's search method (e.g. pcl::search::Octree, OrganizedNeighbor): rows of room
+    // k, compressed afterwards (a search may return fewer).
     tree_->setInputCloud(input_);
-    knn.resize(n);
     const int k = k_;
+    LargeVector<int> rows(n * static_cast<std::size_t>(k));
+    std::vector<int> counts(n, 0);
 #pragma omp parallel num_threads(detail::threadCount(options_.threads))
     {
       pcl::Indices idx;
@@ -76,11 +79,13 @@ void CovarianceEllipsoidEstimation<PointInT>::computeFeature(PointCloudOut& outp
 #pragma omp for schedule(dynamic, 512)
       for (long i = 0; i < static_cast<long>(n); ++i) {
         tree_->nearestKSearch(static_cast<int>(i), k + 1, idx, d2);
-        auto& list = knn[i];
+        int* row = rows.data() + i * static_cast<std::size_t>(k);
+        int& c = counts[i];
         for (auto j : idx)
-          if (j != static_cast<int>(i) && static_cast<int>(list.size()) < k) list.push_back(j);
+          if (j != static_cast<int>(i) && c < k) row[c++] = j;
       }
     }
+    knn = NeighborGraph::fromRows(rows, k, counts);
   }
   // Estimates go straight into the output cloud when it holds every input point in order
   // (the usual case): no intermediate array of estimates.
@@ -108,11 +113,7 @@ void CovarianceEllipsoidEstimation<PointInT>::computeFeature(PointCloudOut& outp
       status[i] = e.status;
       put_one(out[i], e);
     }
-    void flip(int i) override {
-      PointEllipsoid& q = out[i];
-      q.normal_x = -q.normal_x, q.normal_y = -q.normal_y, q.normal_z = -q.normal_z;
-      q.t2_x = -q.t2_x, q.t2_y = -q.t2_y, q.t2_z = -q.t2_z;
-    }
+    void flip(int i) override { pss::flip(out[i]); }
   };
   if (identity) {
     CloudSink sink(output, status_, write);

@@ -3,8 +3,7 @@
 #include <pss/common/detail/util.h>
 #include "pss/common/exceptions.h"
 #include "pss/common/morton.h"
-#include "pss/ellipsoids/covariance_ellipsoid.h"
-#include "knn_graph.h"
+#include "knn_tree.h"
 
 #include <nanoflann.hpp>
 
@@ -34,6 +33,8 @@ using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<fl
                                                  PositionsAdaptor, 3, unsigned>;
 
 }  // namespace
+
+namespace detail {
 
 void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int k, int threads,
                              const std::vector<int>* queries, NeighborGraph& out) {
@@ -82,6 +83,8 @@ void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int 
   }
 }
 
+}  // namespace detail
+
 MortonOrder mortonOrder(const std::vector<Eigen::Vector3d>& positions) {
   MortonOrder mo;
   const int n = static_cast<int>(positions.size());
@@ -107,6 +110,7 @@ MortonOrder mortonOrder(const std::vector<Eigen::Vector3d>& positions) {
 
 NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& positions, int k, int threads) {
   const int n = static_cast<int>(positions.size());
+  if (n == 0) throw InvalidInputError("kNearestNeighborGraph: the point set is empty");
   if (k < 1 || k >= n)
     throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
                             std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
@@ -114,7 +118,7 @@ NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& position
   const MortonOrder mo = mortonOrder(positions);
   std::vector<int> rank(n);
   for (int q = 0; q < n; ++q) rank[mo.order[q]] = q;
-  const NeighborGraph g = kNearestNeighborGraphOnGrid(mo.sorted, k, threads, mo.lo, mo.fine);
+  const NeighborGraph g = kNearestNeighborGraph(mo, k, threads);
   NeighborGraph out;
   out.offsets = g.offsets;
   out.indices.resize(g.indices.size());
@@ -124,6 +128,10 @@ NeighborGraph kNearestNeighborGraph(const std::vector<Eigen::Vector3d>& position
     for (int a = 0; a < k; ++a) dst[a] = mo.order[src[a]];
   }
   return out;
+}
+
+NeighborGraph kNearestNeighborGraph(const MortonOrder& order, int k, int threads) {
+  return detail::kNearestNeighborGraphOnGrid(order.sorted, k, threads, order.lo, order.fine);
 }
 
 }  // namespace pss

@@ -1,6 +1,6 @@
-// Neighbour graphs of the estimation: CSR lists, the symmetrised union, and its compact form.
+// Neighbour graphs (pss/common/neighbor_graph.h): CSR lists, the symmetrised union, and its compact form.
 #include <pss/common/detail/util.h>
-#include "knn_graph.h"
+#include "pss/common/neighbor_graph.h"
 
 #include <omp.h>
 
@@ -8,9 +8,6 @@
 #include <vector>
 
 namespace pss {
-
-namespace {
-}  // namespace
 
 std::vector<std::vector<int>> NeighborGraph::toLists() const {
   std::vector<std::vector<int>> out(size());
@@ -25,6 +22,18 @@ NeighborGraph NeighborGraph::fromLists(const std::vector<std::vector<int>>& list
   for (std::size_t i = 0; i < lists.size(); ++i) g.offsets[i + 1] = g.offsets[i] + static_cast<int>(lists[i].size());
   g.indices.reserve(g.offsets.back());
   for (const auto& l : lists) g.indices.insert(g.indices.end(), l.begin(), l.end());
+  return g;
+}
+
+NeighborGraph NeighborGraph::fromRows(const LargeVector<int>& rows, int width, const std::vector<int>& counts) {
+  NeighborGraph g;
+  const std::size_t n = counts.size();
+  g.offsets.resize(n + 1);
+  g.offsets[0] = 0;
+  for (std::size_t i = 0; i < n; ++i) g.offsets[i + 1] = g.offsets[i] + counts[i];
+  g.indices.resize(g.offsets[n]);
+  for (std::size_t i = 0; i < n; ++i)
+    std::copy(rows.begin() + i * width, rows.begin() + i * width + counts[i], g.indices.begin() + g.offsets[i]);
   return g;
 }
 
@@ -99,7 +108,7 @@ std::vector<std::vector<int>> SymmetricNeighborGraph::toLists() const {
 
 // N_i = kNN(i) u { j : i in kNN(j) } without materialising the union (see
 // SymmetricNeighborGraph): one flag per kNN entry, and the reverse edges that are not mutual.
-SymmetricNeighborGraph symmetricGraph(NeighborGraph knn, bool symmetrize, bool clean, int threads) {
+SymmetricNeighborGraph symmetricNeighborGraph(NeighborGraph knn, bool symmetrize, bool clean, int threads) {
   SymmetricNeighborGraph g;
   const int n = static_cast<int>(knn.size());
   const int nthreads = detail::threadCount(threads);

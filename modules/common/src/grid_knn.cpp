@@ -1,4 +1,4 @@
-// Exact k-nearest-neighbour graph over a uniform grid of Morton blocks (see knn_graph.h).
+// Exact k-nearest-neighbour graph over a uniform grid of Morton blocks (see knn_tree.h).
 //
 // The estimation sorts its samples by Morton key of a fine cell f. A Morton block of 2^m fine
 // cells per axis is then a contiguous run of that order, so a grid of cell c = 2^m f needs no
@@ -9,7 +9,7 @@
 #include <pss/common/detail/util.h>
 #include "pss/common/exceptions.h"
 #include "pss/common/morton.h"
-#include "knn_graph.h"
+#include "knn_tree.h"
 
 #include <omp.h>
 
@@ -85,9 +85,12 @@ private:
 
 }  // namespace
 
+namespace detail {
+
 NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& pos, int k, int threads,
                                           const Eigen::Vector3d& lo, double fine) {
   const int n = static_cast<int>(pos.size());
+  if (n == 0) throw InvalidInputError("kNearestNeighborGraph: the point set is empty");
   if (k < 1 || k >= n)
     throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
                             std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
@@ -343,4 +346,5 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
   return out;
 }
 
+}  // namespace detail
 }  // namespace pss
