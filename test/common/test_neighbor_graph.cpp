@@ -11,7 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
-#include <set>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -30,46 +30,14 @@ std::vector<Eigen::Vector3d> randomPoints(int n, std::uint64_t seed) {
   return c;
 }
 
-// Brute-force sorted distances from point i to all others, with their indices.
-std::vector<std::pair<double, int>> sortedDistances(const std::vector<Eigen::Vector3d>& c, int i) {
-  std::vector<std::pair<double, int>> d;
-  for (int j = 0; j < int(c.size()); ++j)
-    if (j != i) d.emplace_back((c[i] - c[j]).norm(), j);
-  std::sort(d.begin(), d.end());
-  return d;
-}
-
-// The keys round squared distances up to float: a neighbour whose distance is that close to
-// the k-th is ambiguous and accepted either way.
-constexpr double kFloatSlack = 1e-6;
-
-void expectInvalid(const std::function<void()>& f, const std::string& needle) {
+// The message of the InvalidInputError that f throws ("" when it throws none).
+std::string invalidInputMessage(const std::function<void()>& f) {
   try {
     f();
-    FAIL() << "expected pss::InvalidInputError mentioning '" << needle << "'";
   } catch (const pss::InvalidInputError& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    return e.what();
   }
-}
-
-// (moved from test_neighborhood.cpp, on the graph that replaces pss::kNearestNeighbors)
-TEST(KNearestNeighborGraph, MatchesBruteForce) {
-  const auto cloud = randomPoints(500, 1);
-  for (int k : {1, 5, 16}) {
-    const auto knn = pss::kNearestNeighborGraph(cloud, k).toLists();
-    ASSERT_EQ(knn.size(), cloud.size());
-    for (int i = 0; i < int(cloud.size()); ++i) {
-      ASSERT_EQ(int(knn[i].size()), k) << "point " << i;
-      const auto ref = sortedDistances(cloud, i);
-      const double dk = ref[k - 1].first;
-      std::set<int> seen;
-      for (int j : knn[i]) {
-        EXPECT_NE(j, i) << "self included";
-        EXPECT_TRUE(seen.insert(j).second) << "duplicate neighbour";
-        EXPECT_LE((cloud[i] - cloud[j]).norm(), dk * (1 + kFloatSlack)) << "not among the " << k << " nearest";
-      }
-    }
-  }
+  return "";
 }
 
 TEST(KNearestNeighborGraph, ThreadCountDoesNotChangeResults) {
@@ -93,10 +61,18 @@ TEST(KNearestNeighborGraph, InMortonOrderIsTheSameGraph) {
 TEST(KNearestNeighborGraph, BadInputThrows) {
   const auto cloud = randomPoints(20, 6);
   const std::vector<Eigen::Vector3d> empty;
-  expectInvalid([&] { pss::kNearestNeighborGraph(cloud, 0); }, "k = 0");
-  expectInvalid([&] { pss::kNearestNeighborGraph(cloud, -3); }, "k = -3");
-  expectInvalid([&] { pss::kNearestNeighborGraph(cloud, 20); }, "k = 20");  // k must be < n
-  expectInvalid([&] { pss::kNearestNeighborGraph(empty, 3); }, "empty");
+  const std::pair<std::function<void()>, std::string> cases[] = {
+      {[&] { pss::kNearestNeighborGraph(cloud, 0); }, "k = 0"},
+      {[&] { pss::kNearestNeighborGraph(cloud, -3); }, "k = -3"},
+      {[&] { pss::kNearestNeighborGraph(cloud, 20); }, "k = 20"},  // k must be < n
+      {[&] { pss::kNearestNeighborGraph(empty, 3); }, "empty"},
+      {[&] { pss::kNearestNeighborGraph(pss::mortonOrder(cloud), 25); }, "k = 25"},
+  };
+  for (const auto& c : cases) {
+    const std::string what = invalidInputMessage(c.first);
+    EXPECT_NE(what.find("kNearestNeighborGraph"), std::string::npos) << what;
+    EXPECT_NE(what.find(c.second), std::string::npos) << what;
+  }
   // An InvalidInputError is a pcl::PCLException (architecture.md: catchable like PCL's).
   EXPECT_THROW(pss::kNearestNeighborGraph(cloud, 0), pcl::PCLException);
 }

@@ -83,61 +83,79 @@ private:
   std::size_t mask_ = 0;
 };
 
-}  // namespace
 
-namespace detail {
-
-NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& pos, int k, int threads,
-                                          const Eigen::Vector3d& lo, double fine) {
+// The typical k-th neighbour distance, from above: the k-th nearest of the 8k samples
+// around a query in Morton order (a subset of all samples, so never below the true one).
+double typicalKthDistance(const LargeVector<Eigen::Vector3d>& pos, int k, int nthreads) {
   const int n = static_cast<int>(pos.size());
-  if (n == 0) throw InvalidInputError("kNearestNeighborGraph: the point set is empty");
-  if (k < 1 || k >= n)
-    throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
-                            std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
-  const int nthreads = detail::threadCount(threads);
-  NeighborGraph out;
-  out.offsets.resize(n + 1);
-  for (int i = 0; i <= n; ++i) out.offsets[i] = i * k;
-  out.indices.assign(static_cast<std::size_t>(n) * k, 0);
+  const int kk = k + 1;
+  const int probes = std::min(n, 1024);
+  std::vector<double> est(probes);
+#pragma omp parallel num_threads(nthreads)
+  {
+    std::vector<double> d;
+#pragma omp for schedule(static)
+    for (int s = 0; s < probes; ++s) {
+      const int q = static_cast<int>((static_cast<long long>(s) * n) / probes);
+      const int a = std::max(0, q - 4 * kk), b = std::min(n, q + 4 * kk + 1);
+      d.clear();
+      for (int j = a; j < b; ++j)
+        if (j != q) d.push_back((pos[j] - pos[q]).squaredNorm());
+      const int r = std::min<int>(k, static_cast<int>(d.size())) - 1;
+      std::nth_element(d.begin(), d.begin() + r, d.end());
+      est[s] = std::sqrt(d[r]);
+    }
+  }
+  std::nth_element(est.begin(), est.begin() + probes / 2, est.end());
+  return est[probes / 2];
+}
 
+// The cells of the grid: runs of equal block key in the (sorted) order, blocks of edge
+// c = 2^m fine cells.
+struct BlockGrid {
+  int m = 0;
+  double c = 0.0;
+  std::vector<std::array<std::uint32_t, 3>> cc;  // block coordinates of each cell
+  std::vector<int> start;                         // first sample of each cell, then n
+  std::vector<std::uint64_t> keys;
+  CellTable table{0};
+  std::int64_t cmax = 0;  // largest block coordinate
+
+  int cells() const { return static_cast<int>(keys.size()); }
+  int lookup(std::int64_t x, std::int64_t y, std::int64_t z) const {
+    if (x < 0 || y < 0 || z < 0 || x > cmax || y > cmax || z > cmax) return -1;
+    return table.find(cellKey(x, y, z));
+  }
+  // Squared distance from g (relative to lo) to the box of block (x, y, z).
+  double boxDist(const Eigen::Vector3d& g, std::int64_t x, std::int64_t y, std::int64_t z) const {
+    double s = 0.0;
+    const double b[3] = {double(x), double(y), double(z)};
+    for (int d = 0; d < 3; ++d) {
+      const double l = b[d] * c, h = l + c;
+      const double e = g(d) < l ? l - g(d) : (g(d) > h ? g(d) - h : 0.0);
+      s += e * e;
+    }
+    return s;
+  }
+};
+
+// The grid of blocks near rk for positions sorted by mortonKey(x, lo, fine); false when they
+// are not in that order.
+bool buildGrid(const LargeVector<Eigen::Vector3d>& pos, const Eigen::Vector3d& lo, double fine, double rk,
+               BlockGrid& grid) {
+  const int n = static_cast<int>(pos.size());
   // Fine cell coordinates, exactly as mortonKey computes them.
   auto fineCoord = [&](double v) {
     return static_cast<std::uint64_t>(std::min(std::max(v / fine, 0.0), 2097151.0));
   };
-  // The typical k-th neighbour distance, from above: the k-th nearest of the 8k samples
-  // around a query in Morton order (a subset of all samples, so never below the true one).
-  const int kk = k + 1;
-  double rk;
-  {
-    const int probes = std::min(n, 1024);
-    std::vector<double> est(probes);
-#pragma omp parallel num_threads(nthreads)
-    {
-      std::vector<double> d;
-#pragma omp for schedule(static)
-      for (int s = 0; s < probes; ++s) {
-        const int q = static_cast<int>((static_cast<long long>(s) * n) / probes);
-        const int a = std::max(0, q - 4 * kk), b = std::min(n, q + 4 * kk + 1);
-        d.clear();
-        for (int j = a; j < b; ++j)
-          if (j != q) d.push_back((pos[j] - pos[q]).squaredNorm());
-        const int r = std::min<int>(k, static_cast<int>(d.size())) - 1;
-        std::nth_element(d.begin(), d.begin() + r, d.end());
-        est[s] = std::sqrt(d[r]);
-      }
-    }
-    std::nth_element(est.begin(), est.begin() + probes / 2, est.end());
-    rk = est[probes / 2];
-  }
   // Block edge c = 2^m f closest to rk on a log scale.
-  int m = 0;
+  int& m = grid.m;
   if (rk > 0.0 && std::isfinite(rk)) m = std::max(0, std::min(20, static_cast<int>(std::lround(std::log2(rk / fine)))));
-  const double c = std::ldexp(fine, m);
+  grid.c = std::ldexp(fine, m);
 
-  // Cells: runs of equal block key in the (sorted) order.
-  std::vector<std::array<std::uint32_t, 3>> cc;  // block coordinates of each cell
-  std::vector<int> start;
-  std::vector<std::uint64_t> keys;
+  std::vector<std::array<std::uint32_t, 3>>& cc = grid.cc;
+  std::vector<int>& start = grid.start;
+  std::vector<std::uint64_t>& keys = grid.keys;
   bool sorted = true;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d g = pos[i] - lo;
@@ -152,29 +170,59 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
       cc.push_back(b);
     }
   }
-  if (!sorted) {  // not the order this grid needs: the tree answers everything
-    kNearestNeighborsByTree(pos, k, threads, nullptr, out);
-    return out;
-  }
-  const int cells = static_cast<int>(keys.size());
+  if (!sorted) return false;
   start.push_back(n);
-  CellTable table(cells);
-  for (int q = 0; q < cells; ++q) table.insert(keys[q], q);
-  const std::int64_t cmax = std::int64_t(2097151) >> m;  // largest block coordinate
-  auto lookup = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
-    if (x < 0 || y < 0 || z < 0 || x > cmax || y > cmax || z > cmax) return -1;
-    return table.find(cellKey(x, y, z));
-  };
-  // Squared distance from g (relative to lo) to the box of block (x, y, z).
-  auto boxDist = [c](const Eigen::Vector3d& g, std::int64_t x, std::int64_t y, std::int64_t z) {
-    double s = 0.0;
-    const double b[3] = {double(x), double(y), double(z)};
-    for (int d = 0; d < 3; ++d) {
-      const double l = b[d] * c, h = l + c;
-      const double e = g(d) < l ? l - g(d) : (g(d) > h ? g(d) - h : 0.0);
-      s += e * e;
-    }
-    return s;
+  grid.table = CellTable(keys.size());
+  for (int q = 0; q < grid.cells(); ++q) grid.table.insert(keys[q], q);
+  grid.cmax = std::int64_t(2097151) >> m;
+  return true;
+}
+
+// A cell of the ring of 26 around a query's block.
+struct Near {
+  int cell;
+  int ox, oy, oz;  // offset from the query's block, each in {0, 1, 2} for -1, 0, +1
+};
+
+// The occupied blocks around cell q into ring1; returns the points in the 27 blocks.
+int ringOne(const BlockGrid& grid, int q, std::vector<Near>& ring1) {
+  const std::int64_t cx = grid.cc[q][0], cy = grid.cc[q][1], cz = grid.cc[q][2];
+  ring1.clear();
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (!dx && !dy && !dz) continue;
+        const int nc = grid.lookup(cx + dx, cy + dy, cz + dz);
+        if (nc >= 0) ring1.push_back({nc, dx + 1, dy + 1, dz + 1});
+      }
+  int block = grid.start[q + 1] - grid.start[q];
+  for (const Near& nb : ring1) block += grid.start[nb.cell + 1] - grid.start[nb.cell];
+  return block;
+}
+
+// Squared distance from g to the outside of the cube of blocks within `ring` of block b.
+double cubeMargin(const Eigen::Vector3d& g, const std::array<std::uint32_t, 3>& cell, int ring, double c) {
+  double mg = std::numeric_limits<double>::infinity();
+  const std::int64_t b[3] = {cell[0], cell[1], cell[2]};
+  for (int d = 0; d < 3; ++d) {
+    const double l = double(b[d] - ring) * c, h = double(b[d] + ring + 1) * c;
+    mg = std::min({mg, g(d) - l, h - g(d)});
+  }
+  return mg * mg;
+}
+
+// The kNN of every query of every cell whose neighbours lie within three rings of blocks,
+// into the rows of out; the others go to far (one list per thread).
+void searchCells(const BlockGrid& grid, const LargeVector<Eigen::Vector3d>& pos, const Eigen::Vector3d& lo, int k,
+                 double rk, int nthreads, NeighborGraph& out, std::vector<std::vector<int>>& far) {
+  const int kk = k + 1;
+  const int cells = grid.cells();
+  const auto& cc = grid.cc;
+  const auto& start = grid.start;
+  const double c = grid.c;
+  auto lookup = [&](std::int64_t x, std::int64_t y, std::int64_t z) { return grid.lookup(x, y, z); };
+  auto boxDist = [&](const Eigen::Vector3d& g, std::int64_t x, std::int64_t y, std::int64_t z) {
+    return grid.boxDist(g, x, y, z);
   };
   // Box distances come from a different rounding than point distances: a hair of slack so
   // that a point on a cell face is never pruned.
@@ -182,7 +230,6 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
   constexpr double kInf = std::numeric_limits<double>::infinity();
   constexpr int kMaxRing = 3;
 
-  std::vector<std::vector<int>> far(nthreads);
 #pragma omp parallel num_threads(nthreads)
   {
     // Candidates as (float bits of the squared distance, index) in one integer: the order of
@@ -193,10 +240,6 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
     const double tau_min = 0.0625 * c * c;
     const double tau0 = std::max(2.25 * rk * rk, tau_min);
     double tau = tau0;
-    struct Near {
-      int cell;
-      int ox, oy, oz;  // offset from the query's block, each in {0, 1, 2} for -1, 0, +1
-    };
     std::vector<double> cd(1024);
     std::vector<int> cj(1024);
     std::vector<Near> ring1;
@@ -205,19 +248,9 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
 #pragma omp for schedule(dynamic, 64)
     for (int q = 0; q < cells; ++q) {
       const std::int64_t cx = cc[q][0], cy = cc[q][1], cz = cc[q][2];
-      ring1.clear();
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            if (!dx && !dy && !dz) continue;
-            const int nc = lookup(cx + dx, cy + dy, cz + dz);
-            if (nc >= 0) ring1.push_back({nc, dx + 1, dy + 1, dz + 1});
-          }
       // Fewer than k + 1 points in the cell's block of 27: its queries are isolated (outliers,
       // a sparse background): all of them to the k-d tree at once.
-      int block = start[q + 1] - start[q];
-      for (const Near& nb : ring1) block += start[nb.cell + 1] - start[nb.cell];
-      if (block < kk) {
+      if (ringOne(grid, q, ring1) < kk) {
         for (int i = start[q]; i < start[q + 1]; ++i) my_far.push_back(i);
         continue;
       }
@@ -270,15 +303,7 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
               }
         };
         // Done when no point outside the searched cube of blocks can be nearer.
-        auto margin = [&](int ring) {
-          double mg = std::numeric_limits<double>::infinity();
-          const std::int64_t b[3] = {cx, cy, cz};
-          for (int d = 0; d < 3; ++d) {
-            const double l = double(b[d] - ring) * c, h = double(b[d] + ring + 1) * c;
-            mg = std::min({mg, g(d) - l, h - g(d)});
-          }
-          return mg * mg;
-        };
+        auto margin = [&](int ring) { return cubeMargin(g, cc[q], ring, c); };
         double worst = 0.0;
         bool found = false;
         for (;;) {
@@ -318,15 +343,18 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
       }
     }
   }
-  std::vector<int> rest;
-  for (const auto& f : far) rest.insert(rest.end(), f.begin(), f.end());
-  if (rest.empty()) return out;
-  std::sort(rest.begin(), rest.end());
-  // A few far queries (outliers of a scan): a scan over all samples each, cheaper than
-  // building a tree; many (a sparse background): the k-d tree.
+}
+
+// The far queries \a rest (ascending): a scan over all samples each when they are few (outliers
+// of a scan: cheaper than building a tree), else the k-d tree (a sparse background).
+void answerFarQueries(const LargeVector<Eigen::Vector3d>& pos, int k, int threads, const std::vector<int>& rest,
+                      NeighborGraph& out) {
+  const int n = static_cast<int>(pos.size());
+  const int kk = k + 1;
+  const int nthreads = detail::threadCount(threads);
   if (static_cast<double>(rest.size()) * n > 3.2e7) {
-    kNearestNeighborsByTree(pos, k, threads, &rest, out);
-    return out;
+    detail::kNearestNeighborsByTree(pos, k, threads, &rest, out);
+    return;
   }
 #pragma omp parallel num_threads(nthreads)
   {
@@ -343,6 +371,38 @@ NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& po
         if (keyIndex(all[a]) != i) list[w++] = keyIndex(all[a]);
     }
   }
+}
+
+}  // namespace
+
+namespace detail {
+
+NeighborGraph kNearestNeighborGraphOnGrid(const LargeVector<Eigen::Vector3d>& pos, int k, int threads,
+                                          const Eigen::Vector3d& lo, double fine) {
+  const int n = static_cast<int>(pos.size());
+  if (n == 0) throw InvalidInputError("kNearestNeighborGraph: the point set is empty");
+  if (k < 1 || k >= n)
+    throw InvalidInputError("kNearestNeighborGraph: k = " + std::to_string(k) + " must be in [1, " +
+                            std::to_string(n - 1) + "] for " + std::to_string(n) + " points");
+  const int nthreads = detail::threadCount(threads);
+  NeighborGraph out;
+  out.offsets.resize(n + 1);
+  for (int i = 0; i <= n; ++i) out.offsets[i] = i * k;
+  out.indices.assign(static_cast<std::size_t>(n) * k, 0);
+
+  const double rk = typicalKthDistance(pos, k, nthreads);
+  BlockGrid grid;
+  if (!buildGrid(pos, lo, fine, rk, grid)) {  // not the order this grid needs: the tree answers everything
+    kNearestNeighborsByTree(pos, k, threads, nullptr, out);
+    return out;
+  }
+  std::vector<std::vector<int>> far(nthreads);
+  searchCells(grid, pos, lo, k, rk, nthreads, out, far);
+  std::vector<int> rest;
+  for (const auto& f : far) rest.insert(rest.end(), f.begin(), f.end());
+  if (rest.empty()) return out;
+  std::sort(rest.begin(), rest.end());
+  answerFarQueries(pos, k, threads, rest, out);
   return out;
 }
 
