@@ -192,18 +192,21 @@ template <class Normals, class Positions, class SignOf, class RootOf>
 std::vector<char> seedSigns(const Normals& nrm, const Positions& positions, const SignOf& sign_of, const RootOf& root_of,
                             int total, const NormalOrientationOptions& o) {
   const int n = static_cast<int>(nrm.size());
-  std::vector<int> top(total, -1), pick(total, -1);
-  std::vector<Eigen::Vector3d> centroid(total, Eigen::Vector3d::Zero());
-  std::vector<int> members(total, 0);
+  const bool far_seed = o.seed == OrientationSeed::FarthestFromCentroid;
+  std::vector<int> top(total, -1), pick(o.seed == OrientationSeed::MaxZ ? 0 : total, -1);
+  std::vector<Eigen::Vector3d> centroid(far_seed ? total : 0, Eigen::Vector3d::Zero());
+  std::vector<int> members(far_seed ? total : 0, 0);
   for (int i = 0; i < n; ++i) {
     const int r = root_of(i);
     if (r < 0) continue;
     int& h = top[r];
     if (h < 0 || positions[i].z() > positions[h].z()) h = i;  // ties: the lowest index
-    centroid[r] += positions[i];
-    ++members[r];
+    if (far_seed) {
+      centroid[r] += positions[i];
+      ++members[r];
+    }
   }
-  for (int r = 0; r < total; ++r)
+  for (int r = 0; r < static_cast<int>(members.size()); ++r)
     if (members[r] > 0) centroid[r] /= static_cast<double>(members[r]);
   if (o.seed != OrientationSeed::MaxZ)
     for (int i = 0; i < n; ++i) {
