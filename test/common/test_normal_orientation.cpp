@@ -11,6 +11,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <queue>
+#include <tuple>
 #include <vector>
 
 namespace {
@@ -142,6 +145,54 @@ TEST(PropagateNormalOrientation, OverCompressedLists) {
   const auto r = pss::propagateNormalOrientation(c.normals, c.usable, c.mo.sorted, lists, o);
   EXPECT_EQ(r.components, 1u);
   EXPECT_EQ(disagreeing(c, 1.0), 0u);
+}
+
+// Serial Prim over the whole graph with exact costs from the highest sample (pointing up):
+// the minimum spanning tree the blocks and the Kruskal join must reproduce with exact costs.
+LargeVector<Eigen::Vector3d> serialPrim(LargeVector<Eigen::Vector3d> u, const LargeVector<Eigen::Vector3d>& p,
+                                        const pss::SymmetricNeighborGraph& g) {
+  const int n = static_cast<int>(u.size());
+  int seed = 0;
+  for (int i = 1; i < n; ++i)
+    if (p[i].z() > p[seed].z()) seed = i;
+  if (u[seed].z() < 0) u[seed] = -u[seed];
+  using Item = std::tuple<double, int, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  std::vector<char> done(n, 0);
+  queue.emplace(0.0, seed, -1);
+  while (!queue.empty()) {
+    const auto [w, v, parent] = queue.top();
+    queue.pop();
+    if (done[v]) continue;
+    done[v] = 1;
+    if (parent >= 0 && u[parent].dot(u[v]) < 0.0) u[v] = -u[v];
+    g.forEach(v, [&](int x) {
+      if (!done[x]) queue.emplace(1.0 - std::abs(u[v].dot(u[x])), x, v);
+    });
+  }
+  return u;
+}
+
+TEST(PropagateNormalOrientation, ExactCostsGiveTheMinimumSpanningTreeAcrossBlocks) {
+  // Normals so noisy that different trees give different signs: only the exact minimum
+  // spanning tree reproduces the serial walk, over three blocks.
+  Case c = sphereCase(40000, 31);
+  Rng rng(32);
+  for (auto& v : c.normals) v = (v + 0.8 * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal())).normalized();
+  const LargeVector<Eigen::Vector3d> ref = serialPrim(c.normals, c.mo.sorted, c.graph);
+  pss::NormalOrientationOptions o;
+  o.exact_costs = true;
+  LargeVector<Eigen::Vector3d> exact = c.normals, levels = c.normals;
+  pss::propagateNormalOrientation(exact, c.usable, c.mo.sorted, c.graph, o);
+  o.exact_costs = false;
+  pss::propagateNormalOrientation(levels, c.usable, c.mo.sorted, c.graph, o);
+  std::size_t differ_exact = 0, differ_levels = 0;
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    differ_exact += exact[i] != ref[i];
+    differ_levels += levels[i] != ref[i];
+  }
+  EXPECT_EQ(differ_exact, 0u);
+  EXPECT_GT(differ_levels, 0u);  // the quantised tree is another one: the test can tell them apart
 }
 
 TEST(EllipsoidFlip, NormalAndT2KeepTheFrameRightHanded) {
