@@ -11,8 +11,9 @@
  *  \endcode
  *  The k-nearest-neighbour graph of the whole input is built once (kNearestNeighborGraph of
  *  pss/common/neighbor_graph.h, or the pcl::search method given with setSearchMethod),
- *  symmetrised, and every point gets the ellipsoid of estimateCovarianceEllipsoid. Normals are oriented by the input normals when the
- *  point type has them (all finite and non-zero), else by MST propagation over the graph
+ *  symmetrised, and every point gets the ellipsoid of estimateCovarianceEllipsoid. Normals are
+ *  oriented by the input normals when the point type has them (all finite and non-zero), else
+ *  by MST propagation over the graph
  *  (CovarianceEllipsoidOptions::orient; propagateNormalOrientation of
  *  pss/common/normal_orientation.h). Indices select the output points; the neighbours come
  *  from the whole input. A point whose neighbours are (nearly) collinear is NaN in the output
