@@ -9,15 +9,19 @@
  *  pcl::PointCloud<pss::PointEllipsoid> ellipsoids;
  *  est.compute(ellipsoids);                              // ready for pss::PSSProjection<pss::PointEllipsoid>
  *  \endcode
- *  The k-nearest-neighbour graph of the whole input is built once (a nanoflann k-d tree, or the
- *  pcl::search method given with setSearchMethod), symmetrised, and every point gets the
- *  ellipsoid of estimateCovarianceEllipsoid. Normals are oriented by the input normals when the
- *  point type has them (all finite and non-zero), else by MST propagation over the graph
- *  (CovarianceEllipsoidOptions::orient). Indices select the output points; the neighbours come
+ *  The k-nearest-neighbour graph of the whole input is built once (kNearestNeighborGraph of
+ *  pss/common/neighbor_graph.h, or the pcl::search method given with setSearchMethod),
+ *  symmetrised, and every point gets the ellipsoid of estimateCovarianceEllipsoid. Normals are
+ *  oriented by the input normals when the point type has them (all finite and non-zero), else
+ *  by MST propagation over the graph
+ *  (CovarianceEllipsoidOptions::orient; propagateNormalOrientation of
+ *  pss/common/normal_orientation.h). Indices select the output points; the neighbours come
  *  from the whole input. A point whose neighbours are (nearly) collinear is NaN in the output
  *  (is_dense = false, status Degenerate). Results are identical for any thread count. */
 #include <pss/common/point_types.h>
+#include <pss/common/neighbor_graph.h>
 #include <pss/ellipsoids/covariance_ellipsoid.h>
+#include <pss/ellipsoids/covariance_ellipsoid_options.h>
 
 #include <pcl/features/feature.h>
 #include <pcl/point_cloud.h>
@@ -45,8 +49,11 @@ public:
 
   /** \brief Status of every output point of the last compute() call. */
   const std::vector<EllipsoidStatus>& getStatus() const { return status_; }
-  /** \brief Symmetrised neighbour lists of every input point (input indices) of the last call. */
-  std::vector<std::vector<int>> getNeighborGraph() const { return graph_.toLists(); }
+  /** \brief The symmetrised neighbour graph N_i of every input point in the last call, kept
+   *  from the estimation (no copy). Its indices are those of the estimation's working order;
+   *  SymmetricNeighborGraph::order maps them to input indices, and toLists() gives the lists
+   *  in input indices, each sorted ascending. Valid until the next compute(). */
+  const SymmetricNeighborGraph& getNeighborGraph() const { return graph_; }
   /** \brief How the normals were oriented in the last call: true = by the input normals. */
   bool usedInputNormals() const { return used_input_normals_; }
 
