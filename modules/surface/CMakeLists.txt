@@ -6,6 +6,7 @@ pss_add_module(surface
     src/accumulate_avx2.cpp
     src/projection.cpp
     src/cloud_samples.cpp
+    src/support_setup.cpp
     src/curvature_field.cpp
     src/pss_projection.cpp
     src/bounding_volume_hierarchy.cpp

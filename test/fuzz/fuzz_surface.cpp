@@ -112,8 +112,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     pss::PSSProjectionOptions o;
     o.surface = so;
+    o.bias_correction = so.bias_correction;  // as o.surface = so did before the field moved
     o.projection = po;
-    o.radius_scale = scalar;
+    o.support.radius_scale = scalar;
     o.threads = 1;
     pcl::PointCloud<pcl::PointNormal> out;
     const int k = 3 + static_cast<int>(byte1 % 30);

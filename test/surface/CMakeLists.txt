@@ -7,3 +7,4 @@ pss_add_test(test_pss_projection test_pss_projection.cpp LIBS pss::surface ${PCL
 pss_add_test(test_ray_intersection test_ray_intersection.cpp LIBS pss::surface ${PCL_IO_LIBRARIES})
 pss_add_test(test_orient_normals test_orient_normals.cpp LIBS pss::surface ${PCL_IO_LIBRARIES} ${PCL_FEATURES_LIBRARIES})
 pss_add_test(test_pss_reconstruction test_pss_reconstruction.cpp LIBS pss::surface ${PCL_IO_LIBRARIES} ${PCL_KDTREE_LIBRARIES})
+pss_add_test(test_support_setup test_support_setup.cpp LIBS pss::surface)

@@ -137,8 +137,8 @@ TEST(PSSProjection, QueryPointsAndFailedPoints) {
     proj.setSearchRadius(h);
     proj.setQueryPoints(query);
     PSSProjectionOptions o;
-    EXPECT_TRUE(o.surface.bias_correction);
-    o.surface.bias_correction = corrected;
+    EXPECT_TRUE(o.bias_correction);
+    o.bias_correction = corrected;
     proj.setOptions(o);
     CloudN out;
     proj.process(out);
@@ -276,7 +276,7 @@ TEST(PSSProjection, KSearchGivesPerPointRadii) {
   ASSERT_TRUE(surface);
   EXPECT_EQ(surface->supportMode(), pss::SupportMode::PerPoint);
   std::vector<double> radii = pss::kthNeighborDistances(*input, k);
-  for (double& r : radii) r *= PSSProjectionOptions().radius_scale;
+  for (double& r : radii) r *= PSSProjectionOptions().support.radius_scale;
   std::nth_element(radii.begin(), radii.begin() + radii.size() / 2, radii.end());
   EXPECT_NEAR(surface->typicalRadius(), radii[radii.size() / 2], 1e-9);
   // The plane is reproduced with per-point radii too.
@@ -354,12 +354,12 @@ TEST(PSSProjection, RealScanInteriorHasNoNaN) {
   ASSERT_EQ(pcl::io::loadPCDFile(std::string(PSS_DATA_DIR) + "/bun0.pcd", *bunny), 0);
   ASSERT_EQ(bunny->size(), 397u);
   for (pss::NormalMethod method : {pss::NormalMethod::Auto, pss::NormalMethod::Covariance}) {
-    for (double scale : {1.0, PSSProjectionOptions().radius_scale}) {
+    for (double scale : {1.0, PSSProjectionOptions().support.radius_scale}) {
       PSSProjection<pcl::PointNormal> proj;
       proj.setInputCloud(bunny);
       proj.setKSearch(16);
       PSSProjectionOptions o;
-      o.radius_scale = scale;
+      o.support.radius_scale = scale;
       o.surface.normal_method = method;
       proj.setOptions(o);
       CloudN out;
@@ -452,7 +452,7 @@ TEST(PSSProjection, BadInputThrowsNamingTheProblem) {
   }
   {
     PSSProjectionOptions o;
-    o.radius_scale = 0.0;
+    o.support.radius_scale = 0.0;
     expectInvalid([&] { runWith(grid, [&](PSSProjection<pcl::PointXYZ>& p) {
                      p.setKSearch(8);
                      p.setOptions(o);

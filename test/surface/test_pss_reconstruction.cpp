@@ -134,7 +134,7 @@ TEST(PSSReconstruction, SphereIsClosedManifoldWithEulerTwo) {
   const double rstar = R - h * h / (12 * R);  // poly4 bias, math.md section 2
   for (int project = 0; project < 2; ++project) {
     PSSReconstructionOptions o;
-    o.project_vertices = project == 1;
+    o.mesh.project_vertices = project == 1;
     const Mesh m = unpack(reconstruct(cloud, h, o));
     const Topology t = topology(m);
     std::printf("[ measured ] sphere project=%d: V=%zu E=%zu F=%zu chi=%ld boundary=%zu nonmanifold=%zu\n", project,
@@ -184,7 +184,7 @@ TEST(PSSReconstruction, TorusIsClosedManifoldWithEulerZero) {
   const double R = 1.0, r = 0.3, s = 0.02, h = 0.08;
   const CloudN cloud = torusRings(R, r, s);
   PSSReconstructionOptions o;
-  o.project_vertices = true;
+  o.mesh.project_vertices = true;
   const Mesh m = unpack(reconstruct(cloud, h, o));
   const Topology t = topology(m);
   std::printf("[ measured ] torus: V=%zu E=%zu F=%zu chi=%ld\n", t.V, t.E, t.F, t.euler());
@@ -281,8 +281,8 @@ TEST(PSSReconstruction, IsoLevelOffsetsTheMesh) {
   // the cells it crosses: |iso| + sqrt(3) cell < h.
   for (double iso : {-0.025, 0.02}) {
     PSSReconstructionOptions o;
-    o.iso_level = iso;
-    o.cell_size = h / 4;
+    o.mesh.iso_level = iso;
+    o.mesh.cell_size = h / 4;
     const Mesh m = unpack(reconstruct(cloud, h, o));
     double mean = 0;
     for (const auto& v : m.v) mean += v.norm();
@@ -306,14 +306,14 @@ TEST(PSSReconstruction, ResolutionByGridAndByCell) {
   rec.reconstruct(a);
   EXPECT_NEAR(rec.getCellSize(), 2.0 / 40, 1e-3);
   o.grid_resolution = 0;
-  o.cell_size = 0.07;
+  o.mesh.cell_size = 0.07;
   rec.setOptions(o);
   pcl::PolygonMesh b;
   rec.reconstruct(b);
   EXPECT_DOUBLE_EQ(rec.getCellSize(), 0.07);
   EXPECT_GT(a.polygons.size(), b.polygons.size());
   EXPECT_EQ(topology(unpack(b)).euler(), 2);
-  o.cell_size = 0;
+  o.mesh.cell_size = 0;
   rec.setOptions(o);
   pcl::PolygonMesh c;
   rec.reconstruct(c);
@@ -326,7 +326,7 @@ TEST(PSSReconstruction, IdenticalForOneAndTwoThreads) {
   for (int t = 0; t < 2; ++t) {
     PSSReconstructionOptions o;
     o.threads = t + 1;
-    o.project_vertices = true;
+    o.mesh.project_vertices = true;
     m[t] = reconstruct(cloud, 0.1, o);
   }
   ASSERT_EQ(m[0].cloud.data.size(), m[1].cloud.data.size());
@@ -415,16 +415,16 @@ TEST(PSSReconstruction, InvalidInput) {
   rec.setOptions(o);
   EXPECT_THROW(rec.reconstruct(m), pss::InvalidInputError);
   o = PSSReconstructionOptions();
-  o.project_vertices = true;
-  o.iso_level = 0.01;
+  o.mesh.project_vertices = true;
+  o.mesh.iso_level = 0.01;
   rec.setOptions(o);
   EXPECT_THROW(rec.reconstruct(m), pss::InvalidInputError);
   o = PSSReconstructionOptions();
-  o.cell_size = 1e-9;  // 2e9 cells per axis
+  o.mesh.cell_size = 1e-9;  // 2e9 cells per axis
   rec.setOptions(o);
   EXPECT_THROW(rec.reconstruct(m), pss::InvalidInputError);
   o = PSSReconstructionOptions();
-  o.band = -1;
+  o.mesh.band = -1;
   rec.setOptions(o);
   EXPECT_THROW(rec.reconstruct(m), pss::InvalidInputError);
   rec.setKSearch(2);

@@ -15,6 +15,7 @@
  *  surface bends away from the normal). A point that fails is NaN and is_dense is false;
  *  getStatus() tells why. Results do not depend on the thread count. */
 #include <pss/surface/point_set_surface.h>
+#include <pss/surface/support_setup.h>
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -27,17 +28,17 @@
 
 namespace pss {
 
-/** \brief Options of PSSProjection beyond PCL's standard knobs. */
+/** \brief Options of PSSProjection beyond PCL's standard knobs. Every default is the one
+ *  written here; the nested structs keep their own defaults. */
 struct PSSProjectionOptions {
-  /** Scan cleaning wants points on the sampled surface, so the adapter turns on the bias
-   *  correction (SurfaceOptions::bias_correction); set surface.bias_correction = false for
-   *  points on the plain point set surface f = 0. */
-  PSSProjectionOptions() { surface.bias_correction = true; }
-  SurfaceOptions surface;        ///< the surface definition (kernel, normals, off-center limit, bias correction)
+  SurfaceOptions surface;        ///< the surface definition (kernel, normals, off-center limit); its bias_correction and threads are set from the fields below
   ProjectionOptions projection;  ///< operator, tolerance, iterations, normal/curvature output
-  double radius_scale = 1.5;     ///< with setKSearch: h_i = radius_scale x distance to the k-th neighbour
-  int threads = 0;               ///< OpenMP threads, 0 = all (OMP_NUM_THREADS honoured)
-  bool use_point_supports = true;  ///< pss::PointRadius / pss::PointEllipsoid inputs use their own supports
+  SupportOptions support;        ///< radius_scale of setKSearch; own supports of pss::PointRadius / pss::PointEllipsoid inputs
+  /** Correct the smoothing bias (SurfaceOptions::bias_correction, math.md section 2): scan
+   *  cleaning wants points on the sampled surface, so it is on here. false gives points on
+   *  the plain point set surface f = 0. Replaces surface.bias_correction. */
+  bool bias_correction = true;
+  int threads = 0;               ///< OpenMP threads of the kNN radii, the surface construction and the projection, 0 = all (OMP_NUM_THREADS honoured); replaces surface.threads
 };
 
 template <typename PointInT>

@@ -8,7 +8,7 @@
  *  mesher.setInputCloud(cloud);            // oriented normals, or none (then estimated + oriented)
  *  mesher.setSearchRadius(0.05);           // or setKSearch(16) for per-point radii
  *  pss::PSSReconstructionOptions o;
- *  o.grid_resolution = 128;                // cell = longest bounding-box side / 128
+ *  o.grid_resolution = 128;                // cell = longest bounding-box side / 128 (or o.mesh.cell_size)
  *  mesher.setOptions(o);
  *  pcl::PolygonMesh mesh;
  *  mesher.reconstruct(mesh);               // indexed, x y z normal_x normal_y normal_z
@@ -26,6 +26,7 @@
 #include <pss/surface/marching_cubes.h>
 #include <pss/surface/orient_normals.h>
 #include <pss/surface/point_set_surface.h>
+#include <pss/surface/support_setup.h>
 
 #include <pcl/PolygonMesh.h>
 #include <pcl/Vertices.h>
@@ -40,23 +41,19 @@
 
 namespace pss {
 
-/** \brief Options of PSSReconstruction beyond PCL's standard knobs. */
+/** \brief Options of PSSReconstruction beyond PCL's standard knobs. The cell edge is
+ *  mesh.cell_size when positive, else the longest side of the samples' bounding box /
+ *  grid_resolution when that is positive, else cell_scale x the median support radius. */
 struct PSSReconstructionOptions {
-  SurfaceOptions surface;      ///< the surface definition; normal_method must be signed (not Covariance)
-  double cell_size = 0.0;      ///< > 0: edge length of the cells (takes precedence)
-  int grid_resolution = 0;     ///< > 0 (and no cell_size): cell = longest side of the samples' bounding box / grid_resolution
+  SurfaceOptions surface;      ///< the surface definition; normal_method must be signed (not Covariance); its threads is set from threads
+  MarchingCubesOptions mesh;   ///< iso_level, band, project_vertices (+ projection), max_cells, and cell_size (> 0: the cell edge, takes precedence); its threads is set from threads
+  int grid_resolution = 0;     ///< > 0 (and no mesh.cell_size): cell = longest side of the samples' bounding box / grid_resolution
   double cell_scale = 0.5;     ///< neither given: cell = cell_scale x median support radius (h / 2, math.md section 11); ellipsoids: x median smallest half-axis
-  double iso_level = 0.0;      ///< mesh the level set -f = iso_level (negative: inwards)
-  int band = 1;                ///< cells within this many cells (plus ceil(|iso_level| / cell)) of a sample's cell are examined, 0..8
-  bool project_vertices = false;  ///< project the vertices onto f = 0 (needs iso_level 0)
-  ProjectionOptions projection;   ///< operator and tolerance of that projection
-  double radius_scale = 1.5;   ///< with setKSearch: h_i = radius_scale x distance to the k-th neighbour
-  bool use_point_supports = true;  ///< pss::PointRadius / pss::PointEllipsoid inputs use their own supports
+  SupportOptions support;      ///< radius_scale of setKSearch; own supports of pss::PointRadius / pss::PointEllipsoid inputs
   bool orient_normals = false;     ///< orient the input's own normals with pss::orientNormals first
   int normal_k = 16;               ///< neighbours of the PCA normals estimated for inputs without normals
-  OrientNormalsOptions orientation;  ///< how estimated (or orient_normals) normals are oriented
-  int threads = 0;             ///< OpenMP threads, 0 = all (OMP_NUM_THREADS honoured)
-  std::size_t max_cells = 200000000;  ///< refuse a band of more cells than this
+  OrientNormalsOptions orientation;  ///< how estimated (or orient_normals) normals are oriented; its threads is set from threads
+  int threads = 0;             ///< OpenMP threads of every stage (radii, normals, orientation, surface, marching cubes), 0 = all (OMP_NUM_THREADS honoured)
 };
 
 template <typename PointNT>

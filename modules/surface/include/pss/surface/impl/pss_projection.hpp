@@ -4,8 +4,7 @@
 
 #include <pss/common/exceptions.h>
 #include <pss/common/morton.h>
-#include <pss/common/neighborhood.h>
-#include <pss/surface/cloud_samples.h>
+#include <pss/surface/support_setup.h>
 
 #include <pcl/console/print.h>
 
@@ -22,49 +21,19 @@ namespace pss {
 
 template <typename PointInT>
 std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
-  SampleExtraction ex;
-  const bool own = hasOwnSupport<PointInT>() && options_.use_point_supports && radius_ <= 0.0 && k_ <= 0;
+  SupportSetup setup;
+  setup.radius = radius_;
+  setup.k = k_;
+  setup.options = options_.support;
+  setup.threads = options_.threads;
+  setup.caller = "PSSProjection::process";
   // All input points are samples (indices select the points to project, as in PCL's MLS).
-  SurfaceSamples samples = samplesFromCloud(*input_, nullptr, ex, own);
+  SampleExtraction ex;
+  const SurfaceSamples samples = setupSupports(*input_, nullptr, setup, search_, ex);
   skipped_ = ex.skipped;
-  if (samples.positions.empty())
-    throw InvalidInputError("PSSProjection::process: the input cloud has no finite point (" +
-                            std::to_string(input_->size()) + " points)");
-  if (!own) {
-    if (radius_ > 0.0 && std::isfinite(radius_)) {
-      samples.mode = SupportMode::Global;
-      samples.radius = radius_;
-    } else if (k_ > 0) {
-      if (k_ < 3)
-        throw InvalidInputError("PSSProjection::process: k = " + std::to_string(k_) + " must be at least 3");
-      if (!(options_.radius_scale > 0.0))
-        throw InvalidInputError("PSSProjection::process: radius_scale must be positive");
-      pcl::PointCloud<PointInT> finite;
-      finite.reserve(ex.kept.size());
-      for (int i : ex.kept) finite.push_back((*input_)[i]);
-      if (static_cast<int>(finite.size()) <= k_)
-        throw InvalidInputError("PSSProjection::process: k = " + std::to_string(k_) + " needs more than k finite points, got " +
-                                std::to_string(finite.size()));
-      const std::vector<double> dk = kthNeighborDistances(finite, k_, search_, options_.threads);
-      samples.mode = SupportMode::PerPoint;
-      samples.radii.resize(dk.size());
-      for (std::size_t i = 0; i < dk.size(); ++i) samples.radii[i] = options_.radius_scale * dk[i];
-      // Duplicated points give d_k = 0: fall back to the median radius for those.
-      std::vector<double> sorted(samples.radii);
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      const double med = sorted[sorted.size() / 2];
-      if (!(med > 0.0))
-        throw InvalidInputError("PSSProjection::process: more than half of the points coincide with their k = " +
-                                std::to_string(k_) + " nearest neighbours");
-      for (double& r : samples.radii)
-        if (!(r > 0.0)) r = med;
-    } else {
-      throw InvalidInputError("PSSProjection::process: search radius = " + std::to_string(radius_) +
-                              " and k = " + std::to_string(k_) + "; set a positive radius or k >= 3");
-    }
-  }
   SurfaceOptions so = options_.surface;
-  if (so.threads == 0) so.threads = options_.threads;
+  so.bias_correction = options_.bias_correction;
+  so.threads = options_.threads;
   return std::make_shared<PointSetSurface>(samples, so);
 }
 

@@ -2,8 +2,7 @@
 #include <pss/surface/pss_reconstruction.h>
 
 #include <pss/common/exceptions.h>
-#include <pss/common/neighborhood.h>
-#include <pss/surface/cloud_samples.h>
+#include <pss/surface/support_setup.h>
 
 #include <pcl/PCLPointField.h>
 #include <pcl/console/print.h>
@@ -25,55 +24,27 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
     throw InvalidInputError(std::string(fn) + ": normal_method covariance has no consistent sign; use auto, normals or oriented");
   if (o.grid_resolution < 0)
     throw InvalidInputError(std::string(fn) + ": grid_resolution = " + std::to_string(o.grid_resolution) + " must not be negative");
-  if (o.cell_size < 0.0 || !std::isfinite(o.cell_size))
-    throw InvalidInputError(std::string(fn) + ": cell_size = " + std::to_string(o.cell_size) + " must not be negative");
+  if (o.mesh.cell_size < 0.0 || !std::isfinite(o.mesh.cell_size))
+    throw InvalidInputError(std::string(fn) + ": cell_size = " + std::to_string(o.mesh.cell_size) + " must not be negative");
   if (!(o.cell_scale > 0.0) || !std::isfinite(o.cell_scale))
     throw InvalidInputError(std::string(fn) + ": cell_scale = " + std::to_string(o.cell_scale) + " must be positive");
 
+  SupportSetup setup;
+  setup.radius = radius_;
+  setup.k = k_;
+  setup.options = o.support;
+  setup.threads = o.threads;
+  setup.min_samples = 4;
+  setup.relative_coordinates = true;  // as this adapter has always searched (see SupportSetup)
+  setup.caller = fn;
   SampleExtraction ex;
-  const bool own = hasOwnSupport<PointNT>() && o.use_point_supports && radius_ <= 0.0 && k_ <= 0;
-  SurfaceSamples samples = samplesFromCloud(*input_, fake_indices_ ? nullptr : indices_.get(), ex, own);
+  SurfaceSamples samples = setupSupports(*input_, fake_indices_ ? nullptr : indices_.get(), setup, ex);
   skipped_ = ex.skipped;
-  if (samples.positions.size() < 4)
-    throw InvalidInputError(std::string(fn) + ": the input has " + std::to_string(samples.positions.size()) +
-                            " finite points; a surface needs at least 4");
-  if (!own) {
-    if (radius_ > 0.0 && std::isfinite(radius_)) {
-      samples.mode = SupportMode::Global;
-      samples.radius = radius_;
-    } else if (k_ > 0) {
-      if (k_ < 3) throw InvalidInputError(std::string(fn) + ": k = " + std::to_string(k_) + " must be at least 3");
-      if (!(o.radius_scale > 0.0)) throw InvalidInputError(std::string(fn) + ": radius_scale must be positive");
-      if (static_cast<int>(samples.positions.size()) <= k_)
-        throw InvalidInputError(std::string(fn) + ": k = " + std::to_string(k_) + " needs more than k finite points, got " +
-                                std::to_string(samples.positions.size()));
-      pcl::PointCloud<pcl::PointXYZ> finite;
-      finite.resize(samples.positions.size());
-      const Eigen::Vector3d origin = samples.positions.front();
-      for (std::size_t i = 0; i < samples.positions.size(); ++i) {
-        const Eigen::Vector3d d = samples.positions[i] - origin;
-        finite[i] = pcl::PointXYZ(float(d.x()), float(d.y()), float(d.z()));
-      }
-      const std::vector<double> dk = kthNeighborDistances(finite, k_, nullptr, o.threads);
-      samples.mode = SupportMode::PerPoint;
-      samples.radii.resize(dk.size());
-      for (std::size_t i = 0; i < dk.size(); ++i) samples.radii[i] = o.radius_scale * dk[i];
-      std::vector<double> sorted(samples.radii);
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      const double med = sorted[sorted.size() / 2];
-      if (!(med > 0.0))
-        throw InvalidInputError(std::string(fn) + ": more than half of the points coincide with their k = " +
-                                std::to_string(k_) + " nearest neighbours");
-      for (double& r : samples.radii)
-        if (!(r > 0.0)) r = med;
-    } else {
-      throw InvalidInputError(std::string(fn) + ": search radius = " + std::to_string(radius_) + " and k = " +
-                              std::to_string(k_) + "; set a positive radius or k >= 3");
-    }
-  }
   // Signed f needs oriented normals: estimate and orient them when the input has none.
   normals_estimated_ = false;
   orientation_ = OrientNormalsResult();
+  OrientNormalsOptions orientation = o.orientation;
+  orientation.threads = o.threads;
   if (!samples.hasNormals()) {
     if (o.surface.normal_method == NormalMethod::InputNormals || o.surface.normal_method == NormalMethod::OrientedAverage)
       PCL_DEBUG("[pss::PSSReconstruction] the input has no usable normals; estimating them\n");
@@ -82,20 +53,22 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
                               " must be at least 2 and below the number of points (" +
                               std::to_string(samples.positions.size()) + ")");
     samples.normals = estimateNormals(samples.positions, o.normal_k, o.threads);
-    orientation_ = orientNormals(samples.positions, samples.normals, o.orientation);
+    orientation_ = orientNormals(samples.positions, samples.normals, orientation);
     // Degenerate neighbourhoods gave zero normals; the surface needs unit ones everywhere.
     for (auto& n : samples.normals)
       if (!(n.squaredNorm() > 0.0)) n = Eigen::Vector3d::UnitZ();
     normals_estimated_ = true;
   } else if (o.orient_normals) {
-    orientation_ = orientNormals(samples.positions, samples.normals, o.orientation);
+    orientation_ = orientNormals(samples.positions, samples.normals, orientation);
   }
 
-  auto surface = std::make_shared<PointSetSurface>(samples, o.surface);
+  SurfaceOptions so = o.surface;
+  so.threads = o.threads;
+  auto surface = std::make_shared<PointSetSurface>(samples, so);
   surface_ = surface;
 
-  if (o.cell_size > 0.0) {
-    cell_size_ = o.cell_size;
+  if (o.mesh.cell_size > 0.0) {
+    cell_size_ = o.mesh.cell_size;
   } else if (o.grid_resolution > 0) {
     Eigen::Vector3d lo = samples.positions.front(), hi = lo;
     for (const auto& p : samples.positions) {
@@ -114,14 +87,9 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
   } else {
     cell_size_ = o.cell_scale * surface->typicalRadius();
   }
-  MarchingCubesOptions mc;
+  MarchingCubesOptions mc = o.mesh;
   mc.cell_size = cell_size_;
-  mc.iso_level = o.iso_level;
-  mc.band = o.band;
-  mc.project_vertices = o.project_vertices;
-  mc.projection = o.projection;
   mc.threads = o.threads;
-  mc.max_cells = o.max_cells;
   stats_ = MarchingCubesStats();
   IndexedMesh mesh = meshPointSetSurface(*surface, samples.positions, mc, &stats_);
   if (stats_.projection_failures > 0)
