@@ -76,74 +76,44 @@ void printHelp() {
   print_value("%d", d.sector_count);
   print_info(")\n    -no_symmetrize   = use the plain kNN lists (default: symmetrised)\n");
   print_info("    -no_orient       = without input normals, leave the normal signs arbitrary\n");
-  print_info("    -threads N       = OpenMP threads, N >= 1 (default: all cores, or OMP_NUM_THREADS); the\n");
-  print_info("                       output is byte-identical for every N\n");
+  pss::tools::printThreadsHelp();
   print_info("    -ascii           = write ascii instead of binary\n");
-  print_info("    -v               = also show PCL's own reader/writer messages\n");
-  print_info("    -h, --help       = this help\n");
-  print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
-  print_info("  on failure no output file is written.\n");
+  pss::tools::printHelpTail();
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
   Settings s;
-  std::vector<std::string> files;
-  help = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help" || a == "-help") {
-      help = true;
-      return s;
-    }
-    if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) && a[1] != '.') {
-      if (a == "-no_symmetrize") { s.options.symmetrize = false; continue; }
-      if (a == "-no_orient") { s.options.orient = false; continue; }
-      if (a == "-ascii") { s.ascii = true; continue; }
-      if (a == "-v") { s.verbose = true; continue; }
-      static const char* const with_value[] = {"-k",       "-eta",     "-sagitta",     "-sphere_ratio", "-scale",
-                                               "-coverage", "-threads", "-sectors", "-sector_count"};
-      bool known = false;
-      for (const char* o : with_value) known = known || a == o;
-      if (!known) throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
-      if (i + 1 >= argc) throw UsageError("option " + a + " needs a value");
-      const std::string v = argv[++i];
-      auto nonNegative = [&](double x) {
-        if (!(x >= 0.0)) throw UsageError("option " + a + ": " + v + " must be >= 0");
-        return x;
-      };
-      if (a == "-k") {
-        s.k = parseInt(a, v);
-        if (s.k < 3) throw UsageError("option -k: " + v + " must be at least 3");
-      } else if (a == "-eta") {
-        s.options.normal_axis_ratio = nonNegative(parseDouble(a, v));
-      } else if (a == "-sagitta") {
-        s.options.sagitta_factor = nonNegative(parseDouble(a, v));
-      } else if (a == "-sphere_ratio") {
-        s.options.sphere_ratio = nonNegative(parseDouble(a, v));
-      } else if (a == "-scale") {
-        s.options.scale = parseDouble(a, v);
-        if (!(s.options.scale > 0.0)) throw UsageError("option -scale: " + v + " must be positive");
-      } else if (a == "-coverage") {
-        s.options.min_coverage = nonNegative(parseDouble(a, v));
-        if (s.options.min_coverage > 1.0) throw UsageError("option -coverage: " + v + " must be at most 1");
-      } else if (a == "-sectors") {
-        s.options.sectors = parseInt(a, v);
-        if (s.options.sectors < 0 || s.options.sectors == 1 || s.options.sectors == 2)
-          throw UsageError("option -sectors: " + v + " must be 0 or at least 3");
-      } else if (a == "-sector_count") {
-        s.options.sector_count = parseInt(a, v);
-        if (s.options.sector_count < 1) throw UsageError("option -sector_count: " + v + " must be at least 1");
-      } else if (a == "-threads") {
-        s.options.threads = parseInt(a, v);
-        if (s.options.threads < 1) throw UsageError("option -threads: " + v + " must be at least 1");
-      }
-      continue;
-    }
-    files.push_back(a);
-  }
-  if (files.size() != 2)
-    throw UsageError("expected an input and an output file, got " + std::to_string(files.size()) + " file argument" +
-                     (files.size() == 1 ? "" : "s") + " (see " + kTool + " -h)");
+  pss::CovarianceEllipsoidOptions& o = s.options;
+  pss::tools::OptionParser parser(kTool);
+  parser.flag("-no_symmetrize", [&] { o.symmetrize = false; });
+  parser.flag("-no_orient", [&] { o.orient = false; });
+  parser.flag("-ascii", [&] { s.ascii = true; });
+  parser.flag("-v", [&] { s.verbose = true; });
+  auto nonNegative = [](const std::string& a, const std::string& v) {
+    const double x = parseDouble(a, v);
+    if (!(x >= 0.0)) throw UsageError("option " + a + ": " + v + " must be >= 0");
+    return x;
+  };
+  parser.value("-k", [&](const std::string& a, const std::string& v) { s.k = pss::tools::parseIntAtLeast(a, v, 3); });
+  parser.value("-eta", [&](const std::string& a, const std::string& v) { o.normal_axis_ratio = nonNegative(a, v); });
+  parser.value("-sagitta", [&](const std::string& a, const std::string& v) { o.sagitta_factor = nonNegative(a, v); });
+  parser.value("-sphere_ratio", [&](const std::string& a, const std::string& v) { o.sphere_ratio = nonNegative(a, v); });
+  parser.value("-scale", [&](const std::string& a, const std::string& v) { o.scale = pss::tools::parsePositive(a, v); });
+  parser.value("-coverage", [&](const std::string& a, const std::string& v) {
+    o.min_coverage = nonNegative(a, v);
+    if (o.min_coverage > 1.0) throw UsageError("option -coverage: " + v + " must be at most 1");
+  });
+  parser.value("-threads", [&](const std::string& a, const std::string& v) { o.threads = pss::tools::parseIntAtLeast(a, v, 1); });
+  parser.value("-sectors", [&](const std::string& a, const std::string& v) {
+    o.sectors = parseInt(a, v);
+    if (o.sectors < 0 || o.sectors == 1 || o.sectors == 2) throw UsageError("option -sectors: " + v + " must be 0 or at least 3");
+  });
+  parser.value("-sector_count", [&](const std::string& a, const std::string& v) {
+    o.sector_count = pss::tools::parseIntAtLeast(a, v, 1);
+  });
+  const std::vector<std::string> files = parser.parse(argc, argv, help);
+  if (help) return s;
+  parser.requireInputAndOutput(files);
   s.input = files[0];
   s.output = files[1];
   for (const auto* f : {&s.input, &s.output}) {

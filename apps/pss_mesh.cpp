@@ -10,6 +10,7 @@
 #include <pss/surface/orient_normals.h>
 #include <pss/surface/pss_reconstruction.h>
 
+#include "support_options.h"
 #include "tool_support.h"
 
 #include <pcl/console/print.h>
@@ -41,39 +42,20 @@ namespace {
 
 const char* const kTool = "pss_mesh";
 
-// Defaults, shown by -h.
-constexpr int kDefaultK = 16;
-constexpr double kDefaultRadiusScale = 1.5;
-constexpr double kDefaultCellScale = 0.5;
-constexpr double kDefaultEps = 0.15;
-constexpr int kDefaultBand = 1;
-constexpr int kDefaultNormalK = 16;
-constexpr int kDefaultOrientK = 10;
-
 struct Settings {
   std::string input, output;
-  double radius = 0.0;  // > 0: global radius
-  int k = 0;
-  bool k_given = false;
-  double radius_scale = kDefaultRadiusScale;
-  int grid_res = 0;     // > 0: cell = longest bbox side / grid_res
-  double cell = 0.0;    // > 0: cell edge
-  double iso = 0.0;
-  bool project = false;
-  int band = kDefaultBand;
-  pss::NormalMethod normals = pss::NormalMethod::Auto;
-  pss::Kernel kernel = pss::Kernel::Poly4;
-  double eps = kDefaultEps;
-  bool off_center_limit = true;
-  bool orient = false;
-  int normal_k = kDefaultNormalK;
-  int orient_k = kDefaultOrientK;
-  int threads = 0;
+  pss::tools::SurfaceSettings support;  // -radius -k -radius_scale -normals -kernel -eps -no_off_center -threads
+  pss::PSSReconstructionOptions mesh;   // -grid_res -cell -iso -project -band -orient -normal_k -orient_k
   bool ascii = false;
   bool verbose = false;
 };
 
 void printHelp() {
+  const pss::PSSReconstructionOptions d;
+  pss::tools::SurfaceHelp help;
+  help.signed_normals = true;
+  help.normals_note = "; covariance has no sign and is refused";
+  help.eps_text = "off-center limit ||c'|| < 1 - E, 0 <= E < 1";
   print_info("Syntax is: %s input.{pcd,ply} output.{ply,vtk,obj} [options]\n", kTool);
   print_info(
       "  Meshes the point set surface of the input (Adamson & Alexa) by marching cubes over the\n"
@@ -89,134 +71,72 @@ void printHelp() {
   print_info("    -grid_res N      = cell = longest side of the bounding box / N\n");
   print_info("    -cell S          = cell edge length S\n");
   print_info("                       neither: cell = ");
-  print_value("%g", kDefaultCellScale);
+  print_value("%g", d.cell_scale);
   print_info(" x median support radius (h/2, math.md section 11; ellipsoids: smallest half-axis)\n");
-  print_info("    -radius R        = global support radius h (eq. 8.1)\n");
-  print_info("    -k K             = per-point radii h_i = S x distance to the K-th neighbour (eq. 8.5), K >= 3\n");
-  print_info("    -radius_scale S  = the factor S of -k (default: ");
-  print_value("%g", kDefaultRadiusScale);
-  print_info(")\n");
-  print_info("                       support without -radius or -k: the file's own radius/ellipsoid fields\n");
-  print_info("                       when present, else -k ");
-  print_value("%d", kDefaultK);
-  print_info(" -radius_scale ");
-  print_value("%g", kDefaultRadiusScale);
-  print_info("\n");
+  pss::tools::printSupportHelp(help);
   print_info("    -iso V           = mesh the level set -f = V; negative moves inwards (default: ");
-  print_value("0");
+  print_value("%g", d.mesh.iso_level);
   print_info(")\n");
   print_info("    -project 0/1     = project the vertices onto the surface (default: ");
-  print_value("0");
+  print_value("%d", d.mesh.project_vertices ? 1 : 0);
   print_info("; needs -iso 0)\n");
   print_info("    -band B          = examine cells within B cells of a sample's cell, 0..8 (default: ");
-  print_value("%d", kDefaultBand);
+  print_value("%d", d.mesh.band);
   print_info(")\n");
-  print_info("    -normals N       = auto | normals | oriented (default: ");
-  print_value("auto");
-  print_info("; covariance has no sign and is refused)\n");
+  pss::tools::printNormalsHelp(help);
   print_info("    -orient          = orient the file's own normals first (Hoppe MST, -orient_k neighbours)\n");
   print_info("    -normal_k K      = neighbours of the PCA normals of an input without normals (default: ");
-  print_value("%d", kDefaultNormalK);
+  print_value("%d", d.normal_k);
   print_info(")\n");
   print_info("    -orient_k K      = neighbours of the orientation graph (default: ");
-  print_value("%d", kDefaultOrientK);
+  print_value("%d", d.orientation.k);
   print_info(")\n");
-  print_info("    -kernel K        = poly4 | wendland | gaussian (default: ");
-  print_value("poly4");
-  print_info(")\n");
-  print_info("    -eps E           = off-center limit ||c'|| < 1 - E, 0 <= E < 1 (default: ");
-  print_value("%g", kDefaultEps);
-  print_info(")\n");
-  print_info("    -no_off_center   = do not apply the off-center limit (eq. 8.10)\n");
-  print_info("    -threads N       = OpenMP threads, N >= 1 (default: all cores, or OMP_NUM_THREADS); the\n");
-  print_info("                       output is byte-identical for every N\n");
+  pss::tools::printKernelHelp(help);
+  pss::tools::printThreadsHelp();
   print_info("    -ascii           = ascii PLY (VTK and OBJ are always ascii)\n");
-  print_info("    -v               = also show PCL's own reader/writer messages\n");
-  print_info("    -h, --help       = this help\n");
-  print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
-  print_info("  on failure no output file is written.\n");
+  pss::tools::printHelpTail();
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
   Settings s;
-  std::vector<std::string> files;
-  help = false;
   bool grid_given = false, cell_given = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help" || a == "-help") {
-      help = true;
-      return s;
-    }
-    if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) && a[1] != '.') {
-      if (a == "-no_off_center") { s.off_center_limit = false; continue; }
-      if (a == "-orient") { s.orient = true; continue; }
-      if (a == "-ascii") { s.ascii = true; continue; }
-      if (a == "-v") { s.verbose = true; continue; }
-      static const char* const with_value[] = {"-grid_res", "-cell",   "-radius",   "-k",        "-radius_scale",
-                                               "-iso",      "-project", "-band",    "-normals",  "-kernel",
-                                               "-eps",      "-threads", "-normal_k", "-orient_k"};
-      bool known = false;
-      for (const char* o : with_value) known = known || a == o;
-      if (!known) throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
-      if (i + 1 >= argc) throw UsageError("option " + a + " needs a value");
-      const std::string v = argv[++i];
-      if (a == "-grid_res") {
-        s.grid_res = parseInt(a, v);
-        grid_given = true;
-        if (s.grid_res < 1) throw UsageError("option -grid_res: " + v + " must be at least 1");
-      } else if (a == "-cell") {
-        s.cell = parseDouble(a, v);
-        cell_given = true;
-        if (!(s.cell > 0.0)) throw UsageError("option -cell: " + v + " must be positive");
-      } else if (a == "-radius") {
-        s.radius = parseDouble(a, v);
-        if (!(s.radius > 0.0)) throw UsageError("option -radius: " + v + " must be positive");
-      } else if (a == "-k") {
-        s.k = parseInt(a, v);
-        s.k_given = true;
-        if (s.k < 3) throw UsageError("option -k: " + v + " must be at least 3");
-      } else if (a == "-radius_scale") {
-        s.radius_scale = parseDouble(a, v);
-        if (!(s.radius_scale > 0.0)) throw UsageError("option -radius_scale: " + v + " must be positive");
-      } else if (a == "-iso") {
-        s.iso = parseDouble(a, v);
-      } else if (a == "-project") {
-        const int p = parseInt(a, v);
-        if (p != 0 && p != 1) throw UsageError("option -project: " + v + " must be 0 or 1");
-        s.project = p == 1;
-      } else if (a == "-band") {
-        s.band = parseInt(a, v);
-        if (s.band < 0 || s.band > 8) throw UsageError("option -band: " + v + " must be in [0, 8]");
-      } else if (a == "-normals") {
-        s.normals = parseName(a, v, pss::normalMethodFromString);
-        if (s.normals == pss::NormalMethod::Covariance)
-          throw UsageError("option -normals: covariance has no consistent sign; marching cubes needs auto, normals or oriented");
-      } else if (a == "-kernel") {
-        s.kernel = parseName(a, v, pss::kernelFromString);
-      } else if (a == "-eps") {
-        s.eps = parseDouble(a, v);
-        if (!(s.eps >= 0.0 && s.eps < 1.0)) throw UsageError("option -eps: " + v + " must be in [0, 1)");
-      } else if (a == "-threads") {
-        s.threads = parseInt(a, v);
-        if (s.threads < 1) throw UsageError("option -threads: " + v + " must be at least 1");
-      } else if (a == "-normal_k") {
-        s.normal_k = parseInt(a, v);
-        if (s.normal_k < 3) throw UsageError("option -normal_k: " + v + " must be at least 3");
-      } else if (a == "-orient_k") {
-        s.orient_k = parseInt(a, v);
-        if (s.orient_k < 1) throw UsageError("option -orient_k: " + v + " must be at least 1");
-      }
-      continue;
-    }
-    files.push_back(a);
-  }
-  if (files.size() != 2)
-    throw UsageError("expected an input and an output file, got " + std::to_string(files.size()) + " file argument" +
-                     (files.size() == 1 ? "" : "s") + " (see " + kTool + " -h)");
-  if (s.radius > 0.0 && s.k_given) throw UsageError("options -radius and -k exclude each other");
+  pss::PSSReconstructionOptions& m = s.mesh;
+  pss::tools::OptionParser parser(kTool);
+  s.support.addTo(parser, true);
+  parser.flag("-orient", [&] { m.orient_normals = true; });
+  parser.flag("-ascii", [&] { s.ascii = true; });
+  parser.flag("-v", [&] { s.verbose = true; });
+  parser.value("-grid_res", [&](const std::string& a, const std::string& v) {
+    m.grid_resolution = pss::tools::parseIntAtLeast(a, v, 1);
+    grid_given = true;
+  });
+  parser.value("-cell", [&](const std::string& a, const std::string& v) {
+    m.mesh.cell_size = pss::tools::parsePositive(a, v);
+    cell_given = true;
+  });
+  parser.value("-iso", [&](const std::string& a, const std::string& v) { m.mesh.iso_level = parseDouble(a, v); });
+  parser.value("-project", [&](const std::string& a, const std::string& v) {
+    const int p = parseInt(a, v);
+    if (p != 0 && p != 1) throw UsageError("option -project: " + v + " must be 0 or 1");
+    m.mesh.project_vertices = p == 1;
+  });
+  parser.value("-band", [&](const std::string& a, const std::string& v) {
+    m.mesh.band = parseInt(a, v);
+    if (m.mesh.band < 0 || m.mesh.band > 8) throw UsageError("option -band: " + v + " must be in [0, 8]");
+  });
+  parser.value("-normal_k", [&](const std::string& a, const std::string& v) {
+    m.normal_k = pss::tools::parseIntAtLeast(a, v, 3);
+  });
+  parser.value("-orient_k", [&](const std::string& a, const std::string& v) {
+    m.orientation.k = pss::tools::parseIntAtLeast(a, v, 1);
+  });
+  const std::vector<std::string> files = parser.parse(argc, argv, help);
+  if (help) return s;
+  parser.requireInputAndOutput(files);
+  s.support.check();
   if (grid_given && cell_given) throw UsageError("options -grid_res and -cell exclude each other");
-  if (s.project && s.iso != 0.0) throw UsageError("option -project 1 needs -iso 0 (the projection goes to f = 0)");
+  if (m.mesh.project_vertices && m.mesh.iso_level != 0.0)
+    throw UsageError("option -project 1 needs -iso 0 (the projection goes to f = 0)");
   s.input = files[0];
   s.output = files[1];
   try {
@@ -231,36 +151,6 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   }
   return s;
 }
-
-/** Prints "still meshing" to stderr every few seconds, so a long job is visibly alive. */
-class Heartbeat {
-public:
-  Heartbeat(std::size_t points, int threads) {
-    worker_ = std::thread([this, points, threads] {
-      const auto start = std::chrono::steady_clock::now();
-      std::unique_lock<std::mutex> lock(mutex_);
-      while (!cv_.wait_for(lock, std::chrono::seconds(5), [this] { return done_; })) {
-        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        std::fprintf(stderr, "[%s] meshing the surface of %zu points with %d thread%s ... %.0f s\n", kTool, points,
-                     threads, threads == 1 ? "" : "s", s);
-      }
-    });
-  }
-  ~Heartbeat() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      done_ = true;
-    }
-    cv_.notify_all();
-    worker_.join();
-  }
-
-private:
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool done_ = false;
-  std::thread worker_;
-};
 
 /** Edges in one triangle only (open boundary) and in more than two. */
 std::pair<std::size_t, std::size_t> edgeCounts(const pcl::PolygonMesh& mesh) {
@@ -283,15 +173,10 @@ template <typename PointT>
 int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::CloudFields& fields, const char* type_name) {
   typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
   pss::io::fromCloud2(blob, *cloud, s.input);
-  std::size_t finite = 0;
-  for (const PointT& p : *cloud)
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) ++finite;
-  if (finite == 0)
-    throw pss::InvalidInputError("'" + s.input + "' has no finite point (all " + std::to_string(cloud->size()) +
-                                 " points are NaN or Inf)");
-  const bool own_support = pss::hasOwnSupport<PointT>() && !(s.radius > 0.0) && !s.k_given;
-  const int k = s.k_given ? s.k : kDefaultK;
-  const int need = std::max(own_support || s.radius > 0.0 ? 4 : k + 1, fields.has_normals ? 4 : s.normal_k + 1);
+  const pss::tools::SurfaceSettings& sup = s.support;
+  const std::size_t finite = pss::tools::countFinite(*cloud, s.input);
+  const bool own_support = sup.ownSupport<PointT>();
+  const int need = std::max(own_support || sup.radius > 0.0 ? 4 : sup.k + 1, fields.has_normals ? 4 : s.mesh.normal_k + 1);
   if (static_cast<int>(finite) < need)
     throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(finite) + " finite point" +
                                  (finite == 1 ? "" : "s") + "; meshing it needs at least " + std::to_string(need) +
@@ -299,51 +184,21 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
 
   pss::PSSReconstruction<PointT> rec;
   rec.setInputCloud(cloud);
-  if (s.radius > 0.0)
-    rec.setSearchRadius(s.radius);
-  else if (!own_support)
-    rec.setKSearch(k);
-  pss::PSSReconstructionOptions o;
-  o.surface.kernel = s.kernel;
-  o.surface.normal_method = s.normals;
-  o.surface.off_center_limit = s.off_center_limit;
-  o.surface.off_center_epsilon = s.eps;
-  o.radius_scale = s.radius_scale;
-  o.grid_resolution = s.grid_res;
-  o.cell_size = s.cell;
-  o.cell_scale = kDefaultCellScale;
-  o.iso_level = s.iso;
-  o.project_vertices = s.project;
-  o.band = s.band;
-  o.orient_normals = s.orient;
-  o.normal_k = s.normal_k;
-  o.orientation.k = s.orient_k;
-  o.orientation.threads = s.threads;
-  o.threads = s.threads;
-  o.use_point_supports = own_support;
+  sup.configure<PointT>(rec);
+  pss::PSSReconstructionOptions o = s.mesh;
+  o.surface = sup.surface;
+  o.support = sup.setup<PointT>().options;
+  o.threads = sup.threads;
   rec.setOptions(o);
 
-  const int threads = pss::detail::threadCount(s.threads);
-  print_info("Input as ");
-  print_value("%s", type_name);
-  print_info(", support: ");
-  if (s.radius > 0.0) {
-    print_info("global radius ");
-    print_value("%g", s.radius);
-  } else if (own_support) {
-    print_value("the file's own %s", fields.has_ellipsoid ? "ellipsoids" : "radii");
-  } else {
-    print_info("per-point radii ");
-    print_value("%g", s.radius_scale);
-    print_info(" x distance to neighbour ");
-    print_value("%d", k);
-  }
+  const int threads = sup.threadCount();
+  sup.printInputSupport(type_name, own_support, fields.has_ellipsoid);
   print_info(", normals ");
-  print_value("%s", toString(s.normals));
+  print_value("%s", toString(sup.surface.normal_method));
   print_info(", iso ");
-  print_value("%g", s.iso);
+  print_value("%g", o.mesh.iso_level);
   print_info(", project ");
-  print_value("%d", s.project ? 1 : 0);
+  print_value("%d", o.mesh.project_vertices ? 1 : 0);
   print_info(", threads ");
   print_value("%d\n", threads);
 
@@ -351,7 +206,9 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   TicToc tt;
   tt.tic();
   {
-    Heartbeat heartbeat(finite, threads);
+    pss::tools::Heartbeat heartbeat(kTool, [finite, threads] {
+      return "meshing the surface of " + std::to_string(finite) + " points " + pss::tools::withThreads(threads);
+    });
     try {
       rec.reconstruct(mesh);
     } catch (const pcl::PCLException& e) {
@@ -369,8 +226,8 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   if (rec.getNormalsEstimated())
     print_warn("[%s] '%s' has no usable normals: estimated PCA normals (%d neighbours) and oriented them "
                "(%zu components, %zu flipped)\n",
-               kTool, s.input.c_str(), s.normal_k, rec.getOrientation().components, rec.getOrientation().flipped);
-  else if (s.orient)
+               kTool, s.input.c_str(), o.normal_k, rec.getOrientation().components, rec.getOrientation().flipped);
+  else if (o.orient_normals)
     print_info("Oriented the input normals: %zu components, %zu flipped\n", rec.getOrientation().components,
                rec.getOrientation().flipped);
   const auto [boundary, over] = edgeCounts(mesh);

@@ -9,6 +9,7 @@
 #include <pss/common/weight_kernels.h>
 #include <pss/io/cloud_io.h>
 
+#include "support_options.h"
 #include "tool_support.h"
 #include <pss/surface/cloud_samples.h>
 #include <pss/surface/pss_projection.h>
@@ -48,35 +49,20 @@ namespace {
 
 const char* const kTool = "pss_project";
 
-// Defaults, shown by -h.
-constexpr int kDefaultK = 16;
-constexpr double kDefaultRadiusScale = 1.5;
-constexpr double kDefaultEps = 0.15;
-constexpr int kDefaultMaxIterations = 20;
-constexpr double kDefaultTolerance = 1e-4;
-
 struct Settings {
   std::string input, output, query;
-  double radius = 0.0;  // > 0: global radius
-  int k = 0;            // > 0: per-point radii from the k-th neighbour
-  bool k_given = false;
-  double radius_scale = kDefaultRadiusScale;
-  pss::ProjectionOperator method = pss::ProjectionOperator::AlmostOrthogonal;
-  pss::NormalMethod normals = pss::NormalMethod::Auto;
-  pss::Kernel kernel = pss::Kernel::Poly4;
-  double eps = kDefaultEps;
-  bool off_center_limit = true;
-  bool bias_correction = true;
-  bool curvature = true;
-  int threads = 0;  // 0: all (OMP_NUM_THREADS honoured)
-  int max_iterations = kDefaultMaxIterations;
-  double tolerance = kDefaultTolerance;
+  pss::tools::SurfaceSettings support;  // -radius -k -radius_scale -normals -kernel -eps -no_off_center -threads
+  pss::ProjectionOptions projection;    // -operator -max_iterations -tolerance -no_curvature
+  bool bias_correction = pss::PSSProjectionOptions().bias_correction;
   bool drop_failed = false;
   bool ascii = false;
   bool verbose = false;
 };
 
 void printHelp() {
+  const pss::ProjectionOptions d;
+  pss::tools::SurfaceHelp help;
+  help.normals_note = ": the file's normals when present, else covariance";
   print_info("Syntax is: %s input.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
   print_info(
       "  Projects every point of the input (or of -query) onto the point set surface of the input\n"
@@ -90,114 +76,51 @@ void printHelp() {
       "  pss::PointRadius (radius) use their own supports; pcl::PointNormal when there are normals;\n"
       "  else pcl::PointXYZ.\n");
   print_info("  where options are:\n");
-  print_info("    -radius R        = global support radius h (eq. 8.1)\n");
-  print_info("    -k K             = per-point radii h_i = S x distance to the K-th neighbour (eq. 8.5), K >= 3\n");
-  print_info("    -radius_scale S  = the factor S of -k (default: ");
-  print_value("%g", kDefaultRadiusScale);
-  print_info(")\n");
-  print_info("                       support without -radius or -k: the file's own radius/ellipsoid fields\n");
-  print_info("                       when present, else -k ");
-  print_value("%d", kDefaultK);
-  print_info(" -radius_scale ");
-  print_value("%g", kDefaultRadiusScale);
-  print_info("\n");
+  pss::tools::printSupportHelp(help);
   print_info("    -query Q.{pcd,ply} = project the x y z of this cloud instead of the input's points\n");
   print_info("    -operator OP     = simple | almost | orthogonal (default: ");
-  print_value("almost");
+  print_value("%s", toString(d.method));
   print_info(")\n");
-  print_info("    -normals N       = auto | covariance | normals | oriented (default: ");
-  print_value("auto");
-  print_info(": the file's normals when present, else covariance)\n");
-  print_info("    -kernel K        = poly4 | wendland | gaussian (default: ");
-  print_value("poly4");
-  print_info(")\n");
-  print_info("    -eps E           = off-center limit: a point is valid iff ||c'(x)|| < 1 - E, 0 <= E < 1 (default: ");
-  print_value("%g", kDefaultEps);
-  print_info(")\n");
-  print_info("    -no_off_center   = do not apply the off-center limit (eq. 8.10)\n");
+  pss::tools::printNormalsHelp(help);
+  pss::tools::printKernelHelp(help);
   print_info("    -no_bias_correction = points on the plain surface f = 0, not moved back by the smoothing\n");
   print_info("                       bias H m2 / 2 along the normal (default: corrected)\n");
   print_info("    -no_curvature    = skip curvature (faster); curvature fields are then not written\n");
   print_info("    -max_iterations M = iteration limit per point (default: ");
-  print_value("%d", kDefaultMaxIterations);
+  print_value("%d", d.max_iterations);
   print_info(")\n");
   print_info("    -tolerance T     = stop when a step is below T x local support radius (default: ");
-  print_value("%g", kDefaultTolerance);
+  print_value("%g", d.tolerance);
   print_info(")\n");
-  print_info("    -threads N       = OpenMP threads, N >= 1 (default: all cores, or OMP_NUM_THREADS); the\n");
-  print_info("                       output is byte-identical for every N\n");
+  pss::tools::printThreadsHelp();
   print_info("    -drop_failed     = leave failed (NaN) points out of the output\n");
   print_info("    -ascii           = write ascii instead of binary\n");
-  print_info("    -v               = also show PCL's own reader/writer messages\n");
-  print_info("    -h, --help       = this help\n");
-  print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
-  print_info("  on failure no output file is written.\n");
+  pss::tools::printHelpTail();
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
   Settings s;
-  std::vector<std::string> files;
-  help = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help" || a == "-help") {
-      help = true;
-      return s;
-    }
-    if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) && a[1] != '.') {
-      // Options without a value.
-      if (a == "-no_curvature") { s.curvature = false; continue; }
-      if (a == "-no_off_center") { s.off_center_limit = false; continue; }
-      if (a == "-no_bias_correction") { s.bias_correction = false; continue; }
-      if (a == "-drop_failed") { s.drop_failed = true; continue; }
-      if (a == "-ascii") { s.ascii = true; continue; }
-      if (a == "-v") { s.verbose = true; continue; }
-      static const char* const with_value[] = {"-radius", "-k", "-radius_scale", "-query", "-operator", "-normals",
-                                               "-kernel", "-eps", "-threads", "-max_iterations", "-tolerance"};
-      bool known = false;
-      for (const char* o : with_value) known = known || a == o;
-      if (!known) throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
-      if (i + 1 >= argc) throw UsageError("option " + a + " needs a value");
-      const std::string v = argv[++i];
-      if (a == "-radius") {
-        s.radius = parseDouble(a, v);
-        if (!(s.radius > 0.0)) throw UsageError("option -radius: " + v + " must be positive");
-      } else if (a == "-k") {
-        s.k = parseInt(a, v);
-        s.k_given = true;
-        if (s.k < 3) throw UsageError("option -k: " + v + " must be at least 3");
-      } else if (a == "-radius_scale") {
-        s.radius_scale = parseDouble(a, v);
-        if (!(s.radius_scale > 0.0)) throw UsageError("option -radius_scale: " + v + " must be positive");
-      } else if (a == "-query") {
-        s.query = v;
-      } else if (a == "-operator") {
-        s.method = parseName(a, v, pss::projectionOperatorFromString);
-      } else if (a == "-normals") {
-        s.normals = parseName(a, v, pss::normalMethodFromString);
-      } else if (a == "-kernel") {
-        s.kernel = parseName(a, v, pss::kernelFromString);
-      } else if (a == "-eps") {
-        s.eps = parseDouble(a, v);
-        if (!(s.eps >= 0.0 && s.eps < 1.0)) throw UsageError("option -eps: " + v + " must be in [0, 1)");
-      } else if (a == "-threads") {
-        s.threads = parseInt(a, v);
-        if (s.threads < 1) throw UsageError("option -threads: " + v + " must be at least 1");
-      } else if (a == "-max_iterations") {
-        s.max_iterations = parseInt(a, v);
-        if (s.max_iterations < 1) throw UsageError("option -max_iterations: " + v + " must be at least 1");
-      } else if (a == "-tolerance") {
-        s.tolerance = parseDouble(a, v);
-        if (!(s.tolerance > 0.0)) throw UsageError("option -tolerance: " + v + " must be positive");
-      }
-      continue;
-    }
-    files.push_back(a);
-  }
-  if (files.size() != 2)
-    throw UsageError("expected an input and an output file, got " + std::to_string(files.size()) + " file argument" +
-                     (files.size() == 1 ? "" : "s") + " (see " + kTool + " -h)");
-  if (s.radius > 0.0 && s.k_given) throw UsageError("options -radius and -k exclude each other");
+  pss::tools::OptionParser parser(kTool);
+  s.support.addTo(parser);
+  parser.flag("-no_curvature", [&] { s.projection.compute_curvature = false; });
+  parser.flag("-no_bias_correction", [&] { s.bias_correction = false; });
+  parser.flag("-drop_failed", [&] { s.drop_failed = true; });
+  parser.flag("-ascii", [&] { s.ascii = true; });
+  parser.flag("-v", [&] { s.verbose = true; });
+  parser.value("-query", [&](const std::string&, const std::string& v) { s.query = v; });
+  parser.value("-operator", [&](const std::string& a, const std::string& v) {
+    s.projection.method = parseName(a, v, pss::projectionOperatorFromString);
+  });
+  parser.value("-max_iterations", [&](const std::string& a, const std::string& v) {
+    s.projection.max_iterations = pss::tools::parseIntAtLeast(a, v, 1);
+  });
+  parser.value("-tolerance", [&](const std::string& a, const std::string& v) {
+    s.projection.tolerance = pss::tools::parsePositive(a, v);
+  });
+  const std::vector<std::string> files = parser.parse(argc, argv, help);
+  if (help) return s;
+  parser.requireInputAndOutput(files);
+  s.support.check();
   s.input = files[0];
   s.output = files[1];
   for (const std::string* f : {&s.input, &s.output, &s.query}) {
@@ -210,45 +133,6 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   }
   return s;
 }
-
-/** Prints "still projecting" to stderr every few seconds while the projection runs, so a long
- *  job is visibly alive. */
-class Heartbeat {
-public:
-  /** \a done, when set, tells how many points are finished (read from this thread). */
-  Heartbeat(std::size_t points, int threads, std::function<std::size_t()> done = nullptr) {
-    worker_ = std::thread([this, points, threads, done] {
-      const auto start = std::chrono::steady_clock::now();
-      std::unique_lock<std::mutex> lock(mutex_);
-      while (!cv_.wait_for(lock, std::chrono::seconds(5), [this] { return done_; })) {
-        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        if (done) {
-          const std::size_t d = std::min(done(), points);
-          std::fprintf(stderr, "[%s] projected %zu of %zu points (%.0f%%) with %d thread%s ... %.0f s\n", kTool, d,
-                       points, points ? 100.0 * double(d) / double(points) : 100.0, threads, threads == 1 ? "" : "s",
-                       s);
-        } else {
-          std::fprintf(stderr, "[%s] projecting %zu points with %d thread%s ... %.0f s\n", kTool, points, threads,
-                       threads == 1 ? "" : "s", s);
-        }
-      }
-    });
-  }
-  ~Heartbeat() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      done_ = true;
-    }
-    cv_.notify_all();
-    worker_.join();
-  }
-
-private:
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool done_ = false;
-  std::thread worker_;
-};
 
 /** A packed blob without the field \a name. */
 pcl::PCLPointCloud2 withoutField(const pcl::PCLPointCloud2& in, const std::string& name) {
@@ -310,12 +194,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
   pss::io::fromCloud2(blob, *cloud, s.input);
 
-  std::size_t finite = 0;
-  for (const PointT& p : *cloud)
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) ++finite;
-  if (finite == 0)
-    throw pss::InvalidInputError("'" + s.input + "' has no finite point (all " + std::to_string(cloud->size()) +
-                                 " points are NaN or Inf)");
+  const std::size_t finite = pss::tools::countFinite(*cloud, s.input);
   // The whole cloud's spread: a point set surface needs a two-dimensional one. Checked here
   // with a tolerance that suits float coordinates, so a rounded line is still a line.
   {
@@ -350,17 +229,9 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
       throw pss::InvalidInputError("'" + s.input + "': the " + std::to_string(finite) +
                                    " finite points are collinear; a surface needs a two-dimensional spread");
   }
-  const bool needs_normals = s.normals == pss::NormalMethod::InputNormals || s.normals == pss::NormalMethod::OrientedAverage;
-  if (needs_normals && !fields.has_normals)
-    throw pss::InvalidInputError(std::string("option -normals ") + toString(s.normals) + " needs input normals but '" +
-                                 s.input + "' has no normal_x normal_y normal_z fields");
-
-  const bool own_support = pss::hasOwnSupport<PointT>() && !(s.radius > 0.0) && !s.k_given;
-  const int k = s.k_given ? s.k : kDefaultK;
-  if (!own_support && !(s.radius > 0.0) && static_cast<int>(finite) <= k)
-    throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(finite) + (finite == 1 ? " finite point; -k " : " finite points; -k ") +
-                                 std::to_string(k) + (s.k_given ? "" : " (the default)") + " needs at least " +
-                                 std::to_string(k + 1) + " (pass a smaller -k or -radius)");
+  const pss::tools::SurfaceSettings& st = s.support;
+  st.checkNormals(fields, s.input);
+  st.checkK<PointT>(finite, s.input);
 
   pcl::PointCloud<pcl::PointXYZ>::Ptr query;
   if (!s.query.empty()) {
@@ -372,51 +243,28 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
 
   pss::PSSProjection<PointT> proj;
   proj.setInputCloud(cloud);
-  if (s.radius > 0.0)
-    proj.setSearchRadius(s.radius);
-  else if (!own_support)
-    proj.setKSearch(k);
+  st.configure<PointT>(proj);
   if (query) proj.setQueryPoints(query);
   pss::PSSProjectionOptions o;
-  o.surface.kernel = s.kernel;
-  o.surface.normal_method = s.normals;
-  o.surface.off_center_limit = s.off_center_limit;
-  o.surface.off_center_epsilon = s.eps;
-  o.surface.bias_correction = s.bias_correction;
-  o.projection.method = s.method;
-  o.projection.max_iterations = s.max_iterations;
-  o.projection.tolerance = s.tolerance;
-  o.projection.compute_curvature = s.curvature;
-  o.radius_scale = s.radius_scale;
-  o.threads = s.threads;
-  o.use_point_supports = own_support;
+  o.surface = st.surface;
+  o.projection = s.projection;
+  o.support = st.setup<PointT>().options;
+  o.bias_correction = s.bias_correction;
+  o.threads = st.threads;
   proj.setOptions(o);
 
-  const int threads = pss::detail::threadCount(s.threads);
+  const int threads = st.threadCount();
   const std::size_t queries = query ? query->size() : cloud->size();
-  print_info("Input as ");
-  print_value("%s", type_name);
-  print_info(", support: ");
-  if (s.radius > 0.0) {
-    print_info("global radius ");
-    print_value("%g", s.radius);
-  } else if (own_support) {
-    print_value("the file's own %s", fields.has_ellipsoid ? "ellipsoids" : "radii");
-  } else {
-    print_info("per-point radii ");
-    print_value("%g", s.radius_scale);
-    print_info(" x distance to neighbour ");
-    print_value("%d", k);
-  }
+  st.printInputSupport(type_name, st.ownSupport<PointT>(), fields.has_ellipsoid);
   print_info(", operator ");
-  print_value("%s", toString(s.method));
+  print_value("%s", toString(s.projection.method));
   print_info(", kernel ");
-  print_value("%s", toString(s.kernel));
+  print_value("%s", toString(st.surface.kernel));
   print_info(", normals ");
-  print_value("%s", toString(s.normals));
+  print_value("%s", toString(st.surface.normal_method));
   print_info(", eps ");
-  if (s.off_center_limit)
-    print_value("%g", s.eps);
+  if (st.surface.off_center_limit)
+    print_value("%g", st.surface.off_center_epsilon);
   else
     print_value("off");
   print_info(", threads ");
@@ -426,7 +274,13 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   TicToc tt;
   tt.tic();
   {
-    Heartbeat heartbeat(queries, threads, [&proj] { return proj.getProcessedCount(); });
+    pss::tools::Heartbeat heartbeat(kTool, [&proj, queries, threads] {
+      const std::size_t d = std::min(proj.getProcessedCount(), queries);
+      char line[96];
+      std::snprintf(line, sizeof(line), "projected %zu of %zu points (%.0f%%) ", d, queries,
+                    queries ? 100.0 * double(d) / double(queries) : 100.0);
+      return line + pss::tools::withThreads(threads);
+    });
     try {
       proj.process(out);
     } catch (const pcl::PCLException& e) {
@@ -508,7 +362,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     curv.swap(kept_curv);
   }
 
-  pcl::PCLPointCloud2 result = outputBlob(out, curv, s.curvature);
+  pcl::PCLPointCloud2 result = outputBlob(out, curv, s.projection.compute_curvature);
   pss::io::SaveOptions so;
   so.binary = !s.ascii;
   so.origin = out.sensor_origin_;

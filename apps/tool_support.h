@@ -1,7 +1,9 @@
 #pragma once
-// Shared scaffolding of the command-line tools (app layer only): strict option parsing, the
-// PCL console guard, and one main() frame with the exit-code convention of every tool:
-// 0 success, 1 bad input or failure (one "[tool] error: ..." line), 2 bad command line.
+// Shared scaffolding of the command-line tools (app layer only): strict option parsing (one
+// OptionParser), the PCL console guard, a progress heartbeat, the common help lines, and one
+// main() frame with the exit-code convention of every tool: 0 success, 1 bad input or failure
+// (one "[tool] error: ..." line), 2 bad command line. Bodies of the non-inline parts:
+// tool_support.cpp (library pss_tools).
 #include <pss/common/exceptions.h>
 #include <pss/io/cloud_io.h>
 
@@ -14,10 +16,16 @@
 #include <climits>
 #include <cmath>
 #include <cstdlib>
+#include <condition_variable>
 #include <filesystem>
+#include <functional>
+#include <mutex>
 #include <new>
 #include <stdexcept>
 #include <string>
+#include <thread>
+#include <utility>
+#include <vector>
 
 namespace pss {
 namespace tools {
@@ -46,6 +54,61 @@ inline int parseInt(const std::string& option, const std::string& text) {
     throw UsageError("option " + option + ": '" + text + "' is not an integer");
   return static_cast<int>(v);
 }
+
+/** A positive number ("option -x: v must be positive" otherwise). */
+double parsePositive(const std::string& option, const std::string& text);
+
+/** An int >= \a min ("option -x: v must be at least min" otherwise). */
+int parseIntAtLeast(const std::string& option, const std::string& text, int min);
+
+/** The options of one tool and what each does, scanned in command-line order. An argument
+ *  starting with '-' and not with "-<digit>" or "-." is an option; every other argument is a
+ *  file. -h, --help and -help ask for the help. */
+class OptionParser {
+public:
+  using ValueSetter = std::function<void(const std::string& option, const std::string& value)>;
+
+  explicit OptionParser(std::string tool) : tool_(std::move(tool)) {}
+  /** An option without a value. */
+  void flag(const std::string& name, std::function<void()> set) { flags_.emplace_back(name, std::move(set)); }
+  /** An option with a value; \a set parses it and throws UsageError naming the option. */
+  void value(const std::string& name, ValueSetter set) { values_.emplace_back(name, std::move(set)); }
+  /** Scans argv[1..]; returns the file arguments in order. Stops with help = true at a help
+   *  option. Throws UsageError on an unknown option or a missing value. */
+  std::vector<std::string> parse(int argc, char** argv, bool& help) const;
+  /** Throws UsageError unless \a files are exactly an input and an output. */
+  void requireInputAndOutput(const std::vector<std::string>& files) const;
+
+private:
+  std::string tool_;
+  std::vector<std::pair<std::string, std::function<void()>>> flags_;
+  std::vector<std::pair<std::string, ValueSetter>> values_;
+};
+
+/** Prints "[tool] <message()> ... N s" to stderr every five seconds until destroyed, so that
+ *  a long job is visibly alive. */
+class Heartbeat {
+public:
+  Heartbeat(const char* tool, std::function<std::string()> message);
+  ~Heartbeat();
+  Heartbeat(const Heartbeat&) = delete;
+  Heartbeat& operator=(const Heartbeat&) = delete;
+
+private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::thread worker_;
+};
+
+/** "with N thread(s)", for progress lines. */
+std::string withThreads(int threads);
+
+/** The -threads help line(s); \a identical_note adds that the output does not depend on N. */
+void printThreadsHelp(bool identical_note = true);
+
+/** The last help lines of every tool: -v (\a verbose_text), -h and the exit status. */
+void printHelpTail(const char* verbose_text = "also show PCL's own reader/writer messages");
 
 /** what() of a pcl::PCLException without PCL's leading ": ". */
 inline std::string messageOf(const pcl::PCLException& e) {
