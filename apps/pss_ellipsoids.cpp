@@ -15,11 +15,7 @@
 
 #include <omp.h>
 
-#include <cerrno>
-#include <climits>
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 #include <string>
 #include <vector>
 

@@ -1,12 +1,10 @@
 // pss_mesh: a welded triangle mesh of the point set surface of a cloud (Adamson & Alexa) by sparse
 // marching cubes, in the style of PCL's command-line tools (pcl_marching_cubes_reconstruction).
-#include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/point_types.h>
 #include <pss/common/weight_kernels.h>
 #include <pss/io/cloud_io.h>
 #include <pss/io/mesh_io.h>
-#include <pss/surface/cloud_samples.h>
 #include <pss/surface/orient_normals.h>
 #include <pss/surface/pss_reconstruction.h>
 
@@ -19,14 +17,11 @@
 
 #include <omp.h>
 
-#include <chrono>
+#include <algorithm>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
 #include <map>
-#include <mutex>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
 

@@ -3,15 +3,12 @@
 #include <pss/common/detail/util.h>
 #include <pss/common/symmetric_eigen.h>
 #include <pss/common/exceptions.h>
-#include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
-#include <pss/common/status.h>
 #include <pss/common/weight_kernels.h>
 #include <pss/io/cloud_io.h>
 
 #include "support_options.h"
 #include "tool_support.h"
-#include <pss/surface/cloud_samples.h>
 #include <pss/surface/pss_projection.h>
 
 #include <pcl/common/io.h>
@@ -21,20 +18,12 @@
 
 #include <omp.h>
 
-#include <atomic>
-#include <cerrno>
-#include <chrono>
-#include <climits>
+#include <algorithm>
+#include <cstdio>
 #include <cmath>
-#include <condition_variable>
-#include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <map>
-#include <mutex>
 #include <string>
-#include <functional>
-#include <thread>
 #include <vector>
 
 using namespace pcl::console;
@@ -189,46 +178,106 @@ pcl::PCLPointCloud2 outputBlob(const pcl::PointCloud<pcl::PointNormal>& points,
   return out;
 }
 
+/** Refuses a cloud whose finite points are all identical or collinear: a point set surface
+ *  needs a two-dimensional spread. Checked with a tolerance that suits float coordinates, so
+ *  a rounded line is still a line. */
+template <typename PointT>
+void checkSpread(const pcl::PointCloud<PointT>& cloud, std::size_t finite, const std::string& input) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  const PointT* first = nullptr;
+  for (const PointT& p : cloud)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+      if (!first) first = &p;
+      mean += Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z);
+    }
+  mean /= static_cast<double>(finite);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const PointT& p : cloud)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+      const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
+      cov += d * d.transpose();
+    }
+  cov /= static_cast<double>(finite);
+  if (finite > 1 && !(cov.trace() > 0.0))
+    throw pss::InvalidInputError("'" + input + "': all " + std::to_string(finite) + " finite points are identical");
+  // Spread off the main axis, measured directly (the small eigenvalues of a nearly rank-one
+  // matrix are not accurate enough to decide this).
+  const Eigen::Vector3d axis = pss::eigenSymmetric3(cov).vectors.col(2);
+  double off_axis = 0.0;
+  for (const PointT& p : cloud)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+      const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
+      off_axis += (d - d.dot(axis) * axis).squaredNorm();
+    }
+  off_axis /= static_cast<double>(finite);
+  if (finite > 2 && !(off_axis > 1e-10 * cov.trace()))
+    throw pss::InvalidInputError("'" + input + "': the " + std::to_string(finite) +
+                                 " finite points are collinear; a surface needs a two-dimensional spread");
+}
+
+/** Prints what the projection did ("Projected N points in ..."); refuses a run in which every
+ *  point failed. */
+template <typename PointT>
+void reportProjection(const pss::PSSProjection<PointT>& proj, std::size_t queries, double ms, const std::string& input) {
+  std::map<pss::PointStatus, std::size_t> by_status;
+  long long iterations = 0;
+  for (std::size_t i = 0; i < proj.getStatus().size(); ++i) {
+    ++by_status[proj.getStatus()[i]];
+    iterations += proj.getIterations()[i];
+  }
+  const std::size_t failed = proj.getFailedCount();
+  print_info("Projected ");
+  print_value("%zu", queries);
+  print_info(" points in ");
+  print_value("%g", ms);
+  print_info(" ms (");
+  print_value("%.3g", queries > 0 ? ms * 1000.0 / static_cast<double>(queries) : 0.0);
+  print_info(" us per point, ");
+  print_value("%.3g", queries > 0 ? static_cast<double>(iterations) / static_cast<double>(queries) : 0.0);
+  print_info(" iterations per point): ");
+  print_value("%zu", queries - failed);
+  print_info(" ok, ");
+  print_value("%zu", failed);
+  print_info(" failed (NaN)");
+  if (failed > 0) {
+    print_info(":");
+    bool first = true;
+    for (const auto& [status, count] : by_status) {
+      if (status == pss::PointStatus::Ok) continue;
+      print_info(first ? " " : ", ");
+      print_value("%zu", count);
+      print_info(" %s", toString(status));
+      first = false;
+    }
+  }
+  print_info("\n");
+  if (proj.getFallbackCount() > 0) {
+    print_value("%zu", proj.getFallbackCount());
+    print_info(" of the ok points were finished by the simple operator (the chosen one did not converge there)\n");
+  }
+  if (proj.getSkippedInputCount() > 0) {
+    print_info("Skipped ");
+    print_value("%zu", proj.getSkippedInputCount());
+    print_info(" input points with non-finite coordinates or supports as samples\n");
+  }
+  if (failed == queries) {
+    std::string breakdown;
+    for (const auto& [status, count] : by_status)
+      breakdown += (breakdown.empty() ? "" : ", ") + std::to_string(count) + " " + toString(status);
+    const bool domain = by_status[pss::PointStatus::OutOfDomain] == queries;
+    throw pss::InvalidInputError("'" + input + "': all " + std::to_string(queries) + " points failed to project (" +
+                                 breakdown + ")" +
+                                 (domain ? "; the support is too small (raise -radius or -k)" : ""));
+  }
+}
+
 template <typename PointT>
 int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::CloudFields& fields, const char* type_name) {
   typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
   pss::io::fromCloud2(blob, *cloud, s.input);
 
   const std::size_t finite = pss::tools::countFinite(*cloud, s.input);
-  // The whole cloud's spread: a point set surface needs a two-dimensional one. Checked here
-  // with a tolerance that suits float coordinates, so a rounded line is still a line.
-  {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    const PointT* first = nullptr;
-    for (const PointT& p : *cloud)
-      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-        if (!first) first = &p;
-        mean += Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z);
-      }
-    mean /= static_cast<double>(finite);
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (const PointT& p : *cloud)
-      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-        const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
-        cov += d * d.transpose();
-      }
-    cov /= static_cast<double>(finite);
-    if (finite > 1 && !(cov.trace() > 0.0))
-      throw pss::InvalidInputError("'" + s.input + "': all " + std::to_string(finite) + " finite points are identical");
-    // Spread off the main axis, measured directly (the small eigenvalues of a nearly rank-one
-    // matrix are not accurate enough to decide this).
-    const Eigen::Vector3d axis = pss::eigenSymmetric3(cov).vectors.col(2);
-    double off_axis = 0.0;
-    for (const PointT& p : *cloud)
-      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-        const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
-        off_axis += (d - d.dot(axis) * axis).squaredNorm();
-      }
-    off_axis /= static_cast<double>(finite);
-    if (finite > 2 && !(off_axis > 1e-10 * cov.trace()))
-      throw pss::InvalidInputError("'" + s.input + "': the " + std::to_string(finite) +
-                                   " finite points are collinear; a surface needs a two-dimensional spread");
-  }
+  checkSpread(*cloud, finite, s.input);
   const pss::tools::SurfaceSettings& st = s.support;
   st.checkNormals(fields, s.input);
   st.checkK<PointT>(finite, s.input);
@@ -292,56 +341,8 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     throw pss::InvalidInputError("the projection produced " + std::to_string(out.size()) + " points for " +
                                  std::to_string(queries) + " queries");
 
-  std::map<pss::PointStatus, std::size_t> by_status;
-  long long iterations = 0;
-  for (std::size_t i = 0; i < proj.getStatus().size(); ++i) {
-    ++by_status[proj.getStatus()[i]];
-    iterations += proj.getIterations()[i];
-  }
+  reportProjection(proj, queries, ms, s.input);
   const std::size_t failed = proj.getFailedCount();
-  print_info("Projected ");
-  print_value("%zu", queries);
-  print_info(" points in ");
-  print_value("%g", ms);
-  print_info(" ms (");
-  print_value("%.3g", queries > 0 ? ms * 1000.0 / static_cast<double>(queries) : 0.0);
-  print_info(" us per point, ");
-  print_value("%.3g", queries > 0 ? static_cast<double>(iterations) / static_cast<double>(queries) : 0.0);
-  print_info(" iterations per point): ");
-  print_value("%zu", queries - failed);
-  print_info(" ok, ");
-  print_value("%zu", failed);
-  print_info(" failed (NaN)");
-  if (failed > 0) {
-    print_info(":");
-    bool first = true;
-    for (const auto& [status, count] : by_status) {
-      if (status == pss::PointStatus::Ok) continue;
-      print_info(first ? " " : ", ");
-      print_value("%zu", count);
-      print_info(" %s", toString(status));
-      first = false;
-    }
-  }
-  print_info("\n");
-  if (proj.getFallbackCount() > 0) {
-    print_value("%zu", proj.getFallbackCount());
-    print_info(" of the ok points were finished by the simple operator (the chosen one did not converge there)\n");
-  }
-  if (proj.getSkippedInputCount() > 0) {
-    print_info("Skipped ");
-    print_value("%zu", proj.getSkippedInputCount());
-    print_info(" input points with non-finite coordinates or supports as samples\n");
-  }
-  if (failed == queries) {
-    std::string breakdown;
-    for (const auto& [status, count] : by_status)
-      breakdown += (breakdown.empty() ? "" : ", ") + std::to_string(count) + " " + toString(status);
-    const bool domain = by_status[pss::PointStatus::OutOfDomain] == queries;
-    throw pss::InvalidInputError("'" + s.input + "': all " + std::to_string(queries) + " points failed to project (" +
-                                 breakdown + ")" +
-                                 (domain ? "; the support is too small (raise -radius or -k)" : ""));
-  }
 
   pcl::PointCloud<pcl::PrincipalCurvatures> curv = proj.getPrincipalCurvatures();
   out.sensor_origin_ = cloud->sensor_origin_;

@@ -4,7 +4,6 @@
 // surface normal.
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
-#include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
 #include <pss/common/status.h>
 #include <pss/common/weight_kernels.h>

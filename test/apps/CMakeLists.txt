@@ -25,3 +25,8 @@ if(TARGET pss_mesh)
   target_compile_definitions(test_pss_mesh PRIVATE PSS_MESH_EXE="$<TARGET_FILE:pss_mesh>")
   add_dependencies(test_pss_mesh pss_mesh)
 endif()
+# The tools' shared option block (apps/tool_support.h, apps/support_options.h).
+if(TARGET pss_tools)
+  pss_add_test(test_support_options test_support_options.cpp LIBS pss_tools)
+  target_include_directories(test_support_options PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+endif()
