@@ -53,7 +53,7 @@ void printHelp() {
       "  are NaN. Written atomically (binary unless -ascii).\n");
   print_info("  where options are:\n");
   print_info("    -k K             = neighbours per point, K >= 3 (default: ");
-  print_value("%d", 16);
+  print_value("%d", Settings().k);
   print_info(")\n    -eta E           = normal half-axis >= E x a2, E >= 0 (default: ");
   print_value("%g", d.normal_axis_ratio);
   print_info(")\n    -sagitta C       = normal half-axis >= C x sagitta of the tangential ellipse, C >= 0 (default: ");
