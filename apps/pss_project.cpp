@@ -383,10 +383,9 @@ int runTool(const Settings& s) {
   pcl::PCLPointCloud2 blob;
   const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
 
-  if (fields.has_ellipsoid) return run<pss::PointEllipsoid>(s, blob, fields, "pss::PointEllipsoid");
-  if (fields.has_radius) return run<pss::PointRadius>(s, blob, fields, "pss::PointRadius");
-  if (fields.has_normals) return run<pcl::PointNormal>(s, blob, fields, "pcl::PointNormal");
-  return run<pcl::PointXYZ>(s, blob, fields, "pcl::PointXYZ");
+  return pss::tools::dispatchPointType(fields, [&](auto point, const char* name) {
+    return run<decltype(point)>(s, blob, fields, name);
+  });
 }
 
 }  // namespace

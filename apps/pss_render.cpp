@@ -274,10 +274,9 @@ int runTool(const Settings& s) {
   pcl::PCLPointCloud2 blob;
   const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
   s.support.checkNormals(fields, s.input);
-  if (fields.has_ellipsoid) return run<pss::PointEllipsoid>(s, blob, "pss::PointEllipsoid");
-  if (fields.has_radius) return run<pss::PointRadius>(s, blob, "pss::PointRadius");
-  if (fields.has_normals) return run<pcl::PointNormal>(s, blob, "pcl::PointNormal");
-  return run<pcl::PointXYZ>(s, blob, "pcl::PointXYZ");
+  return pss::tools::dispatchPointType(fields, [&](auto point, const char* name) {
+    return run<decltype(point)>(s, blob, name);
+  });
 }
 
 }  // namespace

@@ -5,9 +5,11 @@
 // (one "[tool] error: ..." line), 2 bad command line. Bodies of the non-inline parts:
 // tool_support.cpp (library pss_tools).
 #include <pss/common/exceptions.h>
+#include <pss/common/point_types.h>
 #include <pss/io/cloud_io.h>
 
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/point_types.h>
 #include <pcl/console/print.h>
 #include <pcl/console/time.h>
 #include <pcl/exceptions.h>
@@ -239,6 +241,17 @@ int toolMain(const char* tool, int argc, char** argv, Parse parse, Run run, Help
     print_error("[%s] error: %s\n", tool, e.what());
   }
   return 1;
+}
+
+/** \brief Calls run(PointT{}, "type name") with the point type the input's fields pick:
+ *  pss::PointEllipsoid, pss::PointRadius, pcl::PointNormal, else pcl::PointXYZ (the order every
+ *  tool reads its input in). */
+template <typename F>
+int dispatchPointType(const pss::io::CloudFields& fields, F&& run) {
+  if (fields.has_ellipsoid) return run(pss::PointEllipsoid(), "pss::PointEllipsoid");
+  if (fields.has_radius) return run(pss::PointRadius(), "pss::PointRadius");
+  if (fields.has_normals) return run(pcl::PointNormal(), "pcl::PointNormal");
+  return run(pcl::PointXYZ(), "pcl::PointXYZ");
 }
 
 }  // namespace tools

@@ -42,7 +42,7 @@ struct PSSProjectionOptions {
 };
 
 template <typename PointInT>
-class PSSProjection : public pcl::CloudSurfaceProcessing<PointInT, pcl::PointNormal> {
+class PSSProjection : public pcl::CloudSurfaceProcessing<PointInT, pcl::PointNormal>, public SupportParameters {
 public:
   using Ptr = std::shared_ptr<PSSProjection<PointInT>>;
   using ConstPtr = std::shared_ptr<const PSSProjection<PointInT>>;
@@ -57,21 +57,6 @@ public:
   /** \brief Search used for the k-nearest-neighbour radii (a KdTree when none is set). */
   void setSearchMethod(const SearchPtr& search) { search_ = search; }
   SearchPtr getSearchMethod() const { return search_; }
-
-  /** \brief Global support radius h (eq. 8.1). Clears any k set before. */
-  void setSearchRadius(double radius) {
-    radius_ = radius;
-    k_ = 0;
-  }
-  double getSearchRadius() const { return radius_; }
-
-  /** \brief Per-point radii h_i = radius_scale x distance to the k-th neighbour (eq. 8.5).
-   *  Clears any radius set before. */
-  void setKSearch(int k) {
-    k_ = k;
-    radius_ = 0.0;
-  }
-  int getKSearch() const { return k_; }
 
   /** \brief Project these points instead of the input's own (null: the input's). */
   void setQueryPoints(const typename QueryCloud::ConstPtr& query) { query_ = query; }
@@ -107,8 +92,6 @@ private:
   std::shared_ptr<PointSetSurface> buildSurface();
 
   SearchPtr search_;
-  double radius_ = 0.0;
-  int k_ = 0;
   typename QueryCloud::ConstPtr query_;
   PSSProjectionOptions options_;
   std::shared_ptr<const PointSetSurface> surface_;

@@ -57,7 +57,7 @@ struct PSSReconstructionOptions {
 };
 
 template <typename PointNT>
-class PSSReconstruction : public pcl::SurfaceReconstruction<PointNT> {
+class PSSReconstruction : public pcl::SurfaceReconstruction<PointNT>, public SupportParameters {
 public:
   using Ptr = std::shared_ptr<PSSReconstruction<PointNT>>;
   using ConstPtr = std::shared_ptr<const PSSReconstruction<PointNT>>;
@@ -66,21 +66,6 @@ public:
   /** The kd-tree of pcl::SurfaceReconstruction is not needed (the surface has its own index). */
   PSSReconstruction() { this->check_tree_ = false; }
   ~PSSReconstruction() override = default;
-
-  /** \brief Global support radius h (eq. 8.1). Clears any k set before. */
-  void setSearchRadius(double radius) {
-    radius_ = radius;
-    k_ = 0;
-  }
-  double getSearchRadius() const { return radius_; }
-
-  /** \brief Per-point radii h_i = radius_scale x distance to the k-th neighbour (eq. 8.5).
-   *  Clears any radius set before. */
-  void setKSearch(int k) {
-    k_ = k;
-    radius_ = 0.0;
-  }
-  int getKSearch() const { return k_; }
 
   void setOptions(const PSSReconstructionOptions& options) { options_ = options; }
   const PSSReconstructionOptions& getOptions() const { return options_; }
@@ -106,8 +91,6 @@ protected:
 private:
   IndexedMesh buildMesh();
 
-  double radius_ = 0.0;
-  int k_ = 0;
   PSSReconstructionOptions options_;
   std::shared_ptr<const PointSetSurface> surface_;
   double cell_size_ = 0.0;

@@ -51,6 +51,42 @@ struct SupportSetup {
   std::string caller = "pss::setupSupports";  ///< the function named at the start of error messages
 };
 
+/** \brief PCL's support knobs of an adapter: setSearchRadius (one global radius h, eq. 8.1) or
+ *  setKSearch (per-point radii from the k-th neighbour, eq. 8.5), each clearing the other, and
+ *  the SupportSetup they ask for. A base of every adapter that builds a surface from a cloud. */
+class SupportParameters {
+public:
+  /** \brief Global support radius h (eq. 8.1). Clears any k set before. */
+  void setSearchRadius(double radius) {
+    radius_ = radius;
+    k_ = 0;
+  }
+  double getSearchRadius() const { return radius_; }
+
+  /** \brief Per-point radii h_i = radius_scale x distance to the k-th neighbour (eq. 8.5).
+   *  Clears any radius set before. */
+  void setKSearch(int k) {
+    k_ = k;
+    radius_ = 0.0;
+  }
+  int getKSearch() const { return k_; }
+
+protected:
+  /** \brief The request of these knobs with \a options, \a threads and the caller's name. */
+  SupportSetup supportSetup(const SupportOptions& options, int threads, const std::string& caller) const {
+    SupportSetup setup;
+    setup.radius = radius_;
+    setup.k = k_;
+    setup.options = options;
+    setup.threads = threads;
+    setup.caller = caller;
+    return setup;
+  }
+
+  double radius_ = 0.0;
+  int k_ = 0;
+};
+
 /** \brief Whether a cloud of \a PointT gets its own supports under \a setup (a type with
  *  supports, use_point_supports, and neither a radius nor a k). */
 template <typename PointT>

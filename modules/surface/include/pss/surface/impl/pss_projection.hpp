@@ -21,12 +21,7 @@ namespace pss {
 
 template <typename PointInT>
 std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
-  SupportSetup setup;
-  setup.radius = radius_;
-  setup.k = k_;
-  setup.options = options_.support;
-  setup.threads = options_.threads;
-  setup.caller = "PSSProjection::process";
+  const SupportSetup setup = this->supportSetup(options_.support, options_.threads, "PSSProjection::process");
   // All input points are samples (indices select the points to project, as in PCL's MLS).
   SampleExtraction ex;
   const SurfaceSamples samples = setupSupports(*input_, nullptr, setup, search_, ex);

@@ -29,14 +29,9 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
   if (!(o.cell_scale > 0.0) || !std::isfinite(o.cell_scale))
     throw InvalidInputError(std::string(fn) + ": cell_scale = " + std::to_string(o.cell_scale) + " must be positive");
 
-  SupportSetup setup;
-  setup.radius = radius_;
-  setup.k = k_;
-  setup.options = o.support;
-  setup.threads = o.threads;
+  SupportSetup setup = this->supportSetup(o.support, o.threads, fn);
   setup.min_samples = 4;
   setup.relative_coordinates = true;  // as this adapter has always searched (see SupportSetup)
-  setup.caller = fn;
   SampleExtraction ex;
   SurfaceSamples samples = setupSupports(*input_, fake_indices_ ? nullptr : indices_.get(), setup, ex);
   skipped_ = ex.skipped;
