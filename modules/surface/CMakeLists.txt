@@ -2,6 +2,9 @@ pss_add_module(surface
   SOURCES
     src/support_index.cpp
     src/point_set_surface.cpp
+    src/surface_neighborhood.cpp
+    src/surface_evaluation.cpp
+    src/surface_curvature.cpp
     src/accumulate_generic.cpp
     src/accumulate_avx2.cpp
     src/projection.cpp

@@ -33,18 +33,28 @@ const char* toString(ProjectionOperator op) {
 }
 
 ProjectionResult PointSetSurface::project(const Eigen::Vector3d& x, const ProjectionOptions& options) const {
+  return project(x, options, freshNeighborhood());
+}
+
+ProjectionResult PointSetSurface::project(const Eigen::Vector3d& x, const ProjectionOptions& options,
+                                          Neighborhood& nb) const {
+  ProjectionResult r = projectLocal(x - origin_, options, nb);
+  r.point += origin_;
+  return r;
+}
+
+ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options,
+                                               Neighborhood& nb) const {
   if (!(options.tolerance > 0.0))
     throw InvalidInputError("PointSetSurface::project: tolerance must be positive");
   if (options.max_iterations < 1)
     throw InvalidInputError("PointSetSurface::project: max_iterations = " + std::to_string(options.max_iterations) +
                             " must be at least 1");
-  ProjectionResult r = projectLocal(x - origin_, options, freshNeighborhood());
-  r.point += origin_;
-  return r;
+  return projectImpl(xl, options, nb);
 }
 
-ProjectionResult PointSetSurface::projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& opt,
-                                               Neighborhood& nb) const {
+ProjectionResult PointSetSurface::projectImpl(const Eigen::Vector3d& xl, const ProjectionOptions& opt,
+                                              Neighborhood& nb) const {
   ProjectionResult r;
   if (!xl.allFinite()) {
     r.status = PointStatus::InvalidInput;

@@ -26,6 +26,7 @@ std::string num(double v) {
 struct Workspace {
   std::vector<RayInterval> pending;
   std::vector<std::pair<double, double>> crossings;  ///< grid walk: (t, weight) of the run's cell planes
+  PointSetSurface::Neighborhood neighborhood;  ///< the surface queries of one ray (or one grid plane)
 };
 
 Workspace& workspace() {
@@ -89,9 +90,10 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
                             "normals or oriented normal method), the surface uses covariance normals");
 
   gradient_step_ = std::sqrt(o.tolerance);
-  const std::size_t n = s.n_;
-  slabs_ = s.has_normals_ && o.use_slabs;
-  ellipsoids_ = s.mode_ == SupportMode::Ellipsoid;
+  const PointSetSurface::SampleArrays sa = s.samples();
+  const std::size_t n = sa.size;
+  slabs_ = sa.hasNormals() && o.use_slabs;
+  ellipsoids_ = sa.mode == SupportMode::Ellipsoid;
 
   // Slab half-thickness (section 4): the largest height of a support neighbour over the
   // sample's tangent plane, plus a margin for the sagitta between samples and for noise.
@@ -100,14 +102,14 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
 #pragma omp parallel for schedule(dynamic, 256)
     for (std::int64_t ii = 0; ii < static_cast<std::int64_t>(n); ++ii) {
       const std::size_t i = static_cast<std::size_t>(ii);
-      const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
-      const Eigen::Vector3d nn(s.nx_[i], s.ny_[i], s.nz_[i]);
-      const double r = s.radius_[i];
-      const double* m = ellipsoids_ ? &s.m_[9 * i] : nullptr;
+      const Eigen::Vector3d p(sa.px[i], sa.py[i], sa.pz[i]);
+      const Eigen::Vector3d nn(sa.nx[i], sa.ny[i], sa.nz[i]);
+      const double r = sa.radius[i];
+      const double* m = ellipsoids_ ? &sa.inverse_transform[9 * i] : nullptr;
       double tau = 0.0;
-      s.index_.forEachRange(p, [&](std::uint32_t first, std::uint32_t last) {
+      s.index().forEachRange(p, [&](std::uint32_t first, std::uint32_t last) {
         for (std::uint32_t j = first; j < last; ++j) {
-          const double dx = s.px_[j] - p.x(), dy = s.py_[j] - p.y(), dz = s.pz_[j] - p.z();
+          const double dx = sa.px[j] - p.x(), dy = sa.py[j] - p.y(), dz = sa.pz[j] - p.z();
           bool inside;
           if (m) {
             const double a = m[0] * dx + m[1] * dy + m[2] * dz;
@@ -127,19 +129,19 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
   // Bounding boxes of the volumes.
   std::vector<Eigen::Vector3d> lo(n), hi(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
-    const double r = s.radius_[i];
+    const Eigen::Vector3d p(sa.px[i], sa.py[i], sa.pz[i]);
+    const double r = sa.radius[i];
     Eigen::Vector3d ext = Eigen::Vector3d::Constant(r);
     if (ellipsoids_) {
       Eigen::Matrix3d m;
       for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) m(a, b) = s.m_[9 * i + 3 * a + b];
+        for (int b = 0; b < 3; ++b) m(a, b) = sa.inverse_transform[9 * i + 3 * a + b];
       ext = m.inverse().rowwise().norm();  // sqrt((H H^T)_kk), math.md section 1
     }
     if (slabs_) {
       // The slab cut of the ball of radius r (which holds the support) is a disc of radius r
       // and half-thickness tau: its box is r sqrt(1 - n_k^2) + tau |n_k| along axis k.
-      const Eigen::Vector3d nn(s.nx_[i], s.ny_[i], s.nz_[i]);
+      const Eigen::Vector3d nn(sa.nx[i], sa.ny[i], sa.nz[i]);
       for (int k = 0; k < 3; ++k)
         ext(k) = std::min(ext(k), r * std::sqrt(std::max(0.0, 1.0 - nn(k) * nn(k))) + tau_[i] * std::abs(nn(k)));
     }
@@ -156,10 +158,10 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
   if (ellipsoids_) m_.resize(9 * n);
   for (std::size_t k = 0; k < n; ++k) {
     const std::uint32_t i = order[k];
-    cx_[k] = s.px_[i], cy_[k] = s.py_[i], cz_[k] = s.pz_[i];
-    r2_[k] = s.radius_[i] * s.radius_[i];
-    if (slabs_) nx_[k] = s.nx_[i], ny_[k] = s.ny_[i], nz_[k] = s.nz_[i], slab_[k] = tau_[i];
-    if (ellipsoids_) std::copy(&s.m_[9 * i], &s.m_[9 * i] + 9, &m_[9 * k]);
+    cx_[k] = sa.px[i], cy_[k] = sa.py[i], cz_[k] = sa.pz[i];
+    r2_[k] = sa.radius[i] * sa.radius[i];
+    if (slabs_) nx_[k] = sa.nx[i], ny_[k] = sa.ny[i], nz_[k] = sa.nz[i], slab_[k] = tau_[i];
+    if (ellipsoids_) std::copy(&sa.inverse_transform[9 * i], &sa.inverse_transform[9 * i] + 9, &m_[9 * k]);
   }
 }
 
@@ -283,7 +285,8 @@ int RayIntersection::leafIntervals(std::uint32_t first, std::uint32_t count, con
 
 void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const std::vector<Eigen::Vector3d>& hi) {
   const PointSetSurface& s = *surface_;
-  const std::size_t n = s.n_;
+  const PointSetSurface::SampleArrays sa = s.samples();
+  const std::size_t n = sa.size;
   Eigen::Vector3d blo = lo[0], bhi = hi[0];
   for (std::size_t i = 0; i < n; ++i) blo = blo.cwiseMin(lo[i]), bhi = bhi.cwiseMax(hi[i]);
   // A pad far above rounding and far below any cell: flags stay conservative.
@@ -315,8 +318,8 @@ void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const st
   // a flagged cell.
   const double half = 0.5 * cell;
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
-    const double r = s.radius_[i] + pad;
+    const Eigen::Vector3d p(sa.px[i], sa.py[i], sa.pz[i]);
+    const double r = sa.radius[i] + pad;
     std::int64_t a[3], b[3];
     for (int k = 0; k < 3; ++k) a[k] = cellOf(lo[i](k) - pad, k), b[k] = cellOf(hi[i](k) + pad, k);
     for (std::int64_t z = a[2]; z <= b[2]; ++z)
@@ -330,20 +333,20 @@ void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const st
           }
           if (d2 > r * r) continue;
           if (slabs_) {
-            const Eigen::Vector3d nn(s.nx_[i], s.ny_[i], s.nz_[i]);
+            const Eigen::Vector3d nn(sa.nx[i], sa.ny[i], sa.nz[i]);
             const Eigen::Vector3d cc = cl + Eigen::Vector3d::Constant(half);
             if (std::abs(nn.dot(cc - p)) > tau_[i] + half * nn.cwiseAbs().sum() + pad) continue;
           }
           std::uint32_t& v = grid_[static_cast<std::size_t>((z * ny + y) * nx + x)];
           if (v == 0) v = 1;
-          if (s.radius_[i] > sparse_radius) grid_sparse_[static_cast<std::size_t>((z * ny + y) * nx + x)] = 1;
+          if (sa.radius[i] > sparse_radius) grid_sparse_[static_cast<std::size_t>((z * ny + y) * nx + x)] = 1;
         }
   }
   // Surface planes: in every cell that holds sample centres, (c(x), n(x)) at their centroid.
   std::vector<Eigen::Vector3d> sum;
   std::vector<int> members;
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p(s.px_[i], s.py_[i], s.pz_[i]);
+    const Eigen::Vector3d p(sa.px[i], sa.py[i], sa.pz[i]);
     std::uint32_t& v = grid_[static_cast<std::size_t>((cellOf(p.z(), 2) * ny + cellOf(p.y(), 1)) * nx + cellOf(p.x(), 0))];
     if (v < 2) {
       v = 2 + static_cast<std::uint32_t>(sum.size());
@@ -385,7 +388,9 @@ void RayIntersection::buildGrid(const std::vector<Eigen::Vector3d>& lo, const st
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
   for (std::int64_t k = 0; k < static_cast<std::int64_t>(at.size()); ++k) {
     // A fresh neighbourhood per cell: the planes do not depend on the thread count.
-    const SurfaceEvaluation e = s.evaluateLocal(at[k], false, PointSetSurface::freshNeighborhood());
+    PointSetSurface::Neighborhood& nb = workspace().neighborhood;
+    nb.clear();
+    const SurfaceEvaluation e = s.evaluateLocal(at[k], false, nb);
     if (!e.defined()) continue;  // zero normal: the cell gives no estimate
     for (int j = 0; j < 3; ++j) grid_plane_[7 * k + j] = e.centroid(j), grid_plane_[7 * k + 3 + j] = e.normal(j);
     grid_plane_[7 * k + 6] = e.scale;  // the local support radius: sparse regions have larger planes
@@ -784,9 +789,10 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
   }
   const PointSetSurface& s = *surface_;
   const Eigen::Vector3d d = ray.direction / len;
-  const Eigen::Vector3d o = ray.origin - s.origin_;
+  const Eigen::Vector3d o = ray.origin - s.origin();
   // A fresh neighbourhood per ray, reused along it: the result depends on the ray alone.
-  PointSetSurface::Neighborhood& nb = PointSetSurface::freshNeighborhood();
+  PointSetSurface::Neighborhood& nb = workspace().neighborhood;
+  nb.clear();
   int iterations = 0;
   bool entered = false;
   auto on_segment = [&](const RayInterval& seg) {
@@ -861,7 +867,7 @@ std::vector<std::pair<double, double>> RayIntersection::segments(const Ray& ray)
   std::vector<std::pair<double, double>> out;
   const double len = ray.direction.norm();
   if (!ray.origin.allFinite() || !ray.direction.allFinite() || !(len > 0.0)) return out;
-  traverse(ray.origin - surface_->origin_, ray.direction / len, [&](const RayInterval& seg) {
+  traverse(ray.origin - surface_->origin(), ray.direction / len, [&](const RayInterval& seg) {
     out.emplace_back(seg.t_in, seg.t_out);
     return false;
   });

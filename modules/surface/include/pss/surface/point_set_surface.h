@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <vector>
 
 namespace pss {
 namespace detail {
@@ -26,7 +27,6 @@ struct GradientFrame;
 struct GradientSums;
 class CurvatureField;
 }  // namespace detail
-class RayIntersection;
 
 /** \brief How n(x) is computed (math.md section 2). */
 enum class NormalMethod {
@@ -140,23 +140,89 @@ public:
   /** \brief Projects x onto the surface with the chosen operator (math.md section 3). */
   ProjectionResult project(const Eigen::Vector3d& x, const ProjectionOptions& options = ProjectionOptions()) const;
 
-  /** \brief Samples near one point, copied into contiguous arrays; queries within
-   *  neighborhoodMargin() of its centre reuse it (defined in the .cpp). */
-  struct Neighborhood;
+  /** \brief Read-only view of the stored samples (structure of arrays).
+   *
+   *  The samples are stored in the support index's order: entry k is input sample
+   *  index().order()[k], and a cell of the index is a contiguous run of entries. Positions
+   *  are in local coordinates, p_k - origin(); everything else is as given (normals scaled
+   *  to unit length). Arrays a support mode does not use are null. The pointers stay valid,
+   *  and the data unchanged, for the lifetime of the surface. Reading it costs nothing: no
+   *  copy, no virtual call. */
+  struct SampleArrays {
+    std::size_t size = 0;                     ///< number of samples n
+    SupportMode mode = SupportMode::Global;   ///< how the supports are given
+    const double* px = nullptr;               ///< x of p_k - origin()
+    const double* py = nullptr;               ///< y of p_k - origin()
+    const double* pz = nullptr;               ///< z of p_k - origin()
+    const double* nx = nullptr;               ///< unit normal n_k, x (null without normals)
+    const double* ny = nullptr;               ///< unit normal n_k, y
+    const double* nz = nullptr;               ///< unit normal n_k, z
+    const double* radius = nullptr;           ///< support radius h_k (largest half-axis for ellipsoids); all modes
+    const double* inv_radius2 = nullptr;      ///< PerPoint: 1 / h_k^2 (eq. 8.5)
+    const double* inv_radius = nullptr;       ///< PerPoint: 1 / h_k
+    const double* inverse_transform = nullptr;       ///< Ellipsoid: M_k = H_k^{-1}, row-major, 9 per sample (eq. 8.6)
+    const double* inverse_transform_norm = nullptr;  ///< Ellipsoid: ||M_k||_2 = 1 / smallest half-axis
+
+    bool hasNormals() const { return nx != nullptr; }
+    /** \brief p_k - origin(). */
+    Eigen::Vector3d position(std::size_t k) const { return Eigen::Vector3d(px[k], py[k], pz[k]); }
+    /** \brief n_k (only with normals). */
+    Eigen::Vector3d normal(std::size_t k) const { return Eigen::Vector3d(nx[k], ny[k], nz[k]); }
+    /** \brief M_k (only for ellipsoids). */
+    Eigen::Matrix3d inverseTransform(std::size_t k) const {
+      return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(inverse_transform + 9 * k);
+    }
+  };
+
+  /** \brief The stored samples, read-only (see SampleArrays). O(1). */
+  SampleArrays samples() const;
+
+  /** \brief Origin of the local coordinates: local = world - origin() (the centre of the
+   *  samples' bounding box; keeps the sums well conditioned for far-from-origin scans). */
+  const Eigen::Vector3d& origin() const { return origin_; }
+  Eigen::Vector3d toLocal(const Eigen::Vector3d& x) const { return x - origin_; }
+  Eigen::Vector3d toWorld(const Eigen::Vector3d& xl) const { return xl + origin_; }
+
+  /** \brief A number that identifies this surface instance among all built in the process
+   *  (never reused); workspaces use it to tell whose samples they hold. */
+  std::uint64_t instanceId() const { return serial_; }
+
+  /** \brief A workspace: the candidate samples near one point, copied into contiguous arrays
+   *  (defined below the class). */
+  class Neighborhood;
 
   /** \brief Distance a query may move from where its neighbourhood was gathered (a tenth
    *  of the typical radius); the support index is built with this margin, so reuse is exact. */
   double neighborhoodMargin() const { return margin_; }
 
-private:
-  void gather(const Eigen::Vector3d& center, Neighborhood& nb) const;
-  SurfaceEvaluation evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& xl, bool grad) const;
+  /** \name Queries with a caller-owned workspace
+   *  The same queries as evaluate(), project() and curvature(), with a Neighborhood that the
+   *  caller keeps between calls: a query within neighborhoodMargin() of where \a nb was last
+   *  gathered (on this surface) reuses it, anything else gathers anew at the query. Reuse
+   *  finds the same supports (the same neighbour count and the same samples with non-zero
+   *  weight); the sums can differ in the last bits, because the SIMD lanes split a longer
+   *  candidate list differently. With a cleared (or fresh) \a nb every result equals the
+   *  call without a workspace bit for bit. A workspace belongs to one thread at a time; the
+   *  surface stays const. The ...Local forms take and return local coordinates
+   *  (toLocal()/toWorld()): SurfaceEvaluation::centroid and ProjectionResult::point are local. */
+  ///@{
+  SurfaceEvaluation evaluate(const Eigen::Vector3d& x, bool with_gradient, Neighborhood& nb) const;
+  ProjectionResult project(const Eigen::Vector3d& x, const ProjectionOptions& options, Neighborhood& nb) const;
+  SurfaceCurvature curvature(const Eigen::Vector3d& x, Neighborhood& nb) const;
   SurfaceEvaluation evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient, Neighborhood& nb) const;
-  SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
+  /** \throws InvalidInputError on a non-positive tolerance or max_iterations < 1 */
   ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
+  SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, Neighborhood& nb) const;
+  ///@}
+
+private:
+  SurfaceEvaluation evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& xl, bool grad) const;
+  /** Curvature from an evaluation \a e with the gradient at \a xl (status not merged with e's). */
+  SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
+  ProjectionResult projectImpl(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
   static Neighborhood& freshNeighborhood();
+  void storeSupports(const SurfaceSamples& s, std::vector<Eigen::Vector3d>& extents);
   void buildCurvatureField();
-  Eigen::Vector3d toWorld(const Eigen::Vector3d& xl) const { return xl + origin_; }
 
   SurfaceOptions options_;
   NormalMethod normal_method_ = NormalMethod::Covariance;
@@ -176,7 +242,7 @@ private:
                      detail::GradientSums&) = nullptr;
   };
   AccumulatorTable accumulators_;
-  // Structure of arrays, in index order (cache-friendly along a cell list).
+  // Structure of arrays, in index order (a cell list reads contiguous memory).
   std::vector<double> px_, py_, pz_;
   std::vector<double> nx_, ny_, nz_;
   std::vector<double> inv_r2_;      ///< PerPoint: 1/h_i^2
@@ -186,9 +252,73 @@ private:
   std::vector<double> m_norm_;      ///< Ellipsoid: ||M_i||_2 = 1 / smallest half-axis
   SupportIndex index_;
   std::shared_ptr<const detail::CurvatureField> curvature_field_;  ///< bias correction only
+};
 
-  friend struct SurfaceAccess;
-  friend class RayIntersection;  ///< walks rays with one neighbourhood and reads the samples for its volumes
+/** \brief The candidate samples near one point c (local coordinates), gathered once and used
+ *  by every query within PointSetSurface::neighborhoodMargin() of c: a projection's
+ *  iterates, the steps along a ray, a particle that moves a little, the corners of a small
+ *  patch. It holds every sample whose support reaches within the margin of c (a superset
+ *  of the support of any covered query), in stored order. Cost of gather(): one support-index
+ *  query and a copy of the candidates; the buffers grow once and are reused.
+ *
+ *  \code
+ *  pss::PointSetSurface::Neighborhood nb;
+ *  for (const Eigen::Vector3d& x : nearby_points)  // gathers at the first, reuses nearby
+ *    values.push_back(surface.evaluate(x, false, nb).value);
+ *  \endcode */
+class PointSetSurface::Neighborhood {
+public:
+  /** \brief Read-only arrays of the gathered candidates; null where the surface's support
+   *  mode or normals do not use them. Valid until the next gather(). */
+  struct Arrays {
+    int size = 0;                    ///< candidates gathered
+    const double* px = nullptr;      ///< positions, local coordinates
+    const double* py = nullptr;
+    const double* pz = nullptr;
+    const double* nx = nullptr;      ///< unit normals (null without normals)
+    const double* ny = nullptr;
+    const double* nz = nullptr;
+    const double* radius = nullptr;       ///< support radius
+    const double* inv_radius2 = nullptr;  ///< PerPoint: 1 / h^2
+    const double* inv_radius = nullptr;   ///< PerPoint: 1 / h
+    const double* inverse_transform[9] = {};  ///< Ellipsoid: entry (r, c) of M_k in inverse_transform[3 r + c][k]
+  };
+
+  /** \brief Gathers the candidates of \a surface around \a center (local coordinates). */
+  void gather(const PointSetSurface& surface, const Eigen::Vector3d& center);
+
+  /** \brief Whether a query at \a xl (local coordinates) can use this neighbourhood: gathered
+   *  on \a surface and within its neighborhoodMargin() of center(). */
+  bool covers(const PointSetSurface& surface, const Eigen::Vector3d& xl) const {
+    return serial_ == surface.instanceId() &&
+           !((xl - center_).squaredNorm() > surface.neighborhoodMargin() * surface.neighborhoodMargin());
+  }
+
+  /** \brief Forgets what was gathered (keeps the buffers): the next query gathers at its point. */
+  void clear() { serial_ = 0; }
+
+  /** \brief Whether anything is gathered. */
+  bool gathered() const { return serial_ != 0; }
+  /** \brief Where it was gathered (local coordinates). */
+  const Eigen::Vector3d& center() const { return center_; }
+  /** \brief Number of candidates gathered. */
+  int size() const { return n_; }
+  /** \brief The gathered candidates, read-only. */
+  Arrays arrays() const;
+
+private:
+  void ensure(std::size_t k, bool normals, SupportMode mode);
+
+  std::uint64_t serial_ = 0;  ///< instanceId() of the surface the data belongs to; 0 = nothing gathered
+  Eigen::Vector3d center_ = Eigen::Vector3d::Zero();
+  int n_ = 0;
+  bool normals_ = false;
+  SupportMode mode_ = SupportMode::Global;
+  std::vector<double> dx_, dy_, dz_;  ///< p_i in local coordinates (not relative to the centre: results
+                                      ///< must not depend on where the neighbourhood was gathered)
+  std::vector<double> nx_, ny_, nz_;  ///< normals
+  std::vector<double> ir2_, ir_, rad_;  ///< PerPoint: 1/h^2, 1/h; support radius
+  std::vector<double> m_[9];            ///< Ellipsoid: entry (r, c) of M_i in m_[3 r + c]
 };
 
 }  // namespace pss
