@@ -12,7 +12,10 @@ pss_add_module(surface
     src/curvature_field.cpp
     src/pss_projection.cpp
     src/bounding_volume_hierarchy.cpp
-    src/ray_intersection.cpp
+    src/ray_volumes.cpp
+    src/ray_grid.cpp
+    src/ray_traversal.cpp
+    src/ray_roots.cpp
     src/orient_normals.cpp
     src/marching_cubes.cpp
     src/pss_reconstruction.cpp
@@ -25,4 +28,4 @@ set_source_files_properties(src/accumulate_generic.cpp PROPERTIES COMPILE_OPTION
 set_source_files_properties(src/accumulate_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-fno-trapping-math;-fno-math-errno")
 # The volume tests of the ray traversal vectorise only without errno-setting sqrt and with
 # if-conversion of the selects (same reasoning as above).
-set_source_files_properties(src/ray_intersection.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")
+set_source_files_properties(src/ray_volumes.cpp src/ray_grid.cpp src/ray_traversal.cpp src/ray_roots.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")
