@@ -88,11 +88,25 @@ struct Chunk {
   std::size_t skipped = 0;
 };
 
+/** The lattice of the band: corner (i, j, k) at lo + cell (i - B, j - B, k - B), so that
+ *  dilated indices stay >= 0. */
+struct Lattice {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();
+  double cell = 0.0;
+  int band = 0;  ///< cells of dilation (the option plus the iso-level offset)
+  int B = 0;     ///< band + 1
+  int side = 0;  ///< 2 band + 1
+  std::size_t finite = 0;  ///< finite anchors
 
-}  // namespace
+  Eigen::Vector3d cornerPosition(Key key) const {
+    const Eigen::Array3i c = decode(key);
+    return Eigen::Vector3d(lo.x() + cell * (c.x() - B), lo.y() + cell * (c.y() - B), lo.z() + cell * (c.z() - B));
+  }
+};
 
-IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
-                                const MarchingCubesOptions& o, MarchingCubesStats* stats_out) {
+/** Validates the options and anchors and sets up the lattice (messages in the order users see). */
+Lattice checkedLattice(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
+                       const MarchingCubesOptions& o) {
   const char* fn = "meshPointSetSurface";
   if (!(o.cell_size > 0.0) || !std::isfinite(o.cell_size))
     throw InvalidInputError(std::string(fn) + ": cell_size = " + std::to_string(o.cell_size) + " must be positive");
@@ -109,12 +123,9 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
     throw InvalidInputError(std::string(fn) +
                             ": the covariance normal variant has no consistent sign; marching cubes needs oriented "
                             "normals (OrientedAverage, or InputNormals with oriented input normals)");
-  const CubeTables& T = tables();
+  Lattice lat;
   const double cell = o.cell_size;
-  const int threads = detail::threadCount(o.threads);
-  MarchingCubesStats stats;
-
-  // Grid: corner (i, j, k) at lo + cell (i - B, j - B, k - B), so that dilated indices stay >= 0.
+  lat.cell = cell;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
   Eigen::Vector3d hi = -lo;
   std::size_t finite = 0;
@@ -140,12 +151,20 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
   if (double(finite) * side * side * side > double(o.max_cells))
     throw InvalidInputError(std::string(fn) + ": the band may hold " + std::to_string(finite * side * side * side) +
                             " cells, more than max_cells = " + std::to_string(o.max_cells));
-  auto cornerPosition = [&](Key key) {
-    const Eigen::Array3i c = decode(key);
-    return Eigen::Vector3d(lo.x() + cell * (c.x() - B), lo.y() + cell * (c.y() - B), lo.z() + cell * (c.z() - B));
-  };
+  lat.lo = lo;
+  lat.band = band;
+  lat.B = B;
+  lat.side = side;
+  lat.finite = finite;
+  return lat;
+}
 
-  // Cells: those holding an anchor, dilated by the band.
+/** Cells holding an anchor, dilated by the band: sorted, unique Morton keys. */
+std::vector<Key> bandCells(const std::vector<Eigen::Vector3d>& anchors, const Lattice& lat, int threads) {
+  const Eigen::Vector3d& lo = lat.lo;
+  const double cell = lat.cell;
+  const int band = lat.band, B = lat.B, side = lat.side;
+  const std::size_t finite = lat.finite;
   std::vector<Key> occupied;
   occupied.reserve(finite);
   for (const auto& p : anchors)
@@ -170,9 +189,11 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
   }
   __gnu_parallel::sort(cells.begin(), cells.end());
   cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
-  stats.cells = cells.size();
+  return cells;
+}
 
-  // Corners of those cells, each evaluated once.
+/** Corners of the cells, each once: sorted, unique keys. */
+std::vector<Key> cellCorners(const std::vector<Key>& cells, int threads) {
   std::vector<Key> corners(cells.size() * 8);
   {
     const std::int64_t m = static_cast<std::int64_t>(cells.size());
@@ -184,7 +205,12 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
   }
   __gnu_parallel::sort(corners.begin(), corners.end());
   corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
-  stats.corners = corners.size();
+  return corners;
+}
+
+/** g - iso at every corner, NaN when invalid (math.md section 11). */
+std::vector<double> cornerValues(const PointSetSurface& surface, const std::vector<Key>& corners, const Lattice& lat,
+                                 const MarchingCubesOptions& o, int threads) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> value(corners.size(), nan);  // g - iso, NaN when invalid
   // Eq. 8.10 is a condition on surface points, where f = 0. A corner sits up to sqrt(3) cells
@@ -205,25 +231,143 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
     const std::int64_t m = static_cast<std::int64_t>(corners.size());
 #pragma omp parallel for schedule(dynamic, 512) num_threads(threads)
     for (std::int64_t t = 0; t < m; ++t) {
-      value[t] = cornerValue(cornerPosition(corners[t]));
+      value[t] = cornerValue(lat.cornerPosition(corners[t]));
     }
   }
-  for (double v : value)
-    if (std::isnan(v)) ++stats.invalid_corners;
-  auto cornerIndex = [&](Key key) -> std::int64_t {
+  return value;
+}
+
+/** The evaluated corners: lookup by key and the vertex on a grid edge. */
+struct CornerField {
+  const std::vector<Key>& corners;
+  const std::vector<double>& value;
+  const Lattice& lat;
+
+  std::int64_t cornerIndex(Key key) const {
     const auto it = std::lower_bound(corners.begin(), corners.end(), key);
     return (it != corners.end() && *it == key) ? std::int64_t(it - corners.begin()) : -1;
-  };
-  auto edgeVertex = [&](std::int64_t lower, std::int64_t upper, int axis) {
+  }
+  Eigen::Vector3d edgeVertex(std::int64_t lower, std::int64_t upper, int axis) const {
     const double ga = value[lower], gb = value[upper];
     const double t = ga / (ga - gb);
-    Eigen::Vector3d x = cornerPosition(corners[lower]);
-    x[axis] += t * cell;
+    Eigen::Vector3d x = lat.cornerPosition(corners[lower]);
+    x[axis] += t * lat.cell;
     return x;
-  };
+  }
+};
 
-  // Cells in a fixed number of contiguous chunks, concatenated in order: the same mesh for any
-  // thread count.
+/** Segments on the faces of one cell with corner values \a g: next[e] is the edge where the
+ *  segment that enters the cell's surface at edge e leaves it (-1: no segment). */
+void faceSegments(const std::array<double, 8>& g, std::array<int, 12>& next) {
+  const CubeTables& T = tables();
+  // Segments on the faces, from the crossing where the corners go from outside (g >= iso)
+  // to inside to the crossing where they go back (counter-clockwise seen from outside):
+  // inside is then on the right of every segment, and the loops they close into run
+  // counter-clockwise around the outward normal.
+  next.fill(-1);
+  for (int f = 0; f < 6; ++f) {
+    const auto& q = T.face_corners[f];
+    const auto& fe = T.face_edges[f];
+    int in[2], out_[2], nin = 0, nout = 0;  // crossings going inside / outside, in face order
+    int in_pos[2] = {0, 0};
+    for (int m = 0; m < 4; ++m) {
+      const bool a = g[q[m]] < 0.0, b = g[q[(m + 1) % 4]] < 0.0;
+      if (a == b) continue;
+      if (!a) {
+        in_pos[nin] = m;
+        in[nin++] = fe[m];
+      } else {
+        out_[nout++] = fe[m];
+      }
+    }
+    if (nin == 1) {
+      next[in[0]] = out_[0];
+    } else if (nin == 2) {
+      // Four crossings. Asymptotic decider: the bilinear interpolant's saddle value,
+      // (g0 g2 - g1 g3) / (g0 + g2 - g1 - g3), is invariant under the rotations and the
+      // reflection of the corner order, so both cells of the face decide alike.
+      const double g0 = g[q[0]], g1 = g[q[1]], g2 = g[q[2]], g3 = g[q[3]];
+      const double num = g0 * g2 - g1 * g3, den = (g0 + g2) - (g1 + g3);
+      const bool joined = (num > 0.0 && den < 0.0) || (num < 0.0 && den > 0.0);  // saddle inside
+      for (int r = 0; r < 2; ++r) {
+        const int m = in_pos[r];
+        // separated insides: the inward crossing on edge m pairs with the outward one on
+        // edge m + 1 (cutting off corner m + 1); joined: with the one on edge m - 1.
+        const int partner = joined ? (m + 3) % 4 : (m + 1) % 4;
+        next[fe[m]] = fe[partner];
+      }
+    }
+  }
+}
+
+/** Closes the face segments \a next of a cell into loops and triangulates them into \a out. */
+void triangulateLoops(const std::array<int, 12>& next, const std::array<std::int64_t, 8>& idx,
+                      const CornerField& field, Chunk& out) {
+  const CubeTables& T = tables();
+  auto position = [&](int e) {
+    return field.edgeVertex(idx[T.edge_lower[e]], idx[T.edge_upper[e]], T.edge_axis[e]);
+  };
+  auto ref = [&](int e) { return Ref(idx[T.edge_lower[e]] * 3 + T.edge_axis[e]); };
+  std::array<bool, 12> used{};
+  for (int e0 = 0; e0 < 12; ++e0) {
+    if (next[e0] < 0 || used[e0]) continue;
+    int loop[12], k = 0;
+    for (int e = e0; e >= 0 && !used[e] && k < 12; e = next[e]) {
+      used[e] = true;
+      loop[k++] = e;
+    }
+    if (k < 3) continue;  // cannot happen for consistent face segments
+    if (k == 3) {
+      for (int i = 0; i < 3; ++i) out.triangles.push_back(ref(loop[i]));
+      continue;
+    }
+    // A fan diagonal must not lie in a cube face (the neighbour cell could produce it too).
+    auto diagonalOk = [&](int a) {
+      for (int j = 0; j < k; ++j) {
+        if (j == a || j == (a + 1) % k || j == (a + k - 1) % k) continue;
+        if (T.edge_faces[loop[a]] & T.edge_faces[loop[j]]) return false;
+      }
+      return true;
+    };
+    int apex = -1;
+    if (k == 4) {
+      const bool ok0 = diagonalOk(0), ok1 = diagonalOk(1);
+      if (ok0 && ok1)
+        apex = (position(loop[0]) - position(loop[2])).squaredNorm() <=
+                       (position(loop[1]) - position(loop[3])).squaredNorm()
+                   ? 0
+                   : 1;
+      else
+        apex = ok0 ? 0 : ok1 ? 1 : -1;
+    } else {
+      for (int a = 0; a < k && apex < 0; ++a)
+        if (diagonalOk(a)) apex = a;
+    }
+    if (apex >= 0) {
+      for (int i = 1; i + 1 < k; ++i) {
+        out.triangles.push_back(ref(loop[apex]));
+        out.triangles.push_back(ref(loop[(apex + i) % k]));
+        out.triangles.push_back(ref(loop[(apex + i + 1) % k]));
+      }
+    } else {
+      Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+      for (int i = 0; i < k; ++i) centre += position(loop[i]);
+      out.centres.push_back(centre / k);
+      const Ref cref = -static_cast<Ref>(out.centres.size());
+      for (int i = 0; i < k; ++i) {
+        out.triangles.push_back(cref);
+        out.triangles.push_back(ref(loop[i]));
+        out.triangles.push_back(ref(loop[(i + 1) % k]));
+      }
+    }
+  }
+}
+
+/** The triangles of every cell, in a fixed number of contiguous chunks concatenated in order:
+ *  the same mesh for any thread count. */
+std::vector<Chunk> triangulateCells(const std::vector<Key>& cells, const CornerField& field, int threads) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<double>& value = field.value;
   const std::int64_t ncell = static_cast<std::int64_t>(cells.size());
   const std::int64_t nchunk = std::max<std::int64_t>(1, std::min<std::int64_t>(1024, ncell / 64));
   std::vector<Chunk> chunks(nchunk);
@@ -238,7 +382,7 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
       bool valid = true;
       int negatives = 0;
       for (int q = 0; q < 8 && valid; ++q) {
-        idx[q] = cornerIndex(encode(c.x() + (q & 1), c.y() + ((q >> 1) & 1), c.z() + (q >> 2)));
+        idx[q] = field.cornerIndex(encode(c.x() + (q & 1), c.y() + ((q >> 1) & 1), c.z() + (q >> 2)));
         g[q] = idx[q] >= 0 ? value[idx[q]] : nan;
         valid = !std::isnan(g[q]);
         negatives += g[q] < 0.0;
@@ -248,106 +392,18 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
         continue;
       }
       if (negatives == 0 || negatives == 8) continue;
-      // Segments on the faces, from the crossing where the corners go from outside (g >= iso)
-      // to inside to the crossing where they go back (counter-clockwise seen from outside):
-      // inside is then on the right of every segment, and the loops they close into run
-      // counter-clockwise around the outward normal.
       std::array<int, 12> next;
-      next.fill(-1);
-      for (int f = 0; f < 6; ++f) {
-        const auto& q = T.face_corners[f];
-        const auto& fe = T.face_edges[f];
-        int in[2], out_[2], nin = 0, nout = 0;  // crossings going inside / outside, in face order
-        int in_pos[2] = {0, 0};
-        for (int m = 0; m < 4; ++m) {
-          const bool a = g[q[m]] < 0.0, b = g[q[(m + 1) % 4]] < 0.0;
-          if (a == b) continue;
-          if (!a) {
-            in_pos[nin] = m;
-            in[nin++] = fe[m];
-          } else {
-            out_[nout++] = fe[m];
-          }
-        }
-        if (nin == 1) {
-          next[in[0]] = out_[0];
-        } else if (nin == 2) {
-          // Four crossings. Asymptotic decider: the bilinear interpolant's saddle value,
-          // (g0 g2 - g1 g3) / (g0 + g2 - g1 - g3), is invariant under the rotations and the
-          // reflection of the corner order, so both cells of the face decide alike.
-          const double g0 = g[q[0]], g1 = g[q[1]], g2 = g[q[2]], g3 = g[q[3]];
-          const double num = g0 * g2 - g1 * g3, den = (g0 + g2) - (g1 + g3);
-          const bool joined = (num > 0.0 && den < 0.0) || (num < 0.0 && den > 0.0);  // saddle inside
-          for (int r = 0; r < 2; ++r) {
-            const int m = in_pos[r];
-            // separated insides: the inward crossing on edge m pairs with the outward one on
-            // edge m + 1 (cutting off corner m + 1); joined: with the one on edge m - 1.
-            const int partner = joined ? (m + 3) % 4 : (m + 1) % 4;
-            next[fe[m]] = fe[partner];
-          }
-        }
-      }
-      auto position = [&](int e) {
-        return edgeVertex(idx[T.edge_lower[e]], idx[T.edge_upper[e]], T.edge_axis[e]);
-      };
-      auto ref = [&](int e) { return Ref(idx[T.edge_lower[e]] * 3 + T.edge_axis[e]); };
-      std::array<bool, 12> used{};
-      for (int e0 = 0; e0 < 12; ++e0) {
-        if (next[e0] < 0 || used[e0]) continue;
-        int loop[12], k = 0;
-        for (int e = e0; e >= 0 && !used[e] && k < 12; e = next[e]) {
-          used[e] = true;
-          loop[k++] = e;
-        }
-        if (k < 3) continue;  // cannot happen for consistent face segments
-        if (k == 3) {
-          for (int i = 0; i < 3; ++i) out.triangles.push_back(ref(loop[i]));
-          continue;
-        }
-        // A fan diagonal must not lie in a cube face (the neighbour cell could produce it too).
-        auto diagonalOk = [&](int a) {
-          for (int j = 0; j < k; ++j) {
-            if (j == a || j == (a + 1) % k || j == (a + k - 1) % k) continue;
-            if (T.edge_faces[loop[a]] & T.edge_faces[loop[j]]) return false;
-          }
-          return true;
-        };
-        int apex = -1;
-        if (k == 4) {
-          const bool ok0 = diagonalOk(0), ok1 = diagonalOk(1);
-          if (ok0 && ok1)
-            apex = (position(loop[0]) - position(loop[2])).squaredNorm() <=
-                           (position(loop[1]) - position(loop[3])).squaredNorm()
-                       ? 0
-                       : 1;
-          else
-            apex = ok0 ? 0 : ok1 ? 1 : -1;
-        } else {
-          for (int a = 0; a < k && apex < 0; ++a)
-            if (diagonalOk(a)) apex = a;
-        }
-        if (apex >= 0) {
-          for (int i = 1; i + 1 < k; ++i) {
-            out.triangles.push_back(ref(loop[apex]));
-            out.triangles.push_back(ref(loop[(apex + i) % k]));
-            out.triangles.push_back(ref(loop[(apex + i + 1) % k]));
-          }
-        } else {
-          Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-          for (int i = 0; i < k; ++i) centre += position(loop[i]);
-          out.centres.push_back(centre / k);
-          const Ref cref = -static_cast<Ref>(out.centres.size());
-          for (int i = 0; i < k; ++i) {
-            out.triangles.push_back(cref);
-            out.triangles.push_back(ref(loop[i]));
-            out.triangles.push_back(ref(loop[(i + 1) % k]));
-          }
-        }
-      }
+      faceSegments(g, next);
+      triangulateLoops(next, idx, field, out);
     }
   }
+  return chunks;
+}
 
-  // Weld: one vertex per grid edge in use, numbered in edge order, then the centre vertices.
+/** Weld: one vertex per grid edge in use, numbered in edge order, then the centre vertices. */
+IndexedMesh weld(const std::vector<Chunk>& chunks, const CornerField& field, MarchingCubesStats& stats,
+                 int threads) {
+  const std::vector<Key>& corners = field.corners;
   std::vector<std::int32_t> vertex_of(corners.size() * 3, -1);
   for (const Chunk& ch : chunks) {
     stats.skipped_cells += ch.skipped;
@@ -372,7 +428,7 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
       const int axis = static_cast<int>(edge_ids[t] % 3);
       Eigen::Array3i c = decode(corners[lower]);
       c[axis] += 1;
-      mesh.vertices[t] = edgeVertex(lower, cornerIndex(encode(c.x(), c.y(), c.z())), axis);
+      mesh.vertices[t] = field.edgeVertex(lower, field.cornerIndex(encode(c.x(), c.y(), c.z())), axis);
     }
   }
   std::size_t ntri = 0;
@@ -388,10 +444,13 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
       mesh.triangles.emplace_back(index(ch.triangles[i]), index(ch.triangles[i + 1]), index(ch.triangles[i + 2]));
     centre_base += ch.centres.size();
   }
-  chunks.clear();
-  chunks.shrink_to_fit();
+  return mesh;
+}
 
-  // Exact normals, or the projection (which gives them too), per vertex.
+/** Exact normals, or the projection (which gives them too), per vertex. */
+void vertexNormals(const PointSetSurface& surface, const MarchingCubesOptions& o, IndexedMesh& mesh,
+                   MarchingCubesStats& stats, int threads) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   mesh.normals.assign(mesh.vertices.size(), Eigen::Vector3d::Constant(nan));
   ProjectionOptions popt = o.projection;
   popt.compute_curvature = false;
@@ -420,6 +479,28 @@ IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vecto
     }
   }
   for (unsigned char f : failed) stats.projection_failures += f;
+}
+
+}  // namespace
+
+IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
+                                const MarchingCubesOptions& o, MarchingCubesStats* stats_out) {
+  const Lattice lat = checkedLattice(surface, anchors, o);
+  const int threads = detail::threadCount(o.threads);
+  MarchingCubesStats stats;
+  const std::vector<Key> cells = bandCells(anchors, lat, threads);
+  stats.cells = cells.size();
+  const std::vector<Key> corners = cellCorners(cells, threads);
+  stats.corners = corners.size();
+  const std::vector<double> value = cornerValues(surface, corners, lat, o, threads);
+  for (double v : value)
+    if (std::isnan(v)) ++stats.invalid_corners;
+  const CornerField field{corners, value, lat};
+  std::vector<Chunk> chunks = triangulateCells(cells, field, threads);
+  IndexedMesh mesh = weld(chunks, field, stats, threads);
+  chunks.clear();
+  chunks.shrink_to_fit();
+  vertexNormals(surface, o, mesh, stats, threads);
   if (stats_out) *stats_out = stats;
   return mesh;
 }
