@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <cctype>
+#include <cstdio>
 
 namespace pss {
 namespace detail {
@@ -12,6 +13,12 @@ int threadCount(int threads) { return threads > 0 ? threads : omp_get_max_thread
 std::string toLower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
+}
+
+std::string formatNumber(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
 }
 
 }  // namespace detail

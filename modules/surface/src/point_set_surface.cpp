@@ -18,17 +18,12 @@
 #include <atomic>
 #include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <string>
 
 namespace pss {
 namespace {
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
+using detail::formatNumber;
 
 // Validates the samples and options (in the order of the messages users see) and returns
 // the origin of the local frame: the box centre, which keeps sums well conditioned for
@@ -40,10 +35,11 @@ Eigen::Vector3d checkedOrigin(const SurfaceSamples& s, const SurfaceOptions& opt
     throw InvalidInputError("PointSetSurface: min_neighbors = " + std::to_string(options.min_neighbors) +
                             " must be at least 1");
   if (!(options.off_center_epsilon >= 0.0 && options.off_center_epsilon < 1.0))
-    throw InvalidInputError("PointSetSurface: off_center_epsilon = " + num(options.off_center_epsilon) +
+    throw InvalidInputError("PointSetSurface: off_center_epsilon = " + formatNumber(options.off_center_epsilon) +
                             " must be in [0, 1)");
   if (!(options.curvature_step > 0.0))
-    throw InvalidInputError("PointSetSurface: curvature_step = " + num(options.curvature_step) + " must be positive");
+    throw InvalidInputError("PointSetSurface: curvature_step = " + formatNumber(options.curvature_step) +
+                            " must be positive");
   if (n < 3)
     throw InvalidInputError("PointSetSurface: need at least 3 samples, got " + std::to_string(n));
   for (std::size_t i = 0; i < n; ++i)
@@ -210,7 +206,7 @@ void PointSetSurface::storeSupports(const SurfaceSamples& s, std::vector<Eigen::
   switch (mode_) {
     case SupportMode::Global:
       if (!(s.radius > 0.0) || !std::isfinite(s.radius))
-        throw InvalidInputError("PointSetSurface: radius = " + num(s.radius) + " must be positive and finite");
+        throw InvalidInputError("PointSetSurface: radius = " + formatNumber(s.radius) + " must be positive and finite");
       global_inv_r2_ = 1.0 / (s.radius * s.radius);
       std::fill(radius_.begin(), radius_.end(), s.radius);
       break;
@@ -223,7 +219,7 @@ void PointSetSurface::storeSupports(const SurfaceSamples& s, std::vector<Eigen::
       for (std::size_t i = 0; i < n; ++i) {
         const double r = s.radii[i];
         if (!(r > 0.0) || !std::isfinite(r))
-          throw InvalidInputError("PointSetSurface: radius of sample " + std::to_string(i) + " = " + num(r) +
+          throw InvalidInputError("PointSetSurface: radius of sample " + std::to_string(i) + " = " + formatNumber(r) +
                                   " must be positive and finite");
         radius_[i] = r;
         inv_r_[i] = 1.0 / r;

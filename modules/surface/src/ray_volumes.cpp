@@ -1,5 +1,6 @@
 // RayIntersection, stage 1: the sample volumes (supports cut by their slabs, seed 8.4 /
 // math.md section 4), their hierarchy, and the ray's interval through one volume or a leaf.
+#include <pss/common/detail/util.h>
 #include "pss/surface/ray_intersection.h"
 
 #include <pss/common/exceptions.h>
@@ -10,48 +11,41 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 
 namespace pss {
-namespace {
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
-
-}  // namespace
+using detail::formatNumber;
 
 RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayIntersectionOptions& o)
     : surface_(std::move(surface)), options_(o) {
   const char* fn = "RayIntersection: ";
   if (!surface_) throw InvalidInputError(std::string(fn) + "the surface is null");
-  if (!(o.tolerance > 0.0)) throw InvalidInputError(fn + std::string("tolerance = ") + num(o.tolerance) + " must be positive");
+  if (!(o.tolerance > 0.0))
+    throw InvalidInputError(fn + std::string("tolerance = ") + formatNumber(o.tolerance) + " must be positive");
   if (o.max_iterations < 1)
     throw InvalidInputError(fn + std::string("max_iterations = ") + std::to_string(o.max_iterations) +
                             " must be at least 1");
   if (!(o.min_cosine >= 0.0 && o.min_cosine < 1.0))
-    throw InvalidInputError(fn + std::string("min_cosine = ") + num(o.min_cosine) + " must be in [0, 1)");
+    throw InvalidInputError(fn + std::string("min_cosine = ") + formatNumber(o.min_cosine) + " must be in [0, 1)");
   if (!(o.segment_slack >= 0.0) || !std::isfinite(o.segment_slack))
-    throw InvalidInputError(fn + std::string("segment_slack = ") + num(o.segment_slack) + " must be >= 0");
+    throw InvalidInputError(fn + std::string("segment_slack = ") + formatNumber(o.segment_slack) + " must be >= 0");
   if (!(o.slab_margin >= 0.0) || !std::isfinite(o.slab_margin))
-    throw InvalidInputError(fn + std::string("slab_margin = ") + num(o.slab_margin) + " must be >= 0");
+    throw InvalidInputError(fn + std::string("slab_margin = ") + formatNumber(o.slab_margin) + " must be >= 0");
   if (!(o.kappa > 0.0 && o.kappa <= 1.0))
-    throw InvalidInputError(fn + std::string("kappa = ") + num(o.kappa) + " must be in (0, 1]");
+    throw InvalidInputError(fn + std::string("kappa = ") + formatNumber(o.kappa) + " must be in (0, 1]");
   if (!(o.march_step > 0.0 && o.march_step <= 0.5))
-    throw InvalidInputError(fn + std::string("march_step = ") + num(o.march_step) + " must be in (0, 0.5]");
+    throw InvalidInputError(fn + std::string("march_step = ") + formatNumber(o.march_step) + " must be in (0, 0.5]");
   if (o.max_steps < 1)
     throw InvalidInputError(fn + std::string("max_steps = ") + std::to_string(o.max_steps) + " must be at least 1");
   if (o.leaf_size < 1)
     throw InvalidInputError(fn + std::string("leaf_size = ") + std::to_string(o.leaf_size) + " must be at least 1");
   if (!std::isfinite(o.t_min) || !(o.t_max >= o.t_min))
-    throw InvalidInputError(fn + std::string("[t_min, t_max] = [") + num(o.t_min) + ", " + num(o.t_max) +
-                            "] must be a range with a finite start");
+    throw InvalidInputError(fn + std::string("[t_min, t_max] = [") + formatNumber(o.t_min) + ", " +
+                            formatNumber(o.t_max) + "] must be a range with a finite start");
   if (!(o.grid_cell > 0.0) || !std::isfinite(o.grid_cell))
-    throw InvalidInputError(fn + std::string("grid_cell = ") + num(o.grid_cell) + " must be positive");
+    throw InvalidInputError(fn + std::string("grid_cell = ") + formatNumber(o.grid_cell) + " must be positive");
   if (o.threads < 0)
     throw InvalidInputError(fn + std::string("threads = ") + std::to_string(o.threads) + " must be >= 0");
   const PointSetSurface& s = *surface_;

@@ -14,5 +14,8 @@ int threadCount(int threads);
 /** \brief \a s in ASCII lower case (names of options, kernels, file extensions). */
 std::string toLower(std::string s);
 
+/** \brief \a v as printf's "%g" (values in error messages). */
+std::string formatNumber(double v);
+
 }  // namespace detail
 }  // namespace pss
