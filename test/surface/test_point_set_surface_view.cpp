@@ -181,19 +181,14 @@ TEST(PointSetSurfaceView, FreshWorkspaceEqualsTheQueriesBitForBit) {
       po.compute_curvature = true;
       nb.clear();
       const pss::ProjectionResult a = surface.project(x, po, nb), b = surface.project(x, po);
-      EXPECT_EQ(a.status, b.status);
-      EXPECT_EQ(a.iterations, b.iterations);
-      EXPECT_TRUE(sameBits(a.point, b.point));
-      EXPECT_TRUE(sameBits(a.normal, b.normal));
-      EXPECT_TRUE(sameBits(a.k1, b.k1));
-      EXPECT_TRUE(sameBits(a.k2, b.k2));
+      EXPECT_TRUE(a.status == b.status && a.iterations == b.iterations);
+      EXPECT_TRUE(sameBits(a.point, b.point) && sameBits(a.normal, b.normal));
+      EXPECT_TRUE(sameBits(a.k1, b.k1) && sameBits(a.k2, b.k2));
       nb.clear();
       const pss::SurfaceCurvature ka = surface.curvature(x, nb), kb = surface.curvature(x);
       EXPECT_EQ(ka.status, kb.status);
-      EXPECT_TRUE(sameBits(ka.k1, kb.k1));
-      EXPECT_TRUE(sameBits(ka.k2, kb.k2));
-      EXPECT_TRUE(sameBits(ka.direction1, kb.direction1));
-      EXPECT_TRUE(sameBits(ka.normal, kb.normal));
+      EXPECT_TRUE(sameBits(ka.k1, kb.k1) && sameBits(ka.k2, kb.k2));
+      EXPECT_TRUE(sameBits(ka.direction1, kb.direction1) && sameBits(ka.normal, kb.normal));
     }
   }
 }

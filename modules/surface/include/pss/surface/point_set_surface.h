@@ -5,7 +5,13 @@
  *
  *  A solver object: construction copies the samples (in local double coordinates, which
  *  keeps far-from-origin scans accurate) and builds the support index; every query is
- *  const and safe to call concurrently from many threads. */
+ *  const and safe to call concurrently from many threads.
+ *
+ *  Code built on a surface (ray intersection, floaters, cell complexes) reads it through two
+ *  public pieces only: PointSetSurface::samples() with origin(), a read-only view of the
+ *  stored sample arrays, and PointSetSurface::Neighborhood, a caller-owned workspace gathered
+ *  once and used by the evaluate / project / curvature overloads for every query within
+ *  neighborhoodMargin() of where it was gathered. */
 #include <pss/common/status.h>
 #include <pss/common/weight_kernels.h>
 #include <pss/surface/projection.h>
@@ -192,7 +198,8 @@ public:
   class Neighborhood;
 
   /** \brief Distance a query may move from where its neighbourhood was gathered (a tenth
-   *  of the typical radius); the support index is built with this margin, so reuse is exact. */
+   *  of the typical radius); the support index is built with this margin, so a reused
+   *  neighbourhood holds every support of the query (see the workspace queries below). */
   double neighborhoodMargin() const { return margin_; }
 
   /** \name Queries with a caller-owned workspace
