@@ -249,16 +249,4 @@ void PointSetSurface::storeSupports(const SurfaceSamples& s, std::vector<Eigen::
   }
 }
 
-PointSetSurface::SampleArrays PointSetSurface::samples() const {
-  SampleArrays s;
-  s.size = n_;
-  s.mode = mode_;
-  s.px = px_.data(), s.py = py_.data(), s.pz = pz_.data();
-  if (has_normals_) s.nx = nx_.data(), s.ny = ny_.data(), s.nz = nz_.data();
-  s.radius = radius_.data();
-  if (mode_ == SupportMode::PerPoint) s.inv_radius2 = inv_r2_.data(), s.inv_radius = inv_r_.data();
-  if (mode_ == SupportMode::Ellipsoid) s.inverse_transform = m_.data(), s.inverse_transform_norm = m_norm_.data();
-  return s;
-}
-
 }  // namespace pss

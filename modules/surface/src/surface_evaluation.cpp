@@ -192,6 +192,15 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
   return e;
 }
 
+PointSetSurface::Neighborhood& PointSetSurface::freshNeighborhood() {
+  // Every public query without a workspace gathers at its own point: the neighbourhood, and
+  // with it the order of every sum, then depends on the query alone, so results are identical
+  // whichever thread runs it and whatever it ran before. Only the buffers are reused.
+  static thread_local Neighborhood nb;
+  nb.clear();
+  return nb;
+}
+
 SurfaceEvaluation PointSetSurface::evaluateLocal(const Eigen::Vector3d& xl, bool with_gradient, Neighborhood& nb) const {
   if (!xl.allFinite()) {
     SurfaceEvaluation e;

@@ -63,25 +63,4 @@ void PointSetSurface::Neighborhood::gather(const PointSetSurface& surface, const
   n_ = k;
 }
 
-PointSetSurface::Neighborhood::Arrays PointSetSurface::Neighborhood::arrays() const {
-  Arrays a;
-  a.size = n_;
-  a.px = dx_.data(), a.py = dy_.data(), a.pz = dz_.data();
-  if (normals_) a.nx = nx_.data(), a.ny = ny_.data(), a.nz = nz_.data();
-  a.radius = rad_.data();
-  if (mode_ == SupportMode::PerPoint) a.inv_radius2 = ir2_.data(), a.inv_radius = ir_.data();
-  if (mode_ == SupportMode::Ellipsoid)
-    for (int j = 0; j < 9; ++j) a.inverse_transform[j] = m_[j].data();
-  return a;
-}
-
-PointSetSurface::Neighborhood& PointSetSurface::freshNeighborhood() {
-  // Every public query without a workspace gathers at its own point: the neighbourhood, and
-  // with it the order of every sum, then depends on the query alone, so results are identical
-  // whichever thread runs it and whatever it ran before. Only the buffers are reused.
-  static thread_local Neighborhood nb;
-  nb.clear();
-  return nb;
-}
-
 }  // namespace pss

@@ -180,7 +180,7 @@ public:
     }
   };
 
-  /** \brief The stored samples, read-only (see SampleArrays). O(1). */
+  /** \brief The stored samples, read-only (see SampleArrays). O(1), inline. */
   SampleArrays samples() const;
 
   /** \brief Origin of the local coordinates: local = world - origin() (the centre of the
@@ -310,7 +310,7 @@ public:
   const Eigen::Vector3d& center() const { return center_; }
   /** \brief Number of candidates gathered. */
   int size() const { return n_; }
-  /** \brief The gathered candidates, read-only. */
+  /** \brief The gathered candidates, read-only. O(1), inline. */
   Arrays arrays() const;
 
 private:
@@ -327,5 +327,29 @@ private:
   std::vector<double> ir2_, ir_, rad_;  ///< PerPoint: 1/h^2, 1/h; support radius
   std::vector<double> m_[9];            ///< Ellipsoid: entry (r, c) of M_i in m_[3 r + c]
 };
+
+inline PointSetSurface::SampleArrays PointSetSurface::samples() const {
+  SampleArrays s;
+  s.size = n_;
+  s.mode = mode_;
+  s.px = px_.data(), s.py = py_.data(), s.pz = pz_.data();
+  if (has_normals_) s.nx = nx_.data(), s.ny = ny_.data(), s.nz = nz_.data();
+  s.radius = radius_.data();
+  if (mode_ == SupportMode::PerPoint) s.inv_radius2 = inv_r2_.data(), s.inv_radius = inv_r_.data();
+  if (mode_ == SupportMode::Ellipsoid) s.inverse_transform = m_.data(), s.inverse_transform_norm = m_norm_.data();
+  return s;
+}
+
+inline PointSetSurface::Neighborhood::Arrays PointSetSurface::Neighborhood::arrays() const {
+  Arrays a;
+  a.size = n_;
+  a.px = dx_.data(), a.py = dy_.data(), a.pz = dz_.data();
+  if (normals_) a.nx = nx_.data(), a.ny = ny_.data(), a.nz = nz_.data();
+  a.radius = rad_.data();
+  if (mode_ == SupportMode::PerPoint) a.inv_radius2 = ir2_.data(), a.inv_radius = ir_.data();
+  if (mode_ == SupportMode::Ellipsoid)
+    for (int j = 0; j < 9; ++j) a.inverse_transform[j] = m_[j].data();
+  return a;
+}
 
 }  // namespace pss
