@@ -650,4 +650,107 @@ TEST(PointSetSurface, BadInputThrowsNamingTheProblem) {
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Seed Fig. 8.3: an ill-shaped covering. A sheet z = 0 (extruded 2-D line) with spherical supports
+// and one column of highly eccentric ellipses tilted by 45 degrees; beyond the reach of the
+// sheet's supports only the column supports space, c(x) is its centre and n(x) its normal, so f
+// vanishes on its tilted plane: a spurious zero set. The off-center limit (eq. 8.10) removes it.
+
+struct IllShaped {
+  pss::SurfaceSamples samples;
+  Eigen::Vector3d p, t;  // the eccentric column's centre (y = 0) and long axis
+};
+
+IllShaped illShaped() {
+  IllShaped s;
+  auto& smp = s.samples;
+  smp.mode = pss::SupportMode::Ellipsoid;
+  auto add = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n, const pss::Ellipsoid& e) {
+    smp.positions.push_back(p);
+    smp.normals.push_back(n);
+    smp.inverse_transforms.push_back(e.inverseTransform());
+  };
+  for (int i = 0; i <= 20; ++i)
+    for (int j = -10; j <= 10; ++j) {
+      pss::Ellipsoid e;  // sphere of radius 0.65, frame of the sheet
+      e.a1 = e.a2 = e.a3 = 0.65;
+      add(Eigen::Vector3d(0.1 * i, 0.1 * j, 0.0), Eigen::Vector3d::UnitZ(), e);
+    }
+  const double a = M_PI / 4;
+  s.t = Eigen::Vector3d(std::cos(a), 0, std::sin(a));
+  s.p = Eigen::Vector3d(1.05, 0, 0);
+  for (int j = -3; j <= 3; ++j) {
+    pss::Ellipsoid e;
+    e.t1 = s.t;
+    e.t2 = Eigen::Vector3d::UnitY();
+    e.normal = e.t1.cross(e.t2);  // (-sin a, 0, cos a)
+    e.a1 = 1.0;
+    e.a2 = 1.0;
+    e.a3 = 0.3;
+    add(s.p + Eigen::Vector3d(0, 0.1 * j, 0), e.normal, e);
+  }
+  return s;
+}
+
+// Zero crossings of f along vertical lines x in [1.05, 2.1] (y = 0) above the sheet (z > 0.3),
+// counted where the crossing point is a valid surface point.
+struct Crossings {
+  int valid = 0;
+  double max_off_center = 0;  // ||c'|| at the valid crossings
+  double min_off_center = 1;
+};
+
+Crossings spuriousCrossings(const pss::PointSetSurface& surf) {
+  Crossings c;
+  for (double x = 1.05; x <= 2.1; x += 0.01) {
+    pss::SurfaceEvaluation prev = surf.evaluate(Eigen::Vector3d(x, 0, 0.3));
+    for (double z = 0.31; z <= 1.2; z += 0.01) {
+      const pss::SurfaceEvaluation cur = surf.evaluate(Eigen::Vector3d(x, 0, z));
+      if (prev.defined() && cur.defined() && (prev.value > 0) != (cur.value > 0)) {
+        const double z0 = z - 0.01 * cur.value / (cur.value - prev.value);
+        const auto at = surf.evaluate(Eigen::Vector3d(x, 0, z0));
+        if (at.ok()) {
+          ++c.valid;
+          c.max_off_center = std::max(c.max_off_center, at.off_center);
+          c.min_off_center = std::min(c.min_off_center, at.off_center);
+        }
+      }
+      prev = cur;
+    }
+  }
+  return c;
+}
+
+TEST(EllipsoidSurface, IllShapedCoveringSpuriousZeroSetRemovedByOffCenterLimit) {
+  const IllShaped s = illShaped();
+  pss::SurfaceOptions no_limit;
+  no_limit.off_center_limit = false;
+  no_limit.normal_method = pss::NormalMethod::InputNormals;  // eq. 8.8
+  const pss::PointSetSurface without(s.samples, no_limit);
+  // Without the limit: f = 0 exactly on the column's tilted plane where it is alone.
+  const Eigen::Vector3d on_plane = s.p + 0.95 * s.t;
+  const auto e = without.evaluate(on_plane);
+  ASSERT_TRUE(e.ok());
+  EXPECT_NEAR(e.value, 0.0, 1e-12);
+  const Crossings c0 = spuriousCrossings(without);
+  pss::SurfaceOptions limit = no_limit;
+  limit.off_center_limit = true;
+  limit.off_center_epsilon = 0.15;
+  const pss::PointSetSurface with(s.samples, limit);
+  const Crossings c1 = spuriousCrossings(with);
+  std::printf("ill-shaped covering: ||c'|| at the tilted plane %.3f; spurious valid crossings without limit %d "
+              "(||c'|| %.3f..%.3f), with eps = 0.15: %d\n",
+              e.off_center, c0.valid, c0.min_off_center, c0.max_off_center, c1.valid);
+  EXPECT_GT(c0.valid, 5);
+  EXPECT_EQ(c1.valid, 0);
+  EXPECT_FALSE(with.evaluate(on_plane).ok());
+  // The sheet itself stays valid, also under the column.
+  for (double x : {0.5, 1.0, 1.05, 1.5})
+    for (double y : {-0.2, 0.0, 0.3}) {
+      const auto r = with.project(Eigen::Vector3d(x, y, 0.05));
+      EXPECT_TRUE(r.ok()) << x << " " << y;
+      if (r.ok()) EXPECT_LT(std::abs(r.point.z()), 0.2) << x << " " << y;
+    }
+}
+
 }  // namespace
