@@ -139,11 +139,7 @@ TEST(Ellipsoid, FlipNegatesNormalAndT2AndKeepsTheFrameRightHanded) {
     f.flip();
     EXPECT_EQ(f.normal, -e.normal);
     EXPECT_EQ(f.t2, -e.t2);
-    EXPECT_EQ(f.t1, e.t1);
-    EXPECT_EQ(f.center, e.center);
-    EXPECT_EQ(f.a1, e.a1);
-    EXPECT_EQ(f.a2, e.a2);
-    EXPECT_EQ(f.a3, e.a3);
+    EXPECT_TRUE(pss::test::isFlipOf(f, e));  // and nothing else changed
     EXPECT_NEAR(handedness(f), 1.0, 1e-12);
     EXPECT_TRUE(f.isValid());
     // The same ellipsoid: H H^T and the normalised distance r(x) unchanged.

@@ -61,10 +61,7 @@ TEST(OrientEllipsoidNormals, FlipsOnlyTheEstimatesThatDisagree) {
   for (int i : {1, 4}) {
     const auto& e = est[i].ellipsoid;
     const auto& b = before[i].ellipsoid;
-    EXPECT_EQ(e.normal, -b.normal) << i;
-    EXPECT_EQ(e.t2, -b.t2) << i;
-    EXPECT_EQ(e.t1, b.t1) << i;
-    EXPECT_EQ(e.a3, b.a3) << i;
+    EXPECT_TRUE(pss::test::isFlipOf(e, b)) << i;
     EXPECT_NEAR(handedness(e), 1.0, 1e-12) << i;
     EXPECT_GT(e.normal.dot(reference[i]), 0.0) << i;
   }

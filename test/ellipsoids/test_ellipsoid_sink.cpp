@@ -70,13 +70,7 @@ TEST(EstimateVectorSink, FlipNegatesNormalAndT2AndKeepsTheFrameRightHanded) {
   base.flip(1);
   const auto& e = sink.out[1].ellipsoid;
   const auto& b = before[1].ellipsoid;
-  EXPECT_EQ(e.normal, -b.normal);
-  EXPECT_EQ(e.t2, -b.t2);
-  EXPECT_EQ(e.t1, b.t1);
-  EXPECT_EQ(e.center, b.center);
-  EXPECT_EQ(e.a1, b.a1);
-  EXPECT_EQ(e.a2, b.a2);
-  EXPECT_EQ(e.a3, b.a3);
+  EXPECT_TRUE(pss::test::isFlipOf(e, b));  // n and t2 negated, nothing else changed
   EXPECT_NEAR(handedness(e), 1.0, 1e-12);
   // The rest of the estimate and the other indices are untouched.
   EXPECT_EQ(sink.out[1].status, before[1].status);

@@ -51,6 +51,15 @@ inline bool sameBits(const Ellipsoid& a, const Ellipsoid& b) {
   return std::memcmp(da, db, sizeof(da)) == 0;
 }
 
+/** \brief True when \a f is \a e flipped (Ellipsoid::flip): n and t2 negated, t1, centre and
+ *  half-axes the same, bit for bit. */
+inline bool isFlipOf(const Ellipsoid& f, const Ellipsoid& e) {
+  Ellipsoid g = e;
+  g.normal = -e.normal;
+  g.t2 = -e.t2;
+  return sameBits(f, g);
+}
+
 /** \brief Bitwise equality of every field of the PCL point type (the struct's padding is not part
  *  of the point). */
 inline bool sameBits(const PointEllipsoid& a, const PointEllipsoid& b) {
