@@ -171,7 +171,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   if (static_cast<std::size_t>(s.k) >= cloud->size())
     throw pss::InvalidInputError("option -k: " + std::to_string(s.k) + " needs more than " + std::to_string(s.k) +
                                  " finite points, '" + s.input + "' has " + std::to_string(cloud->size()));
-  const int threads = detail::threadCount(s.options.threads);
+  const int threads = pss::detail::threadCount(s.options.threads);
   print_info("Estimating ellipsoids as ");
   print_value("%s", type);
   print_info(": k ");

@@ -323,7 +323,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   o.use_point_supports = own_support;
   rec.setOptions(o);
 
-  const int threads = detail::threadCount(s.threads);
+  const int threads = pss::detail::threadCount(s.threads);
   print_info("Input as ");
   print_value("%s", type_name);
   print_info(", support: ");

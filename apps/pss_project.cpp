@@ -392,7 +392,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   o.use_point_supports = own_support;
   proj.setOptions(o);
 
-  const int threads = detail::threadCount(s.threads);
+  const int threads = pss::detail::threadCount(s.threads);
   const std::size_t queries = query ? query->size() : cloud->size();
   print_info("Input as ");
   print_value("%s", type_name);

@@ -115,7 +115,7 @@ void printHelp() {
 bool endsWithPng(const std::string& path) {
   if (path.size() < 4) return false;
   std::string ext = path.substr(path.size() - 4);
-  ext = detail::toLower(ext);
+  ext = pss::detail::toLower(ext);
   return ext == ".png";
 }
 
@@ -283,7 +283,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
   const pss::PinholeCamera camera =
       pss::PinholeCamera::orbit(centre, radius, s.azimuth, s.elevation, s.width, s.height, s.fov);
 
-  const int threads = detail::threadCount(s.threads);
+  const int threads = pss::detail::threadCount(s.threads);
   print_info("Surface of ");
   print_value("%zu", samples.size());
   print_info(" samples as ");

@@ -35,7 +35,7 @@ namespace {
 using detail::quoted;
 
 std::string lower(std::string s) {
-  s = detail::toLower(s);
+  s = pss::detail::toLower(s);
   return s;
 }
 

@@ -35,7 +35,7 @@ using detail::quoted;
 
 MeshFormat meshFormatFromPath(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
-  ext = detail::toLower(ext);
+  ext = pss::detail::toLower(ext);
   if (ext == ".ply") return MeshFormat::Ply;
   if (ext == ".vtk") return MeshFormat::Vtk;
   if (ext == ".obj") return MeshFormat::Obj;
