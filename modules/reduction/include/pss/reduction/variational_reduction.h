@@ -1,0 +1,166 @@
+#pragma once
+/** \file variational_reduction.h
+ *  \brief Math layer of the variational proxy reduction of dense, noisy samples to a few
+ *  ellipsoids (seed 8.3.2, math.md section 8; Cohen-Steiner et al.'s VSA on point sets).
+ *
+ *  A proxy P_j is an ellipsoid H_j = [t1 t2 N_j] diag(a1, a2, a3) about x_j. The loop
+ *  alternates
+ *  - the partition: VSA flooding over the symmetrised kNN graph with one global priority
+ *    queue keyed by E(i, j) = A_i ||n_i - N_j||^2 + lambda A_i ||H_j^{-1}(p_i - x_j)||^2
+ *    (normal deviation first, elliptical distance second); a point joins proxy j only through
+ *    a graph neighbour already in j, so every region is connected;
+ *  - the refit: x_j the area-weighted mean of R_j+ = R_j u neighbours(R_j), N_j = normalised
+ *    sum_{R_j} A_i n_i (the L^{2,1} optimum of the region, so the refit never raises the
+ *    L^{2,1} energy), t1, t2 from the tangential covariance of R_j+, both half-axes scaled so
+ *    that every point of R_j+ is inside, then by the overlap factor; a3 from the normal spread,
+ *    at least eta a2.
+ *  Proxies are added in batches at the worst regions until the target count or the target
+ *  error is reached. The proxies are the samples of an ellipsoid-weighted point set surface
+ *  (eq. 8.6); its off-center limit (eq. 8.9, 8.10) removes the spurious zero sets of
+ *  isolated eccentric ellipsoid parts (Fig. 8.3).
+ *
+ *  The kNN graph is the shared one (NeighborGraph, kNearestNeighborGraph,
+ *  symmetrizeNeighborGraph); this header is the only place of the module that includes it. */
+#include <pss/common/ellipsoid.h>
+#include <pss/ellipsoids/covariance_ellipsoid.h>  // NeighborGraph, kNearestNeighborGraph, symmetrizeNeighborGraph
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace pss {
+
+/** \brief How the first proxies are placed (at least one in every connected component). */
+enum class ProxySeeding {
+  FarthestPoint,  ///< per component the point farthest from its centroid, then repeatedly the point farthest from all seeds
+  Random          ///< per component one random point, then random points (ProxyReductionOptions::seed)
+};
+
+/** \brief Options of the proxy reduction (math.md section 8). */
+struct ProxyReductionOptions {
+  int target_count = 0;        ///< stop at this many proxies (0 = no count target; with target_error an upper bound)
+  double target_error = 0.0;   ///< stop when the largest region's mean distance to its proxy plane is at most this (model units; 0 = none)
+  int k = 10;                  ///< neighbours per point of the kNN graph (symmetrised), k >= 3
+  int normal_k = 16;           ///< neighbours of the PCA normals of inputs without normals, >= 3
+  double lambda = 0.05;        ///< weight of the elliptical distance in the assignment cost, >= 0
+  double overlap = 1.5;        ///< tangential half-axes times this once they cover R_j+ (>= 1): neighbouring supports overlap so that surface points have several samples in support
+  /** Least number of proxies containing every input point (0 = off): after the loop, proxies
+   *  are enlarged uniformly until each point is inside this many, because the surface counts
+   *  a point outside its domain with fewer samples in support (SurfaceOptions::min_neighbors,
+   *  default 4). */
+  int min_coverage = 4;
+  double normal_axis_ratio = 0.5;  ///< eta: a3 >= eta a2 (> 0)
+  double normal_margin = 0.1;  ///< a3 >= (1 + margin) max_{R_j+} |N_j . (p_i - x_j)| (>= 0)
+  ProxySeeding seeding = ProxySeeding::FarthestPoint;  ///< placement of the first proxies
+  int initial_proxies = 32;    ///< proxies of the first round (raised to the component count, capped at the target)
+  double growth = 2.0;         ///< each insertion round multiplies the proxy count by at most this (> 1)
+  int round_iterations = 2;    ///< Lloyd iterations between insertion rounds (>= 1)
+  int max_iterations = 30;     ///< Lloyd iterations of the final round (>= 1)
+  double min_energy_drop = 1e-3;  ///< a Lloyd round ends when the relative L^{2,1} drop is below this
+  int teleport = 0;            ///< per insertion round: proxies of the cheapest regions moved to the worst (VSA teleportation)
+  int max_proxies = 0;         ///< error target only: cap on the count (0 = a tenth of the points)
+  std::uint64_t seed = 1;      ///< seed of ProxySeeding::Random
+  int threads = 0;             ///< OpenMP threads, 0 = all; results do not depend on it
+};
+
+/** \brief Why the reduction stopped. */
+enum class ReductionStop {
+  TargetCount,  ///< the target proxy count was reached
+  TargetError,  ///< the largest region error fell to the target
+  ProxyLimit    ///< the error target was not reached within the proxy cap (or no region could be split)
+};
+
+/** \brief Why the last Lloyd round stopped. */
+enum class LloydStop {
+  Stable,         ///< the partition did not change
+  SmallDrop,      ///< relative energy drop below min_energy_drop
+  EnergyRose,     ///< the energy would have risen: the previous partition and proxies were kept
+  MaxIterations   ///< the round's iteration limit
+};
+
+const char* toString(ReductionStop s);
+const char* toString(LloydStop s);
+
+/** \brief Outcome of reduceProxies. */
+struct ProxyReductionResult {
+  std::vector<Ellipsoid> proxies;  ///< one support per proxy: centre x_j, frame [t1 t2 N_j] (right-handed), a1 >= a2, a3
+  std::vector<int> labels;         ///< proxy of every input point (its region)
+  int iterations = 0;              ///< Lloyd iterations, all rounds
+  int rounds = 0;                  ///< insertion rounds (the first placement counts as one)
+  std::vector<double> energy;      ///< L^{2,1} energy after every accepted Lloyd iteration
+  std::vector<int> proxy_counts;   ///< proxies during each entry of \a energy
+  double l21_error = 0.0;          ///< sum_j sum_{R_j} A_i ||n_i - N_j||^2 (VSA metric)
+  double l2_error = 0.0;           ///< sum_j sum_{R_j} A_i (N_j . (p_i - x_j))^2
+  double max_region_error = 0.0;   ///< largest region's area-weighted mean |N_j . (p_i - x_j)| (the error target's measure)
+  ReductionStop stop = ReductionStop::TargetCount;
+  LloydStop last_lloyd = LloydStop::MaxIterations;
+  std::size_t components = 0;      ///< connected components of the graph
+  bool estimated_normals = false;  ///< normals were PCA estimates oriented by orientNormals
+};
+
+/** \brief A proxy with what the assignment cost needs precomputed. */
+struct ProxyShape {
+  Ellipsoid ellipsoid;
+  Eigen::Matrix3d inverse = Eigen::Matrix3d::Identity();  ///< H_j^{-1}
+  explicit ProxyShape(const Ellipsoid& e = Ellipsoid()) : ellipsoid(e), inverse(e.inverseTransform()) {}
+};
+
+/** \brief The assignment key E(i, j) = A_i ||n_i - N_j||^2 + lambda A_i ||H_j^{-1}(p_i - x_j)||^2
+ *  (math.md section 8: L^{2,1} normal deviation, elliptical distance as secondary term). O(1). */
+double assignmentCost(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double area, const ProxyShape& proxy,
+                      double lambda);
+
+/** \brief Per-point data of the reduction: positions, unit oriented normals, areas
+ *  A_i = pi d_k^2 / k (d_k the distance to the k-th neighbour) and the symmetrised graph. */
+struct ReductionPoints {
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Vector3d> normals;
+  std::vector<double> areas;
+  NeighborGraph graph;
+  std::size_t size() const { return positions.size(); }
+};
+
+/** \brief VSA flooding (math.md section 8): proxy j starts at seeds[j]; one global min-queue of
+ *  (E(i, j), j, i); a popped unassigned point joins j and queues its unassigned neighbours
+ *  with their cost to j. Regions are connected in the graph by construction. Serial (ties by
+ *  proxy, then point index), so the partition is the same for any thread count. Points of
+ *  components without a seed stay -1. Cost O(E log E).
+ *  \throws InvalidInputError on a seed out of range or the same seed twice */
+std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<ProxyShape>& proxies,
+                              const std::vector<int>& seeds, double lambda);
+
+/** \brief Refit of one proxy from its region (math.md section 8): centre from R_j+ (area
+ *  weighted), normal normalise(sum_{R_j} A_i n_i), tangent axes from the covariance of the
+ *  tangential offsets over R_j+ scaled to cover all of R_j+ and then by options.overlap, a3
+ *  from the normal spread and eta. \a region_plus lists R_j+ (R_j included).
+ *  \param[in] previous the proxy before the refit (its normal is kept if sum A_i n_i vanishes) */
+Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& region, const std::vector<int>& region_plus,
+                     const Ellipsoid& previous, const ProxyReductionOptions& options);
+
+/** \brief Connected components of the graph: component id per point (ids in order of the
+ *  smallest point index) and the count. Serial BFS, O(N + E). */
+std::vector<int> graphComponents(const NeighborGraph& graph, std::size_t& count);
+
+/** \brief Builds ReductionPoints: symmetrised kNN graph (the given kNN lists, or
+ *  kNearestNeighborGraph), areas, and normals (the given ones normalised, or PCA normals of
+ *  estimateNormals oriented by orientNormals).
+ *  \throws InvalidInputError on too few or non-finite points, a bad k, or unusable normals */
+ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& positions,
+                                       const std::vector<Eigen::Vector3d>& normals, const ProxyReductionOptions& options,
+                                       const NeighborGraph* knn = nullptr);
+
+/** \brief The whole reduction on prepared points: seeding (one proxy per component at least),
+ *  Lloyd rounds, batched insertion at the worst regions, optional teleportation, until the
+ *  target count or error. Output and labels do not depend on the thread count.
+ *  \throws InvalidInputError on bad options (no target, a target of 0 or above the point
+ *  count, a negative error, parameters out of range) */
+ProxyReductionResult reduceProxies(const ReductionPoints& points, const ProxyReductionOptions& options);
+
+/** \brief prepareReductionPoints + reduceProxies on plain arrays. \a normals may be empty
+ *  (then estimated). */
+ProxyReductionResult reduceProxies(const std::vector<Eigen::Vector3d>& positions,
+                                   const std::vector<Eigen::Vector3d>& normals, const ProxyReductionOptions& options);
+
+}  // namespace pss

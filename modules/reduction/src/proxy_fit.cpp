@@ -1,0 +1,190 @@
+// Assignment cost, proxy refit and the per-point data of the reduction (seed 8.3.2, math.md
+// section 8).
+#include "reduction_internal.h"
+
+#include <pss/common/detail/util.h>
+#include <pss/common/exceptions.h>
+#include <pss/common/symmetric_eigen.h>
+#include <pss/surface/orient_normals.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace pss {
+
+double assignmentCost(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double area, const ProxyShape& proxy,
+                      double lambda) {
+  const double en = (n - proxy.ellipsoid.normal).squaredNorm();
+  const double de2 = (proxy.inverse * (p - proxy.ellipsoid.center)).squaredNorm();
+  return area * (en + lambda * de2);
+}
+
+Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& region, const std::vector<int>& region_plus,
+                     const Ellipsoid& previous, const ProxyReductionOptions& options) {
+  Ellipsoid e = previous;
+  double wsum = 0.0;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (int i : region_plus) {
+    wsum += points.areas[i];
+    c += points.areas[i] * points.positions[i];
+  }
+  if (!(wsum > 0.0)) return e;
+  c /= wsum;
+  // The L^{2,1} optimum of the region itself (not of R_j+): the refit then never raises the energy.
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (int i : region) m += points.areas[i] * points.normals[i];
+  const Eigen::Vector3d n = m.norm() > 1e-12 * wsum ? Eigen::Vector3d(m.normalized()) : previous.normal;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - n * n.transpose();
+  for (int i : region_plus) {
+    const Eigen::Vector3d u = P * (points.positions[i] - c);
+    cov.noalias() += points.areas[i] * (u * u.transpose());
+  }
+  cov /= wsum;
+  const SymmetricEigen3 eig = eigenSymmetric3(cov);
+  Eigen::Vector3d t1 = P * eig.vectors.col(2);
+  if (t1.norm() < 1e-9) {  // all points at the centre: any tangent direction
+    Eigen::Vector3d a, b;
+    orthonormalFrame(n, a, b);
+    t1 = a;
+  }
+  t1.normalize();
+  const Eigen::Vector3d t2 = n.cross(t1);
+  double l1 = t1.dot(cov * t1), l2 = t2.dot(cov * t2);
+  // Floors for regions that are (nearly) a single point or a line: a2 / a1 >= 0.05.
+  const double tiny = 1e-24 * std::max(1.0, c.squaredNorm());
+  l1 = std::max(l1, tiny);
+  l2 = std::max(l2, 2.5e-3 * l1);
+  double a1 = std::sqrt(l1), a2 = std::sqrt(l2);
+  double s = 0.0;
+  for (int i : region_plus) {
+    const Eigen::Vector3d u = points.positions[i] - c;
+    const double x = t1.dot(u) / a1, y = t2.dot(u) / a2;
+    s = std::max(s, x * x + y * y);
+  }
+  s = std::sqrt(s);
+  if (!(s > 0.0)) s = 1.0;
+  a1 *= s * options.overlap;
+  a2 *= s * options.overlap;
+  // a3 such that every point of R_j+ is inside the whole ellipsoid, not only its tangential
+  // ellipse: |h_i| / a3 <= sqrt(1 - r_i^2) with r_i the tangential radius (at most 1 / overlap;
+  // r_i^2 capped at 3/4 so that overlap near 1 does not blow a3 up).
+  double spread = 0.0;
+  for (int i : region_plus) {
+    const Eigen::Vector3d u = points.positions[i] - c;
+    const double x = t1.dot(u) / a1, y = t2.dot(u) / a2;
+    spread = std::max(spread, std::abs(n.dot(u)) / std::sqrt(1.0 - std::min(x * x + y * y, 0.75)));
+  }
+  e.center = c;
+  e.normal = n;
+  e.t1 = t1;
+  e.t2 = t2;
+  e.a1 = a1;
+  e.a2 = a2;
+  e.a3 = std::max({(1.0 + options.normal_margin) * spread, options.normal_axis_ratio * a2, 1e-6 * a1});
+  return e;
+}
+
+namespace detail {
+
+RegionIndex::RegionIndex(const std::vector<int>& labels, std::size_t regions) : offsets(regions + 1, 0) {
+  for (int l : labels)
+    if (l >= 0) ++offsets[l + 1];
+  for (std::size_t j = 0; j < regions; ++j) offsets[j + 1] += offsets[j];
+  members.resize(offsets[regions]);
+  std::vector<int> fill(offsets.begin(), offsets.end() - 1);
+  for (std::size_t i = 0; i < labels.size(); ++i)
+    if (labels[i] >= 0) members[fill[labels[i]]++] = static_cast<int>(i);
+}
+
+void regionPlus(const ReductionPoints& points, const RegionIndex& regions, std::size_t j, std::vector<int>& stamp,
+                int mark, std::vector<int>& region, std::vector<int>& out) {
+  region.assign(regions.members.begin() + regions.offsets[j], regions.members.begin() + regions.offsets[j + 1]);
+  out = region;
+  for (int i : region) stamp[i] = mark;
+  for (int i : region)
+    for (const int* a = points.graph.begin(i); a != points.graph.end(i); ++a)
+      if (stamp[*a] != mark) {
+        stamp[*a] = mark;
+        out.push_back(*a);
+      }
+}
+
+}  // namespace detail
+
+ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& positions,
+                                       const std::vector<Eigen::Vector3d>& normals, const ProxyReductionOptions& options,
+                                       const NeighborGraph* knn) {
+  const std::string fn = "prepareReductionPoints: ";
+  const std::size_t n = positions.size();
+  if (options.k < 3) throw InvalidInputError(fn + "k = " + std::to_string(options.k) + " must be at least 3");
+  if (n <= static_cast<std::size_t>(options.k))
+    throw InvalidInputError(fn + "k = " + std::to_string(options.k) + " needs more than k points, got " +
+                            std::to_string(n));
+  for (std::size_t i = 0; i < n; ++i)
+    if (!positions[i].allFinite())
+      throw InvalidInputError(fn + "point " + std::to_string(i) + " has a non-finite coordinate");
+  if (!normals.empty() && normals.size() != n)
+    throw InvalidInputError(fn + std::to_string(normals.size()) + " normals for " + std::to_string(n) + " points");
+  if (knn && knn->size() != n)
+    throw InvalidInputError(fn + "kNN graph of " + std::to_string(knn->size()) + " lists for " + std::to_string(n) +
+                            " points");
+  const int threads = detail::threadCount(options.threads);
+  ReductionPoints r;
+  r.positions = positions;
+  const NeighborGraph built = knn ? NeighborGraph() : kNearestNeighborGraph(positions, options.k, threads);
+  const NeighborGraph& g = knn ? *knn : built;
+  // A_i = pi d_k^2 / k from the farthest of the kNN list (kNN lists are sorted by distance).
+  r.areas.resize(n);
+  const long count = static_cast<long>(n);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (long i = 0; i < count; ++i) {
+    double d2 = 0.0;
+    for (const int* a = g.begin(i); a != g.end(i); ++a) d2 = std::max(d2, (positions[*a] - positions[i]).squaredNorm());
+    const std::size_t deg = std::max<std::size_t>(1, g.degree(i));
+    r.areas[i] = M_PI * d2 / static_cast<double>(deg);
+  }
+  {
+    std::vector<double> sorted(r.areas);
+    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+    const double med = sorted[n / 2];
+    if (!(med > 0.0))
+      throw InvalidInputError(fn + "more than half of the points coincide with their k = " + std::to_string(options.k) +
+                              " nearest neighbours");
+    for (double& a : r.areas)
+      if (!(a > 0.0)) a = med;
+  }
+  r.graph = symmetrizeNeighborGraph(g, threads);
+  if (normals.empty()) {
+    if (options.normal_k < 3 || n <= static_cast<std::size_t>(options.normal_k))
+      throw InvalidInputError(fn + "normal_k = " + std::to_string(options.normal_k) +
+                              " must be at least 3 and below the point count " + std::to_string(n));
+    r.normals = estimateNormals(positions, options.normal_k, threads);
+    OrientNormalsOptions oo;
+    oo.k = options.k;
+    oo.threads = threads;
+    orientNormals(positions, r.normals, oo);
+    // Degenerate neighbourhoods (all points coincide) have no normal: take a neighbour's.
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(r.normals[i].squaredNorm() > 0.0)) {
+        for (const int* a = r.graph.begin(i); a != r.graph.end(i); ++a)
+          if (r.normals[*a].squaredNorm() > 0.0) {
+            r.normals[i] = r.normals[*a];
+            break;
+          }
+        if (!(r.normals[i].squaredNorm() > 0.0)) r.normals[i] = Eigen::Vector3d::UnitZ();
+      }
+  } else {
+    r.normals.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double len = normals[i].norm();
+      if (!(len > 0.0) || !std::isfinite(len))
+        throw InvalidInputError(fn + "normal " + std::to_string(i) + " is zero or not finite");
+      r.normals[i] = normals[i] / len;
+    }
+  }
+  return r;
+}
+
+}  // namespace pss
