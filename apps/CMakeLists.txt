@@ -19,3 +19,8 @@ add_executable(pss_mesh pss_mesh.cpp)
 target_link_libraries(pss_mesh PRIVATE pss::surface pss::io)
 target_compile_options(pss_mesh PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_mesh RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(pss_reduce pss_reduce.cpp)
+target_link_libraries(pss_reduce PRIVATE pss::reduction pss::io)
+target_compile_options(pss_reduce PRIVATE -Wall -Wextra -Wno-unused-parameter)
+install(TARGETS pss_reduce RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,300 @@
+// pss_reduce: variational proxy reduction of a dense, noisy cloud to a few ellipsoids (seed
+// 8.3.2), written as pss::PointEllipsoid for pss_project / pss_mesh / pss_render.
+#include <pss/common/detail/util.h>
+#include <pss/common/exceptions.h>
+#include <pss/common/point_types.h>
+#include <pss/io/cloud_io.h>
+#include <pss/reduction/proxy_reduction.h>
+
+#include "tool_support.h"
+
+#include <pcl/common/io.h>
+#include <pcl/conversions.h>
+#include <pcl/console/print.h>
+#include <pcl/console/time.h>
+#include <pcl/point_types.h>
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+using namespace pcl::console;
+using pss::tools::messageOf;
+using pss::tools::parseDouble;
+using pss::tools::parseInt;
+using pss::tools::QuietPcl;
+using pss::tools::UsageError;
+
+namespace {
+
+const char* const kTool = "pss_reduce";
+const double kDefaultRatio = 0.01;
+
+struct Settings {
+  std::string input, output, labels;
+  int target = 0;
+  double ratio = 0.0;  // 0: not given
+  pss::ProxyReductionOptions options;
+  bool ascii = false;
+  bool verbose = false;
+};
+
+void printHelp() {
+  const pss::ProxyReductionOptions d;
+  auto opt = [](const char* text, const std::string& def) {
+    print_info("%s", text);
+    if (!def.empty()) {
+      print_info(" (default: ");
+      print_value("%s", def.c_str());
+      print_info(")");
+    }
+    print_info("\n");
+  };
+  auto num = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof(b), "%g", v);
+    return std::string(b);
+  };
+  print_info("Syntax is: %s input.{pcd,ply} output.{pcd,ply} [-target N | -ratio R | -error E] [options]\n", kTool);
+  print_info(
+      "  Reduces a dense, noisy cloud to a few proxy ellipsoids (Adamson & Alexa, seed 8.3.2): VSA\n"
+      "  flooding over the symmetrised kNN graph by normal deviation and elliptical distance, refit of\n"
+      "  every proxy from its region and the region's neighbours, new proxies in batches at the worst\n"
+      "  regions. Output fields: x y z normal_x normal_y normal_z t1_x t1_y t1_z t2_x t2_y t2_z a1 a2 a3\n"
+      "  (pss::PointEllipsoid: pss_project, pss_mesh and pss_render read it as it is). Inputs without\n"
+      "  normals get PCA normals with a consistent orientation. Written atomically (binary unless -ascii).\n");
+  print_info("  where options are:\n");
+  opt("    -target N        = number of proxies, 1 <= N <= points", "");
+  opt("    -ratio R         = number of proxies as a fraction of the points, 0 < R <= 1", num(kDefaultRatio));
+  opt("    -error E         = stop when the largest region's mean distance to its proxy plane is <= E\n"
+      "                       (model units; with -target/-ratio that count is the most)", "");
+  opt("    -k K             = neighbours of the kNN graph, K >= 3", std::to_string(d.k));
+  opt("    -lambda L        = weight of the elliptical distance in the assignment, L >= 0", num(d.lambda));
+  opt("    -overlap S       = tangential half-axes times S once they cover the region, S >= 1", num(d.overlap));
+  opt("    -coverage C      = every input point inside at least C proxies, C >= 0", std::to_string(d.min_coverage));
+  opt("    -eta E           = normal half-axis >= E x a2, E > 0", num(d.normal_axis_ratio));
+  opt("    -initial N       = proxies of the first round, N >= 1", std::to_string(d.initial_proxies));
+  opt("    -growth G        = proxy count per round times at most G, G > 1", num(d.growth));
+  opt("    -iterations N    = Lloyd iterations of the last round, N >= 1", std::to_string(d.max_iterations));
+  opt("    -teleport N      = per round, proxies moved from the cheapest to the worst regions, N >= 0",
+      std::to_string(d.teleport));
+  opt("    -seeding S       = first proxies: farthest or random", "farthest");
+  opt("    -seed S          = seed of -seeding random", std::to_string(d.seed));
+  opt("    -labels FILE     = also write the input with a 'label' field: the proxy of every point\n"
+      "                       (4294967295 for points with a non-finite coordinate)", "");
+  opt("    -threads N       = OpenMP threads, N >= 1 (default: all cores, or OMP_NUM_THREADS); the\n"
+      "                       output is byte-identical for every N", "");
+  opt("    -ascii           = write ascii instead of binary", "");
+  opt("    -v               = also show PCL's own reader/writer messages", "");
+  opt("    -h, --help       = this help", "");
+  print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
+  print_info("  on failure no output file is written.\n");
+}
+
+void setOption(Settings& s, const std::string& a, const std::string& v) {
+  auto atLeast = [&](int x, int lo) {
+    if (x < lo) throw UsageError("option " + a + ": " + v + " must be at least " + std::to_string(lo));
+    return x;
+  };
+  pss::ProxyReductionOptions& o = s.options;
+  if (a == "-target") {
+    s.target = atLeast(parseInt(a, v), 1);
+  } else if (a == "-ratio") {
+    s.ratio = parseDouble(a, v);
+    if (!(s.ratio > 0.0 && s.ratio <= 1.0)) throw UsageError("option -ratio: " + v + " must be in (0, 1]");
+  } else if (a == "-error") {
+    o.target_error = parseDouble(a, v);
+    if (!(o.target_error > 0.0)) throw UsageError("option -error: " + v + " must be positive");
+  } else if (a == "-k") {
+    o.k = atLeast(parseInt(a, v), 3);
+  } else if (a == "-lambda") {
+    o.lambda = parseDouble(a, v);
+    if (!(o.lambda >= 0.0)) throw UsageError("option -lambda: " + v + " must be >= 0");
+  } else if (a == "-overlap") {
+    o.overlap = parseDouble(a, v);
+    if (!(o.overlap >= 1.0)) throw UsageError("option -overlap: " + v + " must be >= 1");
+  } else if (a == "-coverage") {
+    o.min_coverage = atLeast(parseInt(a, v), 0);
+  } else if (a == "-eta") {
+    o.normal_axis_ratio = parseDouble(a, v);
+    if (!(o.normal_axis_ratio > 0.0)) throw UsageError("option -eta: " + v + " must be positive");
+  } else if (a == "-initial") {
+    o.initial_proxies = atLeast(parseInt(a, v), 1);
+  } else if (a == "-growth") {
+    o.growth = parseDouble(a, v);
+    if (!(o.growth > 1.0)) throw UsageError("option -growth: " + v + " must be above 1");
+  } else if (a == "-iterations") {
+    o.max_iterations = atLeast(parseInt(a, v), 1);
+  } else if (a == "-teleport") {
+    o.teleport = atLeast(parseInt(a, v), 0);
+  } else if (a == "-seeding") {
+    if (v == "farthest") o.seeding = pss::ProxySeeding::FarthestPoint;
+    else if (v == "random") o.seeding = pss::ProxySeeding::Random;
+    else throw UsageError("option -seeding: unknown value '" + v + "' (farthest or random)");
+  } else if (a == "-seed") {
+    o.seed = static_cast<std::uint64_t>(atLeast(parseInt(a, v), 0));
+  } else if (a == "-threads") {
+    o.threads = atLeast(parseInt(a, v), 1);
+  } else if (a == "-labels") {
+    s.labels = v;
+  } else {
+    throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
+  }
+}
+
+Settings parseCommandLine(int argc, char** argv, bool& help) {
+  Settings s;
+  std::vector<std::string> files;
+  help = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help" || a == "-help") {
+      help = true;
+      return s;
+    }
+    if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) && a[1] != '.') {
+      if (a == "-ascii") { s.ascii = true; continue; }
+      if (a == "-v") { s.verbose = true; continue; }
+      if (i + 1 >= argc) {
+        setOption(s, a, "");  // an unknown option is reported as such
+        throw UsageError("option " + a + " needs a value");
+      }
+      setOption(s, a, argv[++i]);
+      continue;
+    }
+    files.push_back(a);
+  }
+  if (files.size() != 2)
+    throw UsageError("expected an input and an output file, got " + std::to_string(files.size()) + " file argument" +
+                     (files.size() == 1 ? "" : "s") + " (see " + kTool + " -h)");
+  if (s.target > 0 && s.ratio > 0.0) throw UsageError("options -target and -ratio exclude each other");
+  s.input = files[0];
+  s.output = files[1];
+  for (const auto* f : {&s.input, &s.output, &s.labels}) {
+    if (f->empty()) continue;
+    try {
+      pss::io::formatFromPath(*f);
+    } catch (const pcl::PCLException&) {
+      throw UsageError("'" + *f + "': unknown extension (use .pcd or .ply)");
+    }
+  }
+  return s;
+}
+
+/** The input blob with a uint32 'label' field appended (the proxy of every point). */
+void saveLabels(const Settings& s, const pcl::PCLPointCloud2& blob, const std::vector<std::uint32_t>& labels) {
+  pcl::PointCloud<pcl::Label> lc;
+  lc.resize(labels.size());
+  for (std::size_t i = 0; i < labels.size(); ++i) lc[i].label = labels[i];
+  lc.width = blob.width;
+  lc.height = blob.height;
+  pcl::PCLPointCloud2 lb, out;
+  pcl::toPCLPointCloud2(lc, lb);  // one uint32 field, no padding
+  pcl::concatenateFields(lb, blob, out);  // fields of the second first: x y z ... label
+  QuietPcl quiet(s.verbose);
+  pss::io::SaveOptions so;
+  so.binary = !s.ascii;
+  pss::io::saveCloud(s.labels, out, so);
+}
+
+template <typename PointT>
+int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
+  typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
+  pss::io::fromCloud2(blob, *cloud, s.input);
+  std::size_t finite = 0;
+  for (const auto& p : *cloud) finite += std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+  if (finite == 0) throw pss::InvalidInputError("'" + s.input + "' has no finite point");
+  pss::ProxyReductionOptions o = s.options;
+  if (s.target > 0) {
+    if (static_cast<std::size_t>(s.target) > finite)
+      throw pss::InvalidInputError("option -target: " + std::to_string(s.target) + " is above the " +
+                                   std::to_string(finite) + " finite points of '" + s.input + "'");
+    o.target_count = s.target;
+  } else if (s.ratio > 0.0 || o.target_error == 0.0) {
+    const double r = s.ratio > 0.0 ? s.ratio : kDefaultRatio;
+    o.target_count = std::max(1, static_cast<int>(std::lround(r * static_cast<double>(finite))));
+  }
+  const int threads = pss::detail::threadCount(o.threads);
+  print_info("Reducing as ");
+  print_value("%s", type);
+  print_info(": ");
+  if (o.target_count > 0) {
+    print_info("target ");
+    print_value("%d", o.target_count);
+    print_info(" proxies, ");
+  }
+  if (o.target_error > 0.0) {
+    print_info("error ");
+    print_value("%g", o.target_error);
+    print_info(", ");
+  }
+  print_info("k ");
+  print_value("%d", o.k);
+  print_info(", lambda ");
+  print_value("%g", o.lambda);
+  print_info(", threads ");
+  print_value("%d\n", threads);
+
+  pss::ProxyReduction<PointT> red;
+  red.setInputCloud(cloud);
+  red.setOptions(o);
+  pcl::PointCloud<pss::PointEllipsoid> out;
+  TicToc tt;
+  tt.tic();
+  try {
+    red.process(out);
+  } catch (const pcl::PCLException& e) {
+    throw pss::InvalidInputError("'" + s.input + "': " + messageOf(e));
+  }
+  const double ms = tt.toc();
+  const pss::ProxyReductionResult& r = red.getResult();
+  print_info("Reduced ");
+  print_value("%zu", finite);
+  print_info(" points to ");
+  print_value("%zu", out.size());
+  print_info(" proxies in ");
+  print_value("%g", ms);
+  print_info(" ms: %d iterations in %d rounds, stopped at the %s; L21 ", r.iterations, r.rounds, pss::toString(r.stop));
+  print_value("%g", r.l21_error);
+  print_info(", L2 ");
+  print_value("%g", r.l2_error);
+  print_info(", largest region error ");
+  print_value("%g", r.max_region_error);
+  print_info("; normals %s\n", r.estimated_normals ? "estimated (PCA, oriented)" : "from the input");
+  if (red.getSkippedCount() > 0) {
+    print_info("Skipped ");
+    print_value("%zu", red.getSkippedCount());
+    print_info(" input points with non-finite coordinates\n");
+  }
+  tt.tic();
+  {
+    QuietPcl quiet(s.verbose);
+    pss::io::saveCloud(s.output, out, !s.ascii);
+  }
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(out.size()) + " points");
+  if (!s.labels.empty()) {
+    std::vector<std::uint32_t> labels(red.getLabels().size());
+    for (std::size_t i = 0; i < labels.size(); ++i)
+      labels[i] = red.getLabels()[i] < 0 ? 0xFFFFFFFFu : static_cast<std::uint32_t>(red.getLabels()[i]);
+    tt.tic();
+    saveLabels(s, blob, labels);
+    pss::tools::printSaved(s.labels, tt.toc(), std::to_string(labels.size()) + " points");
+  }
+  return 0;
+}
+
+int runTool(const Settings& s) {
+  pss::tools::checkOutputPath(s.output);
+  if (!s.labels.empty()) pss::tools::checkOutputPath(s.labels);
+  pcl::PCLPointCloud2 blob;
+  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
+  if (fields.has_normals) return run<pcl::PointNormal>(s, blob, "pcl::PointNormal");
+  return run<pcl::PointXYZ>(s, blob, "pcl::PointXYZ");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return pss::tools::toolMain(kTool, argc, argv, parseCommandLine, runTool, printHelp);
+}
