@@ -156,10 +156,13 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) && a[1] != '.') {
       if (a == "-ascii") { s.ascii = true; continue; }
       if (a == "-v") { s.verbose = true; continue; }
-      if (i + 1 >= argc) {
-        setOption(s, a, "");  // an unknown option is reported as such
-        throw UsageError("option " + a + " needs a value");
-      }
+      static const char* const with_value[] = {"-target",  "-ratio",  "-error",      "-k",        "-lambda",
+                                               "-overlap", "-coverage", "-eta",      "-initial",  "-growth",
+                                               "-iterations", "-teleport", "-seeding", "-seed", "-threads", "-labels"};
+      bool known = false;
+      for (const char* o : with_value) known = known || a == o;
+      if (!known) throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
+      if (i + 1 >= argc) throw UsageError("option " + a + " needs a value");
       setOption(s, a, argv[++i]);
       continue;
     }
