@@ -13,6 +13,7 @@ int runEllipsoids(int argc, char** argv);
 int runCompact(int argc, char** argv);
 int runRender(int argc, char** argv);
 int runMesh(int argc, char** argv);
+int runReduction(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
       {"compact", pss::bench::runCompact},
       {"render", pss::bench::runRender},
       {"mesh", pss::bench::runMesh},
+      {"reduction", pss::bench::runReduction},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");

@@ -131,8 +131,8 @@ TEST(RefitProxy, CoversItsPointsAndAveragesTheNormal) {
   // Region: the points of a 0.6 x 0.2 box; R+ with its graph neighbours.
   std::vector<int> region, plus;
   std::vector<char> in(c.size(), 0);
-  for (std::size_t i = 0; i < c.size(); ++i)
-    if (std::abs(c[i].x) < 0.3 && std::abs(c[i].y) < 0.1) region.push_back(int(i)), in[i] = 1;
+  for (std::size_t i = 0; i < c.size(); ++i)  // working order of pts
+    if (std::abs(pts.positions[i].x()) < 0.3 && std::abs(pts.positions[i].y()) < 0.1) region.push_back(int(i)), in[i] = 1;
   plus = region;
   for (int i : region)
     for (const int* a = pts.graph.begin(i); a != pts.graph.end(i); ++a)
@@ -155,9 +155,18 @@ TEST(FloodRegions, RegionsAreConnectedAndEveryPointIsReached) {
   const Cloud c = pss::test::torus(6000, 1.0, 0.35, 0.002, 5);
   pss::ProxyReductionOptions o = countTarget(40);
   const pss::ReductionPoints pts = pss::prepareReductionPoints(positionsOf(c), normalsOf(c), o);
-  const pss::ProxyReductionResult r = pss::reduceProxies(pts, o);
+  pss::ProxyReductionResult r = pss::reduceProxies(pts, o);
   ASSERT_EQ(r.proxies.size(), 40u);
   ASSERT_EQ(r.labels.size(), c.size());
+  ASSERT_EQ(pts.order.size(), c.size());
+  {  // labels come in caller order; the graph is in the working order of pts
+    std::vector<int> w(c.size());
+    for (std::size_t a = 0; a < c.size(); ++a) {
+      w[a] = r.labels[pts.order[a]];
+      ASSERT_EQ(pts.positions[a], Eigen::Vector3d(c[pts.order[a]].x, c[pts.order[a]].y, c[pts.order[a]].z));
+    }
+    r.labels = w;
+  }
   // Connectivity of each region within the graph: BFS restricted to the region.
   std::vector<int> seen(c.size(), 0);
   std::vector<int> pieces(r.proxies.size(), 0);
@@ -581,3 +590,4 @@ TEST(ProxySurface, OffCenterLimitRemovesSpuriousZeroSets) {
 }
 
 }  // namespace
+

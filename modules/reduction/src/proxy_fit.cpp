@@ -4,11 +4,14 @@
 
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
+#include <pss/common/morton.h>
 #include <pss/common/symmetric_eigen.h>
 #include <pss/surface/orient_normals.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <utility>
 #include <string>
 
 namespace pss {
@@ -132,16 +135,40 @@ ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& posit
                             " points");
   const int threads = detail::threadCount(options.threads);
   ReductionPoints r;
-  r.positions = positions;
-  const NeighborGraph built = knn ? NeighborGraph() : kNearestNeighborGraph(positions, options.k, threads);
-  const NeighborGraph& g = knn ? *knn : built;
+  // Working order: Morton order of cells of about the kNN scale (ties by index).
+  {
+    Eigen::Vector3d lo = positions[0], hi = positions[0];
+    for (const auto& p : positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    const double cell = std::max((hi - lo).maxCoeff(), 1e-300) / 2097151.0;
+    std::vector<std::pair<std::uint64_t, int>> keys(n);
+    for (std::size_t i = 0; i < n; ++i) keys[i] = {mortonKey(positions[i], lo, cell), static_cast<int>(i)};
+    std::sort(keys.begin(), keys.end());
+    r.order.resize(n);
+    r.positions.resize(n);
+    for (std::size_t w = 0; w < n; ++w) {
+      r.order[w] = keys[w].second;
+      r.positions[w] = positions[keys[w].second];
+    }
+  }
+  std::vector<int> inverse(n);
+  for (std::size_t w = 0; w < n; ++w) inverse[r.order[w]] = static_cast<int>(w);
+  NeighborGraph g;
+  if (knn) {
+    std::vector<std::vector<int>> lists(n);
+    for (std::size_t w = 0; w < n; ++w)
+      for (const int* a = knn->begin(r.order[w]); a != knn->end(r.order[w]); ++a) lists[w].push_back(inverse[*a]);
+    g = NeighborGraph::fromLists(lists);
+  } else {
+    g = kNearestNeighborGraph(r.positions, options.k, threads);
+  }
+  const std::vector<Eigen::Vector3d>& positions_w = r.positions;
   // A_i = pi d_k^2 / k from the farthest of the kNN list (kNN lists are sorted by distance).
   r.areas.resize(n);
   const long count = static_cast<long>(n);
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (long i = 0; i < count; ++i) {
     double d2 = 0.0;
-    for (const int* a = g.begin(i); a != g.end(i); ++a) d2 = std::max(d2, (positions[*a] - positions[i]).squaredNorm());
+    for (const int* a = g.begin(i); a != g.end(i); ++a) d2 = std::max(d2, (positions_w[*a] - positions_w[i]).squaredNorm());
     const std::size_t deg = std::max<std::size_t>(1, g.degree(i));
     r.areas[i] = M_PI * d2 / static_cast<double>(deg);
   }
@@ -160,11 +187,11 @@ ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& posit
     if (options.normal_k < 3 || n <= static_cast<std::size_t>(options.normal_k))
       throw InvalidInputError(fn + "normal_k = " + std::to_string(options.normal_k) +
                               " must be at least 3 and below the point count " + std::to_string(n));
-    r.normals = estimateNormals(positions, options.normal_k, threads);
+    r.normals = estimateNormals(positions_w, options.normal_k, threads);
     OrientNormalsOptions oo;
     oo.k = options.k;
     oo.threads = threads;
-    orientNormals(positions, r.normals, oo);
+    orientNormals(positions_w, r.normals, oo);
     // Degenerate neighbourhoods (all points coincide) have no normal: take a neighbour's.
     for (std::size_t i = 0; i < n; ++i)
       if (!(r.normals[i].squaredNorm() > 0.0)) {
@@ -177,11 +204,12 @@ ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& posit
       }
   } else {
     r.normals.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t w = 0; w < n; ++w) {
+      const int i = r.order[w];
       const double len = normals[i].norm();
       if (!(len > 0.0) || !std::isfinite(len))
         throw InvalidInputError(fn + "normal " + std::to_string(i) + " is zero or not finite");
-      r.normals[i] = normals[i] / len;
+      r.normals[w] = normals[i] / len;
     }
   }
   return r;

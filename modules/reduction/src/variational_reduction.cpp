@@ -139,10 +139,14 @@ LloydStop lloydRound(const ReductionPoints& points, const ProxyReductionOptions&
                      ProxyReductionResult& res, int threads) {
   bool comparable = false;  // st.energy belongs to the current proxy count
   for (int it = 0; it < iterations; ++it) {
+    double t0 = omp_get_wtime();
     std::vector<int> labels = floodRegions(points, st.proxies, st.seeds, o.lambda);
+    const double t1 = omp_get_wtime();
     std::vector<ProxyShape> proxies = st.proxies;
     std::vector<RegionStats> stats;
     refitAll(points, o, labels, proxies, stats, threads);
+    res.flood_seconds += t1 - t0;
+    res.refit_seconds += omp_get_wtime() - t1;
     const double energy = totalEnergy(stats);
     if (comparable && energy > st.energy) return LloydStop::EnergyRose;  // keep the previous state
     const bool changed = labels != st.labels;
@@ -411,7 +415,12 @@ ProxyReductionResult reduceProxies(const ReductionPoints& points, const ProxyRed
   }
   res.max_region_error = maxRegionError(st);
   enforceCoverage(points, o, st, threads);
-  res.labels = st.labels;
+  if (points.order.empty()) {
+    res.labels = st.labels;
+  } else {
+    res.labels.resize(n);
+    for (std::size_t w = 0; w < n; ++w) res.labels[points.order[w]] = st.labels[w];
+  }
   res.proxies.reserve(st.proxies.size());
   for (const ProxyShape& p : st.proxies) res.proxies.push_back(p.ellipsoid);
   return res;
@@ -419,8 +428,11 @@ ProxyReductionResult reduceProxies(const ReductionPoints& points, const ProxyRed
 
 ProxyReductionResult reduceProxies(const std::vector<Eigen::Vector3d>& positions,
                                    const std::vector<Eigen::Vector3d>& normals, const ProxyReductionOptions& options) {
+  const double t0 = omp_get_wtime();
   const ReductionPoints points = prepareReductionPoints(positions, normals, options);
+  const double t1 = omp_get_wtime();
   ProxyReductionResult r = reduceProxies(points, options);
+  r.prepare_seconds = t1 - t0;
   r.estimated_normals = normals.empty();
   return r;
 }

@@ -98,6 +98,9 @@ struct ProxyReductionResult {
   LloydStop last_lloyd = LloydStop::MaxIterations;
   std::size_t components = 0;      ///< connected components of the graph
   bool estimated_normals = false;  ///< normals were PCA estimates oriented by orientNormals
+  double prepare_seconds = 0.0;    ///< wall time of the graph, areas and normals (prepareReductionPoints)
+  double flood_seconds = 0.0;      ///< wall time of the flooding, all iterations
+  double refit_seconds = 0.0;      ///< wall time of the refits and region statistics, all iterations
 };
 
 /** \brief A proxy with what the assignment cost needs precomputed. */
@@ -113,12 +116,15 @@ double assignmentCost(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double
                       double lambda);
 
 /** \brief Per-point data of the reduction: positions, unit oriented normals, areas
- *  A_i = pi d_k^2 / k (d_k the distance to the k-th neighbour) and the symmetrised graph. */
+ *  A_i = pi d_k^2 / k (d_k the distance to the k-th neighbour) and the symmetrised graph, in
+ *  a working order (Morton order from prepareReductionPoints: graph neighbours are then near
+ *  in memory, which makes the flooding several times faster on large clouds). */
 struct ReductionPoints {
   std::vector<Eigen::Vector3d> positions;
   std::vector<Eigen::Vector3d> normals;
   std::vector<double> areas;
   NeighborGraph graph;
+  std::vector<int> order;  ///< working index -> caller index (empty: the same); labels are returned in caller order
   std::size_t size() const { return positions.size(); }
 };
 

@@ -7,6 +7,8 @@
 #include <pcl/common/point_tests.h>
 #include <pcl/type_traits.h>
 
+#include <omp.h>
+
 #include <string>
 
 namespace pss {
@@ -56,8 +58,11 @@ void ProxyReduction<PointInT>::performProcessing(PointCloudOut& output) {
     }
     knn = NeighborGraph::fromLists(lists);
   }
+  const double t0 = omp_get_wtime();
   const ReductionPoints points = prepareReductionPoints(positions, normals, options_, search_ ? &knn : nullptr);
+  const double t1 = omp_get_wtime();
   result_ = reduceProxies(points, options_);
+  result_.prepare_seconds = t1 - t0;
   result_.estimated_normals = normals.empty();
   labels_.assign(input_->size(), -1);
   for (std::size_t a = 0; a < kept.size(); ++a) labels_[kept[a]] = result_.labels[a];
