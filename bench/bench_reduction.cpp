@@ -13,6 +13,7 @@
 #include "support/samplers.h"
 
 #include <pcl/common/common.h>
+#include <pcl/filters/filter.h>
 #include <pcl/filters/uniform_sampling.h>
 #include <pcl/filters/voxel_grid.h>
 
@@ -153,8 +154,8 @@ int runReduction(int argc, char** argv) {
       Cloud raw;
       pss::io::loadCloud(shared + "/pcl/" + scan + ".pcd", raw);
       Cloud::Ptr finite(new Cloud);
-      for (const auto& p : raw)
-        if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) finite->push_back(p);
+      pcl::Indices kept;
+      pcl::removeNaNFromPointCloud(raw, *finite, kept);
       if (quick) {
         Cloud::Ptr sub(new Cloud);
         for (std::size_t i = 0; i < finite->size(); i += 8) sub->push_back((*finite)[i]);
@@ -193,7 +194,12 @@ int runReduction(int argc, char** argv) {
       pcl::PointCloud<pss::PointEllipsoid>::Ptr proxies(new pcl::PointCloud<pss::PointEllipsoid>);
       resetPeakMemory();
       t0 = now();
-      red.process(*proxies);
+      try {
+        red.process(*proxies);
+      } catch (const std::exception& e) {
+        std::printf("BENCH reduction case=%s points=%zu failed (%s)\n", c.name.c_str(), np, e.what());
+        continue;
+      }
       const double pss_s = now() - t0;
       const double pss_mib = peakMemoryMiB();
       double voxel_leaf = 0, voxel_s = 0, uniform_leaf = 0, uniform_s = 0;

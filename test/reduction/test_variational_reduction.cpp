@@ -411,14 +411,19 @@ TEST(ProxyReductionAdapter, RealScanWithoutNormalsHasNoNaN) {
   EXPECT_GT(ok, scan->size() * 9 / 10);
 }
 
-template <typename F>
-void expectInvalid(F&& f, const std::string& needle) {
+// The message of the pss::InvalidInputError that f throws ("" when it throws none).
+std::string invalidMessage(const std::function<void()>& f) {
   try {
     f();
-    ADD_FAILURE() << "no exception, expected one naming '" << needle << "'";
   } catch (const pss::InvalidInputError& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    return e.what();
   }
+  return "";
+}
+
+void expectInvalid(const std::function<void()>& f, const std::string& needle) {
+  const std::string m = invalidMessage(f);
+  EXPECT_NE(m.find(needle), std::string::npos) << "expected an error naming '" << needle << "', got '" << m << "'";
 }
 
 TEST(ProxyReduction, BadInputThrows) {

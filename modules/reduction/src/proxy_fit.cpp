@@ -47,7 +47,7 @@ Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& regi
   cov /= wsum;
   const SymmetricEigen3 eig = eigenSymmetric3(cov);
   Eigen::Vector3d t1 = P * eig.vectors.col(2);
-  if (t1.norm() < 1e-9) {  // all points at the centre: any tangent direction
+  if (!(t1.norm() >= 1e-9)) {  // all points at the centre (or no eigenvector): any tangent direction
     Eigen::Vector3d a, b;
     orthonormalFrame(n, a, b);
     t1 = a;
@@ -86,7 +86,7 @@ Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& regi
   e.a1 = a1;
   e.a2 = a2;
   e.a3 = std::max({(1.0 + options.normal_margin) * spread, options.normal_axis_ratio * a2, 1e-6 * a1});
-  return e;
+  return e.isValid() ? e : previous;  // a degenerate fit keeps the proxy it had
 }
 
 namespace detail {

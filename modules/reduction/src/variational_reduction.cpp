@@ -120,7 +120,7 @@ void refitAll(const ReductionPoints& points, const ProxyReductionOptions& o, con
         s.distance += a * std::abs(h);
         area += a;
         if (c < best) best = c, s.best = i;
-        if (c > worst) worst = c, s.worst = i;
+        if (c >= worst) worst = c, s.worst = i;  // ties: the last, so that worst != best in a region of equal costs
       }
       s.distance /= area;
       s.size = region.size();
@@ -258,7 +258,8 @@ std::size_t insertProxies(const ReductionPoints& points, const ProxyReductionOpt
   const std::size_t K = st.proxies.size();
   std::vector<int> order;
   for (std::size_t j = 0; j < K; ++j)
-    if (st.stats[j].size >= 2 && rank[j] > 0.0) order.push_back(static_cast<int>(j));
+    if (st.stats[j].size >= 2 && st.stats[j].worst != st.stats[j].best && rank[j] > 0.0)
+      order.push_back(static_cast<int>(j));
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return rank[a] > rank[b]; });
   const std::size_t added = std::min(add, order.size());
   for (std::size_t q = 0; q < added; ++q) {

@@ -12,8 +12,10 @@
  *  - the refit: x_j the area-weighted mean of R_j+ = R_j u neighbours(R_j), N_j = normalised
  *    sum_{R_j} A_i n_i (the L^{2,1} optimum of the region, so the refit never raises the
  *    L^{2,1} energy), t1, t2 from the tangential covariance of R_j+, both half-axes scaled so
- *    that every point of R_j+ is inside, then by the overlap factor; a3 from the normal spread,
- *    at least eta a2.
+ *    that every point of R_j+ is inside, then by the overlap factor; a3 from the normal spread
+ *    (large enough that every point of R_j+ is inside the whole ellipsoid), at least eta a2.
+ *  After the last round every proxy is enlarged uniformly until each input point lies in at
+ *  least min_coverage proxies (the surface needs min_neighbors samples in support).
  *  Proxies are added in batches at the worst regions until the target count or the target
  *  error is reached. The proxies are the samples of an ellipsoid-weighted point set surface
  *  (eq. 8.6); its off-center limit (eq. 8.9, 8.10) removes the spurious zero sets of
@@ -52,7 +54,7 @@ struct ProxyReductionOptions {
    *  default 4). */
   int min_coverage = 4;
   double normal_axis_ratio = 0.5;  ///< eta: a3 >= eta a2 (> 0)
-  double normal_margin = 0.1;  ///< a3 >= (1 + margin) max_{R_j+} |N_j . (p_i - x_j)| (>= 0)
+  double normal_margin = 0.1;  ///< a3 >= (1 + margin) x the normal extent that keeps R_j+ inside (>= 0)
   ProxySeeding seeding = ProxySeeding::FarthestPoint;  ///< placement of the first proxies
   int initial_proxies = 32;    ///< proxies of the first round (raised to the component count, capped at the target)
   double growth = 2.0;         ///< each insertion round multiplies the proxy count by at most this (> 1)
@@ -139,8 +141,10 @@ std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<P
 
 /** \brief Refit of one proxy from its region (math.md section 8): centre from R_j+ (area
  *  weighted), normal normalise(sum_{R_j} A_i n_i), tangent axes from the covariance of the
- *  tangential offsets over R_j+ scaled to cover all of R_j+ and then by options.overlap, a3
- *  from the normal spread and eta. \a region_plus lists R_j+ (R_j included).
+ *  tangential offsets over R_j+ scaled to cover all of R_j+ and then by options.overlap,
+ *  a3 = max((1 + margin) max_i |N . u_i| / sqrt(1 - min(r_i^2, 3/4)), eta a2) with r_i the
+ *  tangential elliptical radius of u_i = p_i - x_j, so that R_j+ lies inside the ellipsoid
+ *  (for overlap >= 2/sqrt(3)). \a region_plus lists R_j+ (R_j included). O(|R_j+|).
  *  \param[in] previous the proxy before the refit (its normal is kept if sum A_i n_i vanishes) */
 Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& region, const std::vector<int>& region_plus,
                      const Ellipsoid& previous, const ProxyReductionOptions& options);
