@@ -596,3 +596,4 @@ TEST(ProxySurface, OffCenterLimitRemovesSpuriousZeroSets) {
 
 }  // namespace
 
+

@@ -8,6 +8,8 @@
 #include <pss/common/symmetric_eigen.h>
 #include <pss/surface/orient_normals.h>
 
+#include <Eigen/Cholesky>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -22,6 +24,37 @@ double assignmentCost(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double
   const double de2 = (proxy.inverse * (p - proxy.ellipsoid.center)).squaredNorm();
   return area * (en + lambda * de2);
 }
+
+namespace {
+
+/** Height c0 at (0, 0) of the weighted least-squares quadric h = c0 + c1 u + c2 v + c3 u^2 +
+ *  c4 uv + c5 v^2 of the points over the plane (c, n) in the frame (t1, t2); 0 when the fit is
+ *  ill-conditioned (too few or collinear points). */
+double osculatingOffset(const ReductionPoints& points, const std::vector<int>& idx, const Eigen::Vector3d& c,
+                        const Eigen::Vector3d& n, const Eigen::Vector3d& t1, const Eigen::Vector3d& t2) {
+  if (idx.size() < 12) return 0.0;
+  Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+  double scale = 0.0, hmax = 0.0;
+  for (int i : idx) scale = std::max(scale, (points.positions[i] - c).squaredNorm());
+  scale = std::sqrt(scale);
+  if (!(scale > 0.0)) return 0.0;
+  for (int i : idx) {
+    const Eigen::Vector3d d = (points.positions[i] - c) / scale;  // unit box: a well-scaled system
+    const double u = t1.dot(d), v = t2.dot(d), h = n.dot(d);
+    Eigen::Matrix<double, 6, 1> m;
+    m << 1.0, u, v, u * u, u * v, v * v;
+    A.noalias() += points.areas[i] * (m * m.transpose());
+    b += points.areas[i] * h * m;
+    hmax = std::max(hmax, std::abs(h));
+  }
+  const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
+  if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-10)) return 0.0;
+  const double c0 = ldlt.solve(b)(0);
+  return std::isfinite(c0) && std::abs(c0) <= hmax ? c0 * scale : 0.0;
+}
+
+}  // namespace
 
 Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& region, const std::vector<int>& region_plus,
                      const Ellipsoid& previous, const ProxyReductionOptions& options) {
@@ -54,6 +87,11 @@ Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& regi
   }
   t1.normalize();
   const Eigen::Vector3d t2 = n.cross(t1);
+  // The area-weighted mean of a curved region lies below the surface (towards the centre of
+  // curvature) by about half the region's sagitta; so would the proxy's plane, and the blend of
+  // the proxies with it. Moved along N to the height of an osculating quadric of R_j+ at the
+  // tangential centroid, the proxy touches the surface there. N stays: the L^{2,1} optimum.
+  if (options.osculating_center) c += osculatingOffset(points, region_plus, c, n, t1, t2) * n;
   double l1 = t1.dot(cov * t1), l2 = t2.dot(cov * t2);
   // Floors for regions that are (nearly) a single point or a line: a2 / a1 >= 0.05.
   const double tiny = 1e-24 * std::max(1.0, c.squaredNorm());

@@ -53,6 +53,10 @@ struct ProxyReductionOptions {
    *  a point outside its domain with fewer samples in support (SurfaceOptions::min_neighbors,
    *  default 4). */
   int min_coverage = 4;
+  /** Move each centre along N_j onto the osculating quadric of R_j+ at its tangential centroid
+   *  [recon]: the area-weighted mean of a curved region lies below the surface by about half
+   *  its sagitta, and so would the surface blended from the proxies. */
+  bool osculating_center = true;
   double normal_axis_ratio = 0.5;  ///< eta: a3 >= eta a2 (> 0)
   double normal_margin = 0.1;  ///< a3 >= (1 + margin) x the normal extent that keeps R_j+ inside (>= 0)
   ProxySeeding seeding = ProxySeeding::FarthestPoint;  ///< placement of the first proxies
