@@ -98,13 +98,18 @@ Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& regi
   l1 = std::max(l1, tiny);
   l2 = std::max(l2, 2.5e-3 * l1);
   double a1 = std::sqrt(l1), a2 = std::sqrt(l2);
-  double s = 0.0;
-  for (int i : region_plus) {
-    const Eigen::Vector3d u = points.positions[i] - c;
-    const double x = t1.dot(u) / a1, y = t2.dot(u) / a2;
-    s = std::max(s, x * x + y * y);
-  }
-  s = std::sqrt(s);
+  // Cover R_j+, but reach at most twice as far as R_j itself: in sparse parts of uneven scans
+  // graph neighbours can be far away, and one huge support would smear the surface there.
+  auto reach = [&](const std::vector<int>& idx) {
+    double r = 0.0;
+    for (int i : idx) {
+      const Eigen::Vector3d u = points.positions[i] - c;
+      const double x = t1.dot(u) / a1, y = t2.dot(u) / a2;
+      r = std::max(r, x * x + y * y);
+    }
+    return std::sqrt(r);
+  };
+  double s = std::min(reach(region_plus), 2.0 * reach(region));
   if (!(s > 0.0)) s = 1.0;
   a1 *= s * options.overlap;
   a2 *= s * options.overlap;

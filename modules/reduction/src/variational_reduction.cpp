@@ -87,6 +87,7 @@ void checkOptions(const ReductionPoints& points, const ProxyReductionOptions& o)
   need(o.max_iterations >= 1, "max_iterations = " + std::to_string(o.max_iterations) + " must be at least 1");
   need(o.min_energy_drop >= 0.0, "min_energy_drop = " + std::to_string(o.min_energy_drop) + " must be >= 0");
   need(o.teleport >= 0, "teleport = " + std::to_string(o.teleport) + " must be >= 0");
+  need(o.max_coverage_scale >= 1.0, "max_coverage_scale = " + std::to_string(o.max_coverage_scale) + " must be >= 1");
   need(o.min_coverage >= 0, "min_coverage = " + std::to_string(o.min_coverage) + " must be >= 0");
   need(o.max_proxies >= 0, "max_proxies = " + std::to_string(o.max_proxies) + " must be >= 0");
 }
@@ -347,6 +348,9 @@ void enforceCoverage(const ReductionPoints& points, const ProxyReductionOptions&
   const double margin = 1.02;  // strictly inside, also after rounding to float in the output
   for (std::size_t a = 0; a < n * m; ++a)
     if (asked[a] >= 0) scale[asked[a]] = std::max(scale[asked[a]], margin * ask[a]);
+  // At most doubled: where four proxies lie farther apart than that (sparse parts, thin
+  // strips), the points stay with fewer supports rather than under a few huge ones.
+  for (double& v : scale) v = std::min(v, o.max_coverage_scale);
   for (std::size_t j = 0; j < K; ++j) {
     if (scale[j] <= 1.0) continue;
     Ellipsoid e = st.proxies[j].ellipsoid;

@@ -53,6 +53,7 @@ struct ProxyReductionOptions {
    *  a point outside its domain with fewer samples in support (SurfaceOptions::min_neighbors,
    *  default 4). */
   int min_coverage = 4;
+  double max_coverage_scale = 2.0;  ///< the min_coverage enlargement scales a proxy by at most this (>= 1)
   /** Move each centre along N_j onto the osculating quadric of R_j+ at its tangential centroid
    *  [recon]: the area-weighted mean of a curved region lies below the surface by about half
    *  its sagitta, and so would the surface blended from the proxies. */
