@@ -1,8 +1,3 @@
-# pss::io unit tests (the io module has no test directory of its own in test/CMakeLists.txt).
-pss_add_test(test_cloud_io test_cloud_io.cpp LIBS pss::io)
-pss_add_test(test_image_io test_image_io.cpp LIBS pss::io)
-pss_add_test(test_mesh_io test_mesh_io.cpp LIBS pss::io)
-
 # End-to-end tests of the command-line tools.
 if(TARGET pss_project)
   pss_add_test(test_pss_project test_pss_project.cpp LIBS pss::io)
@@ -30,4 +25,9 @@ if(TARGET pss_reduce AND TARGET pss_project)
   target_compile_definitions(test_pss_reduce PRIVATE PSS_REDUCE_EXE="$<TARGET_FILE:pss_reduce>"
                                                      PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>")
   add_dependencies(test_pss_reduce pss_reduce pss_project)
+endif()
+# The tools' shared option block (apps/tool_support.h, apps/support_options.h).
+if(TARGET pss_tools)
+  pss_add_test(test_support_options test_support_options.cpp LIBS pss_tools)
+  target_include_directories(test_support_options PRIVATE ${PROJECT_SOURCE_DIR}/apps)
 endif()
