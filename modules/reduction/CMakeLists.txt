@@ -4,5 +4,5 @@ pss_add_module(reduction
     src/flooding.cpp
     src/variational_reduction.cpp
     src/proxy_reduction.cpp
-  DEPS pss::common pss::surface pss::ellipsoids
+  DEPS pss::common pss::surface
   PCL_LIBS ${PCL_SURFACE_LIBRARIES} ${PCL_SEARCH_LIBRARIES})

@@ -24,7 +24,7 @@
  *  The kNN graph is the shared one (NeighborGraph, kNearestNeighborGraph,
  *  symmetrizeNeighborGraph); this header is the only place of the module that includes it. */
 #include <pss/common/ellipsoid.h>
-#include <pss/ellipsoids/covariance_ellipsoid.h>  // NeighborGraph, kNearestNeighborGraph, symmetrizeNeighborGraph
+#include <pss/common/neighbor_graph.h>
 
 #include <Eigen/Core>
 
