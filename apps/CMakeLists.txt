@@ -26,6 +26,6 @@ target_compile_options(pss_mesh PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_mesh RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 add_executable(pss_reduce pss_reduce.cpp)
-target_link_libraries(pss_reduce PRIVATE pss::reduction pss::io)
+target_link_libraries(pss_reduce PRIVATE pss_tools pss::reduction pss::io)
 target_compile_options(pss_reduce PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_reduce RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

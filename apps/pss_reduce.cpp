@@ -6,6 +6,7 @@
 #include <pss/io/cloud_io.h>
 #include <pss/reduction/proxy_reduction.h>
 
+#include "support_options.h"
 #include "tool_support.h"
 
 #include <pcl/common/io.h>
@@ -20,9 +21,10 @@
 #include <vector>
 
 using namespace pcl::console;
+using pss::detail::formatNumber;
 using pss::tools::messageOf;
 using pss::tools::parseDouble;
-using pss::tools::parseInt;
+using pss::tools::parseIntAtLeast;
 using pss::tools::QuietPcl;
 using pss::tools::UsageError;
 
@@ -40,22 +42,19 @@ struct Settings {
   bool verbose = false;
 };
 
+/** One option line: the text, then " (default: D)" unless \a def is empty. */
+void printOption(const char* text, const std::string& def = "") {
+  print_info("%s", text);
+  if (!def.empty()) {
+    print_info(" (default: ");
+    print_value("%s", def.c_str());
+    print_info(")");
+  }
+  print_info("\n");
+}
+
 void printHelp() {
   const pss::ProxyReductionOptions d;
-  auto opt = [](const char* text, const std::string& def) {
-    print_info("%s", text);
-    if (!def.empty()) {
-      print_info(" (default: ");
-      print_value("%s", def.c_str());
-      print_info(")");
-    }
-    print_info("\n");
-  };
-  auto num = [](double v) {
-    char b[32];
-    std::snprintf(b, sizeof(b), "%g", v);
-    return std::string(b);
-  };
   print_info("Syntax is: %s input.{pcd,ply} output.{pcd,ply} [-target N | -ratio R | -error E] [options]\n", kTool);
   print_info(
       "  Reduces a dense, noisy cloud to a few proxy ellipsoids (Adamson & Alexa, seed 8.3.2): VSA\n"
@@ -65,112 +64,74 @@ void printHelp() {
       "  (pss::PointEllipsoid: pss_project, pss_mesh and pss_render read it as it is). Inputs without\n"
       "  normals get PCA normals with a consistent orientation. Written atomically (binary unless -ascii).\n");
   print_info("  where options are:\n");
-  opt("    -target N        = number of proxies, 1 <= N <= points", "");
-  opt("    -ratio R         = number of proxies as a fraction of the points, 0 < R <= 1", num(kDefaultRatio));
-  opt("    -error E         = stop when the largest region's mean distance to its proxy plane is <= E\n"
-      "                       (model units; with -target/-ratio that count is the most)", "");
-  opt("    -k K             = neighbours of the kNN graph, K >= 3", std::to_string(d.k));
-  opt("    -lambda L        = weight of the elliptical distance in the assignment, L >= 0", num(d.lambda));
-  opt("    -overlap S       = tangential half-axes times S once they cover the region, S >= 1", num(d.overlap));
-  opt("    -coverage C      = every input point inside at least C proxies, C >= 0", std::to_string(d.min_coverage));
-  opt("    -eta E           = normal half-axis >= E x a2, E > 0", num(d.normal_axis_ratio));
-  opt("    -initial N       = proxies of the first round, N >= 1", std::to_string(d.initial_proxies));
-  opt("    -growth G        = proxy count per round times at most G, G > 1", num(d.growth));
-  opt("    -iterations N    = Lloyd iterations of the last round, N >= 1", std::to_string(d.max_iterations));
-  opt("    -teleport N      = per round, proxies moved from the cheapest to the worst regions, N >= 0",
-      std::to_string(d.teleport));
-  opt("    -seeding S       = first proxies: farthest or random", "farthest");
-  opt("    -seed S          = seed of -seeding random", std::to_string(d.seed));
-  opt("    -labels FILE     = also write the input with a 'label' field: the proxy of every point\n"
-      "                       (4294967295 for points with a non-finite coordinate)", "");
-  opt("    -threads N       = OpenMP threads, N >= 1 (default: all cores, or OMP_NUM_THREADS); the\n"
-      "                       output is byte-identical for every N", "");
-  opt("    -ascii           = write ascii instead of binary", "");
-  opt("    -v               = also show PCL's own reader/writer messages", "");
-  opt("    -h, --help       = this help", "");
-  print_info("  Exit status: 0 on success, 1 on bad input or failure, 2 on a bad command line;\n");
-  print_info("  on failure no output file is written.\n");
-}
-
-void setOption(Settings& s, const std::string& a, const std::string& v) {
-  auto atLeast = [&](int x, int lo) {
-    if (x < lo) throw UsageError("option " + a + ": " + v + " must be at least " + std::to_string(lo));
-    return x;
-  };
-  pss::ProxyReductionOptions& o = s.options;
-  if (a == "-target") {
-    s.target = atLeast(parseInt(a, v), 1);
-  } else if (a == "-ratio") {
-    s.ratio = parseDouble(a, v);
-    if (!(s.ratio > 0.0 && s.ratio <= 1.0)) throw UsageError("option -ratio: " + v + " must be in (0, 1]");
-  } else if (a == "-error") {
-    o.target_error = parseDouble(a, v);
-    if (!(o.target_error > 0.0)) throw UsageError("option -error: " + v + " must be positive");
-  } else if (a == "-k") {
-    o.k = atLeast(parseInt(a, v), 3);
-  } else if (a == "-lambda") {
-    o.lambda = parseDouble(a, v);
-    if (!(o.lambda >= 0.0)) throw UsageError("option -lambda: " + v + " must be >= 0");
-  } else if (a == "-overlap") {
-    o.overlap = parseDouble(a, v);
-    if (!(o.overlap >= 1.0)) throw UsageError("option -overlap: " + v + " must be >= 1");
-  } else if (a == "-coverage") {
-    o.min_coverage = atLeast(parseInt(a, v), 0);
-  } else if (a == "-eta") {
-    o.normal_axis_ratio = parseDouble(a, v);
-    if (!(o.normal_axis_ratio > 0.0)) throw UsageError("option -eta: " + v + " must be positive");
-  } else if (a == "-initial") {
-    o.initial_proxies = atLeast(parseInt(a, v), 1);
-  } else if (a == "-growth") {
-    o.growth = parseDouble(a, v);
-    if (!(o.growth > 1.0)) throw UsageError("option -growth: " + v + " must be above 1");
-  } else if (a == "-iterations") {
-    o.max_iterations = atLeast(parseInt(a, v), 1);
-  } else if (a == "-teleport") {
-    o.teleport = atLeast(parseInt(a, v), 0);
-  } else if (a == "-seeding") {
-    if (v == "farthest") o.seeding = pss::ProxySeeding::FarthestPoint;
-    else if (v == "random") o.seeding = pss::ProxySeeding::Random;
-    else throw UsageError("option -seeding: unknown value '" + v + "' (farthest or random)");
-  } else if (a == "-seed") {
-    o.seed = static_cast<std::uint64_t>(atLeast(parseInt(a, v), 0));
-  } else if (a == "-threads") {
-    o.threads = atLeast(parseInt(a, v), 1);
-  } else if (a == "-labels") {
-    s.labels = v;
-  } else {
-    throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
-  }
+  printOption("    -target N        = number of proxies, 1 <= N <= points");
+  printOption("    -ratio R         = number of proxies as a fraction of the points, 0 < R <= 1",
+              formatNumber(kDefaultRatio));
+  printOption("    -error E         = stop when the largest region's mean distance to its proxy plane is <= E\n"
+              "                       (model units; with -target/-ratio that count is the most)");
+  printOption("    -k K             = neighbours of the kNN graph, K >= 3", std::to_string(d.k));
+  printOption("    -lambda L        = weight of the elliptical distance in the assignment, L >= 0",
+              formatNumber(d.lambda));
+  printOption("    -overlap S       = tangential half-axes times S once they cover the region, S >= 1",
+              formatNumber(d.overlap));
+  printOption("    -coverage C      = every input point inside at least C proxies, C >= 0", std::to_string(d.min_coverage));
+  printOption("    -eta E           = normal half-axis >= E x a2, E > 0", formatNumber(d.normal_axis_ratio));
+  printOption("    -initial N       = proxies of the first round, N >= 1", std::to_string(d.initial_proxies));
+  printOption("    -growth G        = proxy count per round times at most G, G > 1", formatNumber(d.growth));
+  printOption("    -iterations N    = Lloyd iterations of the last round, N >= 1", std::to_string(d.max_iterations));
+  printOption("    -teleport N      = per round, proxies moved from the cheapest to the worst regions, N >= 0",
+              std::to_string(d.teleport));
+  printOption("    -seeding S       = first proxies: farthest or random",
+              d.seeding == pss::ProxySeeding::Random ? "random" : "farthest");
+  printOption("    -seed S          = seed of -seeding random", std::to_string(d.seed));
+  printOption("    -labels FILE     = also write the input with a 'label' field: the proxy of every point\n"
+              "                       (4294967295 for points with a non-finite coordinate)");
+  pss::tools::printThreadsHelp();
+  printOption("    -ascii           = write ascii instead of binary");
+  pss::tools::printHelpTail();
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
   Settings s;
-  std::vector<std::string> files;
-  help = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help" || a == "-help") {
-      help = true;
-      return s;
-    }
-    if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) && a[1] != '.') {
-      if (a == "-ascii") { s.ascii = true; continue; }
-      if (a == "-v") { s.verbose = true; continue; }
-      static const char* const with_value[] = {"-target",  "-ratio",  "-error",      "-k",        "-lambda",
-                                               "-overlap", "-coverage", "-eta",      "-initial",  "-growth",
-                                               "-iterations", "-teleport", "-seeding", "-seed", "-threads", "-labels"};
-      bool known = false;
-      for (const char* o : with_value) known = known || a == o;
-      if (!known) throw UsageError("unknown option '" + a + "' (see " + std::string(kTool) + " -h)");
-      if (i + 1 >= argc) throw UsageError("option " + a + " needs a value");
-      setOption(s, a, argv[++i]);
-      continue;
-    }
-    files.push_back(a);
-  }
-  if (files.size() != 2)
-    throw UsageError("expected an input and an output file, got " + std::to_string(files.size()) + " file argument" +
-                     (files.size() == 1 ? "" : "s") + " (see " + kTool + " -h)");
+  pss::ProxyReductionOptions& o = s.options;
+  pss::tools::OptionParser parser(kTool);
+  using Text = const std::string&;
+  parser.flag("-ascii", [&] { s.ascii = true; });
+  parser.flag("-v", [&] { s.verbose = true; });
+  auto atLeastDouble = [](Text a, Text v, double lo, bool strict, const char* says) {
+    const double x = parseDouble(a, v);
+    if (strict ? !(x > lo) : !(x >= lo)) throw UsageError("option " + a + ": " + v + " " + says);
+    return x;
+  };
+  parser.value("-target", [&](Text a, Text v) { s.target = parseIntAtLeast(a, v, 1); });
+  parser.value("-ratio", [&](Text a, Text v) {
+    s.ratio = parseDouble(a, v);
+    if (!(s.ratio > 0.0 && s.ratio <= 1.0)) throw UsageError("option -ratio: " + v + " must be in (0, 1]");
+  });
+  parser.value("-error", [&](Text a, Text v) { o.target_error = pss::tools::parsePositive(a, v); });
+  parser.value("-k", [&](Text a, Text v) { o.k = parseIntAtLeast(a, v, 3); });
+  parser.value("-lambda", [&](Text a, Text v) { o.lambda = atLeastDouble(a, v, 0.0, false, "must be >= 0"); });
+  parser.value("-overlap", [&](Text a, Text v) { o.overlap = atLeastDouble(a, v, 1.0, false, "must be >= 1"); });
+  parser.value("-coverage", [&](Text a, Text v) { o.min_coverage = parseIntAtLeast(a, v, 0); });
+  parser.value("-eta", [&](Text a, Text v) { o.normal_axis_ratio = pss::tools::parsePositive(a, v); });
+  parser.value("-initial", [&](Text a, Text v) { o.initial_proxies = parseIntAtLeast(a, v, 1); });
+  parser.value("-growth", [&](Text a, Text v) { o.growth = atLeastDouble(a, v, 1.0, true, "must be above 1"); });
+  parser.value("-iterations", [&](Text a, Text v) { o.max_iterations = parseIntAtLeast(a, v, 1); });
+  parser.value("-teleport", [&](Text a, Text v) { o.teleport = parseIntAtLeast(a, v, 0); });
+  parser.value("-seeding", [&](Text a, Text v) {
+    if (v == "farthest")
+      o.seeding = pss::ProxySeeding::FarthestPoint;
+    else if (v == "random")
+      o.seeding = pss::ProxySeeding::Random;
+    else
+      throw UsageError("option -seeding: unknown value '" + v + "' (farthest or random)");
+  });
+  parser.value("-seed", [&](Text a, Text v) { o.seed = static_cast<std::uint64_t>(parseIntAtLeast(a, v, 0)); });
+  parser.value("-threads", [&](Text a, Text v) { o.threads = parseIntAtLeast(a, v, 1); });
+  parser.value("-labels", [&](Text, Text v) { s.labels = v; });
+  const std::vector<std::string> files = parser.parse(argc, argv, help);
+  if (help) return s;
+  parser.requireInputAndOutput(files);
   if (s.target > 0 && s.ratio > 0.0) throw UsageError("options -target and -ratio exclude each other");
   s.input = files[0];
   s.output = files[1];
@@ -205,9 +166,7 @@ template <typename PointT>
 int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
   pss::io::fromCloud2(blob, *cloud, s.input);
-  std::size_t finite = 0;
-  for (const auto& p : *cloud) finite += std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
-  if (finite == 0) throw pss::InvalidInputError("'" + s.input + "' has no finite point");
+  const std::size_t finite = pss::tools::countFinite(*cloud, s.input);
   pss::ProxyReductionOptions o = s.options;
   if (s.target > 0) {
     if (static_cast<std::size_t>(s.target) > finite)
@@ -245,10 +204,17 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   pcl::PointCloud<pss::PointEllipsoid> out;
   TicToc tt;
   tt.tic();
-  try {
-    red.process(out);
-  } catch (const pcl::PCLException& e) {
-    throw pss::InvalidInputError("'" + s.input + "': " + messageOf(e));
+  {
+    const int proxies = o.target_count;
+    pss::tools::Heartbeat heartbeat(kTool, [finite, proxies, threads] {
+      return "reducing " + std::to_string(finite) + " points" +
+             (proxies > 0 ? " to " + std::to_string(proxies) + " proxies " : " ") + pss::tools::withThreads(threads);
+    });
+    try {
+      red.process(out);
+    } catch (const pcl::PCLException& e) {
+      throw pss::InvalidInputError("'" + s.input + "': " + messageOf(e));
+    }
   }
   const double ms = tt.toc();
   const pss::ProxyReductionResult& r = red.getResult();
@@ -292,8 +258,9 @@ int runTool(const Settings& s) {
   if (!s.labels.empty()) pss::tools::checkOutputPath(s.labels);
   pcl::PCLPointCloud2 blob;
   const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
-  if (fields.has_normals) return run<pcl::PointNormal>(s, blob, "pcl::PointNormal");
-  return run<pcl::PointXYZ>(s, blob, "pcl::PointXYZ");
+  return pss::tools::dispatchPointType(fields, [&](auto point, const char* type) {
+    return run<decltype(point)>(s, blob, type);
+  });
 }
 
 }  // namespace

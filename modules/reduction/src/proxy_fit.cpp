@@ -9,6 +9,7 @@
 #include <pss/surface/orient_normals.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>

@@ -8,6 +8,8 @@
 
 #include <pcl/console/print.h>
 
+#include <Eigen/Geometry>
+
 #include <omp.h>
 
 #include <algorithm>
@@ -70,24 +72,24 @@ void checkOptions(const ReductionPoints& points, const ProxyReductionOptions& o)
     throw InvalidInputError(fn + "target_count = " + std::to_string(o.target_count) + " must be in [1, " +
                             std::to_string(n) + "] (the point count)");
   if (!(o.target_error >= 0.0) || !std::isfinite(o.target_error))
-    throw InvalidInputError(fn + "target_error = " + std::to_string(o.target_error) + " must be finite and >= 0");
+    throw InvalidInputError(fn + "target_error = " + detail::formatNumber(o.target_error) + " must be finite and >= 0");
   if (o.target_count == 0 && o.target_error == 0.0)
     throw InvalidInputError(fn + "target_count = 0 and target_error = 0: set a positive target count or error");
   auto need = [&](bool ok, const std::string& what) {
     if (!ok) throw InvalidInputError(fn + what);
   };
-  need(o.lambda >= 0.0 && std::isfinite(o.lambda), "lambda = " + std::to_string(o.lambda) + " must be >= 0");
-  need(o.overlap >= 1.0 && std::isfinite(o.overlap), "overlap = " + std::to_string(o.overlap) + " must be >= 1");
+  need(o.lambda >= 0.0 && std::isfinite(o.lambda), "lambda = " + detail::formatNumber(o.lambda) + " must be >= 0");
+  need(o.overlap >= 1.0 && std::isfinite(o.overlap), "overlap = " + detail::formatNumber(o.overlap) + " must be >= 1");
   need(o.normal_axis_ratio > 0.0 && std::isfinite(o.normal_axis_ratio),
-       "normal_axis_ratio = " + std::to_string(o.normal_axis_ratio) + " must be positive");
-  need(o.normal_margin >= 0.0, "normal_margin = " + std::to_string(o.normal_margin) + " must be >= 0");
-  need(o.growth > 1.0 && std::isfinite(o.growth), "growth = " + std::to_string(o.growth) + " must be above 1");
+       "normal_axis_ratio = " + detail::formatNumber(o.normal_axis_ratio) + " must be positive");
+  need(o.normal_margin >= 0.0, "normal_margin = " + detail::formatNumber(o.normal_margin) + " must be >= 0");
+  need(o.growth > 1.0 && std::isfinite(o.growth), "growth = " + detail::formatNumber(o.growth) + " must be above 1");
   need(o.initial_proxies >= 1, "initial_proxies = " + std::to_string(o.initial_proxies) + " must be at least 1");
   need(o.round_iterations >= 1, "round_iterations = " + std::to_string(o.round_iterations) + " must be at least 1");
   need(o.max_iterations >= 1, "max_iterations = " + std::to_string(o.max_iterations) + " must be at least 1");
-  need(o.min_energy_drop >= 0.0, "min_energy_drop = " + std::to_string(o.min_energy_drop) + " must be >= 0");
+  need(o.min_energy_drop >= 0.0, "min_energy_drop = " + detail::formatNumber(o.min_energy_drop) + " must be >= 0");
   need(o.teleport >= 0, "teleport = " + std::to_string(o.teleport) + " must be >= 0");
-  need(o.max_coverage_scale >= 1.0, "max_coverage_scale = " + std::to_string(o.max_coverage_scale) + " must be >= 1");
+  need(o.max_coverage_scale >= 1.0, "max_coverage_scale = " + detail::formatNumber(o.max_coverage_scale) + " must be >= 1");
   need(o.min_coverage >= 0, "min_coverage = " + std::to_string(o.min_coverage) + " must be >= 0");
   need(o.max_proxies >= 0, "max_proxies = " + std::to_string(o.max_proxies) + " must be >= 0");
 }
