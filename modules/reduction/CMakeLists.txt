@@ -4,5 +4,5 @@ pss_add_module(reduction
     src/flooding.cpp
     src/variational_reduction.cpp
     src/proxy_reduction.cpp
-  DEPS pss::common pss::surface
+  DEPS pss::common
   PCL_LIBS ${PCL_SURFACE_LIBRARIES} ${PCL_SEARCH_LIBRARIES})

@@ -4,9 +4,9 @@
 
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
-#include <pss/common/morton.h>
+#include <pss/common/neighbor_graph.h>
+#include <pss/common/normal_orientation.h>
 #include <pss/common/symmetric_eigen.h>
-#include <pss/surface/orient_normals.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
@@ -160,6 +160,70 @@ void regionPlus(const ReductionPoints& points, const RegionIndex& regions, std::
 
 }  // namespace detail
 
+namespace {
+
+/** PCA normals of the working positions from the first \a k entries of every list of \a knn
+ *  (sorted by distance): the smallest eigenvector of the covariance of the point and those
+ *  neighbours; zero where they all coincide. Parallel, per point: thread-count independent. */
+LargeVector<Eigen::Vector3d> pcaNormals(const std::vector<Eigen::Vector3d>& p, const NeighborGraph& knn, int k,
+                                        int threads) {
+  const long count = static_cast<long>(p.size());
+  LargeVector<Eigen::Vector3d> normals(p.size(), Eigen::Vector3d::Zero());
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (long i = 0; i < count; ++i) {
+    const int* b = knn.begin(i);
+    const int* e = std::min(knn.end(i), b + k);
+    Eigen::Vector3d mean = p[i];
+    for (const int* a = b; a != e; ++a) mean += p[*a];
+    mean /= static_cast<double>(e - b + 1);
+    Eigen::Matrix3d cov = (p[i] - mean) * (p[i] - mean).transpose();
+    for (const int* a = b; a != e; ++a) cov.noalias() += (p[*a] - mean) * (p[*a] - mean).transpose();
+    if (cov.trace() > 0.0) normals[i] = eigenSymmetric3(cov).vectors.col(0);
+  }
+  return normals;
+}
+
+/** The first \a k entries of every list (lists sorted by distance). */
+NeighborGraph truncated(const NeighborGraph& knn, int k) {
+  NeighborGraph g;
+  g.offsets.resize(knn.size() + 1);
+  g.offsets[0] = 0;
+  for (std::size_t i = 0; i < knn.size(); ++i)
+    g.offsets[i + 1] = g.offsets[i] + static_cast<int>(std::min<std::size_t>(knn.degree(i), k));
+  g.indices.resize(g.offsets.back());
+  for (std::size_t i = 0; i < knn.size(); ++i) std::copy(knn.begin(i), knn.begin(i) + g.degree(i), g.indices.begin() + g.offsets[i]);
+  return g;
+}
+
+/** Oriented unit PCA normals in r.normals (Hoppe orientation over r.graph, exact costs, each
+ *  component's sign from its sample farthest from the centroid: the choice of orientNormals).
+ *  Degenerate neighbourhoods take a neighbour's normal. */
+void estimateOrientedNormals(ReductionPoints& r, const NeighborGraph& knn, int normal_k, int threads) {
+  const std::size_t n = r.size();
+  LargeVector<Eigen::Vector3d> normals = pcaNormals(r.positions, knn, normal_k, threads);
+  LargeVector<char> usable(n);
+  for (std::size_t i = 0; i < n; ++i) usable[i] = normals[i].squaredNorm() > 1e-24;
+  const LargeVector<Eigen::Vector3d> positions(r.positions.begin(), r.positions.end());
+  NormalOrientationOptions oo;
+  oo.seed = OrientationSeed::FarthestFromCentroid;
+  oo.exact_costs = true;
+  oo.threads = threads;
+  propagateNormalOrientation(normals, usable, positions, r.graph, oo);
+  r.normals.assign(normals.begin(), normals.end());
+  for (std::size_t i = 0; i < n; ++i)
+    if (!usable[i]) {
+      r.normals[i] = Eigen::Vector3d::Zero();
+      for (const int* a = r.graph.begin(i); a != r.graph.end(i); ++a)
+        if (usable[*a]) {
+          r.normals[i] = normals[*a];
+          break;
+        }
+      if (!(r.normals[i].squaredNorm() > 0.0)) r.normals[i] = Eigen::Vector3d::UnitZ();
+    }
+}
+
+}  // namespace
+
 ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& positions,
                                        const std::vector<Eigen::Vector3d>& normals, const ProxyReductionOptions& options,
                                        const NeighborGraph* knn) {
@@ -177,36 +241,35 @@ ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& posit
   if (knn && knn->size() != n)
     throw InvalidInputError(fn + "kNN graph of " + std::to_string(knn->size()) + " lists for " + std::to_string(n) +
                             " points");
+  const bool estimate = normals.empty();
+  if (estimate && (options.normal_k < 3 || n <= static_cast<std::size_t>(options.normal_k)))
+    throw InvalidInputError(fn + "normal_k = " + std::to_string(options.normal_k) +
+                            " must be at least 3 and below the point count " + std::to_string(n));
   const int threads = detail::threadCount(options.threads);
   ReductionPoints r;
-  // Working order: Morton order of cells of about the kNN scale (ties by index).
-  {
-    Eigen::Vector3d lo = positions[0], hi = positions[0];
-    for (const auto& p : positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-    const double cell = std::max((hi - lo).maxCoeff(), 1e-300) / 2097151.0;
-    std::vector<std::pair<std::uint64_t, int>> keys(n);
-    for (std::size_t i = 0; i < n; ++i) keys[i] = {mortonKey(positions[i], lo, cell), static_cast<int>(i)};
-    std::sort(keys.begin(), keys.end());
-    r.order.resize(n);
-    r.positions.resize(n);
-    for (std::size_t w = 0; w < n; ++w) {
-      r.order[w] = keys[w].second;
-      r.positions[w] = positions[keys[w].second];
-    }
-  }
-  std::vector<int> inverse(n);
-  for (std::size_t w = 0; w < n; ++w) inverse[r.order[w]] = static_cast<int>(w);
+  // Working order: the Morton order of the shared graph (graph neighbours near in memory).
+  MortonOrder mo = mortonOrder(positions);
+  r.order.assign(mo.order.begin(), mo.order.end());
+  r.positions.assign(mo.sorted.begin(), mo.sorted.end());
+  // One grid kNN search for both the graph (k) and the PCA normals (normal_k) unless the
+  // caller gives the graph's lists.
+  const int search_k = estimate ? std::max(options.k, options.normal_k) : options.k;
+  NeighborGraph searched;
+  if (!knn || estimate) searched = kNearestNeighborGraph(mo, knn ? options.normal_k : search_k, threads);
+  mo = MortonOrder();
   NeighborGraph g;
   if (knn) {
+    std::vector<int> inverse(n);
+    for (std::size_t w = 0; w < n; ++w) inverse[r.order[w]] = static_cast<int>(w);
     std::vector<std::vector<int>> lists(n);
     for (std::size_t w = 0; w < n; ++w)
       for (const int* a = knn->begin(r.order[w]); a != knn->end(r.order[w]); ++a) lists[w].push_back(inverse[*a]);
     g = NeighborGraph::fromLists(lists);
   } else {
-    g = kNearestNeighborGraph(r.positions, options.k, threads);
+    g = search_k == options.k ? searched : truncated(searched, options.k);
   }
   const std::vector<Eigen::Vector3d>& positions_w = r.positions;
-  // A_i = pi d_k^2 / k from the farthest of the kNN list (kNN lists are sorted by distance).
+  // A_i = pi d_k^2 / k from the farthest of the kNN list.
   r.areas.resize(n);
   const long count = static_cast<long>(n);
 #pragma omp parallel for schedule(static) num_threads(threads)
@@ -227,25 +290,9 @@ ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& posit
       if (!(a > 0.0)) a = med;
   }
   r.graph = symmetrizeNeighborGraph(g, threads);
-  if (normals.empty()) {
-    if (options.normal_k < 3 || n <= static_cast<std::size_t>(options.normal_k))
-      throw InvalidInputError(fn + "normal_k = " + std::to_string(options.normal_k) +
-                              " must be at least 3 and below the point count " + std::to_string(n));
-    r.normals = estimateNormals(positions_w, options.normal_k, threads);
-    OrientNormalsOptions oo;
-    oo.k = options.k;
-    oo.threads = threads;
-    orientNormals(positions_w, r.normals, oo);
-    // Degenerate neighbourhoods (all points coincide) have no normal: take a neighbour's.
-    for (std::size_t i = 0; i < n; ++i)
-      if (!(r.normals[i].squaredNorm() > 0.0)) {
-        for (const int* a = r.graph.begin(i); a != r.graph.end(i); ++a)
-          if (r.normals[*a].squaredNorm() > 0.0) {
-            r.normals[i] = r.normals[*a];
-            break;
-          }
-        if (!(r.normals[i].squaredNorm() > 0.0)) r.normals[i] = Eigen::Vector3d::UnitZ();
-      }
+  g = NeighborGraph();
+  if (estimate) {
+    estimateOrientedNormals(r, searched, options.normal_k, threads);
   } else {
     r.normals.resize(n);
     for (std::size_t w = 0; w < n; ++w) {

@@ -15,7 +15,8 @@
  *  const std::vector<int>& region = red.getLabels();   // proxy of every input point
  *  \endcode
  *  Indices select the points to reduce; points with a non-finite coordinate are left out
- *  (label -1). Inputs without (usable) normals get PCA normals oriented by pss::orientNormals.
+ *  (label -1). Inputs without (usable) normals get PCA normals oriented by the shared
+ *  orientation (pss::propagateNormalOrientation).
  *  The kNN graph comes from the search method when one is set, else from
  *  pss::kNearestNeighborGraph. Results are identical for any thread count. */
 #include <pss/common/point_types.h>

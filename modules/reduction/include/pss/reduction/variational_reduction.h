@@ -104,7 +104,7 @@ struct ProxyReductionResult {
   ReductionStop stop = ReductionStop::TargetCount;
   LloydStop last_lloyd = LloydStop::MaxIterations;
   std::size_t components = 0;      ///< connected components of the graph
-  bool estimated_normals = false;  ///< normals were PCA estimates oriented by orientNormals
+  bool estimated_normals = false;  ///< normals were PCA estimates oriented by propagateNormalOrientation
   double prepare_seconds = 0.0;    ///< wall time of the graph, areas and normals (prepareReductionPoints)
   double flood_seconds = 0.0;      ///< wall time of the flooding, all iterations
   double refit_seconds = 0.0;      ///< wall time of the refits and region statistics, all iterations
@@ -158,9 +158,11 @@ Ellipsoid refitProxy(const ReductionPoints& points, const std::vector<int>& regi
  *  smallest point index) and the count. Serial BFS, O(N + E). */
 std::vector<int> graphComponents(const NeighborGraph& graph, std::size_t& count);
 
-/** \brief Builds ReductionPoints: symmetrised kNN graph (the given kNN lists, or
- *  kNearestNeighborGraph), areas, and normals (the given ones normalised, or PCA normals of
- *  estimateNormals oriented by orientNormals).
+/** \brief Builds ReductionPoints in the Morton order of mortonOrder: the symmetrised kNN graph
+ *  (the given kNN lists, or kNearestNeighborGraph), areas, and normals (the given ones
+ *  normalised, or PCA normals of the normal_k nearest neighbours oriented by
+ *  propagateNormalOrientation over the graph, as orientNormals would). Without given lists one
+ *  grid kNN search of max(k, normal_k) neighbours serves both the graph and the normals.
  *  \throws InvalidInputError on too few or non-finite points, a bad k, or unusable normals */
 ReductionPoints prepareReductionPoints(const std::vector<Eigen::Vector3d>& positions,
                                        const std::vector<Eigen::Vector3d>& normals, const ProxyReductionOptions& options,
