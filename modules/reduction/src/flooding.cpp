@@ -5,25 +5,62 @@
 #include <pss/common/exceptions.h>
 
 #include <algorithm>
-#include <queue>
+#include <cstdint>
+#include <cstring>
 #include <string>
 
 namespace pss {
 namespace {
 
+/** A queued (E(i, j), j, i): key = the bits of the non-negative float cost above the proxy, so
+ *  that integer order is the order of (cost, proxy); ties by point. A total order: the
+ *  flooding is deterministic. */
 struct QueueItem {
-  float cost;
-  int proxy;
+  std::uint64_t key;
   int point;
+  bool operator<(const QueueItem& o) const { return key < o.key || (key == o.key && point < o.point); }
 };
 
-// Min-queue order: cost, then proxy, then point (a total order: the flooding is deterministic).
-struct Later {
-  bool operator()(const QueueItem& a, const QueueItem& b) const {
-    if (a.cost != b.cost) return a.cost > b.cost;
-    if (a.proxy != b.proxy) return a.proxy > b.proxy;
-    return a.point > b.point;
+/** A 4-ary min-heap (half the depth of a binary heap; children of a node share a cache line). */
+class MinQueue {
+public:
+  explicit MinQueue(std::size_t reserve) { items_.reserve(reserve); }
+  bool empty() const { return items_.empty(); }
+  void push(const QueueItem& q) {
+    std::size_t i = items_.size();
+    items_.push_back(q);
+    while (i > 0) {
+      const std::size_t parent = (i - 1) / 4;
+      if (!(q < items_[parent])) break;
+      items_[i] = items_[parent];
+      i = parent;
+    }
+    items_[i] = q;
   }
+  QueueItem pop() {
+    const QueueItem top = items_[0];
+    const QueueItem last = items_.back();
+    items_.pop_back();
+    const std::size_t n = items_.size();
+    if (n == 0) return top;
+    std::size_t i = 0;
+    for (;;) {
+      const std::size_t c = 4 * i + 1;
+      if (c >= n) break;
+      std::size_t best = c;
+      const std::size_t e = std::min(c + 4, n);
+      for (std::size_t d = c + 1; d < e; ++d)
+        if (items_[d] < items_[best]) best = d;
+      if (!(items_[best] < last)) break;
+      items_[i] = items_[best];
+      i = best;
+    }
+    items_[i] = last;
+    return top;
+  }
+
+private:
+  std::vector<QueueItem> items_;
 };
 
 }  // namespace
@@ -38,15 +75,15 @@ std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<P
   // The last proxy that queued a point: the cost of (i, j) does not depend on the neighbour
   // it came through, so one entry per (i, j) in a row is enough.
   std::vector<int> queued(n, -1);
-  std::vector<QueueItem> storage;
-  storage.reserve(n + n / 2);
-  std::priority_queue<QueueItem, std::vector<QueueItem>, Later> queue(Later(), std::move(storage));
+  MinQueue queue(n + n / 2);
   auto push = [&](int i, int j) {
     if (labels[i] >= 0 || queued[i] == j) return;
     queued[i] = j;
     const float c = static_cast<float>(
         assignmentCost(points.positions[i], points.normals[i], points.areas[i], proxies[j], lambda));
-    queue.push({c, j, i});
+    std::uint32_t bits;
+    std::memcpy(&bits, &c, sizeof(bits));  // c >= 0: the bits order like the values
+    queue.push({(static_cast<std::uint64_t>(bits) << 32) | static_cast<std::uint32_t>(j), i});
   };
   auto grow = [&](int i, int j) {
     for (const int* a = points.graph.begin(i); a != points.graph.end(i); ++a) push(*a, j);
@@ -63,11 +100,11 @@ std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<P
   }
   for (std::size_t j = 0; j < seeds.size(); ++j) grow(seeds[j], static_cast<int>(j));
   while (!queue.empty()) {
-    const QueueItem q = queue.top();
-    queue.pop();
+    const QueueItem q = queue.pop();
     if (labels[q.point] >= 0) continue;
-    labels[q.point] = q.proxy;
-    grow(q.point, q.proxy);
+    const int j = static_cast<int>(q.key & 0xFFFFFFFFu);
+    labels[q.point] = j;
+    grow(q.point, j);
   }
   return labels;
 }
