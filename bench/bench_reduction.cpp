@@ -51,7 +51,7 @@ Delta projectDense(const typename pcl::PointCloud<PointT>::Ptr& samples, const C
   proj.setInputCloud(samples);
   if (!own_supports) proj.setKSearch(16);
   pss::PSSProjectionOptions o;
-  o.surface.bias_correction = false;  // the surface f = 0 itself
+  o.bias_correction = false;  // the surface f = 0 itself
   o.projection.compute_curvature = false;
   proj.setOptions(o);
   proj.setQueryPoints(dense);
