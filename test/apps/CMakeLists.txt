@@ -20,6 +20,12 @@ if(TARGET pss_mesh)
   target_compile_definitions(test_pss_mesh PRIVATE PSS_MESH_EXE="$<TARGET_FILE:pss_mesh>")
   add_dependencies(test_pss_mesh pss_mesh)
 endif()
+if(TARGET pss_reduce AND TARGET pss_project)
+  pss_add_test(test_pss_reduce test_pss_reduce.cpp LIBS pss::io)
+  target_compile_definitions(test_pss_reduce PRIVATE PSS_REDUCE_EXE="$<TARGET_FILE:pss_reduce>"
+                                                     PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>")
+  add_dependencies(test_pss_reduce pss_reduce pss_project)
+endif()
 # The tools' shared option block (apps/tool_support.h, apps/support_options.h).
 if(TARGET pss_tools)
   pss_add_test(test_support_options test_support_options.cpp LIBS pss_tools)
