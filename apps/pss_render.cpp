@@ -270,11 +270,10 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
 }
 
 int runTool(const Settings& s) {
-  pss::tools::checkOutputPath(s.output);
-  pcl::PCLPointCloud2 blob;
-  const pss::io::CloudFields fields = pss::tools::loadInput(s.input, s.verbose, blob);
-  s.support.checkNormals(fields, s.input);
-  return pss::tools::dispatchPointType(fields, [&](auto point, const char* name) {
+  return pss::tools::loadAndDispatch(s.input, s.output, s.verbose,
+                                     [&](auto point, const pcl::PCLPointCloud2& blob, const pss::io::CloudFields& fields,
+                                         const char* name) {
+    s.support.checkNormals(fields, s.input);
     return run<decltype(point)>(s, blob, name);
   });
 }

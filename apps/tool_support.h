@@ -254,5 +254,15 @@ int dispatchPointType(const pss::io::CloudFields& fields, F&& run) {
   return run(pcl::PointXYZ(), "pcl::PointXYZ");
 }
 
+/** \brief The common start of a tool's run: checks the output path, loads the input and calls
+ *  run(PointT{}, blob, fields, "type name") with the point type its fields pick (dispatchPointType). */
+template <typename F>
+int loadAndDispatch(const std::string& input, const std::string& output, bool verbose, F&& run) {
+  checkOutputPath(output);
+  pcl::PCLPointCloud2 blob;
+  const pss::io::CloudFields fields = loadInput(input, verbose, blob);
+  return dispatchPointType(fields, [&](auto point, const char* name) { return run(point, blob, fields, name); });
+}
+
 }  // namespace tools
 }  // namespace pss

@@ -30,6 +30,21 @@ typename pcl::search::Search<PointT>::Ptr prepareSearch(const pcl::PointCloud<Po
   return search;
 }
 
+// One list per point i = 0..n-1, filled by query(i, idx, d2, list) in parallel; idx and d2 are
+// per-thread scratch for the search.
+template <typename Query>
+std::vector<std::vector<int>> neighborLists(int n, int threads, Query&& query) {
+  std::vector<std::vector<int>> out(n);
+#pragma omp parallel num_threads(detail::threadCount(threads))
+  {
+    pcl::Indices idx;
+    std::vector<float> d2;
+#pragma omp for schedule(dynamic, 256)
+    for (int i = 0; i < n; ++i) query(i, idx, d2, out[i]);
+  }
+  return out;
+}
+
 }  // namespace
 
 template <typename PointT>
@@ -42,21 +57,12 @@ std::vector<std::vector<int>> kNearestNeighbors(const pcl::PointCloud<PointT>& c
     throw InvalidInputError("kNearestNeighbors: k = " + std::to_string(k) + " must be in [1, " +
                             std::to_string(n - 1) + "] for a cloud of " + std::to_string(n) + " points");
   search = prepareSearch(cloud, search);
-  std::vector<std::vector<int>> out(n);
-#pragma omp parallel num_threads(detail::threadCount(threads))
-  {
-    pcl::Indices idx;
-    std::vector<float> d2;
-#pragma omp for schedule(dynamic, 256)
-    for (int i = 0; i < n; ++i) {
-      search->nearestKSearch(cloud[i], k + 1, idx, d2);
-      auto& list = out[i];
-      list.reserve(k);
-      for (auto j : idx)
-        if (j != i && static_cast<int>(list.size()) < k) list.push_back(j);
-    }
-  }
-  return out;
+  return neighborLists(n, threads, [&](int i, pcl::Indices& idx, std::vector<float>& d2, std::vector<int>& list) {
+    search->nearestKSearch(cloud[i], k + 1, idx, d2);
+    list.reserve(k);
+    for (auto j : idx)
+      if (j != i && static_cast<int>(list.size()) < k) list.push_back(j);
+  });
 }
 
 template <typename PointT>
@@ -81,21 +87,12 @@ std::vector<std::vector<int>> radiusNeighbors(const pcl::PointCloud<PointT>& clo
   if (!(radius > 0.0) || !std::isfinite(radius))
     throw InvalidInputError("radiusNeighbors: radius = " + std::to_string(radius) + " must be positive");
   search = prepareSearch(cloud, search);
-  std::vector<std::vector<int>> out(n);
-#pragma omp parallel num_threads(detail::threadCount(threads))
-  {
-    pcl::Indices idx;
-    std::vector<float> d2;
-#pragma omp for schedule(dynamic, 256)
-    for (int i = 0; i < n; ++i) {
-      search->radiusSearch(cloud[i], radius, idx, d2);
-      auto& list = out[i];
-      for (auto j : idx)
-        if (j != i) list.push_back(j);
-      std::sort(list.begin(), list.end());
-    }
-  }
-  return out;
+  return neighborLists(n, threads, [&](int i, pcl::Indices& idx, std::vector<float>& d2, std::vector<int>& list) {
+    search->radiusSearch(cloud[i], radius, idx, d2);
+    for (auto j : idx)
+      if (j != i) list.push_back(j);
+    std::sort(list.begin(), list.end());
+  });
 }
 
 template <typename PointT>

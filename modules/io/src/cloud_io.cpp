@@ -118,13 +118,20 @@ struct PcdHeader {
   std::uint64_t values_per_point = 0;
 };
 
-void checkPcd(const std::string& path, std::uint64_t& declared_points) {
-  const std::string fn = "pss::io::loadCloud";
-  std::ifstream in(path, std::ios::binary);
+// Opens \a path for the header checks of loadCloud and returns its size in bytes.
+std::uint64_t openForCheck(const std::string& fn, const std::string& path, std::ifstream& in) {
+  in.open(path, std::ios::binary);
   if (!in) throw IOError(fn + ": cannot open " + quoted(path) + ": " + std::strerror(errno));
   std::error_code size_error;
   const std::uint64_t file_size = fs::file_size(path, size_error);
   if (size_error) throw IOError(fn + ": cannot read the size of " + quoted(path) + ": " + size_error.message());
+  return file_size;
+}
+
+void checkPcd(const std::string& path, std::uint64_t& declared_points) {
+  const std::string fn = "pss::io::loadCloud";
+  std::ifstream in;
+  const std::uint64_t file_size = openForCheck(fn, path, in);
   PcdHeader h;
   std::string line;
   bool data_seen = false;
@@ -262,11 +269,8 @@ struct PlyElement {
 
 void checkPly(const std::string& path, std::uint64_t& declared_points, std::uint64_t& grid_points) {
   const std::string fn = "pss::io::loadCloud";
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IOError(fn + ": cannot open " + quoted(path) + ": " + std::strerror(errno));
-  std::error_code size_error;
-  const std::uint64_t file_size = fs::file_size(path, size_error);
-  if (size_error) throw IOError(fn + ": cannot read the size of " + quoted(path) + ": " + size_error.message());
+  std::ifstream in;
+  const std::uint64_t file_size = openForCheck(fn, path, in);
   const auto bad = [&](const std::string& msg) {
     return IOError(fn + ": " + quoted(path) + " is not a valid PLY file: " + msg);
   };
