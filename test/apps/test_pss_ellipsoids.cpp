@@ -99,11 +99,7 @@ protected:
   Result run(const char* exe, const std::string& args) const { return pss::test::runTool(exe, dir_, out_, kData, args); }
   Result run(const std::string& args) const { return run(PSS_ELLIPSOIDS_EXE, args); }
 
-  std::vector<std::string> outputs() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(out_)) names.push_back(e.path().filename().string());
-    return names;
-  }
+  std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }
 
   static fs::path dir_;
   fs::path out_;
@@ -111,12 +107,7 @@ protected:
 
 fs::path PssEllipsoids::dir_;
 
-struct BadCase {
-  const char* name;
-  const char* args;
-  const char* expect;
-  int code;
-};
+using pss::test::BadCase;
 
 const BadCase kBadCases[] = {
     {"NoArguments", "", "", 2},
@@ -156,7 +147,6 @@ const BadCase kBadCases[] = {
     {"NoNeighbourPerSector", "good.pcd OUT/o.pcd -sectors 8 -sector_count 0", "option -sector_count: 0 must be at least 1", 2},
 };
 
-void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
 
 class PssEllipsoidsBadInput : public PssEllipsoids, public ::testing::WithParamInterface<BadCase> {};
 

@@ -71,11 +71,7 @@ protected:
 
   Result run(const std::string& args) const { return pss::test::runTool(PSS_MESH_EXE, dir_, out_, kData, args); }
 
-  std::vector<std::string> outputs() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(out_)) names.push_back(e.path().filename().string());
-    return names;
-  }
+  std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }
 
   static fs::path dir_;
   fs::path out_;
@@ -151,12 +147,7 @@ TEST_F(PssMesh, HelpListsOptionsWithDefaults) {
   EXPECT_EQ(run("").code, 2);
 }
 
-struct BadCase {
-  const char* name;
-  const char* args;
-  const char* expect;
-  int code;
-};
+using pss::test::BadCase;
 
 const BadCase kBadCases[] = {
     {"UnknownOption", "patch.pcd OUT/o.ply -gird 3", "unknown option '-gird'", 2},
@@ -180,7 +171,6 @@ const BadCase kBadCases[] = {
     {"SupportTooSmall", "patch.pcd OUT/o.ply -radius 0.001 -cell 0.01", "no surface found", 1},
 };
 
-void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
 
 class PssMeshBadInput : public PssMesh, public ::testing::WithParamInterface<BadCase> {};
 

@@ -182,11 +182,7 @@ protected:
   Result run(const std::string& args) const { return pss::test::runTool(PSS_PROJECT_EXE, dir_, out_, kData, args); }
 
   /** Every file the tool left in the output directory. */
-  std::vector<std::string> outputs() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(out_)) names.push_back(e.path().filename().string());
-    return names;
-  }
+  std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }
 
   pcl::PointCloud<pcl::PointNormal> readOutput(const std::string& name, pcl::PCLPointCloud2* blob = nullptr) const {
     pcl::PCLPointCloud2 b;
@@ -206,12 +202,7 @@ fs::path PssProject::dir_;
 // ---------------------------------------------------------------------------------------
 // Bad inputs: one table, one ctest test per row.
 
-struct BadCase {
-  const char* name;
-  const char* args;    ///< OUT = output directory, DATA = bundled data
-  const char* expect;  ///< substring of the one stderr line
-  int code;            ///< 1 bad input, 2 bad command line
-};
+using pss::test::BadCase;
 
 const BadCase kBadCases[] = {
     {"MissingFile", "nonexistent.pcd OUT/o.pcd", "'nonexistent.pcd' does not exist", 1},
@@ -285,7 +276,6 @@ const BadCase kBadCases[] = {
 };
 
 // Lets gtest print a case by its name rather than as bytes.
-void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
 
 class PssProjectBadInput : public PssProject, public ::testing::WithParamInterface<BadCase> {};
 

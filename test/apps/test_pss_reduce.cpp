@@ -63,23 +63,14 @@ protected:
     return pss::test::runTool(exe, dir_, out_, kData, args, env);
   }
   Result run(const std::string& args, const std::string& env = "") const { return run(PSS_REDUCE_EXE, args, env); }
-  std::vector<std::string> outputs() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(out_)) names.push_back(e.path().filename().string());
-    return names;
-  }
+  std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }
   static fs::path dir_;
   fs::path out_;
 };
 
 fs::path PssReduce::dir_;
 
-struct BadCase {
-  const char* name;
-  const char* args;
-  const char* expect;
-  int code;
-};
+using pss::test::BadCase;
 
 const BadCase kBadCases[] = {
     {"MissingFile", "nothere.pcd OUT/o.pcd", "'nothere.pcd' does not exist", 1},
@@ -101,7 +92,6 @@ const BadCase kBadCases[] = {
     {"LabelsDirectoryMissing", "bump.pcd OUT/o.pcd -labels OUT/nodir/l.pcd", "does not exist", 1},
 };
 
-void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
 
 class PssReduceBadInput : public PssReduce, public ::testing::WithParamInterface<BadCase> {};
 

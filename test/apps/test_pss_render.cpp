@@ -54,11 +54,7 @@ protected:
     return pss::test::runTool(PSS_RENDER_EXE, dir_, out_, kData, args, env);
   }
 
-  std::vector<std::string> outputs() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(out_)) names.push_back(e.path().filename().string());
-    return names;
-  }
+  std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }
 
   static fs::path dir_;
   fs::path out_;

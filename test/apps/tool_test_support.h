@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <ostream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -55,6 +56,24 @@ inline ToolResult runTool(const std::string& exe, const std::filesystem::path& c
   std::filesystem::remove(se);
   return r;
 }
+
+/** The names of the files in \a dir (a failed run must leave none behind). */
+inline std::vector<std::string> fileNames(const std::filesystem::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  return names;
+}
+
+/** One bad command line of a tool and the one-line error it must give. */
+struct BadCase {
+  const char* name;
+  const char* args;    ///< OUT = output directory, DATA = bundled data
+  const char* expect;  ///< substring of the one stderr line
+  int code;            ///< 1 bad input, 2 bad command line
+};
+
+/** gtest names the parameterised cases by BadCase::name. */
+inline void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
 
 }  // namespace test
 }  // namespace pss
