@@ -75,6 +75,8 @@ void printHelp() {
   printOption("    -overlap S       = tangential half-axes times S once they cover the region, S >= 1",
               formatNumber(d.overlap));
   printOption("    -coverage C      = every input point inside at least C proxies, C >= 0", std::to_string(d.min_coverage));
+  printOption("    -max_scale S     = the -coverage enlargement scales a proxy by at most S, S >= 1",
+              formatNumber(d.max_coverage_scale));
   printOption("    -eta E           = normal half-axis >= E x a2, E > 0", formatNumber(d.normal_axis_ratio));
   printOption("    -initial N       = proxies of the first round, N >= 1", std::to_string(d.initial_proxies));
   printOption("    -growth G        = proxy count per round times at most G, G > 1", formatNumber(d.growth));
@@ -113,6 +115,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.value("-lambda", [&](Text a, Text v) { o.lambda = atLeastDouble(a, v, 0.0, false, "must be >= 0"); });
   parser.value("-overlap", [&](Text a, Text v) { o.overlap = atLeastDouble(a, v, 1.0, false, "must be >= 1"); });
   parser.value("-coverage", [&](Text a, Text v) { o.min_coverage = parseIntAtLeast(a, v, 0); });
+  parser.value("-max_scale", [&](Text a, Text v) { o.max_coverage_scale = atLeastDouble(a, v, 1.0, false, "must be >= 1"); });
   parser.value("-eta", [&](Text a, Text v) { o.normal_axis_ratio = pss::tools::parsePositive(a, v); });
   parser.value("-initial", [&](Text a, Text v) { o.initial_proxies = parseIntAtLeast(a, v, 1); });
   parser.value("-growth", [&](Text a, Text v) { o.growth = atLeastDouble(a, v, 1.0, true, "must be above 1"); });

@@ -332,6 +332,47 @@ TEST(ProxyReduction, SurfaceErrorFallsAsTheCountGrows) {
   }
 }
 
+// An uneven scan: one dense plane and 40 stray clusters of 8 points each, far apart (with
+// k = 6 each is its own component of the graph). One proxy per component, and
+// the rest must still share out the plane: before the batch was shared out by error, the plane
+// kept one proxy per insertion round's split, and 8 rounds left it a few huge regions.
+TEST(ProxyReduction, StrayComponentsDoNotStarveTheDenseSurface) {
+  Cloud c = noisyPlane(20000, 1.0, 0.001, 71);
+  pss::test::Rng rng(72);
+  for (int s = 0; s < 40; ++s) {
+    const Eigen::Vector3d base(rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(1, 3));
+    for (int q = 0; q < 8; ++q) {
+      pcl::PointNormal p;
+      p.x = float(base.x() + 0.02 * (q % 4));
+      p.y = float(base.y() + 0.02 * (q / 4));
+      p.z = float(base.z());
+      p.normal_x = p.normal_y = 0.0f;
+      p.normal_z = 1.0f;
+      c.push_back(p);
+    }
+  }
+  pss::ProxyReductionOptions o = countTarget(240);
+  o.k = 6;
+  const pss::ProxyReductionResult r = pss::reduceProxies(positionsOf(c), normalsOf(c), o);
+  ASSERT_EQ(r.proxies.size(), 240u);
+  EXPECT_GE(r.components, 41u);
+  std::vector<int> plane_count(240, 0);
+  for (std::size_t i = 0; i < 20000; ++i) ++plane_count[r.labels[i]];
+  int on_plane = 0, largest = 0;
+  for (int n : plane_count) on_plane += n > 0, largest = std::max(largest, n);
+  std::printf("stray components: %zu components, %d of 240 proxies on the plane, largest plane region %d points\n",
+              r.components, on_plane, largest);
+  // 240 - 40 strays = 200 for the plane (a region of strays may also grow onto it).
+  EXPECT_GE(on_plane, 190);
+  // No plane region above max_region_area = 4 times the mean region area (about 100 points).
+  EXPECT_LT(largest, 4 * 20000 / 200);
+  const auto surf = surfaceOf(r.proxies);
+  const ProjectionError pe = projectionError(*surf, noisyPlane(2000, 0.9, 0.0, 73),
+                                             [](const Eigen::Vector3d& x) { return std::abs(x.z()); });
+  EXPECT_GT(pe.ok_fraction, 0.99);
+  EXPECT_LT(pe.mean, 0.001);
+}
+
 TEST(ProxyReduction, EveryComponentGetsProxies) {
   Cloud a = pss::test::sphere(3000, 1.0, 0.001, 61);
   const Cloud b = pss::test::sphere(300, 0.3, 0.001, 62, Eigen::Vector3d(5, 0, 0));

@@ -80,7 +80,7 @@ std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<P
     if (labels[i] >= 0 || queued[i] == j) return;
     queued[i] = j;
     const float c = static_cast<float>(
-        assignmentCost(points.positions[i], points.normals[i], points.areas[i], proxies[j], lambda));
+        assignmentCost(points.positions[i], points.normals[i], 1.0, proxies[j], lambda));
     std::uint32_t bits;
     std::memcpy(&bits, &c, sizeof(bits));  // c >= 0: the bits order like the values
     queue.push({(static_cast<std::uint64_t>(bits) << 32) | static_cast<std::uint32_t>(j), i});

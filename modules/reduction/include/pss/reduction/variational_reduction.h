@@ -16,8 +16,10 @@
  *    (large enough that every point of R_j+ is inside the whole ellipsoid), at least eta a2.
  *  After the last round every proxy is enlarged uniformly until each input point lies in at
  *  least min_coverage proxies (the surface needs min_neighbors samples in support).
- *  Proxies are added in batches at the worst regions until the target count or the target
- *  error is reached. The proxies are the samples of an ellipsoid-weighted point set surface
+ *  Proxies are added in batches until the target count or the target error is reached: each
+ *  round's batch is shared out over the regions by their error (a region may get several new
+ *  proxies, placed by farthest-point sampling over its inliers), regions far above the mean
+ *  area at the target count first [recon]. The proxies are the samples of an ellipsoid-weighted point set surface
  *  (eq. 8.6); its off-center limit (eq. 8.9, 8.10) removes the spurious zero sets of
  *  isolated eccentric ellipsoid parts (Fig. 8.3).
  *
@@ -38,6 +40,13 @@ namespace pss {
 enum class ProxySeeding {
   FarthestPoint,  ///< per component the point farthest from its centroid, then repeatedly the point farthest from all seeds
   Random          ///< per component one random point, then random points (ProxyReductionOptions::seed)
+};
+
+/** \brief Which regions get the new proxies of an insertion round, and where (count target;
+ *  an error target always ranks by the region's mean distance). [recon] */
+enum class ProxyInsertion {
+  Distance,  ///< the regions of largest sum A_i |N_j . (p_i - x_j)|, at their point farthest from the proxy plane: what the reduced surface's distance error feels
+  Energy     ///< the regions of largest assignment cost (L^{2,1} + lambda elliptical distance), at their costliest point (VSA)
 };
 
 /** \brief Options of the proxy reduction (math.md section 8). */
@@ -61,11 +70,16 @@ struct ProxyReductionOptions {
   double normal_axis_ratio = 0.5;  ///< eta: a3 >= eta a2 (> 0)
   double normal_margin = 0.1;  ///< a3 >= (1 + margin) x the normal extent that keeps R_j+ inside (>= 0)
   ProxySeeding seeding = ProxySeeding::FarthestPoint;  ///< placement of the first proxies
-  int initial_proxies = 32;    ///< proxies of the first round (raised to the component count, capped at the target)
+  int initial_proxies = 32;    ///< proxies of the first round: one per connected component and initial_proxies - 1 more (capped at the target)
   double growth = 2.0;         ///< each insertion round multiplies the proxy count by at most this (> 1)
   int round_iterations = 2;    ///< Lloyd iterations between insertion rounds (>= 1)
   int max_iterations = 30;     ///< Lloyd iterations of the final round (>= 1)
   double min_energy_drop = 1e-3;  ///< a Lloyd round ends when the relative L^{2,1} drop is below this
+  ProxyInsertion insertion = ProxyInsertion::Distance;  ///< where new proxies go (count target)
+  /** Count target: regions of more than this times the mean region area at the target count
+   *  are split first (0 = off) [recon]. A proxy for a whole wall leaves the wall's points with
+   *  too few samples in support, and its huge support bends the surface wherever it reaches. */
+  double max_region_area = 4.0;
   int teleport = 0;            ///< per insertion round: proxies of the cheapest regions moved to the worst (VSA teleportation)
   int max_proxies = 0;         ///< error target only: cap on the count (0 = a tenth of the points)
   std::uint64_t seed = 1;      ///< seed of ProxySeeding::Random
@@ -136,8 +150,11 @@ struct ReductionPoints {
 };
 
 /** \brief VSA flooding (math.md section 8): proxy j starts at seeds[j]; one global min-queue of
- *  (E(i, j), j, i); a popped unassigned point joins j and queues its unassigned neighbours
- *  with their cost to j. Regions are connected in the graph by construction. Serial (ties by
+ *  (E(i, j) / A_i, j, i); a popped unassigned point joins j and queues its unassigned
+ *  neighbours with their cost to j. The key leaves out the area [recon]: it does not change
+ *  which proxy is cheapest for a point, but with the area in it the densely sampled parts of an
+ *  uneven scan (tiny A_i) are all popped before any sparse point, so the first proxy to reach a
+ *  dense part takes all of it, across walls and corners. Regions are connected in the graph by construction. Serial (ties by
  *  proxy, then point index), so the partition is the same for any thread count. Points of
  *  components without a seed stay -1. Cost O(E log E).
  *  \throws InvalidInputError on a seed out of range or the same seed twice */
