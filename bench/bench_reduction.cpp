@@ -118,6 +118,24 @@ Cloud::Ptr decimateTo(const Cloud::Ptr& cloud, std::size_t target, double& leaf_
 
 Cloud::Ptr toCloud(const pcl::PointCloud<pcl::PointNormal>& c) { return pss::test::positionsOnly(c).makeShared(); }
 
+// The height field of terrain() and its gradient.
+double terrainHeight(double x, double y, Eigen::Vector2d* gradient = nullptr) {
+  if (gradient)
+    *gradient = Eigen::Vector2d(0.3 * std::cos(2.0 * x) * std::cos(1.5 * y) + 0.36 * std::cos(9.0 * x + 1.0) * std::sin(7.0 * y) -
+                                    0.31 * std::sin(31.0 * x) * std::cos(27.0 * y),
+                                -0.225 * std::sin(2.0 * x) * std::sin(1.5 * y) + 0.28 * std::sin(9.0 * x + 1.0) * std::cos(7.0 * y) -
+                                    0.27 * std::cos(31.0 * x) * std::sin(27.0 * y));
+  return 0.15 * std::sin(2.0 * x) * std::cos(1.5 * y) + 0.04 * std::sin(9.0 * x + 1.0) * std::sin(7.0 * y) +
+         0.01 * std::cos(31.0 * x) * std::cos(27.0 * y);
+}
+
+// Distance to the terrain, to first order in the height offset: |z - h| / sqrt(1 + |grad h|^2).
+double terrainDistance(const Eigen::Vector3d& p) {
+  Eigen::Vector2d g;
+  const double h = terrainHeight(p.x(), p.y(), &g);
+  return std::abs(p.z() - h) / std::sqrt(1.0 + g.squaredNorm());
+}
+
 // A terrain-like height field with detail at three scales, 2 x 2, noise sigma.
 Cloud::Ptr terrain(std::size_t n, double sigma, std::uint64_t seed) {
   pss::test::Rng rng(seed);
@@ -125,8 +143,7 @@ Cloud::Ptr terrain(std::size_t n, double sigma, std::uint64_t seed) {
   c->reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double x = rng.uniform(0, 2), y = rng.uniform(0, 2);
-    const double h = 0.15 * std::sin(2.0 * x) * std::cos(1.5 * y) + 0.04 * std::sin(9.0 * x + 1.0) * std::sin(7.0 * y) +
-                     0.01 * std::cos(31.0 * x) * std::cos(27.0 * y);
+    const double h = terrainHeight(x, y);
     c->push_back(pcl::PointXYZ(float(x), float(y), float(h + sigma * rng.normal())));
   }
   return c;
@@ -166,7 +183,7 @@ int runReduction(int argc, char** argv) {
       std::printf("BENCH reduction case=%s skipped (%s)\n", scan.c_str(), e.what());
     }
   }
-  cases.push_back({"million", terrain(quick ? 100000 : 1000000, sigma, 3), nullptr, {0.01}});
+  cases.push_back({"million", terrain(quick ? 100000 : 1000000, sigma, 3), terrainDistance, {0.01}});
 
   for (const Case& c : cases) {
     if (!so.only.empty() && so.only != c.name) continue;

@@ -7,87 +7,33 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <string>
 
 namespace pss {
 namespace {
 
-/** A queued (E(i, j), j, i): key = the bits of the non-negative float cost above the proxy, so
- *  that integer order is the order of (cost, proxy); ties by point. A total order: the
- *  flooding is deterministic. */
-struct QueueItem {
-  std::uint64_t key;
-  int point;
-  bool operator<(const QueueItem& o) const { return key < o.key || (key == o.key && point < o.point); }
-};
+/** The cost levels of the flooding: theta_l = 2^(l - 10) for l < kLevels - 1 (1e-3 to 8: a
+ *  normal deviation of 1.8 degrees to beyond opposite normals), the last level unbounded. */
+constexpr int kLevels = 15;
+constexpr std::size_t kChunk = 2048;  ///< fresh points per chunk of the parallel neighbour collection
 
-/** A 4-ary min-heap (half the depth of a binary heap; children of a node share a cache line). */
-class MinQueue {
-public:
-  explicit MinQueue(std::size_t reserve) { items_.reserve(reserve); }
-  bool empty() const { return items_.empty(); }
-  void push(const QueueItem& q) {
-    std::size_t i = items_.size();
-    items_.push_back(q);
-    while (i > 0) {
-      const std::size_t parent = (i - 1) / 4;
-      if (!(q < items_[parent])) break;
-      items_[i] = items_[parent];
-      i = parent;
-    }
-    items_[i] = q;
-  }
-  QueueItem pop() {
-    const QueueItem top = items_[0];
-    const QueueItem last = items_.back();
-    items_.pop_back();
-    const std::size_t n = items_.size();
-    if (n == 0) return top;
-    std::size_t i = 0;
-    for (;;) {
-      const std::size_t c = 4 * i + 1;
-      if (c >= n) break;
-      std::size_t best = c;
-      const std::size_t e = std::min(c + 4, n);
-      for (std::size_t d = c + 1; d < e; ++d)
-        if (items_[d] < items_[best]) best = d;
-      if (!(items_[best] < last)) break;
-      items_[i] = items_[best];
-      i = best;
-    }
-    items_[i] = last;
-    return top;
-  }
-
-private:
-  std::vector<QueueItem> items_;
-};
+int levelOf(float key) {
+  int l = 0;
+  float theta = 1.0f / 1024.0f;
+  while (l < kLevels - 1 && key > theta) ++l, theta *= 2.0f;
+  return l;
+}
 
 }  // namespace
 
 std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<ProxyShape>& proxies,
-                              const std::vector<int>& seeds, double lambda) {
+                              const std::vector<int>& seeds, double lambda, int threads) {
   const std::size_t n = points.size();
   if (seeds.size() != proxies.size())
     throw InvalidInputError("floodRegions: " + std::to_string(seeds.size()) + " seeds for " +
                             std::to_string(proxies.size()) + " proxies");
   std::vector<int> labels(n, -1);
-  // The last proxy that queued a point: the cost of (i, j) does not depend on the neighbour
-  // it came through, so one entry per (i, j) in a row is enough.
-  std::vector<int> queued(n, -1);
-  MinQueue queue(n + n / 2);
-  auto push = [&](int i, int j) {
-    if (labels[i] >= 0 || queued[i] == j) return;
-    queued[i] = j;
-    const float c = static_cast<float>(
-        assignmentCost(points.positions[i], points.normals[i], 1.0, proxies[j], lambda));
-    std::uint32_t bits;
-    std::memcpy(&bits, &c, sizeof(bits));  // c >= 0: the bits order like the values
-    queue.push({(static_cast<std::uint64_t>(bits) << 32) | static_cast<std::uint32_t>(j), i});
-  };
-  auto grow = [&](int i, int j) {
-    for (const int* a = points.graph.begin(i); a != points.graph.end(i); ++a) push(*a, j);
-  };
   for (std::size_t j = 0; j < seeds.size(); ++j) {
     const int s = seeds[j];
     if (s < 0 || static_cast<std::size_t>(s) >= n)
@@ -98,13 +44,70 @@ std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<P
                               std::to_string(labels[s]) + " and " + std::to_string(j));
     labels[s] = static_cast<int>(j);
   }
-  for (std::size_t j = 0; j < seeds.size(); ++j) grow(seeds[j], static_cast<int>(j));
-  while (!queue.empty()) {
-    const QueueItem q = queue.pop();
-    if (labels[q.point] >= 0) continue;
-    const int j = static_cast<int>(q.key & 0xFFFFFFFFu);
-    labels[q.point] = j;
-    grow(q.point, j);
+  // Per point: the round it was labelled in, its best offer so far (cost, proxy), and the
+  // last round it was touched in (to list each touched point once).
+  std::vector<int> labelled_in(n, -1), touched_in(n, -1), offer_proxy(n, -1);
+  std::vector<float> offer(n, std::numeric_limits<float>::infinity());
+  std::vector<std::vector<int>> buckets(kLevels);
+  std::vector<int> fresh(seeds.begin(), seeds.end()), touched;
+  std::vector<std::vector<int>> candidates;
+  for (int s : seeds) labelled_in[s] = 0;
+  int level = 0;
+  for (int round = 0;; ++round) {
+    // Every unlabelled neighbour of the points labelled in this round, once, in index order:
+    // the rings of all regions grow at once, so a round's points are spread over the whole
+    // cloud, and in index (Morton) order the walk over them runs through memory in one pass.
+    std::sort(fresh.begin(), fresh.end());
+    // In fixed chunks of the fresh points (parallel), then merged in chunk order (serial).
+    const long chunks = static_cast<long>((fresh.size() + kChunk - 1) / kChunk);
+    if (static_cast<long>(candidates.size()) < chunks) candidates.resize(chunks);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (chunks > 1)
+    for (long c = 0; c < chunks; ++c) {
+      std::vector<int>& out = candidates[c];
+      out.clear();
+      const std::size_t e = std::min(fresh.size(), static_cast<std::size_t>(c + 1) * kChunk);
+      for (std::size_t q = static_cast<std::size_t>(c) * kChunk; q < e; ++q)
+        for (const int* b = points.graph.begin(fresh[q]); b != points.graph.end(fresh[q]); ++b)
+          if (labels[*b] < 0) out.push_back(*b);
+    }
+    touched.clear();
+    for (long c = 0; c < chunks; ++c)
+      for (int b : candidates[c])
+        if (touched_in[b] != round) touched_in[b] = round, touched.push_back(b);
+    std::sort(touched.begin(), touched.end());
+    // Their new offers: the cost to the proxy of each neighbour labelled in this round. Each
+    // point writes only its own entry, from state fixed before the loop: any thread count
+    // gives the same offers.
+    const long count = static_cast<long>(touched.size());
+#pragma omp parallel for schedule(static, 256) num_threads(threads) if (count > 4096)
+    for (long t = 0; t < count; ++t) {
+      const int i = touched[t];
+      float best = offer[i];
+      int best_j = offer_proxy[i], last_j = -1;
+      for (const int* b = points.graph.begin(i); b != points.graph.end(i); ++b) {
+        if (labelled_in[*b] != round) continue;
+        const int j = labels[*b];
+        if (j == last_j) continue;
+        last_j = j;
+        const float c = static_cast<float>(
+            assignmentCost(points.positions[i], points.normals[i], 1.0, proxies[j], lambda));
+        if (c < best || (c == best && j < best_j)) best = c, best_j = j;
+      }
+      offer[i] = best;
+      offer_proxy[i] = best_j;
+    }
+    for (int i : touched) buckets[std::max(level, levelOf(offer[i]))].push_back(i);
+    // The next round labels every waiting point of the lowest level that has one: within a
+    // level the regions grow a ring at a time, the levels keep the order of VSA's queue.
+    fresh.clear();
+    for (; level < kLevels && fresh.empty(); ++level) {
+      for (int i : buckets[level])
+        if (labels[i] < 0 && labelled_in[i] != round + 1) labelled_in[i] = round + 1, fresh.push_back(i);
+      buckets[level].clear();
+      if (!fresh.empty()) break;
+    }
+    if (fresh.empty()) break;
+    for (int i : fresh) labels[i] = offer_proxy[i];
   }
   return labels;
 }

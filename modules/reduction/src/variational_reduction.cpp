@@ -159,7 +159,7 @@ LloydStop lloydRound(const ReductionPoints& points, const ProxyReductionOptions&
   bool comparable = false;  // st.energy belongs to the current proxy count
   for (int it = 0; it < iterations; ++it) {
     double t0 = omp_get_wtime();
-    std::vector<int> labels = floodRegions(points, st.proxies, st.seeds, o.lambda);
+    std::vector<int> labels = floodRegions(points, st.proxies, st.seeds, o.lambda, threads);
     const double t1 = omp_get_wtime();
     std::vector<ProxyShape> proxies = st.proxies;
     std::vector<RegionStats> stats;

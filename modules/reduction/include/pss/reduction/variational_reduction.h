@@ -71,10 +71,10 @@ struct ProxyReductionOptions {
   double normal_margin = 0.1;  ///< a3 >= (1 + margin) x the normal extent that keeps R_j+ inside (>= 0)
   ProxySeeding seeding = ProxySeeding::FarthestPoint;  ///< placement of the first proxies
   int initial_proxies = 32;    ///< proxies of the first round: one per connected component and initial_proxies - 1 more (capped at the target)
-  double growth = 2.0;         ///< each insertion round multiplies the proxy count by at most this (> 1)
-  int round_iterations = 2;    ///< Lloyd iterations between insertion rounds (>= 1)
+  double growth = 4.0;         ///< each insertion round multiplies the proxy count by at most this (> 1)
+  int round_iterations = 1;    ///< Lloyd iterations between insertion rounds (>= 1)
   int max_iterations = 30;     ///< Lloyd iterations of the final round (>= 1)
-  double min_energy_drop = 1e-3;  ///< a Lloyd round ends when the relative L^{2,1} drop is below this
+  double min_energy_drop = 5e-3;  ///< a Lloyd round ends when the relative L^{2,1} drop is below this
   ProxyInsertion insertion = ProxyInsertion::Distance;  ///< where new proxies go (count target)
   /** Count target: regions of more than this times the mean region area at the target count
    *  are split first (0 = off) [recon]. A proxy for a whole wall leaves the wall's points with
@@ -149,17 +149,21 @@ struct ReductionPoints {
   std::size_t size() const { return positions.size(); }
 };
 
-/** \brief VSA flooding (math.md section 8): proxy j starts at seeds[j]; one global min-queue of
- *  (E(i, j) / A_i, j, i); a popped unassigned point joins j and queues its unassigned
- *  neighbours with their cost to j. The key leaves out the area [recon]: it does not change
- *  which proxy is cheapest for a point, but with the area in it the densely sampled parts of an
- *  uneven scan (tiny A_i) are all popped before any sparse point, so the first proxy to reach a
- *  dense part takes all of it, across walls and corners. Regions are connected in the graph by construction. Serial (ties by
- *  proxy, then point index), so the partition is the same for any thread count. Points of
- *  components without a seed stay -1. Cost O(E log E).
+/** \brief VSA flooding (math.md section 8), in rounds that run in parallel: proxy j starts at
+ *  seeds[j]; every unlabelled point keeps its best offer (E(i, j) / A_i, j) from the graph
+ *  neighbours labelled so far; each round labels all waiting points of the lowest cost level
+ *  that has any (levels 2^(l-10), l = 0..13, then unbounded), and their neighbours get new
+ *  offers. A point joins proxy j only through a neighbour already in j, so regions are
+ *  connected. VSA's single queue takes points one at a time in cost order; the levels keep that
+ *  order to within a factor of two, and within a level regions grow a ring of the graph at a
+ *  time [recon]: the offers are computed in parallel and the rounds do not depend on the thread
+ *  count, so neither does the partition. The key leaves out the area [recon]: it does not
+ *  change which proxy is cheapest for a point, but with the area in it the densely sampled
+ *  parts of an uneven scan (tiny A_i) would all be taken before any sparse point, by the first
+ *  proxy to reach them. Points of components without a seed stay -1. Cost O(E) per level.
  *  \throws InvalidInputError on a seed out of range or the same seed twice */
 std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<ProxyShape>& proxies,
-                              const std::vector<int>& seeds, double lambda);
+                              const std::vector<int>& seeds, double lambda, int threads = 1);
 
 /** \brief Refit of one proxy from its region (math.md section 8): centre from R_j+ (area
  *  weighted), normal normalise(sum_{R_j} A_i n_i), tangent axes from the covariance of the
