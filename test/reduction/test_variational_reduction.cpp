@@ -1,6 +1,7 @@
 // Tests of pss/reduction: variational proxy reduction of dense noisy samples (seed 8.3.2,
 // math.md section 8) and the ellipsoid-weighted surface of its proxies (seed 8.2, 8.2.1).
 #include <pss/common/exceptions.h>
+#include <pss/common/symmetric_eigen.h>
 #include <pss/reduction/proxy_reduction.h>
 #include <pss/reduction/variational_reduction.h>
 #include <pss/surface/cloud_samples.h>
@@ -201,6 +202,44 @@ TEST(FloodRegions, RegionsAreConnectedAndEveryPointIsReached) {
 
 // ---------------------------------------------------------------------------------------------
 // Shapes
+
+// Rounds big enough for the parallel paths (more than 4096 offers and 2048 fresh points a
+// round): the partition is the same for 1, 2 and 3 threads, and every region is connected.
+TEST(FloodRegions, ParallelRoundsGiveTheSamePartitionForAnyThreadCount) {
+  const Cloud c = pss::test::sphere(60000, 1.0, 0.002, 9);
+  pss::ProxyReductionOptions o = countTarget(3000);
+  const pss::ReductionPoints pts = pss::prepareReductionPoints(positionsOf(c), normalsOf(c), o);
+  std::vector<pss::ProxyShape> proxies;
+  std::vector<int> seeds;
+  for (int s = 0; s < 3000; ++s) {
+    const int i = s * 20;
+    pss::Ellipsoid e;
+    e.center = pts.positions[i];
+    e.normal = pts.normals[i];
+    pss::orthonormalFrame(e.normal, e.t1, e.t2);
+    e.a1 = e.a2 = e.a3 = 0.05;
+    proxies.emplace_back(e);
+    seeds.push_back(i);
+  }
+  const std::vector<int> one = pss::floodRegions(pts, proxies, seeds, 0.05, 1);
+  EXPECT_EQ(pss::floodRegions(pts, proxies, seeds, 0.05, 2), one);
+  EXPECT_EQ(pss::floodRegions(pts, proxies, seeds, 0.05, 3), one);
+  // Connected: a BFS from each seed within its region reaches all of the region.
+  std::vector<char> seen(one.size(), 0);
+  std::vector<int> stack;
+  for (std::size_t j = 0; j < seeds.size(); ++j) {
+    ASSERT_EQ(one[seeds[j]], static_cast<int>(j));
+    stack.assign(1, seeds[j]);
+    seen[seeds[j]] = 1;
+    while (!stack.empty()) {
+      const int i = stack.back();
+      stack.pop_back();
+      for (const int* a = pts.graph.begin(i); a != pts.graph.end(i); ++a)
+        if (!seen[*a] && one[*a] == one[i]) seen[*a] = 1, stack.push_back(*a);
+    }
+  }
+  for (std::size_t i = 0; i < one.size(); ++i) ASSERT_TRUE(seen[i]) << "point " << i << " of region " << one[i];
+}
 
 TEST(ProxyReduction, PlaneHandfulOfProxiesErrorAtTheNoiseLevel) {
   const double sigma = 0.002;
