@@ -18,6 +18,13 @@ namespace {
 constexpr int kLevels = 15;
 constexpr std::size_t kChunk = 2048;  ///< fresh points per chunk of the parallel neighbour collection
 
+/** An offer of proxy \a proxy to an unlabelled point at cost \a cost. */
+struct Offer {
+  int point;
+  int proxy;
+  float cost;
+};
+
 int levelOf(float key) {
   int l = 0;
   float theta = 1.0f / 1024.0f;
@@ -50,7 +57,7 @@ std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<P
   std::vector<float> offer(n, std::numeric_limits<float>::infinity());
   std::vector<std::vector<int>> buckets(kLevels);
   std::vector<int> fresh(seeds.begin(), seeds.end()), touched;
-  std::vector<std::vector<int>> candidates;
+  std::vector<std::vector<Offer>> candidates;
   for (int s : seeds) labelled_in[s] = 0;
   int level = 0;
   for (int round = 0;; ++round) {
@@ -58,44 +65,34 @@ std::vector<int> floodRegions(const ReductionPoints& points, const std::vector<P
     // the rings of all regions grow at once, so a round's points are spread over the whole
     // cloud, and in index (Morton) order the walk over them runs through memory in one pass.
     std::sort(fresh.begin(), fresh.end());
-    // In fixed chunks of the fresh points (parallel), then merged in chunk order (serial).
+    // Offers in fixed chunks of the fresh points (parallel): the cost of each unlabelled
+    // neighbour to the fresh point's proxy (once per run of the same pair). Then merged in
+    // chunk order (serial): the least (cost, proxy) per point, which no order changes, so
+    // any thread count gives the same offers.
     const long chunks = static_cast<long>((fresh.size() + kChunk - 1) / kChunk);
     if (static_cast<long>(candidates.size()) < chunks) candidates.resize(chunks);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (chunks > 1)
     for (long c = 0; c < chunks; ++c) {
-      std::vector<int>& out = candidates[c];
+      std::vector<Offer>& out = candidates[c];
       out.clear();
       const std::size_t e = std::min(fresh.size(), static_cast<std::size_t>(c + 1) * kChunk);
-      for (std::size_t q = static_cast<std::size_t>(c) * kChunk; q < e; ++q)
-        for (const int* b = points.graph.begin(fresh[q]); b != points.graph.end(fresh[q]); ++b)
-          if (labels[*b] < 0) out.push_back(*b);
+      for (std::size_t q = static_cast<std::size_t>(c) * kChunk; q < e; ++q) {
+        const int a = fresh[q], j = labels[a];
+        for (const int* b = points.graph.begin(a); b != points.graph.end(a); ++b) {
+          if (labels[*b] >= 0) continue;
+          if (!out.empty() && out.back().point == *b && out.back().proxy == j) continue;
+          out.push_back({*b, j,
+                         static_cast<float>(assignmentCost(points.positions[*b], points.normals[*b], 1.0, proxies[j], lambda))});
+        }
+      }
     }
     touched.clear();
     for (long c = 0; c < chunks; ++c)
-      for (int b : candidates[c])
-        if (touched_in[b] != round) touched_in[b] = round, touched.push_back(b);
-    std::sort(touched.begin(), touched.end());
-    // Their new offers: the cost to the proxy of each neighbour labelled in this round. Each
-    // point writes only its own entry, from state fixed before the loop: any thread count
-    // gives the same offers.
-    const long count = static_cast<long>(touched.size());
-#pragma omp parallel for schedule(static, 256) num_threads(threads) if (count > 4096)
-    for (long t = 0; t < count; ++t) {
-      const int i = touched[t];
-      float best = offer[i];
-      int best_j = offer_proxy[i], last_j = -1;
-      for (const int* b = points.graph.begin(i); b != points.graph.end(i); ++b) {
-        if (labelled_in[*b] != round) continue;
-        const int j = labels[*b];
-        if (j == last_j) continue;
-        last_j = j;
-        const float c = static_cast<float>(
-            assignmentCost(points.positions[i], points.normals[i], 1.0, proxies[j], lambda));
-        if (c < best || (c == best && j < best_j)) best = c, best_j = j;
+      for (const Offer& o : candidates[c]) {
+        const int i = o.point;
+        if (touched_in[i] != round) touched_in[i] = round, touched.push_back(i);
+        if (o.cost < offer[i] || (o.cost == offer[i] && o.proxy < offer_proxy[i])) offer[i] = o.cost, offer_proxy[i] = o.proxy;
       }
-      offer[i] = best;
-      offer_proxy[i] = best_j;
-    }
     for (int i : touched) buckets[std::max(level, levelOf(offer[i]))].push_back(i);
     // The next round labels every waiting point of the lowest level that has one: within a
     // level the regions grow a ring at a time, the levels keep the order of VSA's queue.
