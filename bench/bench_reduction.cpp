@@ -183,7 +183,14 @@ int runReduction(int argc, char** argv) {
       std::printf("BENCH reduction case=%s skipped (%s)\n", scan.c_str(), e.what());
     }
   }
-  cases.push_back({"million", terrain(quick ? 100000 : 1000000, sigma, 3), terrainDistance, {0.01}});
+  {
+    // Noise 0.2 x the mean spacing, the noisy-scan level of the fidelity suite (the other
+    // cases have 0.1 to 0.2). At 0.5 spacings (sigma = 0.001) the noise alone, E|n| = 0.8
+    // sigma, is 0.51 x VoxelGrid's delta: no surface that does not follow the noise gets the
+    // ratio under 0.5 there.
+    const std::size_t nm = quick ? 100000 : 1000000;
+    cases.push_back({"million", terrain(nm, 0.2 * std::sqrt(4.0 / double(nm)), 3), terrainDistance, {0.01}});
+  }
 
   for (const Case& c : cases) {
     if (!so.only.empty() && so.only != c.name) continue;
