@@ -153,16 +153,13 @@ class PssEllipsoidsBadInput : public PssEllipsoids, public ::testing::WithParamI
 TEST_P(PssEllipsoidsBadInput, FailsWithOneLineAndNoOutput) {
   const BadCase& c = GetParam();
   const Result r = run(c.args);
-  EXPECT_EQ(r.code, c.code) << "stderr: " << r.err;
-  EXPECT_TRUE(outputs().empty());
   if (std::string(c.name) == "NoArguments") {
+    EXPECT_EQ(r.code, c.code) << "stderr: " << r.err;
+    EXPECT_TRUE(outputs().empty());
     EXPECT_NE(r.out.find("-coverage"), std::string::npos);  // prints the help
     return;
   }
-  const auto lines = r.errLines();
-  ASSERT_EQ(lines.size(), 1u) << "stderr:\n" << r.err;
-  EXPECT_NE(lines[0].find("[pss_ellipsoids] error: "), std::string::npos) << lines[0];
-  EXPECT_NE(lines[0].find(c.expect), std::string::npos) << "expected '" << c.expect << "' in: " << lines[0];
+  pss::test::expectOneLineError(r, c, "pss_ellipsoids", outputs());
 }
 
 INSTANTIATE_TEST_SUITE_P(Table, PssEllipsoidsBadInput, ::testing::ValuesIn(kBadCases),

@@ -282,12 +282,7 @@ class PssProjectBadInput : public PssProject, public ::testing::WithParamInterfa
 TEST_P(PssProjectBadInput, FailsWithOneLineAndNoOutput) {
   const BadCase& c = GetParam();
   const Result r = run(c.args);
-  EXPECT_EQ(r.code, c.code) << "stderr: " << r.err;
-  const auto lines = r.errLines();
-  ASSERT_EQ(lines.size(), 1u) << "stderr:\n" << r.err;
-  EXPECT_NE(lines[0].find("[pss_project] error: "), std::string::npos) << lines[0];
-  EXPECT_NE(lines[0].find(c.expect), std::string::npos) << "expected '" << c.expect << "' in: " << lines[0];
-  EXPECT_TRUE(outputs().empty()) << "left " << outputs().size() << " file(s), e.g. " << outputs()[0];
+  pss::test::expectOneLineError(r, c, "pss_project", outputs());
 }
 
 INSTANTIATE_TEST_SUITE_P(Table, PssProjectBadInput, ::testing::ValuesIn(kBadCases),

@@ -98,12 +98,7 @@ class PssReduceBadInput : public PssReduce, public ::testing::WithParamInterface
 TEST_P(PssReduceBadInput, FailsWithOneLineAndNoOutput) {
   const BadCase& c = GetParam();
   const Result r = run(c.args);
-  EXPECT_EQ(r.code, c.code) << "stderr: " << r.err;
-  EXPECT_TRUE(outputs().empty());
-  const auto lines = r.errLines();
-  ASSERT_EQ(lines.size(), 1u) << "stderr:\n" << r.err;
-  EXPECT_NE(lines[0].find("[pss_reduce] error: "), std::string::npos) << lines[0];
-  EXPECT_NE(lines[0].find(c.expect), std::string::npos) << "expected '" << c.expect << "' in: " << lines[0];
+  pss::test::expectOneLineError(r, c, "pss_reduce", outputs());
 }
 
 INSTANTIATE_TEST_SUITE_P(Table, PssReduceBadInput, ::testing::ValuesIn(kBadCases),

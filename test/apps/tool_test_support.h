@@ -2,6 +2,7 @@
 // Shared scaffolding of the end-to-end tests of the command-line tools: run a tool in a
 // directory with "OUT" and "DATA" in its arguments replaced, capture exit code, stdout and
 // stderr.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -71,6 +72,19 @@ struct BadCase {
   const char* expect;  ///< substring of the one stderr line
   int code;            ///< 1 bad input, 2 bad command line
 };
+
+/** The checks of a failed run of \a tool on a bad command line: exit code c.code, no file
+ *  left in the output directory (\a outputs after the run), and exactly one stderr line that
+ *  starts with "[tool] error: " and contains c.expect. */
+inline void expectOneLineError(const ToolResult& r, const BadCase& c, const std::string& tool,
+                               const std::vector<std::string>& outputs) {
+  EXPECT_EQ(r.code, c.code) << "stderr: " << r.err;
+  EXPECT_TRUE(outputs.empty()) << "left " << outputs.size() << " file(s), e.g. " << (outputs.empty() ? "" : outputs[0]);
+  const auto lines = r.errLines();
+  ASSERT_EQ(lines.size(), 1u) << "stderr:\n" << r.err;
+  EXPECT_NE(lines[0].find("[" + tool + "] error: "), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find(c.expect), std::string::npos) << "expected '" << c.expect << "' in: " << lines[0];
+}
 
 /** gtest names the parameterised cases by BadCase::name. */
 inline void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
