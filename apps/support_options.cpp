@@ -33,6 +33,9 @@ void SurfaceSettings::addTo(OptionParser& parser, bool signed_normals) {
     if (!(surface.off_center_epsilon >= 0.0 && surface.off_center_epsilon < 1.0))
       throw UsageError("option -eps: " + v + " must be in [0, 1)");
   });
+  parser.value("-min_neighbors", [this](const std::string& a, const std::string& v) {
+    surface.min_neighbors = parseIntAtLeast(a, v, 1);
+  });
   parser.value("-threads", [this](const std::string& a, const std::string& v) { threads = parseIntAtLeast(a, v, 1); });
 }
 
@@ -105,6 +108,11 @@ void printKernelHelp(const SurfaceHelp& help) {
   print_info(")\n    -eps E           = %s (default: ", help.eps_text);
   print_value("%g", d.off_center_epsilon);
   print_info(")\n    -no_off_center   = do not apply the off-center limit (eq. 8.10)\n");
+  print_info("    -min_neighbors N = fewer samples in support: outside the domain, N >= 1 (default: ");
+  print_value("1");
+  print_info(" for ellipsoids with normals, their\n                       union (T8 8.2), else ");
+  print_value("4");
+  print_info(")\n");
 }
 
 }  // namespace tools

@@ -265,6 +265,7 @@ const BadCase kBadCases[] = {
     {"QueryNoXyz", "good.pcd OUT/o.pcd -query noxyz.pcd", "'noxyz.pcd'", 1},
     {"EpsNegative", "good.pcd OUT/o.pcd -eps -0.1", "option -eps: -0.1 must be in [0, 1)", 2},
     {"EpsNotANumber", "good.pcd OUT/o.pcd -eps abc", "option -eps: 'abc' is not a number", 2},
+    {"MinNeighborsZero", "good.pcd OUT/o.pcd -min_neighbors 0", "option -min_neighbors: 0 must be at least 1", 2},
     {"RadiusNaN", "good.pcd OUT/o.pcd -radius nan", "option -radius: 'nan' is not a number", 2},
     {"RadiusOverflow", "good.pcd OUT/o.pcd -radius 1e999", "option -radius: '1e999' is not a number", 2},
     {"RadiusScaleNotANumber", "good.pcd OUT/o.pcd -radius_scale x2", "option -radius_scale: 'x2' is not a number", 2},
@@ -483,7 +484,7 @@ TEST_F(PssProject, OptionsEachWork) {
 TEST_F(PssProject, HelpListsEveryOptionWithItsDefault) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"-radius ", "-k ", "-radius_scale", "-query", "-operator", "-normals", "-kernel", "-eps",
+  for (const char* o : {"-radius ", "-k ", "-radius_scale", "-query", "-operator", "-normals", "-kernel", "-eps", "-min_neighbors N",
                         "-no_off_center", "-no_curvature", "-max_iterations", "-tolerance", "-threads", "-drop_failed",
                         "-ascii", "-v ", "(default: 1.5)", "(default: almost)", "(default: poly4)", "(default: 0.15)",
                         "-k 16 -radius_scale 1.5", "OMP_NUM_THREADS"})

@@ -326,6 +326,50 @@ TEST(PointSetSurface, TooFewNeighborsIsOutOfDomain) {
   EXPECT_TRUE(std::isnan(surface.value(Eigen::Vector3d(std::nan(""), 0, 0))));
 }
 
+// The automatic minimum (SurfaceOptions::min_neighbors = 0): ellipsoids with sample normals
+// take the thesis's domain, the union of the supports (T8 8.2), so a point inside one ellipsoid
+// alone is on the surface of that ellipsoid's plane (up to the off-center limit); spherical
+// supports, and variant (a), keep 4.
+TEST(PointSetSurface, EllipsoidsWithNormalsTakeTheUnionOfTheSupports) {
+  SurfaceSamples s;
+  s.mode = SupportMode::Ellipsoid;
+  // Four ellipsoids 1 x 0.5 x 0.25 in the plane z = 0, 3 apart: disjoint supports.
+  for (int i = 0; i < 4; ++i) {
+    s.positions.emplace_back(3.0 * (i % 3), i == 3 ? 3.0 : 0.0, 0.0);
+    s.normals.emplace_back(0.0, 0.0, 1.0);
+    s.inverse_transforms.push_back(Eigen::Vector3d(1.0, 2.0, 4.0).asDiagonal());
+  }
+  const Eigen::Vector3d x(3.3, 0.1, 0.05);  // r = 0.5 in the middle ellipsoid only
+  const PointSetSurface automatic(s);
+  EXPECT_EQ(automatic.options().min_neighbors, 1);
+  const pss::SurfaceEvaluation e = automatic.evaluate(x);
+  ASSERT_EQ(e.status, PointStatus::Ok);
+  EXPECT_EQ(e.neighbors, 1);
+  EXPECT_NEAR(e.value, -0.05, 1e-12);  // f = n . (p - x)
+  const pss::ProjectionResult q = automatic.project(x);
+  ASSERT_TRUE(q.ok());
+  EXPECT_NEAR(q.point.z(), 0.0, 1e-9);
+  // Past 1 - eps = 0.85 of the lone ellipsoid: off center (eq. 8.10), not a spurious plane.
+  EXPECT_FALSE(automatic.isValid(Eigen::Vector3d(3.9, 0.0, 0.0)));
+  // Variant (a), or an explicit minimum of 4: outside the domain.
+  pss::SurfaceOptions covariance;
+  covariance.normal_method = pss::NormalMethod::Covariance;
+  const PointSetSurface cov(s, covariance);
+  EXPECT_EQ(cov.options().min_neighbors, 4);
+  EXPECT_EQ(cov.evaluate(x).status, PointStatus::OutOfDomain);
+  pss::SurfaceOptions four;
+  four.min_neighbors = 4;
+  EXPECT_EQ(PointSetSurface(s, four).evaluate(x).status, PointStatus::OutOfDomain);
+  // Spherical supports keep 4 automatically.
+  SurfaceSamples sphere = s;
+  sphere.mode = SupportMode::PerPoint;
+  sphere.inverse_transforms.clear();
+  sphere.radii.assign(4, 1.0);
+  const PointSetSurface spherical(sphere);
+  EXPECT_EQ(spherical.options().min_neighbors, 4);
+  EXPECT_EQ(spherical.evaluate(x).status, PointStatus::OutOfDomain);
+}
+
 // Off-center value of the continuum (math.md section 6): a uniformly sampled half-plane whose edge
 // is at signed distance a (units of h) *behind* the query point, poly4 weights with support h:
 // ||c'|| = |int int_{v <= -a} theta(r) v dA| / int int_{v <= -a} theta(r) dA. Independent
@@ -632,7 +676,7 @@ TEST(PointSetSurface, BadInputThrowsNamingTheProblem) {
     o.normal_method = NormalMethod::OrientedAverage;
     expectInvalid([&] { PointSetSurface(globalSamples(cloud, 0.3, false), o); }, "needs samples with normals");
     o = SurfaceOptions();
-    o.min_neighbors = 0;
+    o.min_neighbors = -1;
     expectInvalid([&] { PointSetSurface(good, o); }, "min_neighbors");
     o = SurfaceOptions();
     o.off_center_epsilon = 1.0;

@@ -31,9 +31,9 @@ using detail::formatNumber;
 Eigen::Vector3d checkedOrigin(const SurfaceSamples& s, const SurfaceOptions& options) {
   const std::size_t n = s.positions.size();
   if (n == 0) throw InvalidInputError("PointSetSurface: the sample set is empty");
-  if (options.min_neighbors < 1)
+  if (options.min_neighbors < 0)
     throw InvalidInputError("PointSetSurface: min_neighbors = " + std::to_string(options.min_neighbors) +
-                            " must be at least 1");
+                            " must be at least 1 (or 0: automatic)");
   if (!(options.off_center_epsilon >= 0.0 && options.off_center_epsilon < 1.0))
     throw InvalidInputError("PointSetSurface: off_center_epsilon = " + formatNumber(options.off_center_epsilon) +
                             " must be in [0, 1)");
@@ -186,6 +186,12 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   if (!has_normals_ && normal_method_ != NormalMethod::Covariance)
     throw InvalidInputError(std::string("PointSetSurface: normal method '") + toString(normal_method_) +
                             "' needs samples with normals");
+
+  // The domain: the thesis's union of the supports (T8 8.2) for ellipsoids, whose supports are
+  // fitted to the data and bounded by the off-center limit; spherical supports overreach at
+  // boundaries and need several samples (the rule of MeshLab's APSS); so does variant (a).
+  if (options_.min_neighbors == 0)
+    options_.min_neighbors = mode_ == SupportMode::Ellipsoid && normal_method_ != NormalMethod::Covariance ? 1 : 4;
 
   const int kernel = options.kernel == Kernel::Wendland ? detail::kWendland
                      : options.kernel == Kernel::Gaussian ? detail::kGaussian

@@ -56,7 +56,10 @@ struct SurfaceOptions {
   Kernel kernel = Kernel::Poly4;                  ///< weight profile theta
   NormalMethod normal_method = NormalMethod::Auto;  ///< normal variant
   CovarianceCenter covariance_center = CovarianceCenter::Centroid;  ///< centre of variant (a)
-  int min_neighbors = 4;        ///< fewer samples in support: outside the domain
+  /** Fewer samples in support: outside the domain. 0 = automatic: 1 for ellipsoidal supports
+   *  with sample normals (the union of the supports, T8 8.2, bounded by the off-center limit),
+   *  else 4 (spherical supports reach past a boundary; variant (a) needs a plane's worth). */
+  int min_neighbors = 0;
   double min_weight = 1e-8;     ///< total weight W(x) at or below this: outside the domain
   bool off_center_limit = true;     ///< apply eq. 8.10 to results
   double off_center_epsilon = 0.15;  ///< eps of eq. 8.10: valid iff ||c'(x)|| < 1 - eps
