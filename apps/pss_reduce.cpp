@@ -83,6 +83,9 @@ void printHelp() {
   printOption("    -iterations N    = Lloyd iterations of the last round, N >= 1", std::to_string(d.max_iterations));
   printOption("    -teleport N      = per round, proxies moved from the cheapest to the worst regions, N >= 0",
               std::to_string(d.teleport));
+  printOption("    -rank_weight W   = what the insertion ranks weigh each point by: points (every point alike)\n"
+              "                       or area (its kNN area, VSA)",
+              d.rank_weight == pss::RankWeight::Area ? "area" : "points");
   printOption("    -seeding S       = first proxies: farthest or random",
               d.seeding == pss::ProxySeeding::Random ? "random" : "farthest");
   printOption("    -seed S          = seed of -seeding random", std::to_string(d.seed));
@@ -121,6 +124,14 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.value("-growth", [&](Text a, Text v) { o.growth = atLeastDouble(a, v, 1.0, true, "must be above 1"); });
   parser.value("-iterations", [&](Text a, Text v) { o.max_iterations = parseIntAtLeast(a, v, 1); });
   parser.value("-teleport", [&](Text a, Text v) { o.teleport = parseIntAtLeast(a, v, 0); });
+  parser.value("-rank_weight", [&](Text, Text v) {
+    if (v == "points")
+      o.rank_weight = pss::RankWeight::Points;
+    else if (v == "area")
+      o.rank_weight = pss::RankWeight::Area;
+    else
+      throw UsageError("option -rank_weight: unknown value '" + v + "' (points or area)");
+  });
   parser.value("-seeding", [&](Text a, Text v) {
     if (v == "farthest")
       o.seeding = pss::ProxySeeding::FarthestPoint;

@@ -85,6 +85,7 @@ const BadCase kBadCases[] = {
     {"OverlapBelowOne", "bump.pcd OUT/o.pcd -overlap 0.5", "option -overlap: 0.5 must be >= 1", 2},
     {"KTooSmall", "bump.pcd OUT/o.pcd -k 2", "option -k: 2 must be at least 3", 2},
     {"BadSeeding", "bump.pcd OUT/o.pcd -seeding best", "option -seeding: unknown value 'best'", 2},
+    {"BadRankWeight", "bump.pcd OUT/o.pcd -rank_weight volume", "option -rank_weight: unknown value 'volume'", 2},
     {"UnknownOption", "bump.pcd OUT/o.pcd -frobnicate 3", "unknown option '-frobnicate'", 2},
     {"MissingValue", "bump.pcd OUT/o.pcd -target", "option -target needs a value", 2},
     {"MissingOutput", "bump.pcd", "expected an input and an output file", 2},
@@ -108,7 +109,8 @@ TEST_F(PssReduce, HelpListsTheOptionsWithTheirDefaults) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
   for (const char* o : {"-target N", "-ratio R", "(default: 0.01)", "-error E", "-k K", "(default: 10)", "-lambda L",
-                        "(default: 0.05)", "-overlap S", "(default: 1.5)", "-coverage C", "(default: 4)", "-labels FILE",
+                        "(default: 0.05)", "-overlap S", "(default: 1.2)", "-coverage C", "(default: 1)", "-labels FILE",
+                        "-rank_weight W", "(default: points)",
                         "-threads N", "-seeding S", "(default: farthest)"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }

@@ -403,13 +403,58 @@ TEST(ProxyReduction, StrayComponentsDoNotStarveTheDenseSurface) {
               r.components, on_plane, largest);
   // 240 - 40 strays = 200 for the plane (a region of strays may also grow onto it).
   EXPECT_GE(on_plane, 190);
-  // No plane region above max_region_area = 4 times the mean region area (about 100 points).
+  // No plane region above max_region_size = 4 times the mean region size (about 100 points).
   EXPECT_LT(largest, 4 * 20000 / 200);
   const auto surf = surfaceOf(r.proxies);
   const ProjectionError pe = projectionError(*surf, noisyPlane(2000, 0.9, 0.0, 73),
                                              [](const Eigen::Vector3d& x) { return std::abs(x.z()); });
   EXPECT_GT(pe.ok_fraction, 0.99);
   EXPECT_LT(pe.mean, 0.001);
+}
+
+// An unevenly sampled surface (a scan: dense near the sensor, sparse far away). Ranked by
+// area, the sparse half, whose kNN areas are 16 times larger, takes proxies by its area; ranked
+// by points (the default), the proxies follow the points, and the dense half, where nearly all
+// of them are, is approximated better: the mean error over all points is smaller.
+TEST(ProxyReduction, PointRanksFollowTheDensePartOfAnUnevenScan) {
+  auto height = [](double x, double y) { return 0.15 * std::sin(3.0 * x) * std::cos(3.0 * y); };
+  Cloud c;
+  pss::test::Rng rng(81);
+  for (int i = 0; i < 17000; ++i) {
+    const double x = i < 16000 ? rng.uniform(-1.0, 0.0) : rng.uniform(0.0, 1.0), y = rng.uniform(-1.0, 1.0);
+    const Eigen::Vector3d n = Eigen::Vector3d(-0.45 * std::cos(3.0 * x) * std::cos(3.0 * y),
+                                              0.45 * std::sin(3.0 * x) * std::sin(3.0 * y), 1.0)
+                                  .normalized();
+    pcl::PointNormal p;
+    p.x = float(x);
+    p.y = float(y);
+    p.z = float(height(x, y) + 0.002 * rng.normal());
+    p.normal_x = float(n.x());
+    p.normal_y = float(n.y());
+    p.normal_z = float(n.z());
+    c.push_back(p);
+  }
+  auto truth = [&](const Eigen::Vector3d& x) { return std::abs(x.z() - height(x.x(), x.y())) / std::sqrt(1.0 + 0.2); };
+  struct Outcome {
+    int dense_proxies = 0;
+    ProjectionError error;
+  };
+  auto run = [&](pss::RankWeight w) {
+    pss::ProxyReductionOptions o = countTarget(120);
+    o.rank_weight = w;
+    const pss::ProxyReductionResult r = pss::reduceProxies(positionsOf(c), normalsOf(c), o);
+    Outcome out;
+    for (const pss::Ellipsoid& e : r.proxies) out.dense_proxies += e.center.x() < 0.0;
+    out.error = projectionError(*surfaceOf(r.proxies), c, truth);
+    return out;
+  };
+  const Outcome points = run(pss::RankWeight::Points), area = run(pss::RankWeight::Area);
+  std::printf("uneven scan, 120 proxies: by points %d in the dense half, mean error %.3g (%.3f ok); by area %d, %.3g (%.3f ok)\n",
+              points.dense_proxies, points.error.mean, points.error.ok_fraction, area.dense_proxies, area.error.mean,
+              area.error.ok_fraction);
+  EXPECT_GT(points.dense_proxies, area.dense_proxies + 10);
+  EXPECT_LT(points.error.mean, 0.8 * area.error.mean);
+  EXPECT_GT(points.error.ok_fraction, 0.99);
 }
 
 TEST(ProxyReduction, EveryComponentGetsProxies) {
@@ -612,23 +657,21 @@ TEST(ProxySurface, OffCenterLimitRemovesSpuriousZeroSets) {
     p.z = float(z);
     c.push_back(p);
   }
-  const pss::ProxyReductionResult r = pss::reduceProxies(positionsOf(c), normalsOf(c), countTarget(12));
-  pss::SurfaceOptions off;
-  off.off_center_limit = false;
-  off.min_neighbors = 1;  // the setting of Fig. 8.3: any support counts
-  pss::SurfaceOptions on = off;
-  on.off_center_limit = true;
-  on.off_center_epsilon = 0.15;
-  // Zero crossings of f along the edges of a grid over the bounding box grown by 0.5: a
-  // crossing is spurious when f there comes from one ellipsoid alone, or when it is off the
-  // cylinder by more than the proxies' sagitta allows (0.05; measured blend error ~1e-3).
+  // Zero crossings of f along the edges of a grid over the bounding box grown by 0.5 (1 along
+  // the axis). A crossing is spurious when it is off the cylinder by more than the proxies'
+  // sagitta allows (0.05; measured blend error ~1e-3), or past the open edges phi = 0, pi/2 by
+  // more than 0.1 (a third of a region's radius; the grid's step is 0.05 to 0.06), where a
+  // lone tangent plane leaves the data. Past the ends z = +-1 a proxy's plane continues on the
+  // cylinder; how far is reported and bounded below.
   struct Count {
-    int crossings = 0, single = 0, off_surface = 0;
+    int crossings = 0, beyond = 0, off_surface = 0;
+    double protrusion = 0.0, end_protrusion = 0.0;  // farthest crossing past the data
+    int spurious() const { return beyond + off_surface; }
   };
   auto crossings = [&](const pss::PointSetSurface& s) {
     Count n;
-    const int g = 40, gz = 50;
-    const double x0 = -0.5, x1 = 1.5, z0 = -1.5, z1 = 1.5;
+    const int g = 40, gz = 66;
+    const double x0 = -0.5, x1 = 1.5, z0 = -2.0, z1 = 2.0, margin = 0.1;
     auto at = [&](int i, int j, int k) {
       return Eigen::Vector3d(x0 + (x1 - x0) * i / g, x0 + (x1 - x0) * j / g, z0 + (z1 - z0) * k / gz);
     };
@@ -647,31 +690,54 @@ TEST(ProxySurface, OffCenterLimitRemovesSpuriousZeroSets) {
             if (!a.ok() || !b.ok() || (a.value > 0) == (b.value > 0)) continue;
             ++n.crossings;
             const Eigen::Vector3d mid = 0.5 * (at(i, j, k) + at(i2, j2, k2));
-            n.single += a.neighbors == 1 || b.neighbors == 1;
+            const double phi = std::atan2(mid.y(), mid.x());
+            n.protrusion = std::max({n.protrusion, -phi, phi - M_PI / 2});
+            n.end_protrusion = std::max(n.end_protrusion, std::abs(mid.z()) - 1.0);
+            n.beyond += phi < -margin || phi > M_PI / 2 + margin;
             n.off_surface += pss::test::cylinderDistance(mid, 1.0) > 0.05;
           }
     return n;
   };
-  const Count without = crossings(*surfaceOf(r.proxies, off)), with = crossings(*surfaceOf(r.proxies, on)),
-              standard = crossings(*surfaceOf(r.proxies));
+  pss::SurfaceOptions off;
+  off.off_center_limit = false;
+  pss::SurfaceOptions on;  // the default: eps = 0.15
   pss::SurfaceOptions strict = on;
   strict.off_center_epsilon = 0.5;  // the threshold of Fig. 8.8
-  const Count half = crossings(*surfaceOf(r.proxies, strict));
-  std::printf("with eps 0.5 and min_neighbors 1: %d (%d, %d)\n", half.crossings, half.single, half.off_surface);
-  std::printf("zero crossings: without the limit %d (%d of one ellipsoid, %d off the cylinder); with eps 0.15 %d (%d, %d);"
-              " default surface %d (%d, %d)\n",
-              without.crossings, without.single, without.off_surface, with.crossings, with.single, with.off_surface,
-              standard.crossings, standard.single, standard.off_surface);
-  EXPECT_GT(without.single + without.off_surface, 20);  // the configuration has them: the test can fail
-  // eq. 8.10 removes the eccentric parts (||c'|| >= 0.85); lone supports nearer their centre
-  // stay when any support counts (min_neighbors 1). With the surface's own minimum of 4
-  // samples (what pss_project uses; min_coverage = 4 guarantees it on the data) none is left.
-  EXPECT_LT(with.single, without.single * 3 / 4);
-  EXPECT_LT(with.off_surface, without.off_surface * 3 / 4);
-  EXPECT_EQ(standard.single + standard.off_surface, 0);
-  // The limit alone, at the threshold 0.5 of Fig. 8.8, removes them all.
-  EXPECT_EQ(half.single + half.off_surface, 0);
-  EXPECT_GT(with.crossings, without.crossings / 3);  // the patch itself stays
+  auto report = [](const char* what, const Count& n) {
+    std::printf("%s: %d zero crossings, %d past the edges (at most %.3f), %d off the cylinder, at most %.3f past the ends\n",
+                what, n.crossings, n.beyond, n.protrusion, n.off_surface, n.end_protrusion);
+  };
+
+  // An ill-shaped covering (Fig. 8.3): supports grown well past their regions, the settings of
+  // earlier versions (overlap 1.5, every point in 4 supports, enlarged up to 2x).
+  pss::ProxyReductionOptions loose = countTarget(12);
+  loose.overlap = 1.5;
+  loose.min_coverage = 4;
+  const pss::ProxyReductionResult ill = pss::reduceProxies(positionsOf(c), normalsOf(c), loose);
+  const Count ill_without = crossings(*surfaceOf(ill.proxies, off)), ill_with = crossings(*surfaceOf(ill.proxies, on)),
+              ill_half = crossings(*surfaceOf(ill.proxies, strict));
+  report("ill-shaped covering, no off-center limit", ill_without);
+  report("ill-shaped covering, eps 0.15", ill_with);
+  report("ill-shaped covering, eps 0.5", ill_half);
+  EXPECT_GT(ill_without.spurious(), 20);  // the configuration has them: the test can fail
+  // eq. 8.10 removes the eccentric parts (||c'|| >= 0.85), at 0.5 (Fig. 8.8) all of them.
+  EXPECT_LT(ill_with.spurious(), ill_without.spurious() / 2);
+  EXPECT_EQ(ill_half.spurious(), 0);
+  EXPECT_GT(ill_half.crossings, ill_without.crossings / 3);  // the patch itself stays
+
+  // The default reduction: supports that cover R_j+ with a margin of 1.2 ~ 1 / (1 - eps), so
+  // that the off-center limit of the default surface ends each lone support about where its
+  // data ends. No spurious zero set, and the patch is there.
+  const pss::ProxyReductionResult r = pss::reduceProxies(positionsOf(c), normalsOf(c), countTarget(12));
+  const Count standard = crossings(*surfaceOf(r.proxies)), plain = crossings(*surfaceOf(r.proxies, off));
+  report("default proxies, no off-center limit", plain);
+  report("default proxies, default surface", standard);
+  EXPECT_EQ(standard.spurious(), 0);
+  EXPECT_GT(standard.crossings, plain.crossings / 2);
+  // Past the ends: an ellipse covering a strip of half-length L reaches sqrt(2) L (through its
+  // corners), times the overlap, valid up to 1 - eps of it: (0.85 sqrt(2) 1.2 - 1) L = 0.44 L
+  // with L <= 1, plus R_j+'s ring and a grid step.
+  EXPECT_LT(standard.end_protrusion, 0.44 + 0.1);
 }
 
 }  // namespace

@@ -14,12 +14,12 @@
  *    L^{2,1} energy), t1, t2 from the tangential covariance of R_j+, both half-axes scaled so
  *    that every point of R_j+ is inside, then by the overlap factor; a3 from the normal spread
  *    (large enough that every point of R_j+ is inside the whole ellipsoid), at least eta a2.
- *  After the last round every proxy is enlarged uniformly until each input point lies in at
- *  least min_coverage proxies (the surface needs min_neighbors samples in support).
+ *  After the last round, proxies may be enlarged uniformly until each input point lies in at
+ *  least min_coverage proxies (default 1: every point is in its own).
  *  Proxies are added in batches until the target count or the target error is reached: each
- *  round's batch is shared out over the regions by their error (a region may get several new
- *  proxies, placed by farthest-point sampling over its inliers), regions far above the mean
- *  area at the target count first [recon]. The proxies are the samples of an ellipsoid-weighted point set surface
+ *  round's batch is shared out over the regions by their distance error, every point alike
+ *  (RankWeight; a region may get several new proxies, placed by farthest-point sampling over
+ *  its inliers), regions far above the mean size at the target count first [recon]. The proxies are the samples of an ellipsoid-weighted point set surface
  *  (eq. 8.6); its off-center limit (eq. 8.9, 8.10) removes the spurious zero sets of
  *  isolated eccentric ellipsoid parts (Fig. 8.3).
  *
@@ -45,8 +45,15 @@ enum class ProxySeeding {
 /** \brief Which regions get the new proxies of an insertion round, and where (count target;
  *  an error target always ranks by the region's mean distance). [recon] */
 enum class ProxyInsertion {
-  Distance,  ///< the regions of largest sum A_i |N_j . (p_i - x_j)|, at their point farthest from the proxy plane: what the reduced surface's distance error feels
+  Distance,  ///< the regions of largest sum w_i |N_j . (p_i - x_j)| (w_i: RankWeight), at their point farthest from the proxy plane: what the reduced surface's distance error feels
   Energy     ///< the regions of largest assignment cost (L^{2,1} + lambda elliptical distance), at their costliest point (VSA)
+};
+
+/** \brief What the insertion weighs each point by: in its ranks (ProxyInsertion::Distance) and
+ *  in the size of a region (max_region_size). [recon] */
+enum class RankWeight {
+  Points,  ///< 1 per point: the error every dense point feels. On uneven scans the kNN areas of sparse stray points are largest, and area ranks give them the proxies that the dense parts need
+  Area     ///< the per-point areas A_i (math.md section 8), as the fit and the energy
 };
 
 /** \brief Options of the proxy reduction (math.md section 8). */
@@ -56,12 +63,16 @@ struct ProxyReductionOptions {
   int k = 10;                  ///< neighbours per point of the kNN graph (symmetrised), k >= 3
   int normal_k = 16;           ///< neighbours of the PCA normals of inputs without normals, >= 3
   double lambda = 0.05;        ///< weight of the elliptical distance in the assignment cost, >= 0
-  double overlap = 1.5;        ///< tangential half-axes times this once they cover R_j+ (>= 1): neighbouring supports overlap so that surface points have several samples in support
+  /** Tangential half-axes times this once they cover R_j+ (>= 1): neighbouring supports
+   *  overlap. The default 1.2 ~ 1 / (1 - eps) of the surface's off-center limit (eps = 0.15),
+   *  which then ends a lone support about where its data ends [recon]. */
+  double overlap = 1.2;
   /** Least number of proxies containing every input point (0 = off): after the loop, proxies
-   *  are enlarged uniformly until each point is inside this many, because the surface counts
-   *  a point outside its domain with fewer samples in support (SurfaceOptions::min_neighbors,
-   *  default 4). */
-  int min_coverage = 4;
+   *  are enlarged uniformly until each point is inside this many. The default 1 holds by
+   *  construction (each proxy covers its region) and is what the surface of ellipsoids with
+   *  normals needs (SurfaceOptions::min_neighbors automatic: 1). Set it to 4 for a surface with
+   *  min_neighbors = 4; the enlarged supports blend more proxies and smooth more [recon]. */
+  int min_coverage = 1;
   double max_coverage_scale = 2.0;  ///< the min_coverage enlargement scales a proxy by at most this (>= 1)
   /** Move each centre along N_j onto the osculating quadric of R_j+ at its tangential centroid
    *  [recon]: the area-weighted mean of a curved region lies below the surface by about half
@@ -76,10 +87,11 @@ struct ProxyReductionOptions {
   int max_iterations = 30;     ///< Lloyd iterations of the final round (>= 1)
   double min_energy_drop = 5e-3;  ///< a Lloyd round ends when the relative L^{2,1} drop is below this
   ProxyInsertion insertion = ProxyInsertion::Distance;  ///< where new proxies go (count target)
-  /** Count target: regions of more than this times the mean region area at the target count
-   *  are split first (0 = off) [recon]. A proxy for a whole wall leaves the wall's points with
-   *  too few samples in support, and its huge support bends the surface wherever it reaches. */
-  double max_region_area = 4.0;
+  RankWeight rank_weight = RankWeight::Points;  ///< what the insertion's ranks and region sizes weigh each point by
+  /** Count target: regions of more than this times the mean region size at the target count
+   *  (by rank_weight) are split first (0 = off) [recon]. One proxy for a whole wall has a
+   *  support that bends the surface wherever it reaches. */
+  double max_region_size = 4.0;
   int teleport = 0;            ///< per insertion round: proxies of the cheapest regions moved to the worst (VSA teleportation)
   int max_proxies = 0;         ///< error target only: cap on the count (0 = a tenth of the points)
   std::uint64_t seed = 1;      ///< seed of ProxySeeding::Random
