@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <set>
 #include <vector>
 
 namespace {
@@ -327,6 +328,40 @@ TEST(ProxyReduction, SphereProxiesAreNearlyIsotropic) {
   // The normal turns alike in every direction: regions are round up to the randomness of
   // the sampling and of the tiling (a Voronoi-like cell of a hexagonal tiling has ratio ~1).
   EXPECT_LT(median(ratio), 1.5);
+}
+
+// Every proxy covers its own points, and reaches into every region it borders: for each graph
+// edge between two regions, the neighbour's point is inside the proxy (R_j+ is covered), so
+// the supports of adjacent regions overlap.
+TEST(ProxyReduction, ProxiesCoverTheirPointsAndOverlapTheirNeighbours) {
+  const Cloud c = pss::test::torus(20000, 1.0, 0.35, 0.002, 33);
+  pss::ProxyReductionOptions o = countTarget(80);
+  const pss::ReductionPoints pts = pss::prepareReductionPoints(positionsOf(c), normalsOf(c), o);
+  const pss::ProxyReductionResult r = pss::reduceProxies(pts, o);
+  ASSERT_EQ(r.proxies.size(), 80u);
+  std::vector<Eigen::Matrix3d> M;
+  for (const auto& e : r.proxies) M.push_back(e.inverseTransform());
+  auto inside = [&](int j, int i) { return (M[j] * (pts.positions[i] - r.proxies[j].center)).norm() < 1.0; };
+  // r.labels are in caller order; pts.order maps working to caller indices (empty: the same).
+  auto label = [&](int w) { return r.labels[pts.order.empty() ? w : pts.order[w]]; };
+  std::size_t outside_own = 0, edges = 0, uncovered = 0;
+  std::set<std::pair<int, int>> adjacent;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const int j = label(int(i));
+    outside_own += !inside(j, int(i));
+    for (const int* a = pts.graph.begin(i); a != pts.graph.end(i); ++a) {
+      const int k = label(*a);
+      if (k == j) continue;
+      ++edges;
+      uncovered += !inside(j, *a);
+      adjacent.insert({std::min(j, k), std::max(j, k)});
+    }
+  }
+  std::printf("torus, 80 proxies: %zu adjacent region pairs, %zu cross edges, %zu neighbours outside\n",
+              adjacent.size(), edges, uncovered);
+  EXPECT_EQ(outside_own, 0u);
+  EXPECT_GT(adjacent.size(), 80u);  // a tiling: each region has several neighbours
+  EXPECT_EQ(uncovered, 0u);
 }
 
 TEST(ProxyReduction, EnergyNeverIncreasesAndFallsWithTheCount) {
