@@ -14,6 +14,7 @@ int runCompact(int argc, char** argv);
 int runRender(int argc, char** argv);
 int runMesh(int argc, char** argv);
 int runReduction(int argc, char** argv);
+int runFloaters(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
       {"render", pss::bench::runRender},
       {"mesh", pss::bench::runMesh},
       {"reduction", pss::bench::runReduction},
+      {"floaters", pss::bench::runFloaters},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");

@@ -1,0 +1,250 @@
+// Suite "floaters": pss::FloaterResampling (seed 8.3.3, Table 8.1) at rho = 0.3 and 0.5 from
+// 10 000 floaters on 2 threads, against pcl::UniformSampling tuned to the same count. Delta is
+// the seed's: every original sample projected onto the surface of the new samples (theirs the
+// radii the resampling gives; UniformSampling's points per-point radii from their 16th
+// neighbour, as pss_project -k 16). nn_cv: the coefficient of variation of each sample's
+// nearest-neighbour distance divided by its target spacing.
+#include "bench_common.h"
+
+#include <pss/floaters/floater_resampling.h>
+#include <pss/io/cloud_io.h>
+#include <pss/surface/pss_projection.h>
+#include "support/samplers.h"
+
+#include <pcl/common/common.h>
+#include <pcl/common/point_tests.h>
+#include <pcl/filters/filter.h>
+#include <pcl/filters/uniform_sampling.h>
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace pss {
+namespace bench {
+namespace {
+
+using Cloud = pcl::PointCloud<pcl::PointNormal>;
+
+struct Case {
+  std::string name;
+  Cloud::Ptr cloud;
+};
+
+/** A triangle mesh from an OFF file (vertices and triangular faces; polygons are fanned). */
+bool loadOff(const std::string& path, std::vector<Eigen::Vector3d>& v, std::vector<Eigen::Vector3i>& f) {
+  std::ifstream in(path);
+  std::string magic;
+  if (!(in >> magic) || magic != "OFF") return false;
+  std::size_t nv = 0, nf = 0, ne = 0;
+  if (!(in >> nv >> nf >> ne)) return false;
+  v.resize(nv);
+  for (auto& p : v)
+    if (!(in >> p.x() >> p.y() >> p.z())) return false;
+  for (std::size_t i = 0; i < nf; ++i) {
+    int k = 0;
+    if (!(in >> k) || k < 3) return false;
+    std::vector<int> idx(k);
+    for (int& j : idx) in >> j;
+    for (int t = 1; t + 1 < k; ++t) f.emplace_back(idx[0], idx[t], idx[t + 1]);
+  }
+  return bool(in);
+}
+
+/** n points area-uniform on the mesh (fixed seed), with the face normals. */
+Cloud::Ptr sampleMesh(const std::vector<Eigen::Vector3d>& v, const std::vector<Eigen::Vector3i>& f, std::size_t n,
+                      std::uint64_t seed) {
+  std::vector<double> cdf(f.size());
+  double total = 0.0;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    total += 0.5 * (v[f[i][1]] - v[f[i][0]]).cross(v[f[i][2]] - v[f[i][0]]).norm();
+    cdf[i] = total;
+  }
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Cloud::Ptr c(new Cloud);
+  for (std::size_t s = 0; s < n; ++s) {
+    const std::size_t i = std::min<std::size_t>(f.size() - 1, std::lower_bound(cdf.begin(), cdf.end(), u(rng) * total) - cdf.begin());
+    double a = u(rng), b = u(rng);
+    if (a + b > 1.0) a = 1.0 - a, b = 1.0 - b;
+    const Eigen::Vector3d &p0 = v[f[i][0]], &p1 = v[f[i][1]], &p2 = v[f[i][2]];
+    const Eigen::Vector3d p = p0 + a * (p1 - p0) + b * (p2 - p0), nrm = (p1 - p0).cross(p2 - p0).normalized();
+    pcl::PointNormal q;
+    q.getVector3fMap() = p.cast<float>();
+    q.getNormalVector3fMap() = nrm.cast<float>();
+    c->push_back(q);
+  }
+  return c;
+}
+
+struct Delta {
+  double avg = std::nan(""), max = std::nan(""), failed = 0.0;
+};
+
+/** Distances of the original samples to their projections onto the surface of \a samples. */
+template <typename PointT>
+Delta projectOriginals(const typename pcl::PointCloud<PointT>::Ptr& samples, const Cloud::Ptr& dense, bool own) {
+  Delta d;
+  pss::PSSProjection<PointT> proj;
+  proj.setInputCloud(samples);
+  if (!own) proj.setKSearch(16);
+  pss::PSSProjectionOptions o;
+  o.bias_correction = false;
+  o.projection.compute_curvature = false;
+  proj.setOptions(o);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr q(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& p : *dense) q->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  proj.setQueryPoints(q);
+  pcl::PointCloud<pcl::PointNormal> out;
+  try {
+    proj.process(out);
+  } catch (const std::exception& e) {
+    std::printf("INFO floaters projection failed: %s\n", e.what());
+    d.failed = 1.0;
+    return d;
+  }
+  double sum = 0.0, mx = 0.0;
+  std::size_t ok = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (!std::isfinite(out[i].x)) continue;
+    const double m = (out[i].getVector3fMap() - (*q)[i].getVector3fMap()).norm();
+    sum += m;
+    mx = std::max(mx, m);
+    ++ok;
+  }
+  d.failed = 1.0 - double(ok) / double(std::max<std::size_t>(out.size(), 1));
+  if (ok) d.avg = sum / double(ok), d.max = mx;
+  return d;
+}
+
+/** CV of nearest-neighbour distance / target spacing. */
+double nnCv(const pcl::PointCloud<pss::PointRadius>& s, const std::vector<double>& spacing) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr c(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& p : s) c->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(c);
+  pcl::Indices idx(2);
+  std::vector<float> d2(2);
+  double sum = 0.0, sum2 = 0.0;
+  for (std::size_t i = 0; i < c->size(); ++i) {
+    tree.nearestKSearch((*c)[i], 2, idx, d2);
+    const double r = std::sqrt(double(d2[1])) / spacing[i];
+    sum += r;
+    sum2 += r * r;
+  }
+  const double n = double(c->size()), mean = sum / n;
+  return std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / mean;
+}
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr uniformTo(const Cloud::Ptr& cloud, std::size_t target) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& p : *cloud) xyz->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  Eigen::Vector4f mn, mx;
+  pcl::getMinMax3D(*xyz, mn, mx);
+  double a = 1e-4 * (mx - mn).norm(), b = (mx - mn).norm();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr best;
+  std::size_t best_err = std::numeric_limits<std::size_t>::max();
+  for (int it = 0; it < 40; ++it) {
+    const double leaf = std::sqrt(a * b);
+    pcl::PointCloud<pcl::PointXYZ>::Ptr out(new pcl::PointCloud<pcl::PointXYZ>);
+    pcl::UniformSampling<pcl::PointXYZ> f;
+    f.setInputCloud(xyz);
+    f.setRadiusSearch(leaf);
+    f.filter(*out);
+    const std::size_t err = out->size() > target ? out->size() - target : target - out->size();
+    if (err < best_err) best_err = err, best = out;
+    if (err <= std::max<std::size_t>(1, target / 200)) break;
+    (out->size() > target ? a : b) = leaf;
+  }
+  return best;
+}
+
+}  // namespace
+
+int runFloaters(int argc, char** argv) {
+  const SuiteOptions so = parseSuiteOptions(argc, argv);
+  std::vector<Case> cases;
+  const std::string shared = sharedDataDir();
+  const std::size_t n = so.quick ? 20000 : 100000;
+  if (shared.empty()) {
+    std::printf("BENCH floaters case=torso skipped (no ../shared/data)\n");
+    std::printf("BENCH floaters case=cturtle skipped (no ../shared/data)\n");
+  } else {
+    std::vector<Eigen::Vector3d> v;
+    std::vector<Eigen::Vector3i> f;
+    if (loadOff(shared + "/cgal/man.off", v, f))
+      cases.push_back({"torso", sampleMesh(v, f, so.quick ? 20000 : 142348, 8)});
+    else
+      std::printf("BENCH floaters case=torso skipped (cannot read cgal/man.off)\n");
+    try {
+      pcl::PointCloud<pcl::PointXYZ> raw;
+      pss::io::loadCloud(shared + "/pcl/cturtle.pcd", raw);
+      Cloud::Ptr c(new Cloud);
+      for (std::size_t i = 0; i < raw.size(); i += so.quick ? 8 : 1)
+        if (pcl::isFinite(raw[i])) {
+          pcl::PointNormal p;
+          p.getVector3fMap() = raw[i].getVector3fMap();
+          p.normal_x = p.normal_y = p.normal_z = std::nanf("");
+          c->push_back(p);
+        }
+      cases.push_back({"cturtle", c});
+    } catch (const std::exception& e) {
+      std::printf("BENCH floaters case=cturtle skipped (%s)\n", e.what());
+    }
+  }
+  cases.push_back({"sphere", pss::test::sphere(n, 1.0, 0.0, 41).makeShared()});
+  cases.push_back({"torus", pss::test::torus(n, 1.0, 0.35, 0.0, 42).makeShared()});
+
+  for (const Case& c : cases) {
+    if (!so.only.empty() && so.only != c.name) continue;
+    Eigen::Vector4f mn, mx;
+    pcl::getMinMax3D(*c.cloud, mn, mx);
+    const double diagonal = (mx - mn).head<3>().norm();
+    for (double rho : {0.3, 0.5}) {
+      pss::FloaterResampling<pcl::PointNormal> fr;
+      fr.setInputCloud(c.cloud);
+      fr.setKSearch(16);
+      pss::FloaterOptions o;
+      o.rho = rho;
+      o.initial_count = 10000;
+      o.threads = 2;
+      if (rho >= 0.5) o.dt = 0.1;  // the seed's setting at rho = 0.5
+      fr.setOptions(o);
+      pcl::PointCloud<pss::PointRadius>::Ptr out(new pcl::PointCloud<pss::PointRadius>);
+      const double t0 = now();
+      try {
+        fr.process(*out);
+      } catch (const std::exception& e) {
+        std::printf("BENCH floaters case=%s failed (%s)\n", c.name.c_str(), e.what());
+        continue;
+      }
+      const double seconds = now() - t0;
+      const pss::FloaterResult& r = fr.getResult();
+      const Delta dp = projectOriginals<pss::PointRadius>(out, c.cloud, true);
+      const auto uni = uniformTo(c.cloud, out->size());
+      const Delta du = projectOriginals<pcl::PointXYZ>(uni, c.cloud, false);
+      std::printf("BENCH floaters case=%s points=%zu rho=%g initial=%d seconds=%s iterations=%d samples=%zu "
+                  "samples_pct=%s delta_avg=%s delta_max=%s delta_avg_rel=%s nn_cv=%s uniform_delta_avg=%s\n",
+                  c.name.c_str(), c.cloud->size(), rho, o.initial_count, fmt(seconds).c_str(), r.iterations, out->size(),
+                  fmt(100.0 * double(out->size()) / double(c.cloud->size()), 3).c_str(), fmt(dp.avg).c_str(),
+                  fmt(dp.max).c_str(), fmt(dp.avg / diagonal).c_str(), fmt(nnCv(*out, r.spacing), 3).c_str(),
+                  fmt(du.avg).c_str());
+      std::printf("INFO floaters case=%s rho=%g bbox_diagonal=%s stop=%s resample_s=%s lfs_sites=%zu lfs_min=%s "
+                  "lfs_median=%s lfs_max=%s uniform_points=%zu failed=%s uniform_failed=%s ratio=%s\n",
+                  c.name.c_str(), rho, fmt(diagonal).c_str(), pss::toString(r.stop), fmt(r.seconds).c_str(), r.lfs_sites,
+                  fmt(r.lfs_min).c_str(), fmt(r.lfs_median).c_str(), fmt(r.lfs_max).c_str(), uni->size(),
+                  fmt(dp.failed, 3).c_str(), fmt(du.failed, 3).c_str(), fmt(dp.avg / du.avg, 3).c_str());
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
+}  // namespace bench
+}  // namespace pss

@@ -1,0 +1,413 @@
+// The particle system of the floaters (seed 8.3.3, math.md section 9): Gaussian repulsion at
+// the spacing of the lfs field, tangential Euler steps with a projection step after each,
+// energy backtracking, and population control by fission and death.
+#include "floaters_internal.h"
+
+#include <pss/common/detail/util.h>
+#include <pss/common/exceptions.h>
+#include <pss/common/symmetric_eigen.h>
+#include <pss/floaters/floater_resampler.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace pss {
+
+const char* toString(FloaterStop s) {
+  switch (s) {
+    case FloaterStop::Converged: return "converged";
+    case FloaterStop::MaxIterations: return "iteration limit";
+  }
+  return "unknown";
+}
+
+namespace {
+
+using detail::formatNumber;
+
+void checkOptions(const FloaterOptions& o) {
+  const std::string fn = "pss::resampleFloaters: ";
+  auto need = [&](bool ok, const std::string& what) {
+    if (!ok) throw InvalidInputError(fn + what);
+  };
+  need(o.rho > 0.0 && std::isfinite(o.rho), "rho = " + formatNumber(o.rho) + " must be positive");
+  need(o.dt > 0.0 && std::isfinite(o.dt), "dt = " + formatNumber(o.dt) + " must be positive");
+  need(o.max_iterations >= 1, "max_iterations = " + std::to_string(o.max_iterations) + " must be >= 1");
+  need(o.tolerance > 0.0, "tolerance = " + formatNumber(o.tolerance) + " must be positive");
+  need(o.stable_iterations >= 1, "stable_iterations = " + std::to_string(o.stable_iterations) + " must be >= 1");
+  need(o.support_scale >= 1.0, "support_scale = " + formatNumber(o.support_scale) + " must be >= 1");
+  need(o.alpha > 0.0, "alpha = " + formatNumber(o.alpha) + " must be positive");
+  need(o.fission_energy >= 0.0 && o.fission_energy < o.death_energy,
+       "fission_energy = " + formatNumber(o.fission_energy) + " must be >= 0 and below death_energy = " +
+           formatNumber(o.death_energy));
+  need(o.equilibrium > 0.0, "equilibrium = " + formatNumber(o.equilibrium) + " must be positive");
+  need(o.lfs_sites >= 0, "lfs_sites = " + std::to_string(o.lfs_sites) + " must be >= 0");
+}
+
+/** The particles (structure of arrays; index order is creation order). */
+struct Particles {
+  std::vector<Eigen::Vector3d> x, normal, force;
+  std::vector<double> sigma, step, energy, nearest;
+  std::vector<std::uint64_t> id;
+  std::vector<char> fixed;
+  std::size_t size() const { return x.size(); }
+  void push(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double s, double st, std::uint64_t i, char f) {
+    x.push_back(p);
+    normal.push_back(n);
+    force.push_back(Eigen::Vector3d::Zero());
+    sigma.push_back(s);
+    step.push_back(st);
+    energy.push_back(0.0);
+    nearest.push_back(std::numeric_limits<double>::infinity());
+    id.push_back(i);
+    fixed.push_back(f);
+  }
+};
+
+/** The particles bucketed by sigma: level l holds sigma in [2^l, 2^(l+1)) x sigma_min, in a
+ *  grid of cell 4 x its largest sigma. A query of radius 4 sigma_i visits only the levels that
+ *  a particle within that radius can be on (sigma follows an L-Lipschitz lfs: over 4 sigma_i
+ *  it changes by at most 2 rho L sigma_i), each in a few cells, however widely sigma varies. */
+struct LevelGrids {
+  double sigma_min = 1.0;
+  std::vector<detail::PointGrid> grid;
+  std::vector<std::vector<int>> members;
+  std::vector<std::vector<Eigen::Vector3d>> points;
+  int level(double sigma) const { return std::max(0, static_cast<int>(std::floor(std::log2(sigma / sigma_min)))); }
+  void build(const std::vector<Eigen::Vector3d>& x, const std::vector<double>& sigma, int threads) {
+    sigma_min = *std::min_element(sigma.begin(), sigma.end());
+    int top = 0;
+    for (double s : sigma) top = std::max(top, level(s));
+    members.assign(top + 1, {});
+    points.assign(top + 1, {});
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const int l = level(sigma[i]);
+      members[l].push_back(static_cast<int>(i));
+      points[l].push_back(x[i]);
+    }
+    grid.assign(top + 1, detail::PointGrid());
+    for (int l = 0; l <= top; ++l)
+      if (!points[l].empty()) grid[l].build(points[l], 4.0 * sigma_min * std::ldexp(1.0, l + 1), threads);
+  }
+  template <typename F>
+  void forEachNear(const Eigen::Vector3d& x, double sigma, double spread, F&& f) const {
+    const double lo = sigma * std::max(1e-3, 1.0 - spread), hi = sigma * (1.0 + spread);
+    const int l0 = level(lo), l1 = std::min<int>(static_cast<int>(grid.size()) - 1, level(hi));
+    for (int l = l0; l <= l1; ++l)
+      if (!points[l].empty()) grid[l].forEachNear(x, 4.0 * sigma, [&](int k) { f(members[l][k]); });
+  }
+};
+
+/** E_i and the tangential desired velocity D_i of every particle: the pair energy
+ *  E_ij = alpha exp(-|r_ij|^2 / 2 s_ij^2) with s_ij = (sigma_i + sigma_j) / 2 within 3 s_ij
+ *  (symmetric, so that sum E is a potential and the steps descend it [recon]; WH94 has
+ *  sigma_i in E_ij and sigma_j in E_ji), and D_i = -sigma_i^2 grad_i sum E = sum_j
+ *  (sigma_i / s_ij)^2 E_ij r_ij, WH94's scaling. Returns sum E_i (each pair counted twice). \a spread: the relative change of sigma over 4 sigma. */
+double computeForces(Particles& P, double alpha, double spread, LevelGrids& grids, int threads) {
+  const long n = static_cast<long>(P.size());
+  grids.build(P.x, P.sigma, threads);
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+  for (long i = 0; i < n; ++i) {
+    const Eigen::Vector3d xi = P.x[i];
+    const double si = P.sigma[i];
+    double e = 0.0, nearest = std::numeric_limits<double>::infinity();
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    grids.forEachNear(xi, si, spread, [&](int j) {
+      if (j == i) return;
+      const Eigen::Vector3d r = xi - P.x[j];
+      const double r2 = r.squaredNorm(), sij = 0.5 * (si + P.sigma[j]);
+      nearest = std::min(nearest, r2);
+      if (r2 >= 9.0 * sij * sij) return;
+      const double eij = alpha * std::exp(-r2 / (2.0 * sij * sij));
+      e += eij;
+      d += (eij * (si * si) / (sij * sij)) * r;
+    });
+    const Eigen::Vector3d& nu = P.normal[i];
+    P.energy[i] = e;
+    P.nearest[i] = std::sqrt(nearest);
+    P.force[i] = d - nu * nu.dot(d);
+  }
+  double total = 0.0;  // in index order: the same sum for any thread count
+  for (double e : P.energy) total += e;
+  return total;
+}
+
+/** Moves every free particle by dt D_i (at most sigma_i / 2), then one almost-orthogonal
+ *  projection step onto the surface; a particle whose move leaves the valid surface stays. */
+void moveParticles(Particles& P, const PointSetSurface& surface, const LocalFeatureSize& lfs, double rho, double dt,
+                   int threads) {
+  const long n = static_cast<long>(P.size());
+#pragma omp parallel num_threads(threads)
+  {
+    PointSetSurface::Neighborhood nb;
+#pragma omp for schedule(dynamic, 256)
+    for (long i = 0; i < n; ++i) {
+      if (P.fixed[i]) {
+        P.step[i] = 0.0;
+        continue;
+      }
+      Eigen::Vector3d dx = dt * P.force[i];
+      const double cap = 0.5 * P.sigma[i], len = dx.norm();
+      if (len > cap) dx *= cap / len;
+      const Eigen::Vector3d y = P.x[i] + dx;
+      nb.clear();  // a fresh workspace: bit-identical results for any thread count
+      const SurfaceEvaluation e = surface.evaluate(y, false, nb);
+      if (!e.ok()) {
+        P.step[i] = 0.0;
+        continue;
+      }
+      const Eigen::Vector3d q = y - e.normal * e.normal.dot(y - e.centroid);
+      if ((q - P.x[i]).norm() > P.sigma[i]) {  // the projection jumped (another sheet, a thin part): stay
+        P.step[i] = 0.0;
+        continue;
+      }
+      P.step[i] = (q - P.x[i]).norm();
+      P.x[i] = q;
+      P.normal[i] = e.normal;
+      P.sigma[i] = 0.5 * rho * lfs.at(q);
+    }
+  }
+}
+
+}  // namespace
+
+FloaterResult resampleFloaters(const PointSetSurface& surface, const FloaterOptions& o) {
+  checkOptions(o);
+  if (o.initial_count < 1)
+    throw InvalidInputError("pss::resampleFloaters: initial_count = " + std::to_string(o.initial_count) +
+                            " must be >= 1");
+  const PointSetSurface::SampleArrays a = surface.samples();
+  const std::size_t m = std::min<std::size_t>(static_cast<std::size_t>(o.initial_count), a.size);
+  // A seeded subset of m samples: the m of smallest hash (the same for any thread count).
+  std::vector<std::pair<std::uint64_t, std::size_t>> keyed(a.size);
+  for (std::size_t k = 0; k < a.size; ++k) keyed[k] = {detail::mixBits(o.seed, 31, k), k};
+  std::nth_element(keyed.begin(), keyed.begin() + (m - 1), keyed.end());
+  std::sort(keyed.begin(), keyed.begin() + m, [](const auto& p, const auto& q) { return p.second < q.second; });
+  std::vector<Eigen::Vector3d> initial(m);
+  for (std::size_t q = 0; q < m; ++q) initial[q] = surface.toWorld(a.position(keyed[q].second));
+  return resampleFloaters(surface, initial, nullptr, o);
+}
+
+FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& initial,
+                               const std::vector<char>* fixed, const FloaterOptions& o) {
+  const double t_start = omp_get_wtime();
+  checkOptions(o);
+  const std::string fn = "pss::resampleFloaters: ";
+  if (initial.empty()) throw InvalidInputError(fn + "no initial floaters");
+  if (fixed && fixed->size() != initial.size())
+    throw InvalidInputError(fn + "fixed has " + std::to_string(fixed->size()) + " flags for " +
+                            std::to_string(initial.size()) + " floaters");
+  if (fixed && std::all_of(fixed->begin(), fixed->end(), [](char f) { return f != 0; }))
+    throw InvalidInputError(fn + "every floater is fixed: nothing to resample");
+  const int threads = detail::threadCount(o.threads);
+  const LocalFeatureSize lfs(surface, o);
+  FloaterResult res;
+  res.lfs_sites = lfs.sites().size();
+
+  // Initial floaters: projected onto the surface (fixed ones as given).
+  Particles P;
+  std::uint64_t next_id = 0;
+  {
+    const long n = static_cast<long>(initial.size());
+    std::vector<Eigen::Vector3d> x(initial.size()), nrm(initial.size());
+    std::vector<char> ok(initial.size(), 0);
+    ProjectionOptions po;
+    po.compute_curvature = false;
+    po.compute_normal = false;
+#pragma omp parallel num_threads(threads)
+    {
+      PointSetSurface::Neighborhood nb;
+#pragma omp for schedule(dynamic, 64)
+      for (long i = 0; i < n; ++i) {
+        if (fixed && (*fixed)[i]) {
+          nb.clear();  // a fresh workspace: bit-identical results for any thread count
+          const SurfaceEvaluation e = surface.evaluate(initial[i], false, nb);
+          x[i] = initial[i];
+          nrm[i] = e.defined() ? e.normal : Eigen::Vector3d(0, 0, 1);
+          ok[i] = 1;
+          continue;
+        }
+        nb.clear();  // a fresh workspace: bit-identical results for any thread count
+        const ProjectionResult r = surface.project(initial[i], po, nb);
+        if (!r.ok()) continue;
+        x[i] = r.point;
+        nrm[i] = r.frame_normal;
+        ok[i] = 1;
+      }
+    }
+    for (std::size_t i = 0; i < initial.size(); ++i) {
+      const char f = fixed ? (*fixed)[i] : 0;
+      if (!ok[i]) continue;
+      P.push(x[i], nrm[i], 0.5 * o.rho * lfs.at(x[i]), 1.0, next_id++, f);
+      P.step.back() = f ? 0.0 : P.sigma.back();  // free floaters start away from equilibrium
+    }
+    if (std::none_of(P.fixed.begin(), P.fixed.end(), [](char f) { return f == 0; }))
+      throw InvalidInputError(fn + "no initial floater projects onto the surface");
+  }
+
+  // Hexagonal packing at spacing 2 sigma has E = 6 alpha e^-2 + ... ~ 0.83 alpha: E^ = 0.8 alpha.
+  const double e_hat = 0.8 * o.alpha;
+  LevelGrids grid;
+  // sigma = rho l / 2 with l L-Lipschitz: over 4 sigma_i it changes by at most 2 rho L sigma_i
+  // (plus a margin for the envelope of nearby sites only).
+  const double spread = 2.0 * o.rho * o.lipschitz * 1.25 + 0.05;
+  double dt = o.dt;
+  double energy = computeForces(P, o.alpha, spread, grid, threads);
+  Particles saved;
+  int stable = 0;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    saved = P;
+    moveParticles(P, surface, lfs, o.rho, dt, threads);
+    double e = computeForces(P, o.alpha, spread, grid, threads);
+    // Backtracking: a step that raises the energy (of the same population: population changes
+    // come after, and the energy is recomputed for them) is taken back and tried again at half
+    // the step, at most 6 times per iteration.
+    const double dt_before = dt;
+    for (int halvings = 0; e > energy * (1.0 + 1e-12) && halvings < 6 && dt > o.dt / 64.0; ++halvings) {
+      P = saved;
+      dt *= 0.5;
+      moveParticles(P, surface, lfs, o.rho, dt, threads);
+      e = computeForces(P, o.alpha, spread, grid, threads);
+    }
+    if (e <= energy * (1.0 + 1e-12)) {
+      dt = std::min(o.dt, dt * 1.05);
+    } else {
+      // No step size lowers it (the projection and the lfs move particles too): stay, with
+      // zero steps, so that the energy of a stable population never rises; try again at half
+      // the step size of this iteration.
+      P = saved;
+      std::fill(P.step.begin(), P.step.end(), 0.0);
+      e = energy;
+      dt = 0.5 * dt_before;
+    }
+    energy = e;
+    ++res.iterations;
+
+    // Convergence [recon]: the 99th percentile of the free steps below tolerance x sigma (a
+    // few particles at thin parts, where the projection rejects their moves, or next to a
+    // newborn, always move), and the population stable to within 0.1 %.
+    double worst = 0.0;
+    {
+      std::vector<double> rel;
+      rel.reserve(P.size());
+      for (std::size_t i = 0; i < P.size(); ++i)
+        if (!P.fixed[i]) rel.push_back(P.step[i] / P.sigma[i]);
+      const std::size_t q = std::min(rel.size() - 1, rel.size() * 99 / 100);
+      std::nth_element(rel.begin(), rel.begin() + q, rel.end());
+      worst = rel[q];
+    }
+
+    // Population control: decisions per particle from its own state and a hash of (seed,
+    // particle, iteration); applied in index order.
+    const std::size_t before = P.size();
+    Particles next;
+    for (std::size_t i = 0; i < before; ++i) {
+      const bool calm = !P.fixed[i] && P.step[i] < o.equilibrium * P.sigma[i];
+      const double u = detail::unitRandom(o.seed, P.id[i], static_cast<std::uint64_t>(it));
+      // Death (WH94, near equilibrium), or at twice the threshold at once: an overcrowded
+      // particle is never calm.
+      const bool crowded = P.energy[i] > o.death_energy * e_hat;
+      if (!P.fixed[i] && crowded && (calm || P.energy[i] > 2.0 * o.death_energy * e_hat) && u < 0.3) continue;
+      next.push(P.x[i], P.normal[i], P.sigma[i], P.step[i], P.id[i], P.fixed[i]);
+      next.force.back() = P.force[i];
+      next.energy.back() = P.energy[i];
+      if (P.fixed[i] || !(P.energy[i] < o.fission_energy * e_hat)) continue;
+      Eigen::Vector3d t1, t2;
+      orthonormalFrame(P.normal[i], t1, t2);
+      const double phi0 = 2.0 * M_PI * detail::unitRandom(o.seed ^ 0x5bd1e995ULL, P.id[i], static_cast<std::uint64_t>(it));
+      const double d = 2.0 * P.sigma[i];
+      if (P.energy[i] < 0.25 * e_hat) {
+        // Isolated (no neighbour nearer than ~1.2 d): a multi-way fission [recon] into about
+        // as many particles as its cell holds at spacing d (cell area ~1.3 nn^2, 0.866 d^2 per
+        // particle; on the low side, the single fission tops it up), on a Vogel spiral around
+        // it; at most 16. Growth from a sparse start in a
+        // few iterations instead of one doubling per equilibrium.
+        const double nn = std::min(P.nearest[i], 4.0 * P.sigma[i]);
+        const int m = std::clamp(static_cast<int>(std::lround(1.5 * nn * nn / (d * d))) - 1, 1, 15);
+        next.step.back() = P.sigma[i];
+        for (int k = 1; k <= m; ++k) {
+          const double r = 0.8 * d * std::sqrt(double(k)), phi = phi0 + 2.39996322972865332 * k;
+          next.push(P.x[i] + r * (std::cos(phi) * t1 + std::sin(phi) * t2), P.normal[i], P.sigma[i], P.sigma[i],
+                    next_id++, 0);
+        }
+      } else if (calm) {
+        // Fission (WH94): a child sigma_i away in a random tangential direction (projected by
+        // the next move); both start away from equilibrium.
+        next.step.back() = P.sigma[i];
+        next.push(P.x[i] + P.sigma[i] * (std::cos(phi0) * t1 + std::sin(phi0) * t2), P.normal[i], P.sigma[i],
+                  P.sigma[i], next_id++, 0);
+      }
+    }
+    const bool changed = next.size() != before || next.id != P.id;
+    if (changed) {
+      P = std::move(next);
+      energy = computeForces(P, o.alpha, spread, grid, threads);
+    }
+    res.population.push_back(P.size());
+    res.energy.push_back(energy);
+    if (o.progress) o.progress(res.iterations, P.size());
+    const double change = std::abs(static_cast<double>(P.size()) - static_cast<double>(before));
+    stable = change <= 1e-3 * static_cast<double>(before) && worst < o.tolerance ? stable + 1 : 0;
+    if (stable >= o.stable_iterations) {
+      res.stop = FloaterStop::Converged;
+      break;
+    }
+  }
+
+  // The result: free floaters projected onto the surface with their exact normals; fixed
+  // ones where they were. Fixed first, in their order, then the free ones in creation order.
+  const long n = static_cast<long>(P.size());
+  std::vector<Eigen::Vector3d> x(P.size()), nrm(P.size());
+  std::vector<char> ok(P.size(), 0);
+  ProjectionOptions po;
+  po.compute_curvature = false;
+  po.compute_normal = true;
+#pragma omp parallel num_threads(threads)
+  {
+    PointSetSurface::Neighborhood nb;
+#pragma omp for schedule(dynamic, 64)
+    for (long i = 0; i < n; ++i) {
+      if (P.fixed[i]) {
+        nb.clear();  // a fresh workspace: bit-identical results for any thread count
+        const SurfaceEvaluation e = surface.evaluate(P.x[i], true, nb);
+        x[i] = P.x[i];
+        const double g = e.gradient.norm();
+        nrm[i] = e.defined() && g > 0.0 ? Eigen::Vector3d(-e.gradient / g) : P.normal[i];
+        ok[i] = 1;
+        continue;
+      }
+      nb.clear();  // a fresh workspace: bit-identical results for any thread count
+      const ProjectionResult r = surface.project(P.x[i], po, nb);
+      if (!r.ok()) continue;
+      x[i] = r.point;
+      nrm[i] = r.normal;
+      ok[i] = 1;
+    }
+  }
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t i = 0; i < P.size(); ++i) {
+      if (!ok[i] || (pass == 0) != (P.fixed[i] != 0)) continue;
+      const double d = o.rho * lfs.at(x[i]);
+      res.positions.push_back(x[i]);
+      res.normals.push_back(nrm[i]);
+      res.spacing.push_back(d);
+      res.radii.push_back(o.support_scale * d);
+      res.fixed.push_back(P.fixed[i]);
+    }
+  if (!res.spacing.empty()) {
+    std::vector<double> l(res.spacing);
+    for (double& v : l) v /= o.rho;
+    std::nth_element(l.begin(), l.begin() + l.size() / 2, l.end());
+    res.lfs_median = l[l.size() / 2];
+    res.lfs_min = *std::min_element(l.begin(), l.end());
+    res.lfs_max = *std::max_element(l.begin(), l.end());
+  }
+  res.seconds = omp_get_wtime() - t_start;
+  return res;
+}
+
+}  // namespace pss
