@@ -29,3 +29,8 @@ add_executable(pss_reduce pss_reduce.cpp)
 target_link_libraries(pss_reduce PRIVATE pss_tools pss::reduction pss::io)
 target_compile_options(pss_reduce PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_reduce RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(pss_resample pss_resample.cpp)
+target_link_libraries(pss_resample PRIVATE pss_tools pss::floaters pss::io)
+target_compile_options(pss_resample PRIVATE -Wall -Wextra -Wno-unused-parameter)
+install(TARGETS pss_resample RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -110,7 +110,7 @@ void printKernelHelp(const SurfaceHelp& help) {
   print_info(")\n    -no_off_center   = do not apply the off-center limit (eq. 8.10)\n");
   print_info("    -min_neighbors N = fewer samples in support: outside the domain, N >= 1 (default: ");
   print_value("1");
-  print_info(" for ellipsoids with normals, their\n                       union (T8 8.2), else ");
+  print_info(" for\n                       ellipsoids with normals, their union (T8 8.2), else ");
   print_value("4");
   print_info(")\n");
 }

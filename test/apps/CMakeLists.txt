@@ -26,6 +26,12 @@ if(TARGET pss_reduce AND TARGET pss_project)
                                                      PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>")
   add_dependencies(test_pss_reduce pss_reduce pss_project)
 endif()
+if(TARGET pss_resample AND TARGET pss_project)
+  pss_add_test(test_pss_resample test_pss_resample.cpp LIBS pss::io)
+  target_compile_definitions(test_pss_resample PRIVATE PSS_RESAMPLE_EXE="$<TARGET_FILE:pss_resample>"
+                                                       PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>")
+  add_dependencies(test_pss_resample pss_resample pss_project)
+endif()
 # The tools' shared option block (apps/tool_support.h, apps/support_options.h).
 if(TARGET pss_tools)
   pss_add_test(test_support_options test_support_options.cpp LIBS pss_tools)
