@@ -123,8 +123,12 @@ TEST_F(PssResample, ResamplesOntoTheSurfaceAndProjects) {
   pss::io::loadCloud((out_ / "q.pcd").string(), proj);
   EXPECT_GT(proj.size(), 2500u);  // the interior of the patch
   // The surface of samples d = 0.15 apart with supports h = 2 d = 0.3 on a cylinder of k = 2: the
-  // smoothing bias r* = k m2 / 2 with m2 = h^2 / 12 (poly4, per direction) is 0.0075.
-  for (const auto& x : proj) EXPECT_NEAR(x.z, bumpHeight(x.x), 0.01);
+  // smoothing bias r* = k m2 / 2 with m2 = h^2 / 12 (poly4, per direction) is 0.0075 inside;
+  // within h / 2 of the open edges the supports are one-sided and the bias grows.
+  for (const auto& x : proj) {
+    const bool inside = x.x > 0.15 && x.x < 0.44 && x.y > 0.15 && x.y < 0.44;
+    EXPECT_NEAR(x.z, bumpHeight(x.x), inside ? 0.01 : 0.03) << x.x << " " << x.y;
+  }
 }
 
 TEST_F(PssResample, OutputDoesNotDependOnTheThreadCount) {

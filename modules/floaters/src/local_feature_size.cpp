@@ -9,6 +9,7 @@
 #include <pss/floaters/floater_resampler.h>
 
 #include <algorithm>
+
 #include <cmath>
 #include <functional>
 #include <limits>
