@@ -24,6 +24,7 @@ using namespace pcl::console;
 using pss::detail::formatNumber;
 using pss::tools::messageOf;
 using pss::tools::parseDouble;
+using pss::tools::printOption;
 using pss::tools::parseIntAtLeast;
 using pss::tools::QuietPcl;
 using pss::tools::UsageError;
@@ -41,17 +42,6 @@ struct Settings {
   bool ascii = false;
   bool verbose = false;
 };
-
-/** One option line: the text, then " (default: D)" unless \a def is empty. */
-void printOption(const char* text, const std::string& def = "") {
-  print_info("%s", text);
-  if (!def.empty()) {
-    print_info(" (default: ");
-    print_value("%s", def.c_str());
-    print_info(")");
-  }
-  print_info("\n");
-}
 
 void printHelp() {
   const pss::ProxyReductionOptions d;

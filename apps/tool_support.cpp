@@ -81,6 +81,16 @@ std::string withThreads(int threads) {
   return "with " + std::to_string(threads) + (threads == 1 ? " thread" : " threads");
 }
 
+void printOption(const char* text, const std::string& def) {
+  pcl::console::print_info("%s", text);
+  if (!def.empty()) {
+    pcl::console::print_info(" (default: ");
+    pcl::console::print_value("%s", def.c_str());
+    pcl::console::print_info(")");
+  }
+  pcl::console::print_info("\n");
+}
+
 void printThreadsHelp(bool identical_note) {
   using pcl::console::print_info;
   if (!identical_note) {

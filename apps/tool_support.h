@@ -109,6 +109,9 @@ std::string withThreads(int threads);
 /** The -threads help line(s); \a identical_note adds that the output does not depend on N. */
 void printThreadsHelp(bool identical_note = true);
 
+/** One option line of -h: the text, then " (default: D)" unless \a def is empty. */
+void printOption(const char* text, const std::string& def = "");
+
 /** The last help lines of every tool: -v (\a verbose_text), -h and the exit status. */
 void printHelpTail(const char* verbose_text = "also show PCL's own reader/writer messages");
 

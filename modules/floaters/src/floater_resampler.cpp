@@ -173,6 +173,42 @@ void moveParticles(Particles& P, const PointSetSurface& surface, const LocalFeat
   }
 }
 
+/** Free points projected onto the surface, fixed ones left where they are, each with its
+ *  normal: the exact one (-grad f / |grad f|) with \a exact, else the frame normal n(x).
+ *  \a ok: a free point's projection succeeded (fixed points always are). */
+void placeOnSurface(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& p,
+                    const std::vector<char>& fixed, bool exact, int threads, std::vector<Eigen::Vector3d>& x,
+                    std::vector<Eigen::Vector3d>& normal, std::vector<char>& ok) {
+  const long n = static_cast<long>(p.size());
+  x.assign(p.size(), Eigen::Vector3d::Zero());
+  normal.assign(p.size(), Eigen::Vector3d::UnitZ());
+  ok.assign(p.size(), 0);
+  ProjectionOptions po;
+  po.compute_curvature = false;
+  po.compute_normal = exact;
+#pragma omp parallel num_threads(threads)
+  {
+    PointSetSurface::Neighborhood nb;
+#pragma omp for schedule(dynamic, 64)
+    for (long i = 0; i < n; ++i) {
+      nb.clear();  // a fresh workspace: bit-identical results for any thread count
+      if (fixed[i]) {
+        const SurfaceEvaluation e = surface.evaluate(p[i], exact, nb);
+        const double g = exact ? e.gradient.norm() : 0.0;
+        x[i] = p[i];
+        if (e.defined()) normal[i] = g > 0.0 ? Eigen::Vector3d(-e.gradient / g) : e.normal;
+        ok[i] = 1;
+        continue;
+      }
+      const ProjectionResult r = surface.project(p[i], po, nb);
+      if (!r.ok()) continue;
+      x[i] = r.point;
+      normal[i] = exact ? r.normal : r.frame_normal;
+      ok[i] = 1;
+    }
+  }
+}
+
 }  // namespace
 
 FloaterResult resampleFloaters(const PointSetSurface& surface, const FloaterOptions& o) {
@@ -212,33 +248,9 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
   Particles P;
   std::uint64_t next_id = 0;
   {
-    const long n = static_cast<long>(initial.size());
-    std::vector<Eigen::Vector3d> x(initial.size()), nrm(initial.size());
-    std::vector<char> ok(initial.size(), 0);
-    ProjectionOptions po;
-    po.compute_curvature = false;
-    po.compute_normal = false;
-#pragma omp parallel num_threads(threads)
-    {
-      PointSetSurface::Neighborhood nb;
-#pragma omp for schedule(dynamic, 64)
-      for (long i = 0; i < n; ++i) {
-        if (fixed && (*fixed)[i]) {
-          nb.clear();  // a fresh workspace: bit-identical results for any thread count
-          const SurfaceEvaluation e = surface.evaluate(initial[i], false, nb);
-          x[i] = initial[i];
-          nrm[i] = e.defined() ? e.normal : Eigen::Vector3d(0, 0, 1);
-          ok[i] = 1;
-          continue;
-        }
-        nb.clear();  // a fresh workspace: bit-identical results for any thread count
-        const ProjectionResult r = surface.project(initial[i], po, nb);
-        if (!r.ok()) continue;
-        x[i] = r.point;
-        nrm[i] = r.frame_normal;
-        ok[i] = 1;
-      }
-    }
+    std::vector<Eigen::Vector3d> x, nrm;
+    std::vector<char> ok;
+    placeOnSurface(surface, initial, fixed ? *fixed : std::vector<char>(initial.size(), 0), false, threads, x, nrm, ok);
     for (std::size_t i = 0; i < initial.size(); ++i) {
       const char f = fixed ? (*fixed)[i] : 0;
       if (!ok[i]) continue;
@@ -360,34 +372,9 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
 
   // The result: free floaters projected onto the surface with their exact normals; fixed
   // ones where they were. Fixed first, in their order, then the free ones in creation order.
-  const long n = static_cast<long>(P.size());
-  std::vector<Eigen::Vector3d> x(P.size()), nrm(P.size());
-  std::vector<char> ok(P.size(), 0);
-  ProjectionOptions po;
-  po.compute_curvature = false;
-  po.compute_normal = true;
-#pragma omp parallel num_threads(threads)
-  {
-    PointSetSurface::Neighborhood nb;
-#pragma omp for schedule(dynamic, 64)
-    for (long i = 0; i < n; ++i) {
-      if (P.fixed[i]) {
-        nb.clear();  // a fresh workspace: bit-identical results for any thread count
-        const SurfaceEvaluation e = surface.evaluate(P.x[i], true, nb);
-        x[i] = P.x[i];
-        const double g = e.gradient.norm();
-        nrm[i] = e.defined() && g > 0.0 ? Eigen::Vector3d(-e.gradient / g) : P.normal[i];
-        ok[i] = 1;
-        continue;
-      }
-      nb.clear();  // a fresh workspace: bit-identical results for any thread count
-      const ProjectionResult r = surface.project(P.x[i], po, nb);
-      if (!r.ok()) continue;
-      x[i] = r.point;
-      nrm[i] = r.normal;
-      ok[i] = 1;
-    }
-  }
+  std::vector<Eigen::Vector3d> x, nrm;
+  std::vector<char> ok;
+  placeOnSurface(surface, P.x, P.fixed, true, threads, x, nrm, ok);
   for (int pass = 0; pass < 2; ++pass)
     for (std::size_t i = 0; i < P.size(); ++i) {
       if (!ok[i] || (pass == 0) != (P.fixed[i] != 0)) continue;
