@@ -271,6 +271,11 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
   double energy = computeForces(P, o.alpha, spread, grid, threads);
   Particles saved;
   int stable = 0;
+  // Population control ends once the population has stayed within 1 % for 5 iterations [recon]:
+  // near equilibrium WH's fission and death trade a few particles back and forth for ever
+  // (a death opens a gap, a fission fills it), and the relaxation never finishes.
+  bool frozen = false;
+  std::vector<std::size_t> history;
   for (int it = 0; it < o.max_iterations; ++it) {
     saved = P;
     moveParticles(P, surface, lfs, o.rho, dt, threads);
@@ -317,7 +322,7 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
     // particle, iteration); applied in index order.
     const std::size_t before = P.size();
     Particles next;
-    for (std::size_t i = 0; i < before; ++i) {
+    for (std::size_t i = 0; i < before && !frozen; ++i) {
       const bool calm = !P.fixed[i] && P.step[i] < o.equilibrium * P.sigma[i];
       const double u = detail::unitRandom(o.seed, P.id[i], static_cast<std::uint64_t>(it));
       // Death (WH94, near equilibrium), or at twice the threshold at once: an overcrowded
@@ -354,12 +359,17 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
                   P.sigma[i], next_id++, 0);
       }
     }
-    const bool changed = next.size() != before || next.id != P.id;
+    const bool changed = !frozen && (next.size() != before || next.id != P.id);
     if (changed) {
       P = std::move(next);
       energy = computeForces(P, o.alpha, spread, grid, threads);
     }
     res.population.push_back(P.size());
+    history.push_back(P.size());
+    if (!frozen && history.size() > 5) {
+      const auto [lo, hi] = std::minmax_element(history.end() - 6, history.end());
+      frozen = static_cast<double>(*hi - *lo) <= 0.01 * static_cast<double>(*hi);
+    }
     res.energy.push_back(energy);
     if (o.progress) o.progress(res.iterations, P.size());
     const double change = std::abs(static_cast<double>(P.size()) - static_cast<double>(before));
