@@ -235,9 +235,10 @@ int runFloaters(int argc, char** argv) {
                   fmt(100.0 * double(out->size()) / double(c.cloud->size()), 3).c_str(), fmt(dp.avg).c_str(),
                   fmt(dp.max).c_str(), fmt(dp.avg / diagonal).c_str(), fmt(nnCv(*out, r.spacing), 3).c_str(),
                   fmt(du.avg).c_str());
-      std::printf("INFO floaters case=%s rho=%g bbox_diagonal=%s stop=%s resample_s=%s lfs_sites=%zu lfs_min=%s "
+      std::printf("INFO floaters case=%s rho=%g bbox_diagonal=%s stop=%s resample_s=%s lfs_s=%s final_s=%s lfs_sites=%zu lfs_min=%s "
                   "lfs_median=%s lfs_max=%s uniform_points=%zu failed=%s uniform_failed=%s ratio=%s\n",
-                  c.name.c_str(), rho, fmt(diagonal).c_str(), pss::toString(r.stop), fmt(r.seconds).c_str(), r.lfs_sites,
+                  c.name.c_str(), rho, fmt(diagonal).c_str(), pss::toString(r.stop), fmt(r.seconds).c_str(),
+                  fmt(r.lfs_seconds).c_str(), fmt(r.final_seconds).c_str(), r.lfs_sites,
                   fmt(r.lfs_min).c_str(), fmt(r.lfs_median).c_str(), fmt(r.lfs_max).c_str(), uni->size(),
                   fmt(dp.failed, 3).c_str(), fmt(du.failed, 3).c_str(), fmt(dp.avg / du.avg, 3).c_str());
       std::fflush(stdout);

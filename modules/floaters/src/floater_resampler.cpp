@@ -242,6 +242,7 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
   const int threads = detail::threadCount(o.threads);
   const LocalFeatureSize lfs(surface, o);
   FloaterResult res;
+  res.lfs_seconds = omp_get_wtime() - t_start;
   res.lfs_sites = lfs.sites().size();
 
   // Initial floaters: projected onto the surface (fixed ones as given).
@@ -282,9 +283,9 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
     double e = computeForces(P, o.alpha, spread, grid, threads);
     // Backtracking: a step that raises the energy (of the same population: population changes
     // come after, and the energy is recomputed for them) is taken back and tried again at half
-    // the step, at most 6 times per iteration.
+    // the step, at most twice per iteration.
     const double dt_before = dt;
-    for (int halvings = 0; e > energy * (1.0 + 1e-12) && halvings < 6 && dt > o.dt / 64.0; ++halvings) {
+    for (int halvings = 0; e > energy * (1.0 + 1e-12) && halvings < 2 && dt > o.dt / 64.0; ++halvings) {
       P = saved;
       dt *= 0.5;
       moveParticles(P, surface, lfs, o.rho, dt, threads);
@@ -382,9 +383,11 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
 
   // The result: free floaters projected onto the surface with their exact normals; fixed
   // ones where they were. Fixed first, in their order, then the free ones in creation order.
+  const double t_final = omp_get_wtime();
   std::vector<Eigen::Vector3d> x, nrm;
   std::vector<char> ok;
   placeOnSurface(surface, P.x, P.fixed, true, threads, x, nrm, ok);
+  res.final_seconds = omp_get_wtime() - t_final;
   for (int pass = 0; pass < 2; ++pass)
     for (std::size_t i = 0; i < P.size(); ++i) {
       if (!ok[i] || (pass == 0) != (P.fixed[i] != 0)) continue;

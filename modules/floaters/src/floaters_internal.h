@@ -61,6 +61,8 @@ private:
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   std::vector<std::uint64_t> cell_keys_;  ///< occupied cells, ascending
   std::vector<int> cell_start_;           ///< run of cell c: order_[cell_start_[c] .. cell_start_[c + 1])
+  std::vector<int> table_;                ///< open addressing: cell index + 1 at the slot of its key, 0 = empty
+  std::uint64_t table_mask_ = 0;
   std::vector<int> order_;
 };
 

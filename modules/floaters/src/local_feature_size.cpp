@@ -50,15 +50,28 @@ void PointGrid::build(const std::vector<Eigen::Vector3d>& points, double cell, i
     }
   }
   cell_start_.push_back(static_cast<int>(keyed.size()));
+  std::size_t capacity = 16;
+  while (capacity < 2 * cell_keys_.size()) capacity *= 2;
+  table_.assign(capacity, 0);
+  table_mask_ = capacity - 1;
+  for (std::size_t c = 0; c < cell_keys_.size(); ++c) {
+    std::uint64_t slot = mixBits(cell_keys_[c]) & table_mask_;
+    while (table_[slot] != 0) slot = (slot + 1) & table_mask_;
+    table_[slot] = static_cast<int>(c) + 1;
+  }
 }
 
 bool PointGrid::range(std::uint64_t k, int& b, int& e) const {
-  const auto it = std::lower_bound(cell_keys_.begin(), cell_keys_.end(), k);
-  if (it == cell_keys_.end() || *it != k) return false;
-  const std::size_t c = static_cast<std::size_t>(it - cell_keys_.begin());
-  b = cell_start_[c];
-  e = cell_start_[c + 1];
-  return true;
+  if (table_.empty()) return false;
+  for (std::uint64_t slot = mixBits(k) & table_mask_;; slot = (slot + 1) & table_mask_) {
+    const int c = table_[slot];
+    if (c == 0) return false;
+    if (cell_keys_[c - 1] == k) {
+      b = cell_start_[c - 1];
+      e = cell_start_[c];
+      return true;
+    }
+  }
 }
 
 }  // namespace detail

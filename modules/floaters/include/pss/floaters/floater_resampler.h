@@ -101,7 +101,9 @@ struct FloaterResult {
   FloaterStop stop = FloaterStop::MaxIterations;
   std::size_t lfs_sites = 0;
   double lfs_min = 0.0, lfs_median = 0.0, lfs_max = 0.0;  ///< of l at the result samples
-  double seconds = 0.0;
+  double seconds = 0.0;      ///< wall time of the whole resampling
+  double lfs_seconds = 0.0;  ///< ... of which the lfs field
+  double final_seconds = 0.0;  ///< ... and the final projections
 };
 
 /** \brief Resamples \a surface from \a options.initial_count floaters at a seeded random
