@@ -206,21 +206,14 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   red.setInputCloud(cloud);
   red.setOptions(o);
   pcl::PointCloud<pss::PointEllipsoid> out;
-  TicToc tt;
-  tt.tic();
-  {
-    const int proxies = o.target_count;
-    pss::tools::Heartbeat heartbeat(kTool, [finite, proxies, threads] {
-      return "reducing " + std::to_string(finite) + " points" +
-             (proxies > 0 ? " to " + std::to_string(proxies) + " proxies " : " ") + pss::tools::withThreads(threads);
-    });
-    try {
-      red.process(out);
-    } catch (const pcl::PCLException& e) {
-      throw pss::InvalidInputError("'" + s.input + "': " + messageOf(e));
-    }
-  }
-  const double ms = tt.toc();
+  const int proxies = o.target_count;
+  const double ms = pss::tools::runTimed(
+      kTool,
+      [finite, proxies, threads] {
+        return "reducing " + std::to_string(finite) + " points" +
+               (proxies > 0 ? " to " + std::to_string(proxies) + " proxies " : " ") + pss::tools::withThreads(threads);
+      },
+      s.input, [&] { red.process(out); });
   const pss::ProxyReductionResult& r = red.getResult();
   print_info("Reduced ");
   print_value("%zu", finite);
@@ -235,11 +228,8 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   print_info(", largest region error ");
   print_value("%g", r.max_region_error);
   print_info("; normals %s\n", r.estimated_normals ? "estimated (PCA, oriented)" : "from the input");
-  if (red.getSkippedCount() > 0) {
-    print_info("Skipped ");
-    print_value("%zu", red.getSkippedCount());
-    print_info(" input points with non-finite coordinates\n");
-  }
+  pss::tools::printSkipped(red.getSkippedCount());
+  TicToc tt;
   tt.tic();
   {
     QuietPcl quiet(s.verbose);

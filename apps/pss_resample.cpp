@@ -148,20 +148,13 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   fr.setSurfaceOptions(st.surface);
   fr.setOptions(o);
   pcl::PointCloud<pss::PointRadius> out;
-  TicToc tt;
-  tt.tic();
-  {
-    pss::tools::Heartbeat heartbeat(kTool, [&] {
-      return "resampling " + std::to_string(finite) + " points: iteration " + std::to_string(iteration.load()) + ", " +
-             std::to_string(population.load()) + " floaters " + pss::tools::withThreads(threads);
-    });
-    try {
-      fr.process(out);
-    } catch (const pcl::PCLException& e) {
-      throw pss::InvalidInputError("'" + s.input + "': " + messageOf(e));
-    }
-  }
-  const double ms = tt.toc();
+  const double ms = pss::tools::runTimed(
+      kTool,
+      [&] {
+        return "resampling " + std::to_string(finite) + " points: iteration " + std::to_string(iteration.load()) + ", " +
+               std::to_string(population.load()) + " floaters " + pss::tools::withThreads(threads);
+      },
+      s.input, [&] { fr.process(out); });
   const pss::FloaterResult& r = fr.getResult();
   print_info("Resampled ");
   print_value("%zu", finite);
@@ -176,11 +169,8 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type) {
   print_info(" (median ");
   print_value("%g", r.lfs_median);
   print_info(") from %zu sites\n", r.lfs_sites);
-  if (fr.getSkippedCount() > 0) {
-    print_info("Skipped ");
-    print_value("%zu", fr.getSkippedCount());
-    print_info(" input points with non-finite coordinates\n");
-  }
+  pss::tools::printSkipped(fr.getSkippedCount());
+  TicToc tt;
   tt.tic();
   {
     QuietPcl quiet(s.verbose);

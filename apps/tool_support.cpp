@@ -81,6 +81,13 @@ std::string withThreads(int threads) {
   return "with " + std::to_string(threads) + (threads == 1 ? " thread" : " threads");
 }
 
+void printSkipped(std::size_t count) {
+  if (count == 0) return;
+  pcl::console::print_info("Skipped ");
+  pcl::console::print_value("%zu", count);
+  pcl::console::print_info(" input points with non-finite coordinates\n");
+}
+
 void printOption(const char* text, const std::string& def) {
   pcl::console::print_info("%s", text);
   if (!def.empty()) {

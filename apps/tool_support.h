@@ -109,6 +109,14 @@ std::string withThreads(int threads);
 /** The -threads help line(s); \a identical_note adds that the output does not depend on N. */
 void printThreadsHelp(bool identical_note = true);
 
+/** Runs \a work under a Heartbeat of \a message; a pcl::PCLException becomes an
+ *  InvalidInputError naming \a input. Returns the milliseconds it took. */
+template <typename Work>
+double runTimed(const char* tool, std::function<std::string()> message, const std::string& input, Work&& work);
+
+/** "Skipped N input points with non-finite coordinates" (nothing for 0). */
+void printSkipped(std::size_t count);
+
 /** One option line of -h: the text, then " (default: D)" unless \a def is empty. */
 void printOption(const char* text, const std::string& def = "");
 
@@ -265,6 +273,19 @@ int loadAndDispatch(const std::string& input, const std::string& output, bool ve
   pcl::PCLPointCloud2 blob;
   const pss::io::CloudFields fields = loadInput(input, verbose, blob);
   return dispatchPointType(fields, [&](auto point, const char* name) { return run(point, blob, fields, name); });
+}
+
+template <typename Work>
+double runTimed(const char* tool, std::function<std::string()> message, const std::string& input, Work&& work) {
+  pcl::console::TicToc tt;
+  tt.tic();
+  Heartbeat heartbeat(tool, std::move(message));
+  try {
+    work();
+  } catch (const pcl::PCLException& e) {
+    throw pss::InvalidInputError("'" + input + "': " + messageOf(e));
+  }
+  return tt.toc();
 }
 
 }  // namespace tools
