@@ -37,9 +37,7 @@ std::string header(std::size_t points) {
 class PssEllipsoids : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
-    std::string tmpl = (fs::temp_directory_path() / "pss_ellipsoids_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
+    dir_ = pss::test::makeScratchDir("pss_ellipsoids_test");
     const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
     std::ostringstream plane;  // 30 x 30 grid, spacing 0.01, a gentle bump
     plane << header(900);
@@ -87,14 +85,7 @@ protected:
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
-  void SetUp() override {
-    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    for (char& c : name)
-      if (c == '/') c = '_';
-    out_ = dir_ / ("out_" + name);
-    fs::remove_all(out_);
-    fs::create_directories(out_);
-  }
+  void SetUp() override { out_ = pss::test::freshTestDir(dir_); }
 
   Result run(const char* exe, const std::string& args) const { return pss::test::runTool(exe, dir_, out_, kData, args); }
   Result run(const std::string& args) const { return run(PSS_ELLIPSOIDS_EXE, args); }

@@ -38,9 +38,7 @@ std::string pcdHeader(std::size_t points) {
 class PssMesh : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
-    std::string tmpl = (fs::temp_directory_path() / "pss_mesh_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
+    dir_ = pss::test::makeScratchDir("pss_mesh_test");
     const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
     // A gently curved patch without normals, 40 x 40 samples, spacing 0.01.
     std::ostringstream patch;
@@ -60,14 +58,7 @@ protected:
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
-  void SetUp() override {
-    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    for (char& c : name)
-      if (c == '/') c = '_';
-    out_ = dir_ / ("out_" + name);
-    fs::remove_all(out_);
-    fs::create_directories(out_);
-  }
+  void SetUp() override { out_ = pss::test::freshTestDir(dir_); }
 
   Result run(const std::string& args) const { return pss::test::runTool(PSS_MESH_EXE, dir_, out_, kData, args); }
 

@@ -55,9 +55,7 @@ std::string pcdHeader(const std::string& fields, std::size_t points) {
 class PssProject : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
-    std::string tmpl = (fs::temp_directory_path() / "pss_project_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
+    dir_ = pss::test::makeScratchDir("pss_project_test");
     const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
 
     // A noisy plane, 40 x 40 samples, spacing 0.01, noise 0.5 mm: the good input.
@@ -168,15 +166,7 @@ protected:
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
-  void SetUp() override {
-    // Each test gets a clean output directory.
-    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    for (char& c : name)
-      if (c == '/') c = '_';
-    out_ = dir_ / ("out_" + name);
-    fs::remove_all(out_);
-    fs::create_directories(out_);
-  }
+  void SetUp() override { out_ = pss::test::freshTestDir(dir_); }
 
   /** Runs the tool in the fixture directory; "OUT" in args names the per-test output directory. */
   Result run(const std::string& args) const { return pss::test::runTool(PSS_PROJECT_EXE, dir_, out_, kData, args); }

@@ -34,9 +34,7 @@ std::string header(std::size_t points) {
 class PssReduce : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
-    std::string tmpl = (fs::temp_directory_path() / "pss_reduce_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
+    dir_ = pss::test::makeScratchDir("pss_reduce_test");
     const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
     std::ostringstream bump;  // 40 x 40 grid, spacing 0.01, a gentle bump, one NaN point
     bump << header(1601) << "nan nan nan\n";
@@ -51,14 +49,7 @@ protected:
     put("nan.pcd", nan);
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
-  void SetUp() override {
-    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    for (char& c : name)
-      if (c == '/') c = '_';
-    out_ = dir_ / ("out_" + name);
-    fs::remove_all(out_);
-    fs::create_directories(out_);
-  }
+  void SetUp() override { out_ = pss::test::freshTestDir(dir_); }
   Result run(const char* exe, const std::string& args, const std::string& env = "") const {
     return pss::test::runTool(exe, dir_, out_, kData, args, env);
   }

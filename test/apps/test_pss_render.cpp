@@ -32,9 +32,7 @@ std::uint32_t bigEndian(const std::string& s, std::size_t at) {
 class PssRender : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
-    std::string tmpl = (fs::temp_directory_path() / "pss_render_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
+    dir_ = pss::test::makeScratchDir("pss_render_test");
     std::ofstream(dir_ / "empty.pcd") << "";
     std::ofstream(dir_ / "line.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
                                         "WIDTH 30\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 30\nDATA ascii\n"
@@ -45,10 +43,7 @@ protected:
                                         }();
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
-  void SetUp() override {
-    out_ = dir_ / ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    fs::create_directories(out_);
-  }
+  void SetUp() override { out_ = pss::test::freshTestDir(dir_); }
 
   Result run(const std::string& args, const std::string& env = "") const {
     return pss::test::runTool(PSS_RENDER_EXE, dir_, out_, kData, args, env);

@@ -35,9 +35,7 @@ double bumpHeight(double x) { return std::sqrt(0.25 - (x - 0.3) * (x - 0.3)) - 0
 class PssResample : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
-    std::string tmpl = (fs::temp_directory_path() / "pss_resample_test_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(&tmpl[0]), nullptr);
-    dir_ = tmpl;
+    dir_ = pss::test::makeScratchDir("pss_resample_test");
     const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
     std::ostringstream patch;
     patch << cloudHeader(3601) << "nan nan nan\n";
@@ -49,14 +47,7 @@ protected:
     put("nan.pcd", nan);
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
-  void SetUp() override {
-    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    for (char& c : name)
-      if (c == '/') c = '_';
-    out_ = dir_ / ("out_" + name);
-    fs::remove_all(out_);
-    fs::create_directories(out_);
-  }
+  void SetUp() override { out_ = pss::test::freshTestDir(dir_); }
   Result run(const char* exe, const std::string& args) const { return pss::test::runTool(exe, dir_, out_, kData, args, ""); }
   Result run(const std::string& args) const { return run(PSS_RESAMPLE_EXE, args); }
   std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }

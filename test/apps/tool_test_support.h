@@ -4,6 +4,7 @@
 // stderr.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -31,6 +32,24 @@ struct ToolResult {
     return lines;
   }
 };
+
+/** A new, empty scratch folder under the system's temporary folder, named \a prefix_XXXXXX. */
+inline std::filesystem::path makeScratchDir(const std::string& prefix) {
+  std::string tmpl = (std::filesystem::temp_directory_path() / (prefix + "_XXXXXX")).string();
+  if (::mkdtemp(&tmpl[0]) == nullptr) ADD_FAILURE() << "cannot create a scratch folder " << tmpl;
+  return tmpl;
+}
+
+/** The current test's own empty output folder below \a dir: out_<test name> ('/' as '_'). */
+inline std::filesystem::path freshTestDir(const std::filesystem::path& dir) {
+  std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  for (char& c : name)
+    if (c == '/') c = '_';
+  const std::filesystem::path out = dir / ("out_" + name);
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  return out;
+}
 
 /** The whole file, bytes as they are ("" when it cannot be read). */
 inline std::string readFile(const std::filesystem::path& p) {
