@@ -5,6 +5,7 @@
 // neighbour, as pss_project -k 16). nn_cv: the coefficient of variation of each sample's
 // nearest-neighbour distance divided by its target spacing.
 #include "bench_common.h"
+#include "bench_decimation.h"
 
 #include <pss/floaters/floater_resampling.h>
 #include <pss/io/cloud_io.h>
@@ -83,46 +84,6 @@ Cloud::Ptr sampleMesh(const std::vector<Eigen::Vector3d>& v, const std::vector<E
   return c;
 }
 
-struct Delta {
-  double avg = std::nan(""), max = std::nan(""), failed = 0.0;
-};
-
-/** Distances of the original samples to their projections onto the surface of \a samples. */
-template <typename PointT>
-Delta projectOriginals(const typename pcl::PointCloud<PointT>::Ptr& samples, const Cloud::Ptr& dense, bool own) {
-  Delta d;
-  pss::PSSProjection<PointT> proj;
-  proj.setInputCloud(samples);
-  if (!own) proj.setKSearch(16);
-  pss::PSSProjectionOptions o;
-  o.bias_correction = false;
-  o.projection.compute_curvature = false;
-  proj.setOptions(o);
-  pcl::PointCloud<pcl::PointXYZ>::Ptr q(new pcl::PointCloud<pcl::PointXYZ>);
-  for (const auto& p : *dense) q->push_back(pcl::PointXYZ(p.x, p.y, p.z));
-  proj.setQueryPoints(q);
-  pcl::PointCloud<pcl::PointNormal> out;
-  try {
-    proj.process(out);
-  } catch (const std::exception& e) {
-    std::printf("INFO floaters projection failed: %s\n", e.what());
-    d.failed = 1.0;
-    return d;
-  }
-  double sum = 0.0, mx = 0.0;
-  std::size_t ok = 0;
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    if (!std::isfinite(out[i].x)) continue;
-    const double m = (out[i].getVector3fMap() - (*q)[i].getVector3fMap()).norm();
-    sum += m;
-    mx = std::max(mx, m);
-    ++ok;
-  }
-  d.failed = 1.0 - double(ok) / double(std::max<std::size_t>(out.size(), 1));
-  if (ok) d.avg = sum / double(ok), d.max = mx;
-  return d;
-}
-
 /** CV of nearest-neighbour distance / target spacing. */
 double nnCv(const pcl::PointCloud<pss::PointRadius>& s, const std::vector<double>& spacing) {
   pcl::PointCloud<pcl::PointXYZ>::Ptr c(new pcl::PointCloud<pcl::PointXYZ>);
@@ -140,29 +101,6 @@ double nnCv(const pcl::PointCloud<pss::PointRadius>& s, const std::vector<double
   }
   const double n = double(c->size()), mean = sum / n;
   return std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / mean;
-}
-
-pcl::PointCloud<pcl::PointXYZ>::Ptr uniformTo(const Cloud::Ptr& cloud, std::size_t target) {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-  for (const auto& p : *cloud) xyz->push_back(pcl::PointXYZ(p.x, p.y, p.z));
-  Eigen::Vector4f mn, mx;
-  pcl::getMinMax3D(*xyz, mn, mx);
-  double a = 1e-4 * (mx - mn).norm(), b = (mx - mn).norm();
-  pcl::PointCloud<pcl::PointXYZ>::Ptr best;
-  std::size_t best_err = std::numeric_limits<std::size_t>::max();
-  for (int it = 0; it < 40; ++it) {
-    const double leaf = std::sqrt(a * b);
-    pcl::PointCloud<pcl::PointXYZ>::Ptr out(new pcl::PointCloud<pcl::PointXYZ>);
-    pcl::UniformSampling<pcl::PointXYZ> f;
-    f.setInputCloud(xyz);
-    f.setRadiusSearch(leaf);
-    f.filter(*out);
-    const std::size_t err = out->size() > target ? out->size() - target : target - out->size();
-    if (err < best_err) best_err = err, best = out;
-    if (err <= std::max<std::size_t>(1, target / 200)) break;
-    (out->size() > target ? a : b) = leaf;
-  }
-  return best;
 }
 
 }  // namespace
@@ -226,9 +164,11 @@ int runFloaters(int argc, char** argv) {
       }
       const double seconds = now() - t0;
       const pss::FloaterResult& r = fr.getResult();
-      const Delta dp = projectOriginals<pss::PointRadius>(out, c.cloud, true);
-      const auto uni = uniformTo(c.cloud, out->size());
-      const Delta du = projectOriginals<pcl::PointXYZ>(uni, c.cloud, false);
+      const DenseCloud::Ptr dense = pss::test::positionsOnly(*c.cloud).makeShared();
+      const Delta dp = projectDense<pss::PointRadius>(out, dense, true, nullptr);
+      double uniform_leaf = 0.0, uniform_s = 0.0;
+      const auto uni = decimateTo<pcl::UniformSampling<pcl::PointXYZ>>(dense, out->size(), uniform_leaf, uniform_s);
+      const Delta du = projectDense<pcl::PointXYZ>(uni, dense, false, nullptr);
       std::printf("BENCH floaters case=%s points=%zu rho=%g initial=%d seconds=%s iterations=%d samples=%zu "
                   "samples_pct=%s delta_avg=%s delta_max=%s delta_avg_rel=%s nn_cv=%s uniform_delta_avg=%s\n",
                   c.name.c_str(), c.cloud->size(), rho, o.initial_count, fmt(seconds).c_str(), r.iterations, out->size(),

@@ -5,6 +5,7 @@
 // delta_avg / delta_max are the distances moved. Analytic cases also give the mean distance of
 // the projected points to the exact surface (INFO lines, with failures, counts and memory).
 #include "bench_common.h"
+#include "bench_decimation.h"
 
 #include <pss/ellipsoids/covariance_ellipsoid_estimation.h>
 #include <pss/io/cloud_io.h>
@@ -37,84 +38,6 @@ struct Case {
   std::function<double(const Eigen::Vector3d&)> truth;  // exact distance, or null
   std::vector<double> ratios;
 };
-
-// Distances of the dense points to their projections onto the surface of \a samples.
-struct Delta {
-  double avg = std::nan(""), max = std::nan(""), truth = std::nan(""), failed = 0.0;
-};
-
-template <typename PointT>
-Delta projectDense(const typename pcl::PointCloud<PointT>::Ptr& samples, const Cloud::Ptr& dense, bool own_supports,
-                   const std::function<double(const Eigen::Vector3d&)>& truth) {
-  Delta d;
-  pss::PSSProjection<PointT> proj;
-  proj.setInputCloud(samples);
-  if (!own_supports) proj.setKSearch(16);
-  pss::PSSProjectionOptions o;
-  o.bias_correction = false;  // the surface f = 0 itself
-  o.projection.compute_curvature = false;
-  proj.setOptions(o);
-  proj.setQueryPoints(dense);
-  pcl::PointCloud<pcl::PointNormal> out;
-  try {
-    proj.process(out);
-  } catch (const std::exception& e) {
-    std::printf("INFO reduction projection failed: %s\n", e.what());
-    d.failed = 1.0;
-    return d;
-  }
-  double sum = 0.0, mx = 0.0, tsum = 0.0;
-  std::size_t ok = 0;
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    if (!std::isfinite(out[i].x)) continue;
-    const Eigen::Vector3d q(out[i].x, out[i].y, out[i].z), x((*dense)[i].x, (*dense)[i].y, (*dense)[i].z);
-    const double m = (q - x).norm();
-    sum += m;
-    mx = std::max(mx, m);
-    if (truth) tsum += truth(q);
-    ++ok;
-  }
-  d.failed = 1.0 - double(ok) / double(std::max<std::size_t>(out.size(), 1));
-  if (ok > 0) {
-    d.avg = sum / ok;
-    d.max = mx;
-    if (truth) d.truth = tsum / ok;
-  }
-  return d;
-}
-
-// Leaf size of a PCL decimation filter giving about \a target points (bisection on log leaf).
-template <typename Filter>
-Cloud::Ptr decimateTo(const Cloud::Ptr& cloud, std::size_t target, double& leaf_out, double& seconds) {
-  auto run = [&](double leaf) {
-    Cloud::Ptr out(new Cloud);
-    Filter f;
-    f.setInputCloud(cloud);
-    if constexpr (std::is_same<Filter, pcl::VoxelGrid<pcl::PointXYZ>>::value)
-      f.setLeafSize(float(leaf), float(leaf), float(leaf));
-    else
-      f.setRadiusSearch(leaf);
-    f.filter(*out);
-    return out;
-  };
-  Eigen::Vector4f mn, mx;
-  pcl::getMinMax3D(*cloud, mn, mx);
-  double a = 1e-4 * (mx - mn).norm(), b = (mx - mn).norm();
-  Cloud::Ptr best;
-  std::size_t best_err = std::numeric_limits<std::size_t>::max();
-  for (int it = 0; it < 40; ++it) {
-    const double leaf = std::sqrt(a * b);
-    Cloud::Ptr c = run(leaf);
-    const std::size_t err = c->size() > target ? c->size() - target : target - c->size();
-    if (err < best_err) best_err = err, best = c, leaf_out = leaf;
-    if (err <= std::max<std::size_t>(1, target / 200)) break;
-    (c->size() > target ? a : b) = leaf;
-  }
-  const double t0 = now();
-  run(leaf_out);
-  seconds = now() - t0;
-  return best;
-}
 
 Cloud::Ptr toCloud(const pcl::PointCloud<pcl::PointNormal>& c) { return pss::test::positionsOnly(c).makeShared(); }
 
