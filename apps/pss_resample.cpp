@@ -60,6 +60,8 @@ void printHelp() {
   printOption("    -iterations N    = iteration limit, N >= 1", std::to_string(d.max_iterations));
   printOption("    -tolerance T     = converged when the steps are below T x the particle size, T > 0",
               formatNumber(d.tolerance));
+  printOption("    -energy_tolerance E = ... or the energy falls by less than E per iteration, E >= 0",
+              formatNumber(d.energy_tolerance));
   printOption("    -support_scale S = output support radius S x the local spacing, S >= 1", formatNumber(d.support_scale));
   printOption("    -seed S          = seed of the initial subset, fission and death", std::to_string(d.seed));
   print_info("  support of the input surface:\n");
@@ -92,6 +94,10 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.value("-lfs_max", [&](Text a, Text v) { o.lfs_max = positive(a, v); });
   parser.value("-iterations", [&](Text a, Text v) { o.max_iterations = parseIntAtLeast(a, v, 1); });
   parser.value("-tolerance", [&](Text a, Text v) { o.tolerance = positive(a, v); });
+  parser.value("-energy_tolerance", [&](Text a, Text v) {
+    o.energy_tolerance = parseDouble(a, v);
+    if (!(o.energy_tolerance >= 0.0)) throw UsageError("option -energy_tolerance: " + v + " must be >= 0");
+  });
   parser.value("-support_scale", [&](Text a, Text v) {
     o.support_scale = parseDouble(a, v);
     if (!(o.support_scale >= 1.0)) throw UsageError("option -support_scale: " + v + " must be >= 1");

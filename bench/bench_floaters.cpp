@@ -3,7 +3,8 @@
 // the seed's: every original sample projected onto the surface of the new samples (theirs the
 // radii the resampling gives; UniformSampling's points per-point radii from their 16th
 // neighbour, as pss_project -k 16). nn_cv: the coefficient of variation of each sample's
-// nearest-neighbour distance divided by its target spacing.
+// nearest-neighbour distance divided by its target spacing. input_delta_avg: the input
+// samples projected onto their own surface, the floor of Delta on that data.
 #include "bench_common.h"
 #include "bench_decimation.h"
 
@@ -144,6 +145,11 @@ int runFloaters(int argc, char** argv) {
     Eigen::Vector4f mn, mx;
     pcl::getMinMax3D(*c.cloud, mn, mx);
     const double diagonal = (mx - mn).head<3>().norm();
+    // The floor of Delta: the input samples projected onto the surface of all of them (per-point
+    // radii from the 16th neighbour). On a mesh of flat facets the smooth surface of any
+    // resampling stays this far from them.
+    const DenseCloud::Ptr all = pss::test::positionsOnly(*c.cloud).makeShared();
+    const Delta floor = projectDense<pcl::PointXYZ>(all, all, false, nullptr);
     for (double rho : {0.3, 0.5}) {
       pss::FloaterResampling<pcl::PointNormal> fr;
       fr.setInputCloud(c.cloud);
@@ -176,11 +182,13 @@ int runFloaters(int argc, char** argv) {
                   fmt(dp.max).c_str(), fmt(dp.avg / diagonal).c_str(), fmt(nnCv(*out, r.spacing), 3).c_str(),
                   fmt(du.avg).c_str());
       std::printf("INFO floaters case=%s rho=%g bbox_diagonal=%s stop=%s resample_s=%s lfs_s=%s final_s=%s lfs_sites=%zu lfs_min=%s "
-                  "lfs_median=%s lfs_max=%s uniform_points=%zu failed=%s uniform_failed=%s ratio=%s\n",
+                  "lfs_median=%s lfs_max=%s uniform_points=%zu failed=%s uniform_failed=%s ratio=%s input_delta_avg=%s "
+                  "input_delta_avg_rel=%s\n",
                   c.name.c_str(), rho, fmt(diagonal).c_str(), pss::toString(r.stop), fmt(r.seconds).c_str(),
                   fmt(r.lfs_seconds).c_str(), fmt(r.final_seconds).c_str(), r.lfs_sites,
                   fmt(r.lfs_min).c_str(), fmt(r.lfs_median).c_str(), fmt(r.lfs_max).c_str(), uni->size(),
-                  fmt(dp.failed, 3).c_str(), fmt(du.failed, 3).c_str(), fmt(dp.avg / du.avg, 3).c_str());
+                  fmt(dp.failed, 3).c_str(), fmt(du.failed, 3).c_str(), fmt(dp.avg / du.avg, 3).c_str(),
+                  fmt(floor.avg).c_str(), fmt(floor.avg / diagonal).c_str());
       std::fflush(stdout);
     }
   }

@@ -99,12 +99,12 @@ TEST_F(PssResample, ResamplesOntoTheSurfaceAndProjects) {
   EXPECT_NE(r.out.find("Skipped 1 input points"), std::string::npos) << r.out;
   pcl::PointCloud<pss::PointRadius> s;
   pss::io::loadCloud((out_ / "s.pcd").string(), s);
-  // A patch of 0.59 x 0.59 (about 0.63 of arc) at spacing 0.3 x 0.5: some 50 samples, radii 2 d.
+  // A patch of 0.59 x 0.59 (about 0.63 of arc) at spacing 0.3 x 0.5: some 50 samples, radii 1.5 d.
   EXPECT_GT(s.size(), 20u);
   EXPECT_LT(s.size(), 150u);
   for (const auto& p : s) {
     EXPECT_NEAR(p.z, bumpHeight(p.x), 2e-3);
-    EXPECT_NEAR(p.radius, 2.0f * 0.3f * 0.5f, 0.05f);
+    EXPECT_NEAR(p.radius, 1.5f * 0.3f * 0.5f, 0.04f);
     if (p.x > 0.08 && p.x < 0.51 && p.y > 0.08 && p.y < 0.51)  // the open edges tilt the normal
       EXPECT_NEAR(std::abs(p.normal_z), std::sqrt(1.0 - std::pow((p.x - 0.3) / 0.5, 2)), 0.02);
   }
@@ -113,8 +113,8 @@ TEST_F(PssResample, ResamplesOntoTheSurfaceAndProjects) {
   pcl::PointCloud<pcl::PointNormal> proj;
   pss::io::loadCloud((out_ / "q.pcd").string(), proj);
   EXPECT_GT(proj.size(), 2500u);  // the interior of the patch
-  // The surface of samples d = 0.15 apart with supports h = 2 d = 0.3 on a cylinder of k = 2: the
-  // smoothing bias r* = k m2 / 2 with m2 = h^2 / 12 (poly4, per direction) is 0.0075 inside;
+  // The surface of samples d = 0.15 apart with supports h = 1.5 d = 0.225 on a cylinder of k = 2:
+  // the smoothing bias r* = k m2 / 2 with m2 = h^2 / 12 (poly4, per direction) is 0.0042 inside;
   // within h / 2 of the open edges the supports are one-sided and the bias grows.
   for (const auto& x : proj) {
     const bool inside = x.x > 0.15 && x.x < 0.44 && x.y > 0.15 && x.y < 0.44;

@@ -3,6 +3,8 @@
 // (a sort by cell key), and a counter-based random number per (seed, particle, iteration).
 #include <Eigen/Core>
 
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -33,6 +35,19 @@ public:
   PointGrid() = default;
   void build(const std::vector<Eigen::Vector3d>& points, double cell, int threads);
   double cell() const { return cell_; }
+  std::size_t cellCount() const { return cell_keys_.size(); }
+  /** The colour (0..7) of occupied cell c, from the parities of its coordinates: two cells
+   *  of one colour are at least one cell side apart. */
+  int cellColour(std::size_t c) const {
+    const std::uint64_t k = cell_keys_[c];
+    return static_cast<int>(((k >> 42) & 1) | (((k >> 21) & 1) << 1) | ((k & 1) << 2));
+  }
+  /** The points of occupied cell c: order()[b .. e), in ascending index order. */
+  void cellRun(std::size_t c, int& b, int& e) const {
+    b = cell_start_[c];
+    e = cell_start_[c + 1];
+  }
+  const std::vector<int>& order() const { return order_; }
   /** Calls f(index) for every point in the cells that overlap the ball (x, radius). */
   template <typename F>
   void forEachNear(const Eigen::Vector3d& x, double radius, F&& f) const {

@@ -11,11 +11,14 @@
  *    over the sites' neighbour graph (Dijkstra); at any x, l(x) = min_j (l_j + L |x - s_j|)
  *    over the nearby sites, so the field is L-Lipschitz.
  *  - resampleFloaters: Gaussian repulsion E_ij = alpha exp(-|r_ij|^2 / (2 sigma_i^2)) with
- *    sigma_i = rho l(x_i) / 2, tangential Euler steps, a projection step (the almost-orthogonal
- *    operator) after every move, and population control: fission where a particle near
- *    equilibrium has too little energy (too few neighbours), death where it has too much.
- *    Each result sample is projected onto the surface and carries its exact normal and a
- *    support radius proportional to its spacing.
+ *    sigma_i = rho l(x_i) / 2, tangential Euler steps (with a per-particle gain that damps
+ *    oscillations), projection steps (the almost-orthogonal operator) after every move that
+ *    adds up to sigma / 20 or more, and population control: a seeding that splits or thins the
+ *    initial floaters to the count hexagonal packing needs around each, then fission where a
+ *    particle near equilibrium has too little energy (too few neighbours), death where it has
+ *    too much, until the population settles; then sigma stays fixed and the steps descend the
+ *    energy. Each result sample is projected onto the surface and carries its exact normal and
+ *    a support radius proportional to its spacing.
  *  Deterministic: the random choices hash (seed, particle, iteration), and every parallel pass
  *  writes per particle; the output is the same for any thread count. */
 #include <pss/surface/point_set_surface.h>
@@ -37,15 +40,21 @@ class PointGrid;
 struct FloaterOptions {
   double rho = 0.3;          ///< target spacing d = rho x lfs, > 0
   int initial_count = 10000;  ///< floaters seeded from a random subset of the samples (when no initial positions are given)
-  double dt = 0.2;           ///< Euler step; halved while the energy rises, grown back by 1.2 per good step (> 0)
+  double dt = 0.2;           ///< Euler step; halved while the energy rises, grown back by 1.05 per good step (> 0)
   double lipschitz = 0.5;    ///< L: the lfs grows by at most L per unit distance, 0 < L <= 1
   double lfs_min = 0.0;      ///< smallest lfs (0 = 2 x the median sample spacing)
   double lfs_max = 0.0;      ///< largest lfs (0 = half the samples' bounding-box diagonal)
   int lfs_sites = 0;         ///< sites of the lfs field (0 = a quarter of the samples, at least 2000)
   int max_iterations = 300;  ///< iteration limit
-  double tolerance = 1e-3;   ///< converged: every step below tolerance x sigma_i, and a stable population
+  double tolerance = 1e-3;   ///< converged: the 99th percentile of the steps below tolerance x sigma_i, and a stable population
+  /** ... or, once the population is frozen, the energy falling by less than this fraction per
+   *  iteration (>= 0) [recon] */
+  double energy_tolerance = 3e-3;
   int stable_iterations = 5;  ///< ... for this many consecutive iterations
-  double support_scale = 2.0;  ///< output support radius h_i = support_scale x d_i (>= 1)
+  /** Output support radius h_i = support_scale x d_i (>= 1) [recon]: 1.5 covers ~8 samples at
+   *  hexagonal spacing d, and fits the input best (1.25: 4 % of the projections fail, 2: 40 %
+   *  more distance to the input samples on the torso of pss_bench floaters). */
+  double support_scale = 1.5;
   double alpha = 6.0;        ///< energy scale of the repulsion [WH94]
   /** Population control [recon]: relative to the energy of a hexagonal packing at spacing d
    *  (E^ = 0.8 alpha), a particle near equilibrium splits below fission_energy x E^ (spacing
