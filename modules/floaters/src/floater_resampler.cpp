@@ -448,9 +448,9 @@ FloaterResult resampleFloaters(const PointSetSurface& surface, const std::vector
     // Convergence [recon]: the population stable to within 0.1 %, and either the 99th
     // percentile of the free steps below tolerance x sigma (a few particles at thin parts,
     // where the projection rejects their moves, always move) or, once the population is
-    // frozen, the energy falling by less than energy_tolerance per iteration (the last of the
-    // relaxation is a slow drift of a few particles into gaps: it lowers the energy by less
-    // than 0.1 % per iteration and leaves the spacing no more regular).
+    // frozen, the energy falling by less than energy_tolerance per iteration (the rest of the
+    // relaxation is a slow drift of a few particles into gaps, 150 iterations on the torso of
+    // pss_bench floaters: it leaves Delta as it is and the spacing less regular).
     double worst = 0.0;
     {
       std::vector<double> rel;

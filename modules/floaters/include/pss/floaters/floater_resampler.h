@@ -49,7 +49,7 @@ struct FloaterOptions {
   double tolerance = 1e-3;   ///< converged: the 99th percentile of the steps below tolerance x sigma_i, and a stable population
   /** ... or, once the population is frozen, the energy falling by less than this fraction per
    *  iteration (>= 0) [recon] */
-  double energy_tolerance = 3e-3;
+  double energy_tolerance = 1e-2;
   int stable_iterations = 5;  ///< ... for this many consecutive iterations
   /** Output support radius h_i = support_scale x d_i (>= 1) [recon]: 1.5 covers ~8 samples at
    *  hexagonal spacing d, and fits the input best (1.25: 4 % of the projections fail, 2: 40 %
