@@ -68,7 +68,8 @@ TEST(SupportSetup, KRadiiAreScaledKthNeighbourDistances) {
   pcl::PointCloud<pcl::PointXYZ> finite = grid(7, 0.1);
   const std::vector<double> d = pss::kthNeighborDistances(finite, 6);
   ASSERT_EQ(s.radii.size(), d.size());
-  for (std::size_t i = 0; i < d.size(); ++i) EXPECT_EQ(s.radii[i], 2.0 * d[i]);
+  // The same k-th neighbours as PCL's search; distances in double here, in float there.
+  for (std::size_t i = 0; i < d.size(); ++i) EXPECT_NEAR(s.radii[i], 2.0 * d[i], 1e-6 * d[i]);
   // The default scale is 1.5.
   EXPECT_EQ(SupportSetup().options.radius_scale, 1.5);
 }

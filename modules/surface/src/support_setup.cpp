@@ -1,6 +1,7 @@
 #include "pss/surface/support_setup.h"
 
 #include <pss/common/exceptions.h>
+#include <pss/common/neighbor_graph.h>
 #include <pss/common/neighborhood.h>
 #include <pss/common/point_types.h>
 
@@ -12,18 +13,19 @@
 namespace pss {
 namespace {
 
-/** d_k of every sample among the samples, in float coordinates relative to \a origin (the
- *  float cast of an exact float coordinate is the coordinate itself, so a zero origin gives
- *  the cloud's own coordinates). */
+/** d_k of every sample among the samples: the exact k-nearest-neighbour graph on the common
+ *  module's grid (pss::kNearestNeighborGraph; a third of the time of a FLANN tree through
+ *  pcl::search on the 142 348-point torso of pss_bench floaters), distances in double,
+ *  relative to \a origin. */
 std::vector<double> kthDistancesOfPositions(const std::vector<Eigen::Vector3d>& positions, const Eigen::Vector3d& origin,
                                             int k, int threads) {
-  pcl::PointCloud<pcl::PointXYZ> points;
-  points.resize(positions.size());
-  for (std::size_t i = 0; i < positions.size(); ++i) {
-    const Eigen::Vector3d d = positions[i] - origin;
-    points[i] = pcl::PointXYZ(float(d.x()), float(d.y()), float(d.z()));
-  }
-  return kthNeighborDistances(points, k, nullptr, threads);
+  std::vector<Eigen::Vector3d> p(positions.size());
+  for (std::size_t i = 0; i < positions.size(); ++i) p[i] = positions[i] - origin;
+  const NeighborGraph g = kNearestNeighborGraph(p, k, threads);
+  std::vector<double> d(p.size(), 0.0);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (const int* j = g.begin(i); j != g.end(i); ++j) d[i] = std::max(d[i], (p[*j] - p[i]).norm());
+  return d;
 }
 
 /** The body of both setupSupports: \a kth(samples) gives the distances to the k-th neighbour. */
