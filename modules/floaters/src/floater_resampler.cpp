@@ -81,9 +81,12 @@ struct Particles {
 };
 
 /** The particles bucketed by sigma: level l holds sigma in [2^l, 2^(l+1)) x sigma_min, in a
- *  grid of cell 4 x its largest sigma. A query of radius 4 sigma_i visits only the levels that
+ *  grid of cell 8 x its largest sigma. A query of radius 4 sigma_i visits only the levels that
  *  a particle within that radius can be on (sigma follows an L-Lipschitz lfs: over 4 sigma_i
- *  it changes by at most 2 rho L sigma_i), each in a few cells, however widely sigma varies. */
+ *  it changes by at most 2 rho L sigma_i), each in a few cells, however widely sigma varies
+ *  (cells of twice the largest query radius of their own level: a query from the level above
+ *  meets at most 2 x 2 x 2 of them; with cells of 4 sigma the lookups of the empty cells took
+ *  half the time of the pair sums at rho = 0.5). */
 struct LevelGrids {
   double sigma_min = 1.0;
   std::vector<detail::PointGrid> grid;
@@ -103,7 +106,7 @@ struct LevelGrids {
     }
     grid.assign(top + 1, detail::PointGrid());
     for (int l = 0; l <= top; ++l)
-      if (!points[l].empty()) grid[l].build(points[l], 4.0 * sigma_min * std::ldexp(1.0, l + 1), threads);
+      if (!points[l].empty()) grid[l].build(points[l], 8.0 * sigma_min * std::ldexp(1.0, l + 1), threads);
   }
   /** f(j) for the particles in the cells that overlap the ball (x, radius), on the levels of
    *  sigma (1 -+ spread). */
