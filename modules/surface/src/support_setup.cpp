@@ -14,9 +14,9 @@ namespace pss {
 namespace {
 
 /** d_k of every sample among the samples: the exact k-nearest-neighbour graph on the common
- *  module's grid (pss::kNearestNeighborGraph; a third of the time of a FLANN tree through
- *  pcl::search on the 142 348-point torso of pss_bench floaters), distances in double,
- *  relative to \a origin. */
+ *  module's grid (pss::kNearestNeighborGraph; with a FLANN tree through pcl::search instead,
+ *  pss_resample on the 167 198-point cturtle took 0.95 s instead of 0.66 s), distances in
+ *  double, relative to \a origin. */
 std::vector<double> kthDistancesOfPositions(const std::vector<Eigen::Vector3d>& positions, const Eigen::Vector3d& origin,
                                             int k, int threads) {
   std::vector<Eigen::Vector3d> p(positions.size());
