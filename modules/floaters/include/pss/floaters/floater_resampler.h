@@ -52,8 +52,9 @@ struct FloaterOptions {
   double energy_tolerance = 1e-2;
   int stable_iterations = 5;  ///< ... for this many consecutive iterations
   /** Output support radius h_i = support_scale x d_i (>= 1) [recon]: 1.5 covers ~8 samples at
-   *  hexagonal spacing d, and fits the input best (1.25: 4 % of the projections fail, 2: 40 %
-   *  more distance to the input samples on the torso of pss_bench floaters). */
+   *  hexagonal spacing d, and fits the input best (on the torso of pss_bench floaters: at 1.25
+   *  seven times as many projections fail, 0.4 % at rho = 0.3; at 2 the input samples are 40 %
+   *  farther from the surface). */
   double support_scale = 1.5;
   double alpha = 6.0;        ///< energy scale of the repulsion [WH94]
   /** Population control [recon]: relative to the energy of a hexagonal packing at spacing d
