@@ -112,13 +112,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.requireInputAndOutput(files);
   s.input = files[0];
   s.output = files[1];
-  for (const auto* f : {&s.input, &s.output}) {
-    try {
-      pss::io::formatFromPath(*f);
-    } catch (const pcl::PCLException&) {
-      throw UsageError("'" + *f + "': unknown extension (use .pcd or .ply)");
-    }
-  }
+  pss::tools::requireCloudPaths({&s.input, &s.output});
   return s;
 }
 

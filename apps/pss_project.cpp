@@ -112,14 +112,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   s.support.check();
   s.input = files[0];
   s.output = files[1];
-  for (const std::string* f : {&s.input, &s.output, &s.query}) {
-    if (f->empty()) continue;
-    try {
-      pss::io::formatFromPath(*f);
-    } catch (const pcl::PCLException&) {
-      throw UsageError("'" + *f + "': unknown extension (expected .pcd or .ply)");
-    }
-  }
+  pss::tools::requireCloudPaths({&s.input, &s.output, &s.query});
   return s;
 }
 

@@ -139,14 +139,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   if (s.target > 0 && s.ratio > 0.0) throw UsageError("options -target and -ratio exclude each other");
   s.input = files[0];
   s.output = files[1];
-  for (const auto* f : {&s.input, &s.output, &s.labels}) {
-    if (f->empty()) continue;
-    try {
-      pss::io::formatFromPath(*f);
-    } catch (const pcl::PCLException&) {
-      throw UsageError("'" + *f + "': unknown extension (use .pcd or .ply)");
-    }
-  }
+  pss::tools::requireCloudPaths({&s.input, &s.output, &s.labels});
   return s;
 }
 

@@ -51,6 +51,17 @@ std::vector<std::string> OptionParser::parse(int argc, char** argv, bool& help) 
   return files;
 }
 
+void requireCloudPaths(std::initializer_list<const std::string*> paths) {
+  for (const std::string* f : paths) {
+    if (f->empty()) continue;
+    try {
+      pss::io::formatFromPath(*f);
+    } catch (const pcl::PCLException&) {
+      throw UsageError("'" + *f + "': unknown extension (use .pcd or .ply)");
+    }
+  }
+}
+
 void OptionParser::requireInputAndOutput(const std::vector<std::string>& files) const {
   if (files.size() != 2)
     throw UsageError("expected an input and an output file, got " + std::to_string(files.size()) + " file argument" +

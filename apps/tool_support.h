@@ -24,6 +24,7 @@
 #include <mutex>
 #include <new>
 #include <stdexcept>
+#include <initializer_list>
 #include <string>
 #include <thread>
 #include <utility>
@@ -62,6 +63,10 @@ double parsePositive(const std::string& option, const std::string& text);
 
 /** An int >= \a min ("option -x: v must be at least min" otherwise). */
 int parseIntAtLeast(const std::string& option, const std::string& text, int min);
+
+/** \throws UsageError naming the first of \a paths (empty ones are skipped) whose extension is
+ *  not a cloud format the tools read and write (.pcd, .ply). */
+void requireCloudPaths(std::initializer_list<const std::string*> paths);
 
 /** The options of one tool and what each does, scanned in command-line order. An argument
  *  starting with '-' and not with "-<digit>" or "-." is an option; every other argument is a
