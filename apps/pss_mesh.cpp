@@ -171,7 +171,10 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   const pss::tools::SurfaceSettings& sup = s.support;
   const std::size_t finite = pss::tools::countFinite(*cloud, s.input);
   const bool own_support = sup.ownSupport<PointT>();
-  const int need = std::max(own_support || sup.radius > 0.0 ? 4 : sup.k + 1, fields.has_normals ? 4 : s.mesh.normal_k + 1);
+  const int need = std::max(own_support || sup.radius > 0.0 ? 4
+                            : sup.selectsScale<PointT>() ? pss::kScaleSelectionMinPoints
+                                                         : sup.k + 1,
+                            fields.has_normals ? 4 : s.mesh.normal_k + 1);
   if (static_cast<int>(finite) < need)
     throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(finite) + " finite point" +
                                  (finite == 1 ? "" : "s") + "; meshing it needs at least " + std::to_string(need) +
@@ -211,6 +214,10 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     }
   }
   const double ms = tt.toc();
+  if (sup.selectsScale<PointT>() && rec.getSurface()) {
+    const auto samples = rec.getSurface()->samples();
+    pss::tools::SurfaceSettings::printChosenRadii(samples.radius, samples.size);
+  }
   const pss::MarchingCubesStats& st = rec.getStats();
   const std::size_t nv = std::size_t(mesh.cloud.width) * mesh.cloud.height;
   if (mesh.polygons.empty())

@@ -334,6 +334,10 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
     throw pss::InvalidInputError("the projection produced " + std::to_string(out.size()) + " points for " +
                                  std::to_string(queries) + " queries");
 
+  if (st.selectsScale<PointT>() && proj.getSurface()) {
+    const auto samples = proj.getSurface()->samples();
+    pss::tools::SurfaceSettings::printChosenRadii(samples.radius, samples.size);
+  }
   reportProjection(proj, queries, ms, s.input);
   const std::size_t failed = proj.getFailedCount();
 

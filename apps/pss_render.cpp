@@ -61,7 +61,6 @@ struct Settings {
 
 void printHelp() {
   pss::tools::SurfaceHelp help;
-  help.k_default_inline = true;
   help.eps_text = "off-center limit: valid iff ||c'(x)|| < 1 - E, 0 <= E < 1";
   print_info("Syntax is: %s input.{pcd,ply} output.png [options]\n", kTool);
   print_info(
@@ -70,7 +69,7 @@ void printHelp() {
       "  the exact surface normal (headlight, Lambert, two-sided, plus ambient), background\n"
       "  elsewhere. The image is identical for every thread count; it is written atomically.\n"
       "  Support as in pss_project: the file's own radius/ellipsoid fields when present, else\n"
-      "  per-point radii from the K-th neighbour, or -radius.\n");
+      "  per-point radii chosen from the data, or -k / -radius.\n");
   print_info("  where options are:\n");
   print_info("    -width W         = image width in pixels (default: ");
   print_value("%d", kDefaultSize);
@@ -157,6 +156,7 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
   const pss::tools::SurfaceSettings& st = s.support;
   st.checkK<PointT>(pss::tools::countFinite(cloud, s.input), s.input);
   const pss::SurfaceSamples samples = st.samples(cloud, s.input);
+  if (st.selectsScale<PointT>()) pss::tools::SurfaceSettings::printChosenRadii(samples.radii.data(), samples.radii.size());
   const pss::SurfaceOptions& so = st.surface;
   TicToc tt;
   tt.tic();

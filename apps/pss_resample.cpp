@@ -66,6 +66,7 @@ void printHelp() {
   printOption("    -seed S          = seed of the initial subset, fission and death", std::to_string(d.seed));
   print_info("  support of the input surface:\n");
   pss::tools::SurfaceHelp help;
+  help.select_scale = false;  // the floaters keep -k 16: their lfs is set from the curvature of that surface
   pss::tools::printSupportHelp(help);
   pss::tools::printNormalsHelp(help);
   pss::tools::printKernelHelp(help);
@@ -76,6 +77,7 @@ void printHelp() {
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
   Settings s;
+  s.support.select_scale = false;
   pss::FloaterOptions& o = s.options;
   pss::tools::OptionParser parser(kTool);
   using Text = const std::string&;

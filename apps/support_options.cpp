@@ -5,6 +5,9 @@
 
 #include <pcl/console/print.h>
 
+#include <algorithm>
+#include <vector>
+
 namespace pss {
 namespace tools {
 
@@ -65,12 +68,31 @@ void SurfaceSettings::printInputSupport(const char* type_name, bool own, bool el
     print_value("%g", radius);
   } else if (own) {
     print_value("the file's own %s", ellipsoids ? "ellipsoids" : "radii");
+  } else if (select_scale && !k_given) {
+    print_info("per-point radii ");
+    print_value("chosen from the data");
+    print_info(" (noise against curvature)");
   } else {
     print_info("per-point radii ");
     print_value("%g", support.radius_scale);
     print_info(" x distance to neighbour ");
     print_value("%d", k);
   }
+}
+
+void SurfaceSettings::printChosenRadii(const double* radii, std::size_t n) {
+  if (n == 0) return;
+  std::vector<double> r(radii, radii + n);
+  std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+  const double med = r[r.size() / 2];
+  const auto mm = std::minmax_element(r.begin(), r.end());
+  print_info("Support radii chosen from the data: median ");
+  print_value("%g", med);
+  print_info(", range [");
+  print_value("%g", *mm.first);
+  print_info(", ");
+  print_value("%g", *mm.second);
+  print_info("]\n");
 }
 
 void printSupportHelp(const SurfaceHelp& help) {
@@ -87,6 +109,20 @@ void printSupportHelp(const SurfaceHelp& help) {
   print_info(")\n");
   if (help.k_default_inline) return;
   print_info("                       support without -radius or -k: the file's own radius/ellipsoid fields\n");
+  if (help.select_scale) {
+    print_info("                       when present, else per-point radii chosen from the data: for each\n"
+               "                       sample the radius that balances the noise (estimated from a local\n"
+               "                       quadric fit) against the curvature bias (math.md 2b), between ");
+    print_value("%g", d.scale.min_scale);
+    print_info(" x the\n                       distance to the ");
+    print_value("%d", d.scale.min_neighbors);
+    print_info("th and ");
+    print_value("%g", d.scale.max_scale);
+    print_info(" x that to the ");
+    print_value("%d", d.scale.neighbors);
+    print_info("th neighbour (median and range\n                       reported)\n");
+    return;
+  }
   print_info("                       when present, else -k ");
   print_value("%d", kDefaultK);
   print_info(" -radius_scale ");

@@ -27,13 +27,14 @@
 namespace pss {
 namespace tools {
 
-/** The k of the tools when the input has no supports of its own and neither -radius nor -k
- *  is given (the library asks for an explicit radius or k). */
+/** The k of the tools that do not choose radii from the data (SurfaceSettings::select_scale
+ *  false) when the input has no supports of its own and neither -radius nor -k is given. */
 constexpr int kDefaultK = 16;
 
 /** The wording of the help lines that differs between the tools; defaults for new tools. */
 struct SurfaceHelp {
   bool k_default_inline = false;  ///< the default k on the -k line (else a note after -radius_scale)
+  bool select_scale = true;       ///< the default support is chosen from the data (else -k kDefaultK)
   bool signed_normals = false;    ///< -normals without covariance (tools that need a signed f)
   const char* normals_note = "";  ///< printed after the default of -normals
   const char* eps_text = "off-center limit: a point is valid iff ||c'(x)|| < 1 - E, 0 <= E < 1";
@@ -47,6 +48,9 @@ struct SurfaceSettings {
   pss::SupportOptions support;  ///< -radius_scale
   pss::SurfaceOptions surface;  ///< -kernel, -normals, -eps, -no_off_center
   int threads = 0;             ///< -threads, 0 = all (OMP_NUM_THREADS honoured)
+  /** Without -radius, -k or own supports: radii chosen from the data (pss::selectScales, the
+   *  default of pss_project, pss_mesh and pss_render); false: -k kDefaultK. */
+  bool select_scale = true;
 
   /** Adds the options to \a parser; \a signed_normals refuses -normals covariance. */
   void addTo(OptionParser& parser, bool signed_normals = false);
@@ -64,17 +68,26 @@ struct SurfaceSettings {
   bool ownSupport() const {
     return pss::hasOwnSupport<PointT>() && !(radius > 0.0) && !k_given;
   }
-  /** The library's request: -radius, else (without own supports) -k or the default k. */
+  /** Whether the radii of a cloud of PointT are chosen from the data (no -radius, no -k, no
+   *  own supports, select_scale). */
+  template <typename PointT>
+  bool selectsScale() const {
+    return select_scale && !(radius > 0.0) && !k_given && !ownSupport<PointT>();
+  }
+  /** The library's request: -radius, else (without own supports) -k, radii chosen from the
+   *  data, or the default k. */
   template <typename PointT>
   pss::SupportSetup setup() const {
     pss::SupportSetup s;
     const bool own = ownSupport<PointT>();
     if (radius > 0.0)
       s.radius = radius;
-    else if (!own)
+    else if (!own && !selectsScale<PointT>())
       s.k = k;
     s.options = support;
     s.options.use_point_supports = own;
+    s.options.select_scale = selectsScale<PointT>();
+    s.options.scale.kernel = surface.kernel;
     s.threads = threads;
     return s;
   }
@@ -98,9 +111,17 @@ struct SurfaceSettings {
       throw pss::InvalidInputError("'" + input + "': " + messageOf(e));
     }
   }
-  /** Refuses a k at least the number of finite points (without own supports or -radius). */
+  /** Refuses a k at least the number of finite points (without own supports or -radius), or
+   *  fewer points than the scale selection takes. */
   template <typename PointT>
   void checkK(std::size_t finite, const std::string& input) const {
+    if (selectsScale<PointT>()) {
+      if (finite >= static_cast<std::size_t>(pss::kScaleSelectionMinPoints)) return;
+      throw pss::InvalidInputError("'" + input + "' has only " + std::to_string(finite) +
+                                   (finite == 1 ? " finite point" : " finite points") +
+                                   "; choosing the radii from the data needs at least " +
+                                   std::to_string(pss::kScaleSelectionMinPoints) + " (pass -k or -radius)");
+    }
     if (ownSupport<PointT>() || radius > 0.0 || static_cast<int>(finite) > k) return;
     throw pss::InvalidInputError("'" + input + "' has only " + std::to_string(finite) +
                                  (finite == 1 ? " finite point; -k " : " finite points; -k ") + std::to_string(k) +
@@ -109,6 +130,9 @@ struct SurfaceSettings {
   }
   /** Prints "Input as <type>, support: <...>" (no line end). */
   void printInputSupport(const char* type_name, bool own, bool ellipsoids) const;
+  /** Prints the radii chosen from the data, "Support radii chosen from the data: median <m>,
+   *  range [<lo>, <hi>]" on a line of its own (stderr, as PCL's print_info). */
+  static void printChosenRadii(const double* radii, std::size_t n);
 };
 
 /** The -radius, -k and -radius_scale help lines (with the support note). */

@@ -10,6 +10,7 @@ pss_add_module(surface
     src/projection.cpp
     src/cloud_samples.cpp
     src/support_setup.cpp
+    src/scale_selection.cpp
     src/curvature_field.cpp
     src/pss_projection.cpp
     src/bounding_volume_hierarchy.cpp

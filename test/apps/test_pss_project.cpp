@@ -477,7 +477,7 @@ TEST_F(PssProject, HelpListsEveryOptionWithItsDefault) {
   for (const char* o : {"-radius ", "-k ", "-radius_scale", "-query", "-operator", "-normals", "-kernel", "-eps", "-min_neighbors N",
                         "-no_off_center", "-no_curvature", "-max_iterations", "-tolerance", "-threads", "-drop_failed",
                         "-ascii", "-v ", "(default: 1.5)", "(default: almost)", "(default: poly4)", "(default: 0.15)",
-                        "-k 16 -radius_scale 1.5", "OMP_NUM_THREADS"})
+                        "radii chosen from the data", "1.5 x the", "the 10th and 2 x that to the 64th", "OMP_NUM_THREADS"})
     EXPECT_NE(r.out.find(o), std::string::npos) << "help lacks '" << o << "'";
   EXPECT_EQ(run("").code, 2);  // no arguments: help, failure status
 }

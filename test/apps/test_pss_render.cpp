@@ -80,7 +80,7 @@ TEST_F(PssRender, HelpPrintsDefaults) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
   const std::string all = r.out + r.err;
-  for (const char* s : {"-width", "-azimuth", "-elevation", "512", "30", "-k", "16", "-radius_scale"})
+  for (const char* s : {"-width", "-azimuth", "-elevation", "512", "30", "-k", "-radius_scale", "radii chosen from the data"})
     EXPECT_NE(all.find(s), std::string::npos) << s;
 }
 

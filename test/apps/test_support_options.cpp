@@ -127,9 +127,22 @@ TEST(SurfaceSettings, SupportRequestPerPointType) {
   pss::SupportSetup own = s.setup<pss::PointRadius>();
   EXPECT_EQ(own.k, 0);
   EXPECT_TRUE(pss::usesOwnSupports<pss::PointRadius>(own));
+  // Without own supports: radii chosen from the data (k = 0, select_scale), with -kernel.
+  s.surface.kernel = pss::Kernel::Wendland;
+  const pss::SupportSetup chosen = s.setup<pcl::PointNormal>();
+  EXPECT_EQ(chosen.k, 0);
+  EXPECT_EQ(chosen.radius, 0.0);
+  EXPECT_TRUE(chosen.options.select_scale);
+  EXPECT_EQ(chosen.options.scale.kernel, pss::Kernel::Wendland);
+  EXPECT_FALSE(chosen.options.use_point_supports);
+  EXPECT_TRUE(s.selectsScale<pcl::PointNormal>());
+  // A tool that keeps the default k (pss_resample).
+  s.select_scale = false;
   pss::SupportSetup knn = s.setup<pcl::PointNormal>();
   EXPECT_EQ(knn.k, pss::tools::kDefaultK);
+  EXPECT_FALSE(knn.options.select_scale);
   EXPECT_FALSE(knn.options.use_point_supports);
+  s.select_scale = true;
   s.k = 5;
   s.k_given = true;
   EXPECT_FALSE(s.ownSupport<pss::PointRadius>());
@@ -148,6 +161,16 @@ TEST(SurfaceSettings, FiniteCountAndKChecks) {
   c.push_back(pcl::PointXYZ(std::nanf(""), 0, 0));
   EXPECT_EQ(pss::tools::countFinite(c, "c.pcd"), 5u);
   SurfaceSettings s;
+  try {
+    s.checkK<pcl::PointXYZ>(5, "c.pcd");
+    ADD_FAILURE();
+  } catch (const pss::InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'c.pcd' has only 5 finite points; choosing the radii from the data needs at least 13 (pass -k or -radius)"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(s.checkK<pcl::PointXYZ>(13, "c.pcd"));
+  s.select_scale = false;  // the default k
   try {
     s.checkK<pcl::PointXYZ>(5, "c.pcd");
     ADD_FAILURE();

@@ -13,3 +13,4 @@ pss_add_test(test_bounding_volume_hierarchy test_bounding_volume_hierarchy.cpp L
 pss_add_test(test_cloud_samples test_cloud_samples.cpp LIBS pss::surface)
 pss_add_test(test_pinhole_camera test_pinhole_camera.cpp LIBS pss::surface)
 pss_add_test(test_support_setup test_support_setup.cpp LIBS pss::surface)
+pss_add_test(test_scale_selection test_scale_selection.cpp LIBS pss::surface ${PCL_IO_LIBRARIES})

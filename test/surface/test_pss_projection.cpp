@@ -442,7 +442,12 @@ TEST(PSSProjection, BadInputThrowsNamingTheProblem) {
   expectInvalid([&] { runWith(grid, radius(0.0)); }, "search radius = 0");
   expectInvalid([&] { runWith(grid, radius(-0.5)); }, "search radius = -0.5");
   expectInvalid([&] { runWith(grid, radius(std::nan(""))); }, "search radius");
-  expectInvalid([&] { runWith(grid, [](PSSProjection<pcl::PointXYZ>&) {}); }, "set a positive radius or k >= 3");
+  {
+    PSSProjectionOptions o;
+    o.support.select_scale = false;  // else no radius and no k choose the radii from the data
+    expectInvalid([&] { runWith(grid, [&](PSSProjection<pcl::PointXYZ>& p) { p.setOptions(o); }); },
+                  "set a positive radius or k >= 3");
+  }
   expectInvalid([&] { runWith(grid, knn(2)); }, "k = 2 must be at least 3");
   expectInvalid([&] { runWith(grid, knn(-1)); }, "k = -1");
   {

@@ -351,7 +351,12 @@ TEST(PSSReconstruction, InvalidInput) {
   PSSReconstruction<pcl::PointNormal> rec;
   rec.setInputCloud(ptr(cloud));
   pcl::PolygonMesh m;
-  EXPECT_THROW(rec.reconstruct(m), pss::InvalidInputError);  // neither radius nor k
+  {
+    PSSReconstructionOptions none;
+    none.support.select_scale = false;  // neither radius nor k, and no radii from the data
+    rec.setOptions(none);
+    EXPECT_THROW(rec.reconstruct(m), pss::InvalidInputError);
+  }
   rec.setSearchRadius(0.2);
   PSSReconstructionOptions o;
   o.surface.normal_method = pss::NormalMethod::Covariance;

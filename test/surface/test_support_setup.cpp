@@ -127,7 +127,13 @@ TEST(SupportSetup, OwnSupportsOfPointRadiusAndPointEllipsoid) {
   EXPECT_EQ(s.size(), 20u);  // the bad radius no longer matters
   SupportSetup none;
   none.options.use_point_supports = false;
+  none.options.select_scale = false;
   expectInvalid([&] { pss::setupSupports(radii, nullptr, none, ex); }, "set a positive radius or k >= 3");
+  // With the scale selection (the default), such a request gets radii chosen from the data.
+  none.options.select_scale = true;
+  s = pss::setupSupports(radii, nullptr, none, ex);
+  EXPECT_EQ(s.mode, SupportMode::PerPoint);
+  EXPECT_EQ(s.radii.size(), 20u);
 
   pcl::PointCloud<pss::PointEllipsoid> ell;
   for (int i = 0; i < 10; ++i) {
@@ -203,8 +209,20 @@ TEST(SupportSetup, Validation) {
   SampleExtraction ex;
   SupportSetup setup;
   setup.caller = "Caller::run";
+  setup.options.select_scale = false;
   expectInvalid([&] { pss::setupSupports(cloud, nullptr, setup, ex); },
                 "Caller::run: search radius = 0.000000 and k = 0; set a positive radius or k >= 3");
+  // An explicit request (setSearchRadius / setKSearch) that is not valid is an error even with
+  // the scale selection on.
+  setup.options.select_scale = true;
+  setup.requested = true;
+  expectInvalid([&] { pss::setupSupports(cloud, nullptr, setup, ex); }, "set a positive radius or k >= 3");
+  setup.requested = false;
+  setup.radius = -1.0;
+  expectInvalid([&] { pss::setupSupports(cloud, nullptr, setup, ex); }, "search radius = -1");
+  setup.radius = 0.0;
+  // Scale selection needs 13 points.
+  expectInvalid([&] { pss::setupSupports(grid(3, 0.1), nullptr, setup, ex); }, "scale selection needs at least 13 points, got 9");
   setup.k = 2;
   expectInvalid([&] { pss::setupSupports(cloud, nullptr, setup, ex); }, "k = 2 must be at least 3");
   setup.k = 16;

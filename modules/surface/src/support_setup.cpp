@@ -49,9 +49,18 @@ SurfaceSamples setupWith(const pcl::PointCloud<PointT>& cloud, const pcl::Indice
     samples.radius = setup.radius;
     return samples;
   }
+  if (k <= 0 && setup.radius == 0.0 && !setup.requested && setup.options.select_scale) {
+    // Radii chosen from the data (math.md section 2b), in coordinates relative to the first sample.
+    const Eigen::Vector3d origin = samples.positions.front();
+    std::vector<Eigen::Vector3d> p(n);
+    for (std::size_t i = 0; i < n; ++i) p[i] = samples.positions[i] - origin;
+    samples.radii = selectScales(p, setup.options.scale, setup.threads, fn).radii;
+    samples.mode = SupportMode::PerPoint;
+    return samples;
+  }
   if (k <= 0)
     throw InvalidInputError(fn + ": search radius = " + std::to_string(setup.radius) + " and k = " + std::to_string(k) +
-                            "; set a positive radius or k >= 3");
+                            "; set a positive radius or k >= 3 (or SupportOptions::select_scale)");
   if (k < 3) throw InvalidInputError(fn + ": k = " + std::to_string(k) + " must be at least 3");
   if (!(setup.options.radius_scale > 0.0)) throw InvalidInputError(fn + ": radius_scale must be positive");
   if (static_cast<int>(n) <= k)

@@ -14,6 +14,7 @@
  *  \endcode
  *  Cost: one kNN search of the samples for per-point radii (O(N log N), parallel), else a copy. */
 #include <pss/surface/cloud_samples.h>
+#include <pss/surface/scale_selection.h>
 #include <pss/surface/surface_samples.h>
 
 #include <pcl/point_cloud.h>
@@ -32,13 +33,22 @@ namespace pss {
 struct SupportOptions {
   double radius_scale = 1.5;       ///< with a k: h_i = radius_scale x distance to the k-th neighbour (eq. 8.5), > 0
   bool use_point_supports = true;  ///< with neither radius nor k, pss::PointRadius / pss::PointEllipsoid clouds use their own supports
+  /** With neither radius nor k (nor own supports): per-point radii chosen from the data
+   *  (pss::selectScales, math.md section 2b [recon]), the default of the adapters and tools.
+   *  false: such a request is an error, as PCL's MovingLeastSquares without a radius. */
+  bool select_scale = true;
+  ScaleSelectionOptions scale;  ///< the options of that selection (the adapters set its kernel from their surface options)
 };
 
-/** \brief One support request: exactly one of a global radius, a k, or the cloud's own supports. */
+/** \brief One support request: a global radius, a k, the cloud's own supports, or (with none of
+ *  them) radii chosen from the data (SupportOptions::select_scale). */
 struct SupportSetup {
   double radius = 0.0;     ///< > 0 (and finite): one global radius h for every sample (eq. 8.1); takes precedence over k
   int k = 0;               ///< > 0 (and no radius): per-point radii from the k-th nearest neighbour (eq. 8.5), k >= 3
   SupportOptions options;  ///< radius_scale of k, own supports
+  /** A radius or k was asked for explicitly (an adapter's setSearchRadius / setKSearch): then
+   *  neither being valid is an error, not a request for radii chosen from the data. */
+  bool requested = false;
   int threads = 0;         ///< OpenMP threads of the kNN search, 0 = all (OMP_NUM_THREADS honoured); the radii do not depend on it
   std::size_t min_samples = 1;  ///< fewer usable samples than this: InvalidInputError (meshing asks for 4)
   /** Search the k nearest neighbours in float coordinates relative to the first sample
@@ -60,6 +70,7 @@ public:
   void setSearchRadius(double radius) {
     radius_ = radius;
     k_ = 0;
+    requested_ = true;
   }
   double getSearchRadius() const { return radius_; }
 
@@ -68,6 +79,7 @@ public:
   void setKSearch(int k) {
     k_ = k;
     radius_ = 0.0;
+    requested_ = true;
   }
   int getKSearch() const { return k_; }
 
@@ -77,6 +89,7 @@ protected:
     SupportSetup setup;
     setup.radius = radius_;
     setup.k = k_;
+    setup.requested = requested_;
     setup.options = options;
     setup.threads = threads;
     setup.caller = caller;
@@ -85,6 +98,7 @@ protected:
 
   double radius_ = 0.0;
   int k_ = 0;
+  bool requested_ = false;  ///< setSearchRadius or setKSearch was called
 };
 
 /** \brief Whether a cloud of \a PointT gets its own supports under \a setup (a type with
@@ -110,8 +124,8 @@ std::vector<double> perPointRadii(const std::vector<double>& kth_distances, int 
  *  samplesFromCloud) as samples with the supports \a setup asks for.
  *  \param[out] extraction  which cloud points became samples, and how many were skipped
  *  \throws InvalidInputError (message starting with setup.caller) on fewer than min_samples
- *  samples, neither a positive radius nor k >= 3 (nor own supports), k >= the number of
- *  samples, a non-positive radius_scale, or radii that are mostly zero */
+ *  samples, neither a positive radius nor k >= 3 (nor own supports, nor scale selection), k
+ *  >= the number of samples, a non-positive radius_scale, or radii that are mostly zero */
 template <typename PointT>
 SurfaceSamples setupSupports(const pcl::PointCloud<PointT>& cloud, const pcl::Indices* indices,
                              const SupportSetup& setup, SampleExtraction& extraction);

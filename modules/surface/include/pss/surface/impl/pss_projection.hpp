@@ -21,7 +21,10 @@ namespace pss {
 
 template <typename PointInT>
 std::shared_ptr<PointSetSurface> PSSProjection<PointInT>::buildSurface() {
-  const SupportSetup setup = this->supportSetup(options_.support, options_.threads, "PSSProjection::process");
+  SupportSetup setup = this->supportSetup(options_.support, options_.threads, "PSSProjection::process");
+  setup.options.scale.kernel = options_.surface.kernel;
+  if (setup.options.scale.residual_bias == 0.0 && options_.bias_correction)
+    setup.options.scale.residual_bias = kCorrectedResidualBias;
   // All input points are samples (indices select the points to project, as in PCL's MLS).
   SampleExtraction ex;
   const SurfaceSamples samples = setupSupports(*input_, nullptr, setup, search_, ex);

@@ -30,6 +30,7 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
     throw InvalidInputError(std::string(fn) + ": cell_scale = " + std::to_string(o.cell_scale) + " must be positive");
 
   SupportSetup setup = this->supportSetup(o.support, o.threads, fn);
+  setup.options.scale.kernel = o.surface.kernel;
   setup.min_samples = 4;
   setup.relative_coordinates = true;  // as this adapter has always searched (see SupportSetup)
   SampleExtraction ex;
