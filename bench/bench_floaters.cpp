@@ -7,6 +7,7 @@
 // samples projected onto their own surface, the floor of Delta on that data.
 #include "bench_common.h"
 #include "bench_decimation.h"
+#include "bench_meshdata.h"
 
 #include <pss/floaters/floater_resampling.h>
 #include <pss/io/cloud_io.h>
@@ -22,9 +23,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <limits>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -38,52 +37,6 @@ struct Case {
   std::string name;
   Cloud::Ptr cloud;
 };
-
-/** A triangle mesh from an OFF file (vertices and triangular faces; polygons are fanned). */
-bool loadOff(const std::string& path, std::vector<Eigen::Vector3d>& v, std::vector<Eigen::Vector3i>& f) {
-  std::ifstream in(path);
-  std::string magic;
-  if (!(in >> magic) || magic != "OFF") return false;
-  std::size_t nv = 0, nf = 0, ne = 0;
-  if (!(in >> nv >> nf >> ne)) return false;
-  v.resize(nv);
-  for (auto& p : v)
-    if (!(in >> p.x() >> p.y() >> p.z())) return false;
-  for (std::size_t i = 0; i < nf; ++i) {
-    int k = 0;
-    if (!(in >> k) || k < 3) return false;
-    std::vector<int> idx(k);
-    for (int& j : idx) in >> j;
-    for (int t = 1; t + 1 < k; ++t) f.emplace_back(idx[0], idx[t], idx[t + 1]);
-  }
-  return bool(in);
-}
-
-/** n points area-uniform on the mesh (fixed seed), with the face normals. */
-Cloud::Ptr sampleMesh(const std::vector<Eigen::Vector3d>& v, const std::vector<Eigen::Vector3i>& f, std::size_t n,
-                      std::uint64_t seed) {
-  std::vector<double> cdf(f.size());
-  double total = 0.0;
-  for (std::size_t i = 0; i < f.size(); ++i) {
-    total += 0.5 * (v[f[i][1]] - v[f[i][0]]).cross(v[f[i][2]] - v[f[i][0]]).norm();
-    cdf[i] = total;
-  }
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  Cloud::Ptr c(new Cloud);
-  for (std::size_t s = 0; s < n; ++s) {
-    const std::size_t i = std::min<std::size_t>(f.size() - 1, std::lower_bound(cdf.begin(), cdf.end(), u(rng) * total) - cdf.begin());
-    double a = u(rng), b = u(rng);
-    if (a + b > 1.0) a = 1.0 - a, b = 1.0 - b;
-    const Eigen::Vector3d &p0 = v[f[i][0]], &p1 = v[f[i][1]], &p2 = v[f[i][2]];
-    const Eigen::Vector3d p = p0 + a * (p1 - p0) + b * (p2 - p0), nrm = (p1 - p0).cross(p2 - p0).normalized();
-    pcl::PointNormal q;
-    q.getVector3fMap() = p.cast<float>();
-    q.getNormalVector3fMap() = nrm.cast<float>();
-    c->push_back(q);
-  }
-  return c;
-}
 
 /** CV of nearest-neighbour distance / target spacing. */
 double nnCv(const pcl::PointCloud<pss::PointRadius>& s, const std::vector<double>& spacing) {

@@ -15,6 +15,7 @@ int runRender(int argc, char** argv);
 int runMesh(int argc, char** argv);
 int runReduction(int argc, char** argv);
 int runFloaters(int argc, char** argv);
+int runFidelity(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -27,6 +28,7 @@ int main(int argc, char** argv) {
       {"mesh", pss::bench::runMesh},
       {"reduction", pss::bench::runReduction},
       {"floaters", pss::bench::runFloaters},
+      {"fidelity", pss::bench::runFidelity},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");
