@@ -67,14 +67,16 @@ void printHelp() {
   print_info("    -cell S          = cell edge length S\n");
   print_info("                       neither: cell = ");
   print_value("%g", d.cell_scale);
-  print_info(" x median support radius (h/2, math.md section 11; ellipsoids: smallest half-axis)\n");
+  print_info(" x median sample spacing (math.md section 11; ellipsoids: x half the smallest half-axis)\n");
   pss::tools::printSupportHelp(help);
   print_info("    -iso V           = mesh the level set -f = V; negative moves inwards (default: ");
   print_value("%g", d.mesh.iso_level);
   print_info(")\n");
-  print_info("    -project 0/1     = project the vertices onto the surface (default: ");
+  print_info("    -project 0/1     = with -no_bias_correction: project the vertices onto f = 0 (default: ");
   print_value("%d", d.mesh.project_vertices ? 1 : 0);
   print_info("; needs -iso 0)\n");
+  print_info("    -no_bias_correction = mesh the plain surface f = 0; by default (at -iso 0) every vertex is\n"
+             "                       projected onto the bias-corrected surface, as pss_project's points\n");
   print_info("    -band B          = examine cells within B cells of a sample's cell, 0..8 (default: ");
   print_value("%d", d.mesh.band);
   print_info(")\n");
@@ -115,6 +117,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     if (p != 0 && p != 1) throw UsageError("option -project: " + v + " must be 0 or 1");
     m.mesh.project_vertices = p == 1;
   });
+  parser.flag("-no_bias_correction", [&] { m.bias_correction = false; });
   parser.value("-band", [&](const std::string& a, const std::string& v) {
     m.mesh.band = parseInt(a, v);
     if (m.mesh.band < 0 || m.mesh.band > 8) throw UsageError("option -band: " + v + " must be in [0, 8]");
@@ -195,8 +198,11 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
   print_value("%s", toString(sup.surface.normal_method));
   print_info(", iso ");
   print_value("%g", o.mesh.iso_level);
+  const bool corrected = o.bias_correction && o.mesh.iso_level == 0.0;
   print_info(", project ");
-  print_value("%d", o.mesh.project_vertices ? 1 : 0);
+  print_value("%d", o.mesh.project_vertices || corrected ? 1 : 0);
+  print_info(", bias correction ");
+  print_value("%s", corrected ? "on" : "off");
   print_info(", threads ");
   print_value("%d\n", threads);
 

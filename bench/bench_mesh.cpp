@@ -100,6 +100,7 @@ int runMesh(int argc, char** argv) {
       rec.setSearchRadius(radius);
       pss::PSSReconstructionOptions o;
       o.grid_resolution = res;
+      o.bias_correction = false;  // interpolated vertices on f = 0, as Hoppe's
       rec.setOptions(o);
       rec.reconstruct(m);
       pss_cell = rec.getCellSize();

@@ -58,6 +58,12 @@ Mesh unpack(const pcl::PolygonMesh& m) {
 
 CloudN::Ptr ptr(const CloudN& c) { return CloudN::Ptr(new CloudN(c)); }
 
+std::vector<Eigen::Vector3d> positionsOf(const CloudN& c) {
+  std::vector<Eigen::Vector3d> p;
+  for (const auto& q : c) p.emplace_back(q.x, q.y, q.z);
+  return p;
+}
+
 pcl::PolygonMesh reconstruct(const CloudN& cloud, double h, PSSReconstructionOptions o) {
   PSSReconstruction<pcl::PointNormal> rec;
   rec.setInputCloud(ptr(cloud));
@@ -167,8 +173,12 @@ TEST(PSSReconstruction, OpenPatchKeepsItsBoundary) {
     zmax = std::max(zmax, std::abs(v.z()));
   }
   EXPECT_LT(zmax, 1e-6);
-  EXPECT_GT(lo, -0.5 * h);  // no valid surface beyond ~ the last row (math.md section 6)
-  EXPECT_LT(hi, 1 + 0.5 * h);
+  // No valid surface far beyond the last row (math.md section 6): the off-center limit of the
+  // default eps ends it within 0.8 h (measured 0.59 h and 0.76 h on the two sides; the band
+  // of 1 of the former h / 2 cells had trimmed it to 0.5 h, the band 2 of spacing-sized cells
+  // reaches the limit itself).
+  EXPECT_GT(lo, -0.8 * h);
+  EXPECT_LT(hi, 1 + 0.8 * h);
   EXPECT_LT(lo, 0.25 * h);  // and the mesh reaches the boundary rows
   EXPECT_GT(hi, 1 - 0.25 * h);
   EXPECT_EQ(inwardFaces(m, [](const Eigen::Vector3d&) { return Eigen::Vector3d(0, 0, 1); }), 0u);
@@ -260,7 +270,34 @@ TEST(PSSReconstruction, ResolutionByGridAndByCell) {
   rec.setOptions(o);
   pcl::PolygonMesh c;
   rec.reconstruct(c);
-  EXPECT_DOUBLE_EQ(rec.getCellSize(), 0.5 * 0.15);  // h / 2 by default
+  // By default the median sample spacing, independent of the support: the Fibonacci sphere
+  // of 8000 points has spacing sqrt(4 pi / 8000) (d_8 sqrt(pi / 8) within a few percent).
+  EXPECT_NEAR(rec.getCellSize(), std::sqrt(4 * 3.14159265358979 / 8000), 0.05 * std::sqrt(4 * 3.14159265358979 / 8000));
+  EXPECT_DOUBLE_EQ(rec.getCellSize(), pss::medianSampleSpacing(positionsOf(cloud)));
+  EXPECT_EQ(topology(unpack(c)).euler(), 2);
+  rec.setSearchRadius(0.25);
+  pcl::PolygonMesh d;
+  rec.reconstruct(d);
+  EXPECT_DOUBLE_EQ(rec.getCellSize(), pss::medianSampleSpacing(positionsOf(cloud)));  // not the radius
+}
+
+// The default mesh is the bias-corrected surface: on a sphere with a large support its
+// vertices lie at R, where the plain f = 0 lies at r* = R - h^2 / (12 R) (math.md section 2).
+TEST(PSSReconstruction, BiasCorrectedByDefault) {
+  const double R = 1.0, h = 0.35, rstar = R - h * h / (12 * R);
+  const CloudN cloud = pss::test::fibonacciSphere(12000, R);
+  for (bool corrected : {true, false}) {
+    PSSReconstructionOptions o;
+    o.bias_correction = corrected;
+    o.mesh.project_vertices = true;  // the plain surface projected too: only the correction differs
+    const Mesh m = unpack(reconstruct(cloud, h, o));
+    double sum = 0.0;
+    for (const auto& v : m.v) sum += v.norm();
+    const double mean = sum / double(m.v.size());
+    std::printf("[ measured ] sphere h = %.2f, bias correction %s: mean |v| = %.5f (R %.5f, r* %.5f)\n", h,
+                corrected ? "on" : "off", mean, R, rstar);
+    EXPECT_NEAR(mean, corrected ? R : rstar, 0.1 * (R - rstar));
+  }
 }
 
 TEST(PSSReconstruction, IdenticalForOneAndTwoThreads) {

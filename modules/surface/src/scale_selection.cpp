@@ -220,4 +220,17 @@ ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const
   return s;
 }
 
+double medianSampleSpacing(const std::vector<Eigen::Vector3d>& positions, int threads) {
+  constexpr int k = 8;
+  if (positions.size() <= static_cast<std::size_t>(k)) return 0.0;
+  const Eigen::Vector3d origin = positions.front();
+  std::vector<Eigen::Vector3d> p(positions.size());
+  for (std::size_t i = 0; i < p.size(); ++i) p[i] = positions[i] - origin;
+  const int nthreads = threads > 0 ? threads : omp_get_max_threads();
+  const NeighborGraph g = kNearestNeighborGraph(p, k, nthreads);
+  std::vector<double> d(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) d[i] = (p[*(g.end(i) - 1)] - p[i]).norm();
+  return medianOf(d) * std::sqrt(kPi / k);
+}
+
 }  // namespace pss

@@ -43,12 +43,22 @@ namespace pss {
 
 /** \brief Options of PSSReconstruction beyond PCL's standard knobs. The cell edge is
  *  mesh.cell_size when positive, else the longest side of the samples' bounding box /
- *  grid_resolution when that is positive, else cell_scale x the median support radius. */
+ *  grid_resolution when that is positive, else cell_scale x the median sample spacing. */
 struct PSSReconstructionOptions {
   SurfaceOptions surface;      ///< the surface definition; normal_method must be signed (not Covariance); its threads is set from threads
   MarchingCubesOptions mesh;   ///< iso_level, band, project_vertices (+ projection), max_cells, and cell_size (> 0: the cell edge, takes precedence); its threads is set from threads
   int grid_resolution = 0;     ///< > 0 (and no mesh.cell_size): cell = longest side of the samples' bounding box / grid_resolution
-  double cell_scale = 0.5;     ///< neither given: cell = cell_scale x median support radius (h / 2, math.md section 11); ellipsoids: x median smallest half-axis
+  /** Neither given: cell = cell_scale x the median sample spacing d_8 sqrt(pi / 8) (the
+   *  distance to the 8th neighbour of a uniform sampling of unit density is sqrt(8 / pi)), so
+   *  that the mesh resolution follows the samples, not the support (math.md section 11
+   *  [recon]); ellipsoids: cell_scale x half the median smallest half-axis. With cells from
+   *  the spacing, mesh.band is raised to ceil(2 / cell_scale): the band reaches two spacings
+   *  from every sample, the largest gaps of a random sampling. */
+  double cell_scale = 1.0;
+  /** Mesh the bias-corrected surface (math.md section 2b): every vertex is projected onto it,
+   *  as PSSProjection projects points (at iso_level 0 only). false: the plain f = 0, vertices
+   *  where mesh.project_vertices puts them. Replaces surface.bias_correction. */
+  bool bias_correction = true;
   SupportOptions support;      ///< radius_scale of setKSearch; own supports of pss::PointRadius / pss::PointEllipsoid inputs
   bool orient_normals = false;     ///< orient the input's own normals with pss::orientNormals first
   int normal_k = 16;               ///< neighbours of the PCA normals estimated for inputs without normals

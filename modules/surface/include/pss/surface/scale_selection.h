@@ -92,4 +92,10 @@ KernelMoments kernelDiscMoments(Kernel kernel);
 ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const ScaleSelectionOptions& options,
                             int threads = 0, const std::string& caller = "pss::selectScales");
 
+/** \brief The median sample spacing of \a positions: the median distance to the 8th neighbour
+ *  times sqrt(pi / 8) (for a uniform sampling of density rho, pi d_8^2 rho ~ 8, so this is
+ *  ~1 / sqrt(rho), the spacing of a square grid of that density). 0 for fewer than 9 positions.
+ *  Parallel; the result does not depend on \a threads (0 = all). */
+double medianSampleSpacing(const std::vector<Eigen::Vector3d>& positions, int threads = 0);
+
 }  // namespace pss

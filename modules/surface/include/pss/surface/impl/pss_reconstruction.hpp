@@ -2,6 +2,7 @@
 #include <pss/surface/pss_reconstruction.h>
 
 #include <pss/common/exceptions.h>
+#include <pss/surface/scale_selection.h>
 #include <pss/surface/support_setup.h>
 
 #include <pcl/PCLPointField.h>
@@ -60,9 +61,11 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
 
   SurfaceOptions so = o.surface;
   so.threads = o.threads;
+  so.bias_correction = o.bias_correction && o.mesh.iso_level == 0.0;
   auto surface = std::make_shared<PointSetSurface>(samples, so);
   surface_ = surface;
 
+  int spacing_band = 0;
   if (o.mesh.cell_size > 0.0) {
     cell_size_ = o.mesh.cell_size;
   } else if (o.grid_resolution > 0) {
@@ -79,11 +82,17 @@ IndexedMesh PSSReconstruction<PointNT>::buildMesh() {
     for (std::size_t i = 0; i < smallest.size(); ++i)
       smallest[i] = 1.0 / samples.inverse_transforms[i].rowwise().norm().maxCoeff();
     std::nth_element(smallest.begin(), smallest.begin() + smallest.size() / 2, smallest.end());
-    cell_size_ = o.cell_scale * smallest[smallest.size() / 2];
+    cell_size_ = 0.5 * o.cell_scale * smallest[smallest.size() / 2];
   } else {
-    cell_size_ = o.cell_scale * surface->typicalRadius();
+    cell_size_ = o.cell_scale * medianSampleSpacing(samples.positions, o.threads);
+    if (!(cell_size_ > 0.0)) cell_size_ = 0.5 * o.cell_scale * surface->typicalRadius();  // coincident samples
+    else spacing_band = static_cast<int>(std::ceil(2.0 / o.cell_scale - 1e-9));
   }
   MarchingCubesOptions mc = o.mesh;
+  // Cells from the spacing: the band reaches two spacings from every sample, the largest gaps
+  // of a random sampling (band 1 at one spacing left holes in a noisy sphere).
+  if (mc.band >= 0 && mc.band <= 8) mc.band = std::min(8, std::max(mc.band, spacing_band));  // else refused below
+  if (so.bias_correction) mc.project_vertices = true;
   mc.cell_size = cell_size_;
   mc.threads = o.threads;
   stats_ = MarchingCubesStats();
