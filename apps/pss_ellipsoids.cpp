@@ -30,16 +30,29 @@ namespace {
 
 const char* const kTool = "pss_ellipsoids";
 
+/** The tool's -sectors default: the sector neighbourhood [recon], the better estimate where it
+ *  was measured (pss_bench compact: on the cylinder and torus grids the error target needs 768
+ *  instead of more samples with it, and every best ellipsoid representation used it). The
+ *  library keeps the seed's kNN covariance (CovarianceEllipsoidOptions::sectors 0). */
+constexpr int kDefaultSectors = 8;
+
+/** The library's options with the tool's defaults. */
+pss::CovarianceEllipsoidOptions toolDefaults() {
+  pss::CovarianceEllipsoidOptions o;
+  o.sectors = kDefaultSectors;
+  return o;
+}
+
 struct Settings {
   std::string input, output;
   int k = 16;
-  pss::CovarianceEllipsoidOptions options;
+  pss::CovarianceEllipsoidOptions options = toolDefaults();
   bool ascii = false;
   bool verbose = false;
 };
 
 void printHelp() {
-  const pss::CovarianceEllipsoidOptions d;
+  const pss::CovarianceEllipsoidOptions d = toolDefaults();
   print_info("Syntax is: %s input.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
   print_info(
       "  Estimates one ellipsoidal support per input point from its symmetrised k-nearest-neighbour\n"

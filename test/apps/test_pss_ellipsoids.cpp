@@ -161,7 +161,7 @@ TEST_F(PssEllipsoids, HelpListsEveryOptionWithItsDefault) {
   EXPECT_EQ(r.code, 0);
   for (const char* o : {"-k K", "(default: 16)", "-eta E", "(default: 0.5)", "-sagitta C", "(default: 2)",
                         "-sphere_ratio Q", "(default: 0.9)", "-scale S", "(default: 1)", "-coverage F",
-                        "(default: 0.8)", "-sectors S", "(default: 0)", "-sector_count C", "(default: 2)",
+                        "(default: 0.8)", "-sectors S", "(default: 8)", "-sector_count C", "(default: 2)",
                         "-no_symmetrize", "-no_orient", "-threads N", "-ascii"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
@@ -199,7 +199,7 @@ TEST_F(PssEllipsoids, FailureLeavesAnExistingOutputAndTheInputUntouched) {
 }
 
 TEST_F(PssEllipsoids, ThreadCountDoesNotChangeOneByte) {
-  for (const char* mode : {"", " -sectors 8"}) {
+  for (const char* mode : {" -sectors 0", ""}) {
     ASSERT_EQ(run(std::string("DATA/bun0.pcd OUT/t1.pcd -threads 1") + mode).code, 0);
     ASSERT_EQ(run(std::string("DATA/bun0.pcd OUT/t2.pcd -threads 2") + mode).code, 0);
     const std::string a = readFile(out_ / "t1.pcd"), b = readFile(out_ / "t2.pcd");
