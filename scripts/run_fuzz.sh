@@ -20,7 +20,7 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER="$cc"
   -DPSS_BUILD_FUZZERS=ON -DPSS_BUILD_TESTS=OFF -DPSS_BUILD_APPS=OFF -DPSS_BUILD_BENCH=OFF
 cmake --build "$build" -j"$jobs" --target fuzz_load_cloud fuzz_surface
 
-export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1"
+export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:fast_unwind_on_malloc=0"
 export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1"
 mkdir -p "$build/artifacts"
 for target in load_cloud surface; do

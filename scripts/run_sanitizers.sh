@@ -21,6 +21,9 @@ export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1"
 echo "[run_sanitizers] ASAN_OPTIONS=$ASAN_OPTIONS"
 echo "[run_sanitizers] UBSAN_OPTIONS=$UBSAN_OPTIONS"
 
-PSS_BUILD_DIR=$build bash "$root/scripts/configure.sh" -DPSS_SANITIZE=ON -DPSS_BUILD_TESTS=ON -DPSS_BUILD_BENCH=OFF -DPSS_BUILD_APPS=ON
+# -O1, as the sanitizers' documentation recommends: the instrumented test files compile in half
+# the time of -O3 (56 s against 106 s of CPU for test_pss_reconstruction.cpp), which is most of
+# this pass, and the tests still run at a usable speed.
+PSS_BUILD_DIR=$build bash "$root/scripts/configure.sh" -DPSS_SANITIZE=ON -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG -fno-optimize-sibling-calls" -DPSS_BUILD_TESTS=ON -DPSS_BUILD_BENCH=OFF -DPSS_BUILD_APPS=ON
 cmake --build "$build" -j"$jobs"
 ctest --test-dir "$build" --output-on-failure -j"$jobs" -E '^consumer\.' < /dev/null

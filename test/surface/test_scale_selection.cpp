@@ -185,59 +185,65 @@ TEST(ScaleSelection, IdenticalForOneAndTwoThreads) {
 // the best global radius of a sweep (which a user would have to find by hand against a truth
 // they do not have); with it, below k = 16's, and near the best radius with the residual bias
 // of an exact correction (0.12).
-TEST(ScaleSelection, ProjectionErrorNearBestGlobalRadius) {
-  struct Shape {
-    const char* name;
-    Cloud::Ptr cloud;
-    double spacing;
-    std::function<double(const Eigen::Vector3d&)> truth;
-  };
-  const double st = std::sqrt(4 * kPi * kPi * 0.3 / 24000), ss = std::sqrt(4 * kPi / 12000);
-  const std::vector<Shape> shapes = {
-      {"sphere", Cloud::Ptr(new Cloud(pss::test::sphere(12000, 1.0, 0.2 * ss, 7))), ss,
-       [](const Eigen::Vector3d& x) { return pss::test::sphereDistance(x, 1.0); }},
-      {"torus", Cloud::Ptr(new Cloud(pss::test::torus(24000, 1.0, 0.3, 0.2 * st, 9))), st,
-       [](const Eigen::Vector3d& x) { return pss::test::torusDistance(x, 1.0, 0.3); }}};
-  for (const Shape& sh : shapes) {
-    for (bool corrected : {false, true}) {
-      auto withCorrection = [&](pss::PSSProjection<pcl::PointNormal>& p) {
-        auto o = p.getOptions();
-        o.bias_correction = corrected;
-        p.setOptions(o);
-      };
-      const double selected = projectionError<pcl::PointNormal>(sh.cloud, withCorrection, sh.truth);
-      double best = 1e300, best_h = 0;
-      for (double hs : corrected ? std::vector<double>{4, 6, 8, 10} : std::vector<double>{3, 4, 5, 6}) {
-        const double e = projectionError<pcl::PointNormal>(sh.cloud, [&](pss::PSSProjection<pcl::PointNormal>& p) {
-          p.setSearchRadius(hs * sh.spacing);
-          withCorrection(p);
-        }, sh.truth);
-        if (e < best) best = e, best_h = hs;
-      }
-      const double k16 = projectionError<pcl::PointNormal>(sh.cloud, [&](pss::PSSProjection<pcl::PointNormal>& p) {
-        p.setKSearch(16);
+// One test per shape, so that ctest runs them side by side.
+struct RadiusShape {
+  const char* name;
+  Cloud::Ptr cloud;
+  double spacing;
+  std::function<double(const Eigen::Vector3d&)> truth;
+};
+
+void expectNearBestGlobalRadius(const RadiusShape& sh) {
+  for (bool corrected : {false, true}) {
+    auto withCorrection = [&](pss::PSSProjection<pcl::PointNormal>& p) {
+      auto o = p.getOptions();
+      o.bias_correction = corrected;
+      p.setOptions(o);
+    };
+    const double selected = projectionError<pcl::PointNormal>(sh.cloud, withCorrection, sh.truth);
+    double best = 1e300, best_h = 0;
+    for (double hs : corrected ? std::vector<double>{4, 6, 8, 10} : std::vector<double>{3, 4, 5, 6}) {
+      const double e = projectionError<pcl::PointNormal>(sh.cloud, [&](pss::PSSProjection<pcl::PointNormal>& p) {
+        p.setSearchRadius(hs * sh.spacing);
         withCorrection(p);
       }, sh.truth);
-      std::printf("[ measured ] %s, bias correction %s: selected radii %.3e, best global radius (%.0f spacings) %.3e, "
-                  "k = 16 %.3e\n",
-                  sh.name, corrected ? "on" : "off", selected, best_h, best, k16);
-      if (!corrected) {
-        EXPECT_LT(selected, 1.12 * best) << sh.name;
-      } else {
-        // The default residual bias of corrected projections (kCorrectedResidualBias) is set for
-        // real models, where the correction is less exact: here larger radii would do better
-        // still, but the selection beats k = 16.
-        EXPECT_LT(selected, 0.9 * k16) << sh.name;
-        pss::PSSProjectionOptions o;
-        o.support.scale.residual_bias = 0.12;
-        const double small_gamma = projectionError<pcl::PointNormal>(sh.cloud, [&](pss::PSSProjection<pcl::PointNormal>& p) {
-          p.setOptions(o);
-        }, sh.truth);
-        std::printf("[ measured ] %s, bias correction on, residual_bias 0.12: %.3e\n", sh.name, small_gamma);
-        EXPECT_LT(small_gamma, 1.25 * best) << sh.name;
-      }
+      if (e < best) best = e, best_h = hs;
+    }
+    const double k16 = projectionError<pcl::PointNormal>(sh.cloud, [&](pss::PSSProjection<pcl::PointNormal>& p) {
+      p.setKSearch(16);
+      withCorrection(p);
+    }, sh.truth);
+    std::printf("[ measured ] %s, bias correction %s: selected radii %.3e, best global radius (%.0f spacings) %.3e, "
+                "k = 16 %.3e\n",
+                sh.name, corrected ? "on" : "off", selected, best_h, best, k16);
+    if (!corrected) {
+      EXPECT_LT(selected, 1.12 * best) << sh.name;
+    } else {
+      // The default residual bias of corrected projections (kCorrectedResidualBias) is set for
+      // real models, where the correction is less exact: here larger radii would do better
+      // still, but the selection beats k = 16.
+      EXPECT_LT(selected, 0.9 * k16) << sh.name;
+      pss::PSSProjectionOptions o;
+      o.support.scale.residual_bias = 0.12;
+      const double small_gamma = projectionError<pcl::PointNormal>(sh.cloud, [&](pss::PSSProjection<pcl::PointNormal>& p) {
+        p.setOptions(o);
+      }, sh.truth);
+      std::printf("[ measured ] %s, bias correction on, residual_bias 0.12: %.3e\n", sh.name, small_gamma);
+      EXPECT_LT(small_gamma, 1.25 * best) << sh.name;
     }
   }
+}
+
+TEST(ScaleSelection, ProjectionErrorNearBestGlobalRadiusSphere) {
+  const double ss = std::sqrt(4 * kPi / 12000);
+  expectNearBestGlobalRadius({"sphere", Cloud::Ptr(new Cloud(pss::test::sphere(12000, 1.0, 0.2 * ss, 7))), ss,
+                              [](const Eigen::Vector3d& x) { return pss::test::sphereDistance(x, 1.0); }});
+}
+
+TEST(ScaleSelection, ProjectionErrorNearBestGlobalRadiusTorus) {
+  const double st = std::sqrt(4 * kPi * kPi * 0.3 / 24000);
+  expectNearBestGlobalRadius({"torus", Cloud::Ptr(new Cloud(pss::test::torus(24000, 1.0, 0.3, 0.2 * st, 9))), st,
+                              [](const Eigen::Vector3d& x) { return pss::test::torusDistance(x, 1.0, 0.3); }});
 }
 
 // The adapter's default (no radius, no k) is the selection, with the kernel of its surface.
