@@ -219,6 +219,30 @@ TEST_F(CloudIo, MalformedFilesThrowIOErrorNamingTheProblem) {
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("wh.pcd"), blob); }).find("POINTS (2)"), std::string::npos);
   write("nn.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 five 6\n");
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("nn.pcd"), blob); }).find("'five'"), std::string::npos);
+  // Headers that PCL's reader would read otherwise than the check does (its state carries from
+  // line to line, it splits at spaces, tabs and CRs only, it matches DATA in lower case and adds
+  // sizes in int): each is refused, naming the problem.
+  const std::string tail = "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n";
+  const std::vector<std::pair<std::string, std::string>> headers = {
+      {"VERSION 0.7\nFIELDS x y z w\nCOLUMNS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n" + tail, "appears twice"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nSIZE 4 4 4\n" + tail, "appears twice"},
+      {"FIELDS x y z\nTYPE F F F\nSIZE 4 4 4\nCOUNT 1 1 1\n" + tail, "comes after TYPE"},
+      {"FIELDS x y\vz\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n" + tail, "byte 0x0b"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA BINARY\n123456789012",
+       "DATA 'BINARY'"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 2147483648\nWIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA ascii\n",
+       "COUNT of field 'z' is too large"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nVIEWPOINT 0 0 0 1\nPOINTS 1\nDATA ascii\n1 2 3\n",
+       "VIEWPOINT needs 7 numbers"},
+      {std::string("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 1\nPOINTS 100\nDATA binary_compressed\n") +
+           std::string("\x04\x00\x00\x00\xb0\x04\x00\x00\x00\x00\x00\x00", 12),
+       "cannot unpack to 1200"}};
+  for (std::size_t k = 0; k < headers.size(); ++k) {
+    write("h.pcd", headers[k].first);
+    const std::string m = messageOf([&] { pss::io::loadCloud(path("h.pcd"), blob); });
+    EXPECT_NE(m.find("h.pcd"), std::string::npos) << k << ": " << m;
+    EXPECT_NE(m.find(headers[k].second), std::string::npos) << k << ": " << m;
+  }
   write("z.pcd", "");
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("z.pcd"), blob); }).find("empty"), std::string::npos);
   write("g.ply", "plx\n");

@@ -16,6 +16,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cctype>
 #include <cstdio>
@@ -33,6 +34,12 @@ namespace io {
 namespace {
 
 using detail::quoted;
+
+std::string hexByte(unsigned char u) {
+  char b[3];
+  std::snprintf(b, sizeof b, "%02x", u);
+  return b;
+}
 
 std::string lower(std::string s) {
   s = pss::detail::toLower(s);
@@ -140,12 +147,31 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
   const auto bad = [&](const std::string& msg) {
     return IOError(fn + ": " + quoted(path) + " is not a valid PCD file: " + msg);
   };
+  // The header keys in the order the format prescribes (PCL's reader keeps state from line to
+  // line: a repeated or reordered key can leave its fields, sizes and counts disagreeing).
+  // WIDTH, HEIGHT, VIEWPOINT and POINTS may come in any order among themselves.
+  const std::vector<std::pair<std::string, int>> ranks = {{"VERSION", 0}, {"FIELDS", 1}, {"SIZE", 2},
+                                                          {"TYPE", 3},    {"COUNT", 4},  {"WIDTH", 5},
+                                                          {"HEIGHT", 5},  {"VIEWPOINT", 5}, {"POINTS", 5},
+                                                          {"DATA", 6}};
+  int last_rank = 0;
+  std::string last_key;
+  std::vector<std::string> seen;
   while (readLine(in, line)) {
     ++line_no;
     // PCL's reader crashes (a null read) on an empty or blank header line; refuse it here.
     if (line.find_first_not_of(" \t\r\n\v\f") == std::string::npos)
       throw bad("header line " + std::to_string(line_no) + " is empty");
     if (isBlankOrComment(line)) continue;
+    // PCL splits header lines at spaces, tabs and carriage returns only, and reads their numbers
+    // with a stream that splits at any white space: other control bytes (or bytes outside ASCII)
+    // would make the two disagree. Real headers are plain ASCII (comments may hold anything).
+    for (const char c : line) {
+      const unsigned char u = static_cast<unsigned char>(c);
+      if ((u < 0x20 && c != '\t' && c != '\r') || u >= 0x7f)
+        throw bad("header line " + std::to_string(line_no) + " has the byte 0x" + hexByte(u) +
+                  " (a header is plain ASCII text)");
+    }
     const std::vector<std::string> t = tokens(line);
     const std::string key = t[0];
     const std::vector<std::string> args(t.begin() + 1, t.end());
@@ -153,7 +179,23 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
       if (args.size() != 1 || !parseCount(args[0], v))
         throw bad(key + " must be a non-negative integer (line " + std::to_string(line_no) + ": '" + line + "')");
     };
-    if (key == "VERSION" || key == "VIEWPOINT") {
+    const std::string canonical = key == "COLUMNS" ? "FIELDS" : key;
+    const auto at = std::find_if(ranks.begin(), ranks.end(), [&](const auto& r) { return r.first == canonical; });
+    if (at != ranks.end()) {
+      if (std::find(seen.begin(), seen.end(), canonical) != seen.end())
+        throw bad(key + " appears twice (line " + std::to_string(line_no) + ")");
+      if (at->second < last_rank)
+        throw bad(key + " comes after " + last_key + " (line " + std::to_string(line_no) +
+                  "; the header order is VERSION FIELDS SIZE TYPE COUNT WIDTH HEIGHT VIEWPOINT POINTS DATA)");
+      seen.push_back(canonical);
+      last_rank = at->second;
+      last_key = key;
+    }
+    if (key == "VERSION") {
+    } else if (key == "VIEWPOINT") {
+      double v;
+      if (args.size() != 7 || !std::all_of(args.begin(), args.end(), [&](const std::string& a) { return parseNumber(a, v); }))
+        throw bad("VIEWPOINT needs 7 numbers, tx ty tz qw qx qy qz (line " + std::to_string(line_no) + ")");
     } else if (key == "FIELDS" || key == "COLUMNS") {
       h.fields = args;
     } else if (key == "SIZE" || key == "COUNT") {
@@ -176,8 +218,9 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
       count(h.points);
       h.has_points = true;
     } else if (key == "DATA") {
+      // Lower case, as PCL's reader matches it (it reads "BINARY" as ascii).
       if (args.size() != 1) throw bad("DATA needs one of ascii, binary, binary_compressed");
-      h.data = lower(args[0]);
+      h.data = args[0];
       data_seen = true;
       break;
     } else {
@@ -203,15 +246,18 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
   if (h.width * h.height != h.points)
     throw bad("WIDTH x HEIGHT (" + std::to_string(h.width) + " x " + std::to_string(h.height) + ") does not match POINTS (" +
               std::to_string(h.points) + ")");
+  // PCL's reader reads sizes and counts as int and adds up the point size in int.
+  constexpr std::uint64_t kMaxInt = 0x7fffffffu;
   for (std::size_t k = 0; k < h.fields.size(); ++k) {
     if (h.sizes[k] != 1 && h.sizes[k] != 2 && h.sizes[k] != 4 && h.sizes[k] != 8)
       throw bad("SIZE of field '" + h.fields[k] + "' is " + std::to_string(h.sizes[k]) + " (expected 1, 2, 4 or 8)");
-    if (h.counts[k] > kMax32) throw bad("COUNT of field '" + h.fields[k] + "' is too large");
+    if (h.counts[k] > kMaxInt) throw bad("COUNT of field '" + h.fields[k] + "' is too large");
     h.point_size += h.sizes[k] * h.counts[k];
     h.values_per_point += h.counts[k];
   }
   std::uint64_t total_bytes = 0;
-  if (h.point_size > kMax32 || __builtin_mul_overflow(h.points, h.point_size, &total_bytes))
+  if (h.point_size > kMaxInt) throw bad("the point size (" + std::to_string(h.point_size) + " bytes) is too large");
+  if (__builtin_mul_overflow(h.points, h.point_size, &total_bytes))
     throw bad("POINTS x point size does not fit in 64 bits");
   declared_points = h.points;
   const std::streamoff data_offset = in.tellg();
@@ -243,6 +289,10 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
     if (body - 8 < sizes[0])
       throw IOError(fn + ": " + quoted(path) + " is truncated: the compressed block has " + std::to_string(sizes[0]) +
                     " bytes but the file holds only " + std::to_string(body - 8));
+    // An LZF block unpacks to at most 88 times its size (a 3-byte back reference copies 264 bytes).
+    if (static_cast<std::uint64_t>(sizes[1]) > 88 * static_cast<std::uint64_t>(sizes[0]) + 8)
+      throw IOError(fn + ": " + quoted(path) + " is malformed: a compressed block of " + std::to_string(sizes[0]) +
+                    " bytes cannot unpack to " + std::to_string(sizes[1]));
   } else {
     throw bad("DATA '" + h.data + "' is not ascii, binary or binary_compressed");
   }
