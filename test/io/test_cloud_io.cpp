@@ -234,6 +234,10 @@ TEST_F(CloudIo, MalformedFilesThrowIOErrorNamingTheProblem) {
        "COUNT of field 'z' is too large"},
       {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nVIEWPOINT 0 0 0 1\nPOINTS 1\nDATA ascii\n1 2 3\n",
        "VIEWPOINT needs 7 numbers"},
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary\nCOLUMNS a b\n",
+       "header key COLUMNS"},  // PCL reads on past DATA: the fuzz crash of CI
+      {"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary\n\n# x\nSIZE 4\n",
+       "header key SIZE"},
       {std::string("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 1\nPOINTS 100\nDATA binary_compressed\n") +
            std::string("\x04\x00\x00\x00\xb0\x04\x00\x00\x00\x00\x00\x00", 12),
        "cannot unpack to 1200"}};

@@ -135,6 +135,33 @@ std::uint64_t openForCheck(const std::string& fn, const std::string& path, std::
   return file_size;
 }
 
+// PCL's header reader does not stop at DATA: it goes on reading lines, skips empty ones and
+// comments, and takes any line that starts with a header key for a header line (which then
+// replaces the fields, sizes or counts read before), until another line. A binary body whose
+// first bytes spell a key ("COLUMNS...") so resizes the fields to the tokens of binary data.
+// Refuse such files: read the lines after DATA as PCL does.
+template <typename Bad>
+void checkAfterData(const std::string& path, std::streamoff data_offset, const Bad& bad) {
+  if (data_offset < 0) return;
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(data_offset);
+  static const char* const keys[] = {"VERSION", "FIELDS", "COLUMNS", "SIZE", "TYPE", "COUNT",
+                                     "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  std::string line;
+  for (int n = 0; n < 1 << 20 && std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    std::string first;
+    ss >> first;
+    if (first.compare(0, 1, "#") == 0) continue;
+    for (const char* k : keys)
+      if (first.compare(0, std::strlen(k), k) == 0)
+        throw bad("the data after DATA begins with the header key " + std::string(k) +
+                  ", which PCL's reader would take for a header line");
+    return;
+  }
+}
+
 void checkPcd(const std::string& path, std::uint64_t& declared_points) {
   const std::string fn = "pss::io::loadCloud";
   std::ifstream in;
@@ -261,6 +288,7 @@ void checkPcd(const std::string& path, std::uint64_t& declared_points) {
     throw bad("POINTS x point size does not fit in 64 bits");
   declared_points = h.points;
   const std::streamoff data_offset = in.tellg();
+  checkAfterData(path, data_offset, bad);
   const std::uint64_t body = data_offset < 0 ? 0 : file_size - static_cast<std::uint64_t>(data_offset);
   if (h.data == "ascii") {
     const std::uint64_t n = checkAsciiBody(in, h.points, h.values_per_point, fn, path, "point");
