@@ -21,6 +21,7 @@ pss_add_module(surface
     src/orient_normals.cpp
     src/marching_cubes.cpp
     src/pss_reconstruction.cpp
+    src/ray_tracing.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_SURFACE_LIBRARIES})
 # The hot loop is also built for AVX2+FMA and chosen at run time (__builtin_cpu_supports).

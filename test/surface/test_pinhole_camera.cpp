@@ -157,4 +157,78 @@ TEST(PinholeCamera, FramesTheSphereInTheNarrowerSide) {
   }
 }
 
+// The orbit under each up axis: image up is the projection of the axis, the eye sits at the
+// elevation above the plane normal to it, and azimuth 0 / elevation 0 looks from the next
+// cyclic axis (y up: from +z; x up: from +y), so that z up is the classic orbit.
+TEST(PinholeCamera, OrbitUnderEveryUpAxis) {
+  const Eigen::Vector3d centre(1, -2, 0.5);
+  for (int k = 0; k < 3; ++k)
+    for (int sign : {1, -1}) {
+      const Eigen::Vector3d u = PinholeCamera::axis(k, sign);
+      for (double elevation : {0.0, 20.0, -35.0, 80.0}) {
+        const PinholeCamera c = PinholeCamera::orbit(centre, 1.0, 30, elevation, 32, 24, 30, u);
+        expectFrame(c);
+        const Eigen::Vector3d toward = (c.eye - centre).normalized();
+        EXPECT_NEAR(std::asin(toward.dot(u)) * 180 / M_PI, elevation, 1e-9) << k << sign;
+        // Image up is the up axis with its component along the view removed.
+        const Eigen::Vector3d want = (u - u.dot(c.forward) * c.forward).normalized();
+        EXPECT_LT((c.up - want).norm(), 1e-12) << k << sign << elevation;
+      }
+      const PinholeCamera front = PinholeCamera::orbit(centre, 1.0, 0, 0, 32, 24, 30, u);
+      const Eigen::Vector3d from = (front.eye - centre).normalized();
+      EXPECT_LT((from - PinholeCamera::axis((k + 1) % 3, 1)).norm(), 1e-12) << k << sign;
+    }
+  // z up is the default and the classic orbit.
+  const PinholeCamera a = PinholeCamera::orbit(centre, 1.0, 40, 25, 32, 24, 30);
+  const PinholeCamera b = PinholeCamera::orbit(centre, 1.0, 40, 25, 32, 24, 30, Eigen::Vector3d::UnitZ());
+  EXPECT_EQ(a.eye, b.eye);
+  EXPECT_EQ(a.up, b.up);
+}
+
+TEST(PinholeCamera, LookAtAimsAtTheTarget) {
+  const Eigen::Vector3d eye(2, 3, 4), target(-1, 0.5, 1);
+  const PinholeCamera c = PinholeCamera::lookAt(eye, target, Eigen::Vector3d::UnitY(), 33, 21, 45);
+  expectFrame(c);
+  EXPECT_LT((c.forward - (target - eye).normalized()).norm(), 1e-12);
+  EXPECT_GT(c.up.y(), 0.5);
+  EXPECT_NEAR(c.right.y(), 0.0, 1e-12);  // no roll about the view
+  // The centre of an odd-sized image looks straight at the target.
+  EXPECT_LT((c.ray(16, 10).direction - c.forward).norm(), 1e-12);
+  // Looking straight along the up axis still gives a frame.
+  expectFrame(PinholeCamera::lookAt(Eigen::Vector3d(0, 5, 0), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY(), 8, 8));
+}
+
+// A synthetic organized scan with known intrinsics: the fit recovers them, and the ray of
+// every pixel passes through that pixel's point (the grid maps to the image in order).
+TEST(PinholeCamera, SensorIntrinsicsFromTheOrganizedGrid) {
+  const int w = 40, h = 30;
+  const double fx = 52.0, fy = 50.5, cx = 19.25, cy = 14.75;
+  std::vector<Eigen::Vector3d> pts(w * h);
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const double z = 1.0 + 0.3 * std::sin(0.3 * i) + 0.2 * std::cos(0.2 * j);
+      pts[j * w + i] = Eigen::Vector3d((i - cx) / fx * z, (j - cy) / fy * z, z);
+      if ((i * 7 + j * 3) % 11 == 0) pts[j * w + i] = Eigen::Vector3d::Constant(std::nan(""));
+    }
+  PinholeCamera c;
+  ASSERT_TRUE(PinholeCamera::sensor(pts, w, h, c));
+  expectFrame(c);
+  EXPECT_NEAR(c.fx, fx, 1e-9);
+  EXPECT_NEAR(c.fy, fy, 1e-9);
+  EXPECT_NEAR(c.cx, cx, 1e-9);
+  EXPECT_NEAR(c.cy, cy, 1e-9);
+  EXPECT_EQ(c.eye, Eigen::Vector3d::Zero());
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const Eigen::Vector3d& p = pts[j * w + i];
+      if (!p.allFinite()) continue;
+      EXPECT_LT((c.ray(i, j).direction - p.normalized()).norm(), 1e-12) << i << " " << j;
+    }
+  // Too few points: false, and a usable default camera.
+  std::vector<Eigen::Vector3d> none(w * h, Eigen::Vector3d::Constant(std::nan("")));
+  EXPECT_FALSE(PinholeCamera::sensor(none, w, h, c));
+  EXPECT_EQ(c.fx, 0.0);
+  expectFrame(c);
+}
+
 }  // namespace

@@ -30,6 +30,13 @@ const char* toString(RayOperator op) {
 }
 
 bool RayIntersection::accept(const Eigen::Vector3d& y, double t, const SurfaceEvaluation& e, RayHit& hit) const {
+  // The ray starts at t_min: a root behind it (within the segment slack) is not a hit. This
+  // matters to rays that start on the surface (shadow and occlusion rays, RayTracer), whose
+  // own starting point is such a root.
+  if (t < options_.t_min) {
+    hit.status = PointStatus::OutOfDomain;
+    return false;
+  }
   // Valid hits pass the domain and off-center tests of section 6 (status Ok).
   if (!e.ok()) {
     hit.status = e.status;
