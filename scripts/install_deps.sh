@@ -8,6 +8,7 @@ packages=(
   libpcl-dev                        # PCL 1.13 (pulls in Eigen, FLANN, Boost, VTK)
   libeigen3-dev libomp-dev          # Eigen, OpenMP
   libgtest-dev                      # unit tests
+  libpng-dev                        # PNG reader of pss::io (loadRgbPng)
   libnanoflann-dev                  # header-only k-d tree of the kNN graph (private to pss_common)
   pcl-tools                         # pcl_viewer etc. to look at the results
   clang-14 libclang-rt-14-dev       # libFuzzer targets (scripts/run_fuzz.sh): clang, libFuzzer + sanitizer runtimes

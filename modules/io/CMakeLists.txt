@@ -6,3 +6,6 @@ pss_add_module(io
     src/mesh_io.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_IO_LIBRARIES})
+# libpng (Debian libpng-dev, also pulled in by VTK) reads PNGs back (loadRgbPng).
+find_package(PNG REQUIRED)
+target_link_libraries(pss_io PRIVATE PNG::PNG)

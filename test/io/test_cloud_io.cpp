@@ -253,6 +253,11 @@ TEST_F(CloudIo, MalformedFilesThrowIOErrorNamingTheProblem) {
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("g.ply"), blob); }).find("'ply'"), std::string::npos);
   write("nv.ply", "ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n");
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("nv.ply"), blob); }).find("element vertex"), std::string::npos);
+  // A list property in the vertices: a lower bound on the size still refuses a huge count
+  // (PCL's reader would allocate count x point size first; found by fuzzing).
+  write("lv.ply", "ply\nformat ascii 1.0\nelement vertex 2000000000\nproperty list uchar int idx\nproperty float x\n"
+                  "property float y\nproperty float z\nend_header\n1 0 1 2 3\n");
+  EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("lv.ply"), blob); }).find("at least 16000000000 bytes"), std::string::npos);
   EXPECT_NE(messageOf([&] { pss::io::loadCloud(path("none.pcd"), blob); }).find("does not exist"), std::string::npos);
   EXPECT_THROW(pss::io::loadCloud(path("z.pcd"), blob), pss::IOError);
 }

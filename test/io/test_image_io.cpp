@@ -45,6 +45,23 @@ TEST(ImageIo, WritesCompletePngAndReplacesAtomically) {
   fs::remove_all(dir);
 }
 
+TEST(ImageIo, ReadsBackWhatItWrote) {
+  const fs::path dir = tempDir();
+  pss::io::RgbImage image(9, 4);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 9; ++x)
+      for (int c = 0; c < 3; ++c) image.pixel(x, y)[c] = static_cast<std::uint8_t>(17 * x + 61 * y + 101 * c);
+  pss::io::saveRgbPng((dir / "r.png").string(), image);
+  const pss::io::RgbImage back = pss::io::loadRgbPng((dir / "r.png").string());
+  EXPECT_EQ(back.width, 9);
+  EXPECT_EQ(back.height, 4);
+  EXPECT_TRUE(back.data == image.data);
+  std::ofstream(dir / "not.png") << "plain text";
+  EXPECT_THROW(pss::io::loadRgbPng((dir / "not.png").string()), pss::IOError);
+  EXPECT_THROW(pss::io::loadRgbPng((dir / "missing.png").string()), pss::IOError);
+  fs::remove_all(dir);
+}
+
 TEST(ImageIo, Errors) {
   const fs::path dir = tempDir();
   EXPECT_THROW(pss::io::saveRgbPng((dir / "e.png").string(), pss::io::RgbImage()), pss::InvalidInputError);

@@ -343,6 +343,8 @@ struct PlyElement {
   std::uint64_t scalar_bytes = 0;
   std::size_t scalars = 0;
   bool has_list = false;
+  std::uint64_t list_count_bytes = 0;  ///< bytes of the count of every list property
+  std::size_t lists = 0;
 };
 
 void checkPly(const std::string& path, std::uint64_t& declared_points, std::uint64_t& grid_points) {
@@ -384,6 +386,8 @@ void checkPly(const std::string& path, std::uint64_t& declared_points, std::uint
       if (t.size() == 5 && t[1] == "list") {
         if (plyTypeSize(t[2]) == 0 || plyTypeSize(t[3]) == 0) throw bad("unknown list type in line '" + line + "'");
         e.has_list = true;
+        e.list_count_bytes += plyTypeSize(t[2]);
+        ++e.lists;
       } else if (t.size() == 3 && plyTypeSize(t[1]) > 0) {
         e.scalar_bytes += plyTypeSize(t[1]);
         ++e.scalars;
@@ -408,9 +412,25 @@ void checkPly(const std::string& path, std::uint64_t& declared_points, std::uint
     if (e.name == "range_grid") grid_points = e.count;
   const std::streamoff data_offset = in.tellg();
   const std::uint64_t body = data_offset < 0 ? 0 : file_size - static_cast<std::uint64_t>(data_offset);
-  // Size checks cover the elements up to the vertices when none of them has list properties.
-  for (std::size_t k = 0; k <= v; ++k)
-    if (elements[k].has_list) return;
+  // Size checks cover the elements up to the vertices: exact when none of them has list
+  // properties, else a lower bound (every list has at least its count; an ascii value takes at
+  // least two bytes), which keeps a huge declared count from reaching PCL's reader (it
+  // allocates count x point size before reading).
+  bool lists = false;
+  for (std::size_t k = 0; k <= v; ++k) lists = lists || elements[k].has_list;
+  if (lists) {
+    std::uint64_t need = 0;
+    for (std::size_t k = 0; k <= v; ++k) {
+      const PlyElement& e = elements[k];
+      const std::uint64_t per = format == "ascii" ? 2 * (e.scalars + e.lists) : e.scalar_bytes + e.list_count_bytes;
+      need += e.count * per;
+    }
+    if (body < need)
+      throw IOError(fn + ": " + quoted(path) + " is truncated: the header declares " + std::to_string(declared_points) +
+                    " vertices (at least " + std::to_string(need) + " bytes) but the file has " + std::to_string(body) +
+                    " bytes of data");
+    return;
+  }
   if (format == "ascii") {
     for (std::size_t k = 0; k <= v; ++k) {
       const std::uint64_t n = checkAsciiBody(in, elements[k].count, elements[k].scalars, fn, path, elements[k].name);
@@ -531,6 +551,24 @@ CloudFields describeFields(const pcl::PCLPointCloud2& cloud) {
   f.has_radius = f.has("radius");
   f.has_ellipsoid = f.has_normals && all({"t1_x", "t1_y", "t1_z", "t2_x", "t2_y", "t2_z", "a1", "a2", "a3"});
   return f;
+}
+
+std::vector<double> fieldValues(const pcl::PCLPointCloud2& cloud, const std::string& name) {
+  const std::string fn = "pss::io::fieldValues: ";
+  const auto f = std::find_if(cloud.fields.begin(), cloud.fields.end(),
+                              [&](const pcl::PCLPointField& p) { return p.name == name; });
+  if (f == cloud.fields.end())
+    throw InvalidInputError(fn + "the cloud has no field '" + name + "' (it has: " + describeFields(cloud).list() + ")");
+  detail::checkBlobLayout(cloud, "cloud");
+  const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
+  std::vector<double> out(n);
+  for (std::uint32_t r = 0; r < cloud.height; ++r)
+    for (std::uint32_t c = 0; c < cloud.width; ++c)
+      out[static_cast<std::size_t>(r) * cloud.width + c] =
+          detail::readValue(&cloud.data[static_cast<std::size_t>(r) * cloud.row_step +
+                                        static_cast<std::size_t>(c) * cloud.point_step + f->offset],
+                            f->datatype);
+  return out;
 }
 
 void loadCloud(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Vector4f* origin,

@@ -6,6 +6,8 @@
 
 #include <pcl/io/png_io.h>
 
+#include <png.h>
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -64,6 +66,25 @@ void saveRgbPng(const std::string& path, const RgbImage& image) {
     pcl::io::saveRgbPNGFile(tmp, image.data.data(), image.width, image.height);
     return looksComplete(tmp, image.width, image.height) ? "" : "the PNG encoder failed (disk full or not writable?)";
   });
+}
+
+RgbImage loadRgbPng(const std::string& path) {
+  png_image png;
+  std::memset(&png, 0, sizeof png);
+  png.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_file(&png, path.c_str()))
+    throw IOError("pss::io::loadRgbPng: cannot read " + quoted(path) + ": " + png.message);
+  png.format = PNG_FORMAT_RGB;
+  RgbImage image;
+  image.width = static_cast<int>(png.width);
+  image.height = static_cast<int>(png.height);
+  image.data.resize(PNG_IMAGE_SIZE(png));
+  if (!png_image_finish_read(&png, nullptr, image.data.data(), 0, nullptr)) {
+    const std::string message = png.message;
+    png_image_free(&png);
+    throw IOError("pss::io::loadRgbPng: cannot decode " + quoted(path) + ": " + message);
+  }
+  return image;
 }
 
 }  // namespace io

@@ -65,6 +65,11 @@ struct CloudFields {
 /** \brief Describes the fields of a loaded blob. */
 CloudFields describeFields(const pcl::PCLPointCloud2& cloud);
 
+/** \brief The values of the scalar field \a name of every point (row-major), as double; the
+ *  first element of a field with a count above one.
+ *  \throws InvalidInputError naming the fields there are when \a name is not one of them */
+std::vector<double> fieldValues(const pcl::PCLPointCloud2& cloud, const std::string& name);
+
 /** \brief Reads a .pcd or .ply file into a blob, after checking it.
  *
  *  Before PCL's reader runs, the header is parsed and checked against the file: PCD keys and

@@ -31,5 +31,9 @@ struct RgbImage {
  *  syncing or renaming fails (no file is left behind) */
 void saveRgbPng(const std::string& path, const RgbImage& image);
 
+/** \brief Reads an 8-bit PNG (any colour type, converted to RGB; alpha dropped).
+ *  \throws IOError naming the file when it cannot be read or is not a PNG */
+RgbImage loadRgbPng(const std::string& path);
+
 }  // namespace io
 }  // namespace pss
