@@ -1,7 +1,8 @@
 // pss_render: ray-cast the point set surface of a cloud (Adamson & Alexa) into a PNG image,
 // in the style of PCL's command-line tools. Primary rays from an orbit camera that frames
-// the cloud, frontmost hits by plane iteration (math.md section 4), shaded by the exact
-// surface normal.
+// the cloud upright (or the scan's sensor pose, or -from / -look_at), frontmost hits by plane
+// iteration (math.md section 4), shaded by the exact surface normal; optionally lights with
+// exact hard shadows, ambient occlusion, and colour by curvature or a field of the input.
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/common/point_types.h>
@@ -13,6 +14,7 @@
 #include <pss/surface/pinhole_camera.h>
 #include <pss/surface/point_set_surface.h>
 #include <pss/surface/ray_intersection.h>
+#include <pss/surface/ray_tracing.h>
 
 #include "support_options.h"
 #include "tool_support.h"
@@ -27,6 +29,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -50,24 +55,57 @@ constexpr double kAmbient = 0.15;
 const unsigned char kBackground[3] = {32, 32, 40};
 const double kBaseColour[3] = {0.85, 0.82, 0.75};
 
+constexpr int kDefaultOcclusionRays = 16;  // with -ao and no count
+
+enum class View { Auto, Orbit, Sensor };
+
 struct Settings {
   std::string input, output;
   int width = kDefaultSize, height = kDefaultSize;
+  bool size_given = false;
   double azimuth = kDefaultAzimuth, elevation = kDefaultElevation, fov = kDefaultFov;
+  bool fov_given = false;
   pss::tools::SurfaceSettings support;  // -radius -k -radius_scale -normals -kernel -eps -no_off_center -threads
   pss::RayOperator method = pss::RayIntersectionOptions().method;
+  View view = View::Auto;
+  int up_axis = -1, up_sign = 1;  // -1: the default (y, or -y for an organized scan in its sensor frame)
+  bool has_from = false, has_look_at = false;
+  Eigen::Vector3d from = Eigen::Vector3d::Zero(), look_at = Eigen::Vector3d::Zero();
+  std::vector<pss::DirectionalLight> lights;
+  bool shadows = false;
+  int occlusion_rays = 0;
+  std::string colour;  // "", mean_curvature, gaussian_curvature or a field of the input
+  bool has_range = false;
+  double range_lo = 0, range_hi = 0;
   bool verbose = false;
 };
+
+std::vector<double> parseNumbers(const std::string& option, const std::string& v, std::size_t lo, std::size_t hi) {
+  std::vector<double> out;
+  std::string item;
+  std::stringstream ss(v);
+  while (std::getline(ss, item, ',')) out.push_back(parseDouble(option, item));
+  if (out.size() < lo || out.size() > hi)
+    throw UsageError("option " + option + ": '" + v + "' needs " +
+                     (lo == hi ? std::to_string(lo) : std::to_string(lo) + " or " + std::to_string(hi)) +
+                     " comma-separated numbers");
+  for (double x : out)
+    if (!std::isfinite(x)) throw UsageError("option " + option + ": '" + v + "' has a non-finite number");
+  return out;
+}
 
 void printHelp() {
   pss::tools::SurfaceHelp help;
   help.eps_text = "off-center limit: valid iff ||c'(x)|| < 1 - E, 0 <= E < 1";
   print_info("Syntax is: %s input.{pcd,ply} output.png [options]\n", kTool);
   print_info(
-      "  Ray-casts the point set surface of the input (Adamson & Alexa) from a camera on an orbit\n"
-      "  around the cloud's bounding sphere and writes an 8-bit RGB PNG: frontmost hits shaded by\n"
-      "  the exact surface normal (headlight, Lambert, two-sided, plus ambient), background\n"
-      "  elsewhere. The image is identical for every thread count; it is written atomically.\n"
+      "  Ray-casts the point set surface of the input (Adamson & Alexa) and writes an 8-bit RGB\n"
+      "  PNG: frontmost hits shaded by the exact surface normal (Lambert, two-sided, plus ambient;\n"
+      "  a headlight unless -light is given), background elsewhere. The camera orbits the cloud's\n"
+      "  bounding sphere upright under -up, or sits at the scan's sensor pose (-view sensor, the\n"
+      "  default when the file's VIEWPOINT is not the identity), or at -from looking at -look_at.\n"
+      "  Coordinates and directions are in the world frame of the file's VIEWPOINT (as pcl_viewer\n"
+      "  shows the cloud). The image is identical for every thread count; it is written atomically.\n"
       "  Support as in pss_project: the file's own radius/ellipsoid fields when present, else\n"
       "  per-point radii chosen from the data, or -k / -radius.\n");
   print_info("  where options are:\n");
@@ -75,13 +113,30 @@ void printHelp() {
   print_value("%d", kDefaultSize);
   print_info(")\n    -height H        = image height in pixels (default: ");
   print_value("%d", kDefaultSize);
-  print_info(")\n    -azimuth A       = camera azimuth in degrees, from +x towards +y (default: ");
+  print_info(")\n    -view V          = orbit | sensor (default: sensor when the VIEWPOINT is not the identity,\n"
+             "                       else orbit; sensor on an organized cloud fits the scan's intrinsics and\n"
+             "                       renders its width x height unless -width / -height say otherwise)\n");
+  print_info("    -up AXIS         = x | y | z | -x | -y | -z, the world's up for the orbit and -from (default: ");
+  print_value("y");
+  print_info(",\n                       or -y for an organized cloud with an identity VIEWPOINT: the sensor frame)\n");
+  print_info("    -azimuth A       = orbit azimuth in degrees about the up axis (default: ");
   print_value("%g", kDefaultAzimuth);
-  print_info(")\n    -elevation E     = camera elevation in degrees above the x-y plane (default: ");
+  print_info(")\n    -elevation E     = orbit elevation in degrees above the plane normal to up (default: ");
   print_value("%g", kDefaultElevation);
-  print_info(")\n    -fov F           = vertical field of view in degrees, 0 < F < 180 (default: ");
+  print_info(")\n    -from X,Y,Z      = camera position instead of the orbit (looks at the centre or -look_at)\n");
+  print_info("    -look_at X,Y,Z   = point the camera looks at (with the orbit's distance when -from is not given)\n");
+  print_info("    -fov F           = vertical field of view in degrees, 0 < F < 180 (default: ");
   print_value("%g", kDefaultFov);
-  print_info(")\n");
+  print_info(")\n    -light X,Y,Z[,I] = a directional light towards (X, Y, Z) with intensity I (default 1);\n"
+             "                       repeat for more lights (default: one headlight)\n");
+  print_info("    -shadows         = exact hard shadows: a shadow ray to every light from every hit (default: off;\n"
+             "                       without -light, a key light from above left behind the camera)\n");
+  print_info("    -ao N            = ambient occlusion with N rays per hit in a fixed pattern (default: off; ");
+  print_value("%d", kDefaultOcclusionRays);
+  print_info(" is a good start)\n");
+  print_info("    -color F         = colour by mean_curvature, gaussian_curvature or any field of the input\n"
+             "                       (interpolated with the surface's weights), with a colour bar and its range\n");
+  print_info("    -color_range L,H = the range of the colour map (default: the 2nd to 98th percentile over the hits)\n");
   pss::tools::printSupportHelp(help);
   print_info("    -operator OP     = plane | sphere | march (default: ");
   print_value("%s", toString(pss::RayIntersectionOptions().method));
@@ -109,7 +164,54 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
       const int n = parseInt(a, v);
       if (n < 1 || n > 16384) throw UsageError("option " + a + ": " + v + " must be in [1, 16384]");
       (a == "-width" ? s.width : s.height) = n;
+      s.size_given = true;
     });
+  parser.value("-view", [&](const std::string& a, const std::string& v) {
+    if (v == "orbit") s.view = View::Orbit;
+    else if (v == "sensor") s.view = View::Sensor;
+    else throw UsageError("option " + a + ": '" + v + "' is not orbit or sensor");
+  });
+  parser.value("-up", [&](const std::string& a, const std::string& v) {
+    std::string axis = pss::detail::toLower(v);
+    s.up_sign = 1;
+    if (!axis.empty() && (axis[0] == '-' || axis[0] == '+')) {
+      s.up_sign = axis[0] == '-' ? -1 : 1;
+      axis = axis.substr(1);
+    }
+    if (axis != "x" && axis != "y" && axis != "z") throw UsageError("option " + a + ": '" + v + "' is not x, y, z, -x, -y or -z");
+    s.up_axis = axis[0] - 'x';
+  });
+  parser.value("-from", [&](const std::string& a, const std::string& v) {
+    const std::vector<double> x = parseNumbers(a, v, 3, 3);
+    s.from = Eigen::Vector3d(x[0], x[1], x[2]);
+    s.has_from = true;
+  });
+  parser.value("-look_at", [&](const std::string& a, const std::string& v) {
+    const std::vector<double> x = parseNumbers(a, v, 3, 3);
+    s.look_at = Eigen::Vector3d(x[0], x[1], x[2]);
+    s.has_look_at = true;
+  });
+  parser.value("-light", [&](const std::string& a, const std::string& v) {
+    const std::vector<double> x = parseNumbers(a, v, 3, 4);
+    pss::DirectionalLight l;
+    l.direction = Eigen::Vector3d(x[0], x[1], x[2]);
+    if (!(l.direction.norm() > 0)) throw UsageError("option " + a + ": '" + v + "' is the zero direction");
+    l.intensity = x.size() == 4 ? x[3] : 1.0;
+    if (!(l.intensity >= 0)) throw UsageError("option " + a + ": the intensity in '" + v + "' must be >= 0");
+    if (s.lights.size() == 32) throw UsageError("option " + a + ": at most 32 lights");
+    s.lights.push_back(l);
+  });
+  parser.flag("-shadows", [&] { s.shadows = true; });
+  parser.value("-ao", [&](const std::string& a, const std::string& v) {
+    s.occlusion_rays = parseInt(a, v);
+    if (s.occlusion_rays < 1 || s.occlusion_rays > 1024) throw UsageError("option " + a + ": " + v + " must be in [1, 1024]");
+  });
+  parser.value("-color", [&](const std::string&, const std::string& v) { s.colour = v; });
+  parser.value("-color_range", [&](const std::string& a, const std::string& v) {
+    const std::vector<double> x = parseNumbers(a, v, 2, 2);
+    if (!(x[0] < x[1])) throw UsageError("option " + a + ": '" + v + "' needs L < H");
+    s.range_lo = x[0], s.range_hi = x[1], s.has_range = true;
+  });
   parser.value("-azimuth", [&](const std::string& a, const std::string& v) { s.azimuth = parseDouble(a, v); });
   parser.value("-elevation", [&](const std::string& a, const std::string& v) {
     s.elevation = parseDouble(a, v);
@@ -117,6 +219,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   });
   parser.value("-fov", [&](const std::string& a, const std::string& v) {
     s.fov = parseDouble(a, v);
+    s.fov_given = true;
     if (!(s.fov > 0.0 && s.fov < 180.0)) throw UsageError("option -fov: " + v + " must be in (0, 180)");
   });
   parser.value("-operator", [&](const std::string& a, const std::string& v) {
@@ -137,26 +240,173 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   return s;
 }
 
-/** Headlight Lambert, two-sided, plus ambient. */
-void shade(const pss::RayHit& hit, const Eigen::Vector3d& direction, unsigned char* rgb) {
-  if (!hit.hit()) {
-    std::copy(kBackground, kBackground + 3, rgb);
-    return;
+// ---------------------------------------------------------------------------------------
+// Colour: a diverging cool-warm map, a colour bar and its range in a small pixel font.
+
+/** Blue (low) - grey - red (high), linear in RGB between three stops (Moreland's cool-warm
+ *  end points). \a u in [0, 1]. */
+void coolWarm(double u, double rgb[3]) {
+  static const double stops[3][3] = {{0.230, 0.299, 0.754}, {0.865, 0.865, 0.865}, {0.706, 0.016, 0.150}};
+  u = std::clamp(u, 0.0, 1.0);
+  const int k = u < 0.5 ? 0 : 1;
+  const double f = u < 0.5 ? 2 * u : 2 * u - 1;
+  for (int c = 0; c < 3; ++c) rgb[c] = (1 - f) * stops[k][c] + f * stops[k + 1][c];
+}
+
+/** 3 x 5 glyphs of the characters of a number (rows top down, 3 bits each, high bit left). */
+const unsigned char* glyph(char ch) {
+  static const unsigned char digits[10][5] = {{7, 5, 5, 5, 7}, {2, 6, 2, 2, 7}, {7, 1, 7, 4, 7}, {7, 1, 7, 1, 7},
+                                              {5, 5, 7, 1, 1}, {7, 4, 7, 1, 7}, {7, 4, 7, 5, 7}, {7, 1, 1, 1, 1},
+                                              {7, 5, 7, 5, 7}, {7, 5, 7, 1, 7}};
+  static const unsigned char dot[5] = {0, 0, 0, 0, 2}, minus[5] = {0, 0, 7, 0, 0}, plus[5] = {0, 2, 7, 2, 0},
+                             e[5] = {7, 4, 7, 4, 7}, blank[5] = {0, 0, 0, 0, 0};
+  if (ch >= '0' && ch <= '9') return digits[ch - '0'];
+  if (ch == '.') return dot;
+  if (ch == '-') return minus;
+  if (ch == '+') return plus;
+  if (ch == 'e') return e;
+  return blank;
+}
+
+/** Draws \a text at (x, y) (top left) with glyphs scaled by \a scale, clipped to the image. */
+void drawText(pss::io::RgbImage& image, int x, int y, const std::string& text, int scale, const unsigned char rgb[3]) {
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const unsigned char* g = glyph(text[k]);
+    const int x0 = x + static_cast<int>(k) * 4 * scale;
+    for (int r = 0; r < 5; ++r)
+      for (int c = 0; c < 3; ++c)
+        if (g[r] & (4 >> c))
+          for (int dy = 0; dy < scale; ++dy)
+            for (int dx = 0; dx < scale; ++dx) {
+              const int px = x0 + c * scale + dx, py = y + r * scale + dy;
+              if (px >= 0 && px < image.width && py >= 0 && py < image.height) std::copy(rgb, rgb + 3, image.pixel(px, py));
+            }
   }
-  const double lambert = std::abs(hit.normal.dot(direction));
-  const double v = kAmbient + (1.0 - kAmbient) * lambert;
-  for (int c = 0; c < 3; ++c)
-    rgb[c] = static_cast<unsigned char>(std::lround(std::clamp(255.0 * kBaseColour[c] * v, 0.0, 255.0)));
+}
+
+std::string shortNumber(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+
+/** A vertical colour bar at the right edge, high at the top, its range written above and below. */
+void drawColourBar(pss::io::RgbImage& image, double lo, double hi) {
+  const int scale = image.height >= 400 ? 2 : 1;
+  const int bar_w = 6 * scale, margin = 4 * scale, text_h = 6 * scale;
+  const int y0 = margin + text_h + 2 * scale, y1 = image.height - margin - text_h - 2 * scale;
+  const int x1 = image.width - margin, x0 = x1 - bar_w;
+  if (y1 - y0 < 8 || x0 < 0) return;  // too small an image for a bar
+  for (int y = y0; y < y1; ++y) {
+    double rgb[3];
+    coolWarm(1.0 - double(y - y0) / double(y1 - y0 - 1), rgb);
+    for (int x = x0; x < x1; ++x)
+      for (int c = 0; c < 3; ++c) image.pixel(x, y)[c] = static_cast<unsigned char>(std::lround(255.0 * rgb[c]));
+  }
+  const unsigned char white[3] = {235, 235, 235};
+  const std::string top = shortNumber(hi), bottom = shortNumber(lo);
+  drawText(image, x1 - static_cast<int>(top.size()) * 4 * scale + scale, margin, top, scale, white);
+  drawText(image, x1 - static_cast<int>(bottom.size()) * 4 * scale + scale, y1 + 2 * scale, bottom, scale, white);
+}
+
+// ---------------------------------------------------------------------------------------
+// Camera
+
+/** The camera of the settings, in the frame the points are stored in. */
+template <typename PointT>
+pss::PinholeCamera makeCamera(const Settings& s, const pcl::PointCloud<PointT>& cloud, const pss::SurfaceSamples& samples,
+                              const Eigen::Vector4f& origin, const Eigen::Quaternionf& orientation, std::string& described) {
+  // pcl_viewer's reading of VIEWPOINT: the stored points are in the sensor frame and
+  // world = R p + t. The camera is set up in the world and brought back to the stored frame.
+  const Eigen::Matrix3d R = orientation.normalized().toRotationMatrix().cast<double>();
+  const Eigen::Vector3d t = origin.head<3>().cast<double>();
+  const bool identity = R.isIdentity(1e-9) && t.norm() == 0.0;
+  const bool organized = cloud.height > 1;
+  View view = s.view;
+  if (view == View::Auto) view = identity || s.has_from || s.has_look_at ? View::Orbit : View::Sensor;
+  if (view == View::Sensor) {
+    pss::PinholeCamera c;
+    if (organized) {
+      std::vector<Eigen::Vector3d> grid(cloud.size());
+      for (std::size_t i = 0; i < cloud.size(); ++i) grid[i] = cloud[i].getVector3fMap().template cast<double>();
+      const bool fitted = pss::PinholeCamera::sensor(grid, static_cast<int>(cloud.width), static_cast<int>(cloud.height), c);
+      if (fitted && s.size_given) {  // the same view at another resolution
+        const double sx = double(s.width) / cloud.width, sy = double(s.height) / cloud.height;
+        c.fx *= sx, c.cx = (c.cx + 0.5) * sx - 0.5, c.fy *= sy, c.cy = (c.cy + 0.5) * sy - 0.5;
+        c.width = s.width, c.height = s.height;
+      }
+      described = fitted ? "sensor pose, intrinsics fitted to the organized grid (fx " + shortNumber(c.fx) + ", fy " +
+                               shortNumber(c.fy) + ")"
+                         : "sensor pose (no intrinsics from the grid: too few points in front of the sensor)";
+      if (!fitted && s.size_given) c.width = s.width, c.height = s.height;
+    } else {
+      pss::PinholeCamera::sensor({}, s.width, s.height, c);
+      c.tan_half_fov = std::tan(0.5 * s.fov * M_PI / 180.0);
+      described = "sensor pose";
+    }
+    if (!s.fov_given || c.fx > 0) return c;
+    c.tan_half_fov = std::tan(0.5 * s.fov * M_PI / 180.0);
+    return c;
+  }
+  // Orbit (or -from / -look_at) in the world frame.
+  Eigen::Vector3d up;
+  if (s.up_axis >= 0)
+    up = pss::PinholeCamera::axis(s.up_axis, s.up_sign);
+  else
+    up = organized && identity ? Eigen::Vector3d(0, -1, 0) : Eigen::Vector3d(0, 1, 0);
+  Eigen::Vector3d lo = R * samples.positions[0] + t, hi = lo;
+  for (const Eigen::Vector3d& p : samples.positions) {
+    const Eigen::Vector3d w = R * p + t;
+    lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
+  }
+  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  double radius = 0.0;
+  for (const Eigen::Vector3d& p : samples.positions) radius = std::max(radius, (R * p + t - centre).norm());
+  pss::PinholeCamera w;
+  if (s.has_from) {
+    w = pss::PinholeCamera::lookAt(s.from, s.has_look_at ? s.look_at : centre, up, s.width, s.height, s.fov);
+    described = "from the given point";
+  } else {
+    w = pss::PinholeCamera::orbit(s.has_look_at ? s.look_at : centre, radius, s.azimuth, s.elevation, s.width, s.height,
+                                  s.fov, up);
+    described = "orbit";
+  }
+  const char* names[] = {"x", "y", "z"};
+  int k = 0;
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(up[a]) > 0.5) k = a;
+  described += std::string(", up ") + (up[k] < 0 ? "-" : "+") + names[k];
+  pss::PinholeCamera c = w;
+  c.eye = R.transpose() * (w.eye - t);
+  c.forward = R.transpose() * w.forward;
+  c.right = R.transpose() * w.right;
+  c.up = R.transpose() * w.up;
+  return c;
 }
 
 template <typename PointT>
-int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_name) {
+int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_name, const Eigen::Vector4f& origin,
+        const Eigen::Quaternionf& orientation) {
   pcl::PointCloud<PointT> cloud;
   pss::io::fromCloud2(blob, cloud, s.input);
   const pss::tools::SurfaceSettings& st = s.support;
   st.checkK<PointT>(pss::tools::countFinite(cloud, s.input), s.input);
-  const pss::SurfaceSamples samples = st.samples(cloud, s.input);
+  pss::SampleExtraction extraction;
+  const pss::SurfaceSamples samples = st.samples(cloud, s.input, &extraction);
   if (st.selectsScale<PointT>()) pss::tools::SurfaceSettings::printChosenRadii(samples.radii.data(), samples.radii.size());
+  // The colour field's values per sample, before the long work (a wrong name is a usage error).
+  const bool curvature_colour = s.colour == "mean_curvature" || s.colour == "gaussian_curvature";
+  std::vector<double> sample_values;
+  if (!s.colour.empty() && !curvature_colour) {
+    std::vector<double> all;
+    try {
+      all = pss::io::fieldValues(blob, s.colour);
+    } catch (const pcl::PCLException& e) {
+      throw pss::InvalidInputError("-color: '" + s.input + "': " + messageOf(e) +
+                                   "; or use mean_curvature or gaussian_curvature");
+    }
+    for (int i : extraction.kept) sample_values.push_back(all[i]);
+  }
   const pss::SurfaceOptions& so = st.surface;
   TicToc tt;
   tt.tic();
@@ -177,14 +427,21 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
   }
   const double build_ms = tt.toc();
 
-  // Bounding sphere about the box centre.
-  Eigen::Vector3d lo = samples.positions[0], hi = lo;
-  for (const Eigen::Vector3d& p : samples.positions) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-  const Eigen::Vector3d centre = 0.5 * (lo + hi);
-  double radius = 0.0;
-  for (const Eigen::Vector3d& p : samples.positions) radius = std::max(radius, (p - centre).norm());
-  const pss::PinholeCamera camera =
-      pss::PinholeCamera::orbit(centre, radius, s.azimuth, s.elevation, s.width, s.height, s.fov);
+  std::string camera_text;
+  const pss::PinholeCamera camera = makeCamera(s, cloud, samples, origin, orientation, camera_text);
+  const int width = camera.width, height = camera.height;
+  const Eigen::Matrix3d R = orientation.normalized().toRotationMatrix().cast<double>();
+  pss::RayTracingOptions to;
+  for (pss::DirectionalLight l : s.lights) {
+    l.direction = R.transpose() * l.direction.normalized();  // world to the stored frame
+    to.lights.push_back(l);
+  }
+  if (s.shadows && to.lights.empty())  // a key light from above left, behind the camera
+    to.lights.push_back({(1.0 * camera.up - 0.6 * camera.right - 0.8 * camera.forward).normalized(), 1.0});
+  to.shadows = s.shadows;
+  to.occlusion_rays = s.occlusion_rays;
+  to.ambient = kAmbient;
+  const pss::RayTracer tracer(*caster, to);
 
   const int threads = st.threadCount();
   print_info("Surface of ");
@@ -202,56 +459,134 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
   print_info(") built in ");
   print_value("%g", build_ms);
   print_info(" ms; rendering ");
-  print_value("%d x %d", s.width, s.height);
+  print_value("%d x %d", width, height);
+  print_info(", camera ");
+  print_value("%s", camera_text.c_str());
   print_info(", operator ");
   print_value("%s", toString(s.method));
+  if (!to.lights.empty()) {
+    print_info(", ");
+    print_value("%zu", to.lights.size());
+    print_info(to.lights.size() == 1 ? " light" : " lights");
+  }
+  if (s.shadows) print_info(", shadows");
+  if (s.occlusion_rays > 0) {
+    print_info(", ambient occlusion ");
+    print_value("%d", s.occlusion_rays);
+    print_info(" rays");
+  }
   print_info(", threads ");
   print_value("%d\n", threads);
 
   // Rows in chunks, so that a long rendering reports progress; every pixel is computed from
   // its own ray alone, so the chunking changes nothing in the image.
-  pss::io::RgbImage image(s.width, s.height);
+  const std::size_t pixels = static_cast<std::size_t>(width) * height;
+  std::vector<pss::RayHit> all_hits(pixels);
+  std::vector<double> light(pixels, 0.0);
   std::size_t hits = 0;
   std::vector<int> iterations;
-  const int chunk = std::max(1, 65536 / s.width);
+  const int chunk = std::max(1, 65536 / width);
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;
   tt.tic();
   std::vector<pss::Ray> rays;
   std::vector<pss::RayHit> results;
-  for (int y0 = 0; y0 < s.height; y0 += chunk) {
-    const int y1 = std::min(s.height, y0 + chunk);
+  std::vector<pss::TracedShade> shades;
+  for (int y0 = 0; y0 < height; y0 += chunk) {
+    const int y1 = std::min(height, y0 + chunk);
     rays.clear();
     for (int y = y0; y < y1; ++y)
-      for (int x = 0; x < s.width; ++x) rays.push_back(camera.ray(x, y));
-    caster->intersect(rays, results);
-    for (int y = y0; y < y1; ++y)
-      for (int x = 0; x < s.width; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y - y0) * s.width + x;
-        shade(results[i], rays[i].direction, image.pixel(x, y));
-        if (results[i].hit()) {
-          ++hits;
-          iterations.push_back(results[i].iterations);
-        }
+      for (int x = 0; x < width; ++x) rays.push_back(camera.ray(x, y));
+    tracer.trace(rays, results, shades);
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      const std::size_t k = static_cast<std::size_t>(y0) * width + i;
+      all_hits[k] = results[i];
+      light[k] = shades[i].light;
+      if (results[i].hit()) {
+        ++hits;
+        iterations.push_back(results[i].iterations);
       }
+    }
     const auto now = std::chrono::steady_clock::now();
-    if (now - last_report > std::chrono::seconds(5) && y1 < s.height) {
-      std::fprintf(stderr, "[%s] rendered %d of %d rows (%.0f%%) with %d thread%s ... %.0f s\n", kTool, y1,
-                   s.height, 100.0 * y1 / s.height, threads, threads == 1 ? "" : "s",
+    if (now - last_report > std::chrono::seconds(5) && y1 < height) {
+      std::fprintf(stderr, "[%s] rendered %d of %d rows (%.0f%%) with %d thread%s ... %.0f s\n", kTool, y1, height,
+                   100.0 * y1 / height, threads, threads == 1 ? "" : "s",
                    std::chrono::duration<double>(now - start).count());
       last_report = now;
     }
   }
   const double ms = tt.toc();
-  const std::size_t pixels = static_cast<std::size_t>(s.width) * s.height;
+
+  // The colour field at every hit, in parallel (each pixel from its own hit).
+  std::vector<double> field;
+  double lo = 0, hi = 1;
+  if (!s.colour.empty()) {
+    field.assign(pixels, std::numeric_limits<double>::quiet_NaN());
+    std::unique_ptr<pss::SampleFieldInterpolator> interp;
+    if (!curvature_colour) interp.reset(new pss::SampleFieldInterpolator(*surface, sample_values));
+    const bool mean = s.colour == "mean_curvature";
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+    for (std::int64_t k = 0; k < static_cast<std::int64_t>(pixels); ++k) {
+      if (!all_hits[k].hit()) continue;
+      if (interp) {
+        field[k] = interp->at(all_hits[k].point);
+      } else {
+        const pss::SurfaceCurvature c = surface->curvature(all_hits[k].point);
+        if (c.status == pss::PointStatus::Ok) field[k] = mean ? 0.5 * (c.k1 + c.k2) : c.k1 * c.k2;
+      }
+    }
+    std::vector<double> finite;
+    for (double v : field)
+      if (std::isfinite(v)) finite.push_back(v);
+    if (s.has_range) {
+      lo = s.range_lo, hi = s.range_hi;
+    } else if (!finite.empty()) {
+      std::sort(finite.begin(), finite.end());
+      lo = finite[static_cast<std::size_t>(0.02 * (finite.size() - 1))];
+      hi = finite[static_cast<std::size_t>(0.98 * (finite.size() - 1))];
+      if (!(hi > lo)) lo -= 0.5 * std::abs(lo) + 0.5, hi += 0.5 * std::abs(hi) + 0.5;
+    }
+    print_info("Colour by ");
+    print_value("%s", s.colour.c_str());
+    print_info(": range [");
+    print_value("%g, %g", lo, hi);
+    print_info("]%s, ", s.has_range ? "" : " (2nd to 98th percentile)");
+    print_value("%zu", finite.size());
+    print_info(" of ");
+    print_value("%zu", hits);
+    print_info(" hits with a value\n");
+  }
+
+  pss::io::RgbImage image(width, height);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const std::size_t k = static_cast<std::size_t>(y) * width + x;
+      unsigned char* rgb = image.pixel(x, y);
+      if (!all_hits[k].hit()) {
+        std::copy(kBackground, kBackground + 3, rgb);
+        continue;
+      }
+      double base[3] = {kBaseColour[0], kBaseColour[1], kBaseColour[2]};
+      if (!field.empty()) {
+        if (std::isfinite(field[k]))
+          coolWarm((field[k] - lo) / (hi - lo), base);
+        else
+          base[0] = base[1] = base[2] = 0.5;  // no value here: grey
+      }
+      const double v = std::clamp(light[k], 0.0, 1.0);
+      for (int c = 0; c < 3; ++c)
+        rgb[c] = static_cast<unsigned char>(std::lround(std::clamp(255.0 * base[c] * v, 0.0, 255.0)));
+    }
+  if (!field.empty()) drawColourBar(image, lo, hi);
+
   std::sort(iterations.begin(), iterations.end());
   print_info("Rendered ");
   print_value("%zu", pixels);
-  print_info(" rays in ");
+  print_info(" pixels in ");
   print_value("%g", ms);
   print_info(" ms (");
   print_value("%.4g", ms > 0 ? pixels / (ms * 1e-3) : 0.0);
-  print_info(" rays/s): ");
+  print_info(" pixels/s): ");
   print_value("%zu", hits);
   print_info(" hits");
   if (!iterations.empty()) {
@@ -265,17 +600,20 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
 
   tt.tic();
   pss::io::saveRgbPng(s.output, image);
-  pss::tools::printSaved(s.output, tt.toc(), std::to_string(s.width) + " x " + std::to_string(s.height) + " RGB");
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(width) + " x " + std::to_string(height) + " RGB");
   return 0;
 }
 
 int runTool(const Settings& s) {
-  return pss::tools::loadAndDispatch(s.input, s.output, s.verbose,
-                                     [&](auto point, const pcl::PCLPointCloud2& blob, const pss::io::CloudFields& fields,
-                                         const char* name) {
-    s.support.checkNormals(fields, s.input);
-    return run<decltype(point)>(s, blob, name);
-  });
+  Eigen::Vector4f origin = Eigen::Vector4f::Zero();
+  Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
+  return pss::tools::loadAndDispatch(
+      s.input, s.output, s.verbose,
+      [&](auto point, const pcl::PCLPointCloud2& blob, const pss::io::CloudFields& fields, const char* name) {
+        s.support.checkNormals(fields, s.input);
+        return run<decltype(point)>(s, blob, name, origin, orientation);
+      },
+      &origin, &orientation);
 }
 
 }  // namespace

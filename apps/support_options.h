@@ -101,10 +101,13 @@ struct SurfaceSettings {
     else if (s.k > 0)
       adapter.setKSearch(s.k);
   }
-  /** The samples of \a cloud with the chosen supports (errors name \a input). */
+  /** The samples of \a cloud with the chosen supports (errors name \a input); which points
+   *  were kept goes to \a extraction when given. */
   template <typename PointT>
-  pss::SurfaceSamples samples(const pcl::PointCloud<PointT>& cloud, const std::string& input) const {
-    pss::SampleExtraction ex;
+  pss::SurfaceSamples samples(const pcl::PointCloud<PointT>& cloud, const std::string& input,
+                              pss::SampleExtraction* extraction = nullptr) const {
+    pss::SampleExtraction local;
+    pss::SampleExtraction& ex = extraction ? *extraction : local;
     try {
       return pss::setupSupports(cloud, nullptr, setup<PointT>(), ex);
     } catch (const pcl::PCLException& e) {

@@ -179,13 +179,14 @@ auto parseName(const std::string& option, const std::string& text, F parse) {
  *  prints "Loaded <what> <path> [ms : N points]" and the available fields, and refuses an
  *  empty cloud and one without x y z. */
 inline pss::io::CloudFields loadInput(const std::string& path, bool verbose, pcl::PCLPointCloud2& blob,
-                                      const std::string& what = "input") {
+                                      const std::string& what = "input", Eigen::Vector4f* origin = nullptr,
+                                      Eigen::Quaternionf* orientation = nullptr) {
   using namespace pcl::console;
   TicToc tt;
   tt.tic();
   {
     QuietPcl quiet(verbose);
-    pss::io::loadCloud(path, blob);
+    pss::io::loadCloud(path, blob, origin, orientation);
   }
   const double ms = tt.toc();
   const pss::io::CloudFields f = pss::io::describeFields(blob);
@@ -273,10 +274,11 @@ int dispatchPointType(const pss::io::CloudFields& fields, F&& run) {
 /** \brief The common start of a tool's run: checks the output path, loads the input and calls
  *  run(PointT{}, blob, fields, "type name") with the point type its fields pick (dispatchPointType). */
 template <typename F>
-int loadAndDispatch(const std::string& input, const std::string& output, bool verbose, F&& run) {
+int loadAndDispatch(const std::string& input, const std::string& output, bool verbose, F&& run,
+                    Eigen::Vector4f* origin = nullptr, Eigen::Quaternionf* orientation = nullptr) {
   checkOutputPath(output);
   pcl::PCLPointCloud2 blob;
-  const pss::io::CloudFields fields = loadInput(input, verbose, blob);
+  const pss::io::CloudFields fields = loadInput(input, verbose, blob, "input", origin, orientation);
   return dispatchPointType(fields, [&](auto point, const char* name) { return run(point, blob, fields, name); });
 }
 

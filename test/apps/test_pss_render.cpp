@@ -1,12 +1,20 @@
 // End-to-end tests of the pss_render command-line tool: a bundled scan renders to a complete
-// PNG whose bytes do not depend on the thread count; every bad input or option gives exit code
-// != 0, exactly one line on stderr naming the problem, and no output file.
+// PNG whose bytes do not depend on the thread count (also with shadows and occlusion); the
+// sensor view of an organized scan keeps its grid; the up axis keeps a model upright; colour
+// by a field draws its bar; every bad input or option gives exit code != 0, exactly one line
+// on stderr naming the problem, and no output file.
 #include "tool_test_support.h"
+
+#include <pss/io/cloud_io.h>
+#include <pss/io/image_io.h>
+
+#include <pcl/point_types.h>
 
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -100,6 +108,14 @@ TEST_F(PssRender, BadInputsGiveOneLineAndNoOutput) {
       {"DATA/bun0.pcd OUT/a.png -azimuth x", 2, "-azimuth"},
       {"DATA/bun0.pcd OUT/a.png -operator magic", 2, "-operator"},
       {"DATA/bun0.pcd OUT/a.png -bogus", 2, "-bogus"},
+      {"DATA/bun0.pcd OUT/a.png -up w", 2, "-up"},
+      {"DATA/bun0.pcd OUT/a.png -view top", 2, "-view"},
+      {"DATA/bun0.pcd OUT/a.png -light 0,0,0", 2, "zero direction"},
+      {"DATA/bun0.pcd OUT/a.png -light 1,2", 2, "-light"},
+      {"DATA/bun0.pcd OUT/a.png -from 1,2", 2, "-from"},
+      {"DATA/bun0.pcd OUT/a.png -ao 0", 2, "-ao"},
+      {"DATA/bun0.pcd OUT/a.png -color_range 2,1", 2, "L < H"},
+      {"DATA/bun0.pcd OUT/a.png -color nosuch", 1, "no field 'nosuch'"},
       {"DATA/bun0.pcd", 2, "expected an input and an output"},
       {"DATA/bun0.pcd OUT/a.png -radius 1e-6", 1, ""},  // supports too small: nothing to see
   };
@@ -118,6 +134,110 @@ TEST_F(PssRender, BadInputsGiveOneLineAndNoOutput) {
     EXPECT_NE(lines[0].find(c.needle), std::string::npos) << c.args << ": " << lines[0];
     EXPECT_TRUE(outputs().empty()) << c.args;
   }
+}
+
+bool isBackground(const std::uint8_t* p) { return p[0] == 32 && p[1] == 32 && p[2] == 40; }
+
+// The sensor view (the default for a file whose VIEWPOINT is not the identity) of an organized
+// scan: the image has the scan's grid size and its hits are where the grid has points, in
+// order (the grid mirrored left to right agrees far less: the scan's left quarter is empty).
+// The surface reaches about a support radius past the edges of the scan and bridges small
+// holes, so the agreement is not 1.
+TEST_F(PssRender, SensorViewOfAnOrganizedScanKeepsItsGrid) {
+  pcl::PCLPointCloud2 blob;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  pss::io::loadCloud(kData + "/table_scene_mug_stereo_textured.pcd", blob, &origin, &orientation);
+  pcl::PointCloud<pcl::PointXYZ> full;
+  pss::io::fromCloud2(blob, full, "table scene");
+  ASSERT_EQ(full.height, 480u);
+  ASSERT_LT(orientation.w(), 0.5f);  // not the identity
+  // Every fourth row and column: 160 x 120, the pose kept.
+  pcl::PointCloud<pcl::PointXYZ> grid;
+  grid.width = 160, grid.height = 120;
+  for (int r = 0; r < 120; ++r)
+    for (int c = 0; c < 160; ++c) grid.push_back(full.at(4 * c, 4 * r));
+  grid.width = 160, grid.height = 120, grid.is_dense = false;
+  grid.sensor_origin_ = origin, grid.sensor_orientation_ = orientation;
+  pss::io::saveCloud((out_ / "grid.pcd").string(), grid, true);
+  const Result r = run("OUT/grid.pcd OUT/s.png -k 16");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("sensor pose, intrinsics fitted"), std::string::npos) << r.out;
+  const pss::io::RgbImage image = pss::io::loadRgbPng((out_ / "s.png").string());
+  ASSERT_EQ(image.width, 160);
+  ASSERT_EQ(image.height, 120);
+  std::size_t agree = 0, flipped = 0, finite = 0;
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 160; ++x) {
+      const bool point = std::isfinite(grid.at(x, y).x);
+      finite += point;
+      agree += point == !isBackground(image.pixel(x, y));
+      flipped += point == !isBackground(image.pixel(159 - x, y));
+    }
+  const double a = double(agree) / (160 * 120), f = double(flipped) / (160 * 120);
+  std::printf("[ measured ] sensor view: hits agree with the grid's points at %.4f of the pixels (mirrored: %.4f); "
+              "%zu finite points\n",
+              a, f, finite);
+  EXPECT_GT(a, 0.88);
+  EXPECT_LT(f, a - 0.15);
+}
+
+// A cylinder along y renders taller than wide under the default up (y), and lying under z.
+TEST_F(PssRender, UpAxisKeepsAModelUpright) {
+  pcl::PointCloud<pcl::PointXYZ> cyl;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 100; ++j) {
+      const double a = 2 * M_PI * i / 60.0;
+      cyl.push_back(pcl::PointXYZ(0.3f * std::cos(a), -1.0f + 0.02f * j, 0.3f * std::sin(a)));
+    }
+  pss::io::saveCloud((out_ / "cyl.pcd").string(), cyl, true);
+  struct Box {
+    int x0 = 1 << 30, x1 = -1, y0 = 1 << 30, y1 = -1;
+  };
+  auto box = [&](const std::string& args) {
+    const Result r = run("OUT/cyl.pcd OUT/c.png -width 120 -height 120 -k 12 " + args);
+    EXPECT_EQ(r.code, 0) << r.err;
+    const pss::io::RgbImage image = pss::io::loadRgbPng((out_ / "c.png").string());
+    Box b;
+    for (int y = 0; y < image.height; ++y)
+      for (int x = 0; x < image.width; ++x)
+        if (!isBackground(image.pixel(x, y))) b.x0 = std::min(b.x0, x), b.x1 = std::max(b.x1, x), b.y0 = std::min(b.y0, y), b.y1 = std::max(b.y1, y);
+    return b;
+  };
+  const Box up = box(""), lying = box("-up z");
+  std::printf("[ measured ] cylinder along y: %d x %d px under up y, %d x %d under up z\n", up.x1 - up.x0, up.y1 - up.y0,
+              lying.x1 - lying.x0, lying.y1 - lying.y0);
+  EXPECT_GT(up.y1 - up.y0, 2 * (up.x1 - up.x0));
+  EXPECT_GT(lying.x1 - lying.x0, lying.y1 - lying.y0);
+}
+
+// Colour by a field of the input: the bar at the right edge runs from blue (low, bottom) to
+// red (high, top); curvature works too. Shadows and occlusion stay thread-independent.
+TEST_F(PssRender, ColourBarShadowsAndOcclusion) {
+  const Result r = run("DATA/bun0.pcd OUT/f.png -width 200 -height 160 -color z");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Colour by z: range"), std::string::npos) << r.out;
+  const pss::io::RgbImage image = pss::io::loadRgbPng((out_ / "f.png").string());
+  const int x = image.width - 4 - 3;  // the middle of the bar (scale 1 below 400 rows)
+  const std::uint8_t* top = image.pixel(x, 14);
+  const std::uint8_t* bottom = image.pixel(x, image.height - 15);
+  EXPECT_GT(top[0], top[2] + 100) << int(top[0]) << " " << int(top[2]);
+  EXPECT_GT(bottom[2], bottom[0] + 100) << int(bottom[0]) << " " << int(bottom[2]);
+  EXPECT_EQ(run("DATA/bun0.pcd OUT/k.png -width 64 -height 48 -color mean_curvature").code, 0);
+
+  const std::string args = "DATA/bun0.pcd OUT/%s -width 96 -height 72 -shadows -light 1,1,1 -light -1,0.5,1,0.5 -ao 6";
+  auto with = [&](const char* name) {
+    char b[256];
+    std::snprintf(b, sizeof b, args.c_str(), name);
+    return std::string(b);
+  };
+  ASSERT_EQ(run(with("one.png"), "OMP_NUM_THREADS=1").code, 0);
+  const Result two = run(with("two.png"), "OMP_NUM_THREADS=2");
+  ASSERT_EQ(two.code, 0) << two.err;
+  EXPECT_NE(two.out.find("2 lights, shadows, ambient occlusion 6 rays"), std::string::npos) << two.out;
+  EXPECT_TRUE(readFile(out_ / "one.png") == readFile(out_ / "two.png"));
+  ASSERT_EQ(run("DATA/bun0.pcd OUT/plain.png -width 96 -height 72 -light 1,1,1 -light -1,0.5,1,0.5").code, 0);
+  EXPECT_FALSE(readFile(out_ / "plain.png") == readFile(out_ / "one.png"));  // the shadows and occlusion show
 }
 
 }  // namespace
