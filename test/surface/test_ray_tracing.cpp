@@ -1,16 +1,24 @@
 // Tests of pss/surface/ray_tracing.h: the hard shadow of a sphere on a plane against the
 // analytic shadow (to one pixel), ambient occlusion where it is known exactly (outside and
 // inside a closed sphere), independence of the thread count, and the interpolation of
-// per-sample values with the surface's weights.
+// per-sample values with the surface's weights. With them, the cameras of a rendering on real
+// data: the sensor camera of an organized scan sees the scanned side where the grid has it,
+// and an orbit under an up axis shows the model's highest point in its first row of hits.
 #include <pss/surface/ray_tracing.h>
 
 #include <pss/common/exceptions.h>
+#include <pss/io/cloud_io.h>
+#include <pss/surface/cloud_samples.h>
+#include <pss/surface/support_setup.h>
+
+#include <pcl/point_types.h>
 
 #include "support/expect_invalid.h"
 #include "support/samplers.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -214,6 +222,87 @@ TEST(SampleFieldInterpolator, LinearFieldOnAPlaneGrid) {
   }
   EXPECT_TRUE(std::isnan(lin.at(Eigen::Vector3d(5, 5, 0))));
   pss::test::expectInvalid([&] { pss::SampleFieldInterpolator bad(*surface, std::vector<double>(3, 1.0)); }, "3 values");
+}
+
+// The sensor camera fitted to the bundled organized scan (every fourth row and column): the
+// hit of pixel (i, j) lies near the scan's point (i, j), i.e. the camera sees the scanned side
+// in the grid's order.
+TEST(RayTracerCameras, SensorCameraSeesTheScannedSideInGridOrder) {
+  pcl::PCLPointCloud2 blob;
+  pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/table_scene_mug_stereo_textured.pcd", blob);
+  pcl::PointCloud<pcl::PointXYZ> full;
+  pss::io::fromCloud2(blob, full, "table scene");
+  const int w = 160, h = 120;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr grid(new pcl::PointCloud<pcl::PointXYZ>);
+  std::vector<Eigen::Vector3d> pts;
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      grid->push_back(full.at(4 * c, 4 * r));
+      pts.push_back(grid->back().getVector3fMap().cast<double>());
+    }
+  PinholeCamera cam;
+  ASSERT_TRUE(PinholeCamera::sensor(pts, w, h, cam));
+  pss::SupportSetup setup;
+  setup.k = 16;
+  pss::SampleExtraction ex;
+  const auto surface = std::make_shared<const pss::PointSetSurface>(pss::setupSupports(*grid, nullptr, setup, ex));
+  pss::RayIntersection caster(surface);
+  std::vector<pss::RayHit> hits;
+  caster.intersect(cam.rays(), hits);
+  // The hit's depth against the point's, relative. The upper half of the image is the wall at
+  // 2 to 2.6 m, where the stereo points form a layer thicker than the supports: the frontmost
+  // root lies at the front of that layer, nearer than most of its points. The lower half (the
+  // table and the mug, within 1.2 m) is measured well; there the hits must be the points.
+  int both = 0, lower = 0, close = 0, behind = 0;
+  std::vector<double> rel;
+  for (int k = 0; k < w * h; ++k) {
+    if (!hits[k].hit() || !pts[k].allFinite()) continue;
+    ++both;
+    const double d = (hits[k].point.z() - pts[k].z()) / pts[k].z();
+    rel.push_back(std::abs(d));
+    if (k / w < h / 2) continue;
+    ++lower;
+    close += std::abs(d) < 0.02;
+    behind += d > 0.02;  // a hit on a sheet behind the scanned one
+  }
+  std::sort(rel.begin(), rel.end());
+  std::printf("[ measured ] sensor camera: %d pixels with a hit and a point, |depth difference| / depth median %.5f; "
+              "lower half: %.4f within 2 %%, %.4f behind\n",
+              both, rel[rel.size() / 2], double(close) / lower, double(behind) / lower);
+  EXPECT_GT(both, 10000);
+  EXPECT_LT(rel[rel.size() / 2], 0.005);
+  EXPECT_GT(double(close) / lower, 0.95);
+  EXPECT_LT(double(behind) / lower, 0.01);
+}
+
+// A cylinder along y seen from an orbit under up y: its first row of hits is at the top rim.
+TEST(RayTracerCameras, OrbitUnderTheUpAxisShowsTheTopFirst) {
+  pcl::PointCloud<pcl::PointNormal> cyl = pss::test::cylinder(12000, 0.3, -1.0, 1.0, 0.0, 3);
+  for (pcl::PointNormal& p : cyl) {  // the sampler's axis is z: turn it to y
+    std::swap(p.y, p.z);
+    std::swap(p.normal_y, p.normal_z);
+  }
+  const auto surface = surfaceOf(cyl, 0.08);
+  pss::RayIntersection caster(surface);
+  for (double elevation : {20.0, -20.0}) {
+    const PinholeCamera cam =
+        PinholeCamera::orbit(Eigen::Vector3d::Zero(), 1.05, 30, elevation, 64, 64, 30, Eigen::Vector3d::UnitY());
+    std::vector<pss::RayHit> hits;
+    caster.intersect(cam.rays(), hits);
+    int first = -1;
+    double top = -1e9, highest_in_first = -1e9;
+    for (int k = 0; k < 64 * 64; ++k)
+      if (hits[k].hit()) {
+        top = std::max(top, hits[k].point.y());
+        if (first < 0) first = k / 64;
+        if (k / 64 == first) highest_in_first = std::max(highest_in_first, hits[k].point.y());
+      }
+    ASSERT_GE(first, 0);
+    std::printf("[ measured ] elevation %g: first row of hits %d at y = %.3f, highest hit y = %.3f\n", elevation, first,
+                highest_in_first, top);
+    EXPECT_GT(highest_in_first, top - 0.05);
+    EXPECT_GT(top, 0.9);
+  }
 }
 
 }  // namespace
