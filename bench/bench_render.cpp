@@ -5,12 +5,16 @@
 // elevation 20 degrees, field of view 30 degrees): about 60 % of the rays hit the sphere,
 // 30 % the torus. Cases without a suffix use positions only, as the projection
 // suite (support spheres as volumes); "_normals" cases keep the samplers' normals (slab-cut
-// discs as volumes).
+// discs as volumes). At the largest thread count, render_shadows repeats the frame with one
+// key light (pss_render -shadows: from above left, behind the camera) and a shadow ray from
+// every lit hit (pss::RayTracer); rays_per_s counts primary rays, as above, and ratio is that
+// speed over the plain frame's (the goal of issue 17: at least 0.6).
 #include "bench_common.h"
 
 #include <pss/surface/pinhole_camera.h>
 #include <pss/surface/point_set_surface.h>
 #include <pss/surface/ray_intersection.h>
+#include <pss/surface/ray_tracing.h>
 #include "support/samplers.h"
 
 #include <omp.h>
@@ -103,6 +107,25 @@ int runRender(int argc, char** argv) {
                   c.name.c_str(), width, height, fmt(double(rays.size()) / best, 6).c_str(), fmt(med, 3).c_str(), t);
       std::printf("BENCH render_detail case=%s threads=%d points=%zu hits=%zu build_s=%s render_s=%s\n", c.name.c_str(),
                   t, c.cloud.size(), iterations.size(), fmt(build_s).c_str(), fmt(best).c_str());
+      std::fflush(stdout);
+      if (t != thread_counts.back()) continue;
+      RayTracingOptions to;
+      to.lights = {{(1.0 * camera.up - 0.6 * camera.right - 0.8 * camera.forward).normalized(), 1.0}};
+      to.shadows = true;
+      const RayTracer tracer(caster, to);
+      std::vector<TracedShade> shades;
+      double best_shadow = 1e300;
+      for (int k = 0; k < repeats; ++k) {
+        const double t0 = now();
+        tracer.trace(rays, hits, shades);
+        best_shadow = std::min(best_shadow, now() - t0);
+      }
+      std::size_t lit_hits = 0, shadowed = 0;
+      for (std::size_t k = 0; k < hits.size(); ++k)
+        if (hits[k].hit()) ++lit_hits, shadowed += shades[k].shadowed != 0;
+      std::printf("BENCH render_shadows case=%s width=%d height=%d rays_per_s=%s ratio=%s shadowed=%s threads=%d\n",
+                  c.name.c_str(), width, height, fmt(double(rays.size()) / best_shadow, 6).c_str(),
+                  fmt(best / best_shadow, 3).c_str(), fmt(lit_hits ? double(shadowed) / lit_hits : 0.0, 3).c_str(), t);
       std::fflush(stdout);
     }
   }
