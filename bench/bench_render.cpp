@@ -92,12 +92,17 @@ int runRender(int argc, char** argv) {
       o.threads = t;
       const RayIntersection caster(surface, o);
       std::vector<RayHit> hits;
-      double best = 1e300;
-      for (int k = 0; k < repeats; ++k) {
-        const double t0 = now();
-        caster.intersect(rays, hits);
-        best = std::min(best, now() - t0);
-      }
+      // The best of the repeats, in seconds.
+      const auto bestTime = [&](auto&& work) {
+        double b = 1e300;
+        for (int k = 0; k < repeats; ++k) {
+          const double t0 = now();
+          work();
+          b = std::min(b, now() - t0);
+        }
+        return b;
+      };
+      const double best = bestTime([&] { caster.intersect(rays, hits); });
       std::vector<int> iterations;
       for (const RayHit& h : hits)
         if (h.hit()) iterations.push_back(h.iterations);
@@ -114,12 +119,7 @@ int runRender(int argc, char** argv) {
       to.shadows = true;
       const RayTracer tracer(caster, to);
       std::vector<TracedShade> shades;
-      double best_shadow = 1e300;
-      for (int k = 0; k < repeats; ++k) {
-        const double t0 = now();
-        tracer.trace(rays, hits, shades);
-        best_shadow = std::min(best_shadow, now() - t0);
-      }
+      const double best_shadow = bestTime([&] { tracer.trace(rays, hits, shades); });
       std::size_t lit_hits = 0, shadowed = 0;
       for (std::size_t k = 0; k < hits.size(); ++k)
         if (hits[k].hit()) ++lit_hits, shadowed += shades[k].shadowed != 0;
