@@ -35,7 +35,14 @@ int main(int argc, char** argv) {
     for (const auto& s : suites) std::printf(" %s", s.first.c_str());
     std::printf(" all\n  -quick         smaller clouds (a smoke run, not for the record)\n"
                 "  -case NAME     only this case\n  -repeats N     best of N runs per measurement (default 3)\n"
-                "  -no_curvature  projection: skip the extra run with principal curvatures\n");
+                "  -no_curvature  projection: skip the extra run with principal curvatures\n"
+                "  -no_quality    render: skip the render_quality lines\n"
+                "  -quality_only  render: only the render_quality lines\n"
+                "  -diagnose N    render: list N differing pixels and which heuristic makes the difference\n"
+                "  render_quality: the fast path (plane iteration) against the reference (march) on one frame;\n"
+                "    differing_pixels = fraction of pixels where hit/miss differs, or both hit at depths more\n"
+                "    than 1e-3 h apart (h the typical support radius), or the shaded grey level\n"
+                "    255 (0.15 + 0.85 |n^T d|) differs by more than 4\n");
     return argc < 2 ? 1 : 0;
   }
   const std::string name = argv[1];

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 namespace pss {
@@ -94,13 +95,60 @@ bool RayIntersection::planeIterate(const Eigen::Vector3d& o, const Eigen::Vector
   return false;
 }
 
+bool RayIntersection::refineBracket(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double lo, double hi,
+                                    double t, SurfaceEvaluation e, int& evaluations, RayHit& hit,
+                                    PointSetSurface::Neighborhood& nb) const {
+  const PointSetSurface& s = *surface_;
+  // Safeguarded plane iteration: the oriented g = f sign(-n^T d) is < 0 at lo and >= 0 at hi;
+  // each evaluation shrinks the bracket, and a plane step that leaves it (or is grazing) is
+  // replaced by the bisection. Stops when the plane step or the bracket falls below the
+  // tolerance; the root then has to pass accept().
+  for (int k = 0; k < 4 * options_.max_iterations + 60; ++k) {
+    const double dn = e.normal.dot(d);
+    const double g = dn < 0.0 ? e.value : -e.value;
+    if (g < 0.0)
+      lo = t;
+    else
+      hi = t;
+    const double tol = options_.tolerance * e.scale;
+    double next = std::abs(dn) >= options_.min_cosine ? t + e.value / dn : lo - 1.0;
+    if (std::abs(next - t) < tol && next >= lo - tol && next <= hi + tol) {
+      ++evaluations;
+      return finish(o, d, next, hit, nb);
+    }
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (hi - lo < tol) {
+      // Bisected to the tolerance: a root only where f vanishes there (a sign change of the
+      // orientation n^T d alone, a ray passing a silhouette, brackets a jump, not a root).
+      const double mid = 0.5 * (lo + hi);
+      const Eigen::Vector3d y = o + mid * d;
+      const SurfaceEvaluation ef = s.evaluateLocal(y, true, nb);
+      ++evaluations;
+      if (ef.defined() && !(std::abs(ef.value) <= tol)) {
+        hit.status = PointStatus::NoConvergence;
+        return false;
+      }
+      return accept(y, mid, ef, hit);
+    }
+    t = next;
+    e = s.evaluateLocal(o + t * d, false, nb);
+    ++evaluations;
+    if (!e.defined()) {
+      hit.status = e.status;
+      return false;
+    }
+  }
+  hit.status = PointStatus::NoConvergence;
+  return false;
+}
+
 bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const RayInterval& seg,
                                      RayHit& hit, PointSetSurface::Neighborhood& nb, bool* entered) const {
   const PointSetSurface& s = *surface_;
   const double a = seg.t_in, b = seg.t_out;
   const double h = s.typicalRadius();
   const double delta = options_.segment_slack * h;
-  const double step = options_.march_step * h;
+  const double step = options_.entry_step * h;
   int evaluations = 0;
   auto eval = [&](double t) {
     ++evaluations;
@@ -117,17 +165,20 @@ bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vect
   SurfaceEvaluation e = eval(t);
   if (from_guess && !e.defined()) e = eval(t = a);  // the estimate can sit in a hole: fall back
   if (options_.method == RayOperator::Marching) {
-    // Fixed steps; f oriented per evaluation so that n^T d < 0: then f < 0 before a crossing
-    // and f > 0 after it, whatever the orientation of the frame (math.md section 2).
+    // The reference: fixed fine steps through the whole segment; f oriented per evaluation so
+    // that n^T d < 0: then f < 0 before a crossing and f > 0 after it, whatever the
+    // orientation of the frame (math.md section 2). Every bracket of a sign change, front to
+    // back, is refined; the first valid root is the hit.
+    const double mstep = options_.march_step * march_scale_;
     bool have_prev = false;
     double t_prev = 0.0, g_prev = 0.0;
-    for (int k = 0; k < options_.max_steps && !found; ++k) {
+    for (std::int64_t k = 0; !found; ++k) {
       if (e.defined()) {
         const double g = e.normal.dot(d) < 0.0 ? e.value : -e.value;
         if (have_prev && g_prev < 0.0 && g >= 0.0) {
-          const double ts = t_prev + (t - t_prev) * (-g_prev) / (g - g_prev);  // linear refinement
+          const double ts = t_prev + (t - t_prev) * (-g_prev) / (g - g_prev);  // linear interpolation
           SurfaceEvaluation es = eval(ts);
-          if (es.defined() && planeIterate(o, d, ts, es, t_prev - delta, t + delta, evaluations, hit, nb)) {
+          if (es.defined() && refineBracket(o, d, t_prev, t, ts, es, evaluations, hit, nb)) {
             found = true;
             break;
           }
@@ -140,7 +191,8 @@ bool RayIntersection::processSegment(const Eigen::Vector3d& o, const Eigen::Vect
         hit.status = e.status;
       }
       if (t >= b) break;
-      t = std::min(t + step, b);
+      // Steps from t_in by index (no accumulated rounding).
+      t = std::min(a + double(k + 1) * mstep, b);
       e = eval(t);
     }
     if (!found && hit.status == PointStatus::Ok) hit.status = PointStatus::NoConvergence;

@@ -249,7 +249,8 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
     if (!found) iterations += hit.iterations;
     return found;
   };
-  if (!options_.use_grid) {
+  if (!options_.use_grid || options_.method == RayOperator::Marching) {
+    // Marching, the reference, walks the hierarchy's merged segments (the exact volumes).
     traverse(o, d, on_segment);
   } else {
     const bool plane = options_.method == RayOperator::PlaneIteration && options_.start_from_estimate;

@@ -5,6 +5,7 @@
 
 #include <pss/common/exceptions.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 #include <omp.h>
@@ -37,6 +38,8 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
     throw InvalidInputError(fn + std::string("kappa = ") + formatNumber(o.kappa) + " must be in (0, 1]");
   if (!(o.march_step > 0.0 && o.march_step <= 0.5))
     throw InvalidInputError(fn + std::string("march_step = ") + formatNumber(o.march_step) + " must be in (0, 0.5]");
+  if (!(o.entry_step > 0.0 && o.entry_step <= 0.5))
+    throw InvalidInputError(fn + std::string("entry_step = ") + formatNumber(o.entry_step) + " must be in (0, 0.5]");
   if (o.max_steps < 1)
     throw InvalidInputError(fn + std::string("max_steps = ") + std::to_string(o.max_steps) + " must be at least 1");
   if (o.leaf_size < 1)
@@ -112,6 +115,23 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
     }
     lo[i] = p - ext;
     hi[i] = p + ext;
+  }
+  // Marching: its step scale, the 10 % quantile of the smallest support half-axes (for an
+  // ellipsoid 1 / the largest singular value of M_i = H_i^-1).
+  if (o.method == RayOperator::Marching) {
+    std::vector<double> axis(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      axis[i] = sa.radius[i];
+      if (ellipsoids_) {
+        Eigen::Matrix3d m;
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) m(a, b) = sa.inverse_transform[9 * i + 3 * a + b];
+        const double top = std::sqrt(std::max((m.transpose() * m).eigenvalues().real().maxCoeff(), 0.0));
+        if (top > 0.0) axis[i] = std::min(axis[i], 1.0 / top);
+      }
+    }
+    std::nth_element(axis.begin(), axis.begin() + n / 10, axis.end());
+    march_scale_ = axis[n / 10];
   }
   bvh_.build(lo, hi, o.leaf_size);
   if (o.use_grid) buildGrid(lo, hi);

@@ -35,7 +35,7 @@ namespace pss {
 enum class RayOperator {
   PlaneIteration,  ///< t <- t + f(y) / (n(y)^T d): intersect the ray with the local plane [SGP03, SMI03]
   SphereTracing,   ///< t <- t + kappa |f(y)|: needs consistently oriented normals [T10]
-  Marching         ///< fixed steps until f changes sign, linear refinement, then plane iterations [T10]
+  Marching         ///< fixed fine steps until f changes sign, then bracketed plane iterations / bisection [T10]; the reference
 };
 
 /** \brief Parses "plane", "sphere" / "sphere_tracing", "march" / "marching". */
@@ -66,8 +66,13 @@ struct RayIntersectionOptions {
    *  hit the segment is iterated again from t_in. Same iteration, fixed point and rejection
    *  rules; about one evaluation (and one neighbourhood gather) fewer per hit. */
   bool start_from_estimate = true;
-  double march_step = 0.25;      ///< marching step x h, in (0, 0.5]; also the step that finds the domain at a segment's entry
-  int max_steps = 200;           ///< sphere tracing / marching steps per segment
+  /** Marching (the reference of the plane iteration): step x s, in (0, 0.5], with s the 10 %
+   *  quantile of the samples' smallest support half-axes (their radii for spherical supports),
+   *  so that the step stays well below the local support everywhere. Marching walks every
+   *  merged segment of the hierarchy (never the grid's runs, so no skip_far_runs) to its end. */
+  double march_step = 0.05;
+  double entry_step = 0.25;      ///< plane iteration / sphere tracing: the step x h that finds the domain at a segment's entry, in (0, 0.5]
+  int max_steps = 200;           ///< sphere tracing steps per segment
   int leaf_size = 8;             ///< volumes per leaf of the hierarchy
   /** Candidate segments of intersect() from an occupancy grid instead of the hierarchy: cells
    *  of edge grid_cell x h flagged where some volume may overlap them (box, ball and slab
@@ -172,6 +177,10 @@ private:
   bool accept(const Eigen::Vector3d& y, double t, const SurfaceEvaluation& e, RayHit& hit) const;
   bool planeIterate(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, SurfaceEvaluation e, double lo,
                     double hi, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
+  /** Marching: the root of the oriented f in the bracket [lo, hi] (g(lo) < 0 <= g(hi)) by plane
+   *  steps kept inside the bracket, bisection otherwise; true with a valid hit. */
+  bool refineBracket(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double lo, double hi, double t,
+                     SurfaceEvaluation e, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
   bool finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
               PointSetSurface::Neighborhood& nb) const;
 
@@ -179,6 +188,7 @@ private:
   RayIntersectionOptions options_;
   BoundingVolumeHierarchy bvh_;
   double gradient_step_ = 0.01;  ///< sqrt(tolerance): steps below this x h predict convergence
+  double march_scale_ = 0.0;     ///< Marching: the 10 % quantile of the samples' smallest half-axes
   bool slabs_ = false;
   bool ellipsoids_ = false;
   // Volumes in hierarchy order (structure of arrays): centre, slab normal, radius^2, slab
