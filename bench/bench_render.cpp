@@ -84,10 +84,12 @@ void renderQuality(const std::string& name, const SurfaceSamples& samples, int w
   const RayIntersection fast(surface, fast_o), ref(surface, ref_o);
   std::vector<RayHit> a, b;
   double best = 1e300, best_ref = 1e300;
+  double best_cpu = 1e300;
   for (int k = 0; k < repeats; ++k) {
-    const double t0 = now();
+    const double t0 = now(), c0 = cpuSeconds();
     fast.intersect(rays, a);
     best = std::min(best, now() - t0);
+    best_cpu = std::min(best_cpu, cpuSeconds() - c0);
   }
   {
     const double t0 = now();
@@ -133,18 +135,6 @@ void renderQuality(const std::string& name, const SurfaceSamples& samples, int w
       fixed_est += !differs(he, b[i], d);
       nearer += a[i].hit() && b[i].hit() && a[i].t < b[i].t;
       int& shown = a[i].hit() == b[i].hit() ? shown_depth : shown_hm;
-      if (std::getenv("PSS_PROFILE") && shown < 3) {
-        const double t_lo = (b[i].hit() ? b[i].t : a[i].t) - 2 * h, t_hi = (a[i].hit() ? a[i].t : b[i].t) + h;
-        const Eigen::Vector3d dn = d.normalized();
-        std::printf("   profile h=%g:", h);
-        for (double t = t_lo; t <= t_hi; t += 0.1 * h) {
-          const SurfaceEvaluation e = surface->evaluate(rays[i].origin + t * dn);
-          if (!e.defined()) { std::printf(" %.4f:-", t); continue; }
-          const double g = e.normal.dot(dn) < 0 ? e.value : -e.value;
-          std::printf(" %.4f:%+.2f%s", t, g / h, e.ok() ? "" : "x");
-        }
-        std::printf("\n");
-      }
       if (shown++ < diagnose)
         std::printf("  pixel %zu %zu: cos fast %.3f ref %.3f fast %s t=%.9g seg=%d it=%d | ref %s t=%.9g | no_skip %s t=%.9g | bvh %s t=%.9g | "
                     "t_in %s t=%.9g\n",
@@ -161,8 +151,8 @@ void renderQuality(const std::string& name, const SurfaceSamples& samples, int w
               name.c_str(), width, height, fmt(double(hit_miss + depth + shade) / n, 3).c_str(),
               fmt(n / best, 6).c_str(), fmt(n / best_ref, 6).c_str());
   std::printf("BENCH render_quality_detail case=%s points=%zu reference_hits=%zu hit_miss=%zu (fast only %zu) "
-              "depth=%zu grey=%zu threads=%d\n",
-              name.c_str(), samples.size(), hits, hit_miss, fast_only, depth, shade, omp_get_max_threads());
+              "depth=%zu grey=%zu threads=%d cpu_s=%s\n",
+              name.c_str(), samples.size(), hits, hit_miss, fast_only, depth, shade, omp_get_max_threads(), fmt(best_cpu).c_str());
   std::fflush(stdout);
 }
 
@@ -227,7 +217,7 @@ void runRenderQuality(const std::string& only, bool quick, int repeats, int diag
   for (const Scan& s : scans) {
     if (only.empty() || only == s.name) renderQuality(s.name, toolSamples(*s.cloud, s.radius), size, size, repeats, diagnose);
     const std::string en = s.name + "_ellipsoids";
-    if (only.empty() || only == s.name || only == en)
+    if (only.empty() || only == en)
       renderQuality(en, toolSamples(*ellipsoidsOf(s.cloud), 0.0), size, size, repeats, diagnose);
   }
 }

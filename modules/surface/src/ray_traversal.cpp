@@ -62,10 +62,12 @@ void RayIntersection::walkGrid(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   // estimate it goes to the hierarchy, whose per-sample estimates do not depend on the cells.
   bool sparse_run = false;
   auto emit = [&](double a, double b) {
-    RayInterval seg{a, b, a, 0.0, sparse_run};
+    RayInterval seg{a, b, a, 0.0, sparse_run, std::numeric_limits<double>::infinity()};
     double first = std::numeric_limits<double>::infinity();
-    for (const auto& c : crossings)
+    for (const auto& c : crossings) {
       if (c.second >= 0.1) first = std::min(first, c.first);
+      if (c.second >= 0.01) seg.front = std::min(seg.front, c.first);
+    }
     if (std::isfinite(first)) {
       double wt = 0.0;
       for (const auto& c : crossings)
@@ -227,6 +229,46 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   }
 }
 
+bool RayIntersection::marchRange(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double a, double b, double step_scale,
+                                 RayHit& hit, PointSetSurface::Neighborhood& nb, int& evaluations) const {
+  const PointSetSurface& s = *surface_;
+  const double smin = step_scale * march_scale_;
+  bool found = false;
+  traverse(o, d, [&](const RayInterval& seg) {
+    if (seg.t_in > b) return true;
+    if (seg.t_out < a) return false;
+    const double lo = std::max(seg.t_in, a), hi = std::min(seg.t_out, b);
+    bool have_prev = false;
+    double t = lo, t_prev = 0.0, g_prev = 0.0;
+    while (true) {
+      const SurfaceEvaluation e = s.evaluateLocal(o + t * d, false, nb);
+      ++evaluations;
+      double step = smin;
+      if (e.defined()) {
+        const double g = e.normal.dot(d) < 0.0 ? e.value : -e.value;
+        if (have_prev && g_prev < 0.0 && g >= 0.0) {
+          const double ts = t_prev + (t - t_prev) * (-g_prev) / (g - g_prev);
+          const SurfaceEvaluation es = s.evaluateLocal(o + ts * d, false, nb);
+          ++evaluations;
+          if (es.defined() && refineBracket(o, d, t_prev, t, ts, es, evaluations, hit, nb)) return found = true;
+        }
+        have_prev = true;
+        t_prev = t;
+        g_prev = g;
+        // |f| is the distance to the local plane and changes at most about as fast as t
+        // (|grad f| ~ 1 near the surface): a step of half of it does not pass a root.
+        step = std::max(smin, 0.5 * std::abs(e.value));
+      } else {
+        have_prev = false;
+      }
+      if (t >= hi) break;
+      t = std::min(t + step, hi);
+    }
+    return false;
+  });
+  return found;
+}
+
 RayHit RayIntersection::intersect(const Ray& ray) const {
   RayHit hit;
   const double len = ray.direction.norm();
@@ -255,6 +297,35 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
   } else {
     const bool plane = options_.method == RayOperator::PlaneIteration && options_.start_from_estimate;
     const double delta = options_.segment_slack * s.typicalRadius();
+    // certify_front: a hit of the plane iteration that ended more than h / 2 from its start,
+    // or at a grazing angle, may have passed a root in front of it (a thin part, a silhouette):
+    // then the march from the run's entry to the hit decides.
+    auto certify = [&](const RayInterval& run, RayHit& h, int& evaluations) {
+      if (!options_.certify_front) return;
+      const double hh = s.typicalRadius();
+      if (!(std::abs(h.t - run.guess) > 0.5 * hh || std::abs(h.normal.dot(d)) < 0.2)) return;
+      RayHit front = h;
+      if (marchRange(o, d, run.t_in, h.t, options_.safeguard_step, front, nb, evaluations) && front.t < h.t) {
+        front.segments = h.segments;
+        h = front;
+      }
+    };
+    // A sheet in front of the hit whose cell planes the ray passes only off-centre (weights
+    // below the estimate's 0.1, e.g. the near side of a thin double-sided sheet): a second
+    // plane iteration from the first crossing of weight >= 0.01 when that lies more than h / 2
+    // in front of the hit; its root wins when valid and nearer.
+    auto frontRestart = [&](const RayInterval& run, RayHit& h, int& evaluations) {
+      if (!options_.front_restart || !(run.front < h.t - 0.5 * s.typicalRadius())) return;
+      const double t0 = std::max(run.front, run.t_in);
+      const SurfaceEvaluation e = s.evaluateLocal(o + t0 * d, false, nb);
+      ++evaluations;
+      if (!e.defined()) return;
+      RayHit alt = h;
+      if (planeIterate(o, d, t0, e, run.t_in - delta, h.t, evaluations, alt, nb) && alt.t < h.t) {
+        alt.segments = h.segments;
+        h = alt;
+      }
+    };
     walkGrid(o, d, [&](const RayInterval& run) {
       if (options_.skip_far_runs && !run.sparse && !(run.weight > 0.0)) return false;  // passes far from a dense run
       entered = false;
@@ -274,13 +345,17 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
             hit.status = e.status;
           }
           if (found) {
+            frontRestart(run, hit, evaluations);
+            certify(run, hit, evaluations);
             hit.iterations = evaluations;
             return true;
           }
           iterations += evaluations;
           // The iteration left the run from a start in the domain: the ray passes the surface
           // (a silhouette), no fallback. (The fallback finds a valid hit for ~1 % of these
-          // rays, ~0.03 % of the hits, at ~4x the cost of the rest of the fallbacks.)
+          // rays, ~0.03 % of the hits, at ~4x the cost of the rest of the fallbacks; the march
+          // of march_failed_runs for 2.5 % of them on the sphere of pss_bench render, at ~100
+          // evaluations each, which would cost more than the rest of the image.)
           if (entered && hit.status == PointStatus::OutOfDomain && options_.skip_far_runs && !run.sparse) return false;
         }
       } else {
@@ -297,6 +372,22 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
         if (seg.t_in < run.t_in) return false;
         return found = on_segment(seg);
       });
+      if (plane && found) {
+        frontRestart(run, hit, hit.iterations);
+        certify(run, hit, hit.iterations);
+      } else if (plane && entered && options_.march_failed_runs) {
+        // The plane iteration failed from every start of the hierarchy's segments (left them,
+        // did not converge, or converged to an invalid point) although the run reached the
+        // domain: the march through the run finds the valid root that the iteration missed
+        // (the pinholes of ellipsoidal supports: sphere_ellipsoids of pss_bench render 1918
+        // of 262 144 pixels missed, 20 with it, at +6 % CPU on the plain sphere).
+        int evaluations = 0;
+        found = marchRange(o, d, run.t_in, run.t_out, options_.safeguard_step, hit, nb, evaluations);
+        if (found)
+          hit.iterations = evaluations;
+        else
+          iterations += evaluations;
+      }
       return found;
     });
   }

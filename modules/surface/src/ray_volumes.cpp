@@ -38,6 +38,8 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
     throw InvalidInputError(fn + std::string("kappa = ") + formatNumber(o.kappa) + " must be in (0, 1]");
   if (!(o.march_step > 0.0 && o.march_step <= 0.5))
     throw InvalidInputError(fn + std::string("march_step = ") + formatNumber(o.march_step) + " must be in (0, 0.5]");
+  if (!(o.safeguard_step > 0.0 && o.safeguard_step <= 0.5))
+    throw InvalidInputError(fn + std::string("safeguard_step = ") + formatNumber(o.safeguard_step) + " must be in (0, 0.5]");
   if (!(o.entry_step > 0.0 && o.entry_step <= 0.5))
     throw InvalidInputError(fn + std::string("entry_step = ") + formatNumber(o.entry_step) + " must be in (0, 0.5]");
   if (o.max_steps < 1)
@@ -118,7 +120,7 @@ RayIntersection::RayIntersection(PointSetSurface::ConstPtr surface, const RayInt
   }
   // Marching: its step scale, the 10 % quantile of the smallest support half-axes (for an
   // ellipsoid 1 / the largest singular value of M_i = H_i^-1).
-  if (o.method == RayOperator::Marching) {
+  {
     std::vector<double> axis(n);
     for (std::size_t i = 0; i < n; ++i) {
       axis[i] = sa.radius[i];

@@ -71,6 +71,24 @@ struct RayIntersectionOptions {
    *  so that the step stays well below the local support everywhere. Marching walks every
    *  merged segment of the hierarchy (never the grid's runs, so no skip_far_runs) to its end. */
   double march_step = 0.05;
+  /** Plane iteration over the grid: when the iteration fails in a run from every start (its
+   *  estimate, then the hierarchy's segments inside it) although the run reached the domain,
+   *  march the run (steps max(safeguard_step x s, |f| / 2), s as for march_step, bracketed
+   *  refinement) and take its frontmost valid root. Fixes the pinholes of ellipsoidal supports
+   *  (pss_bench render, render_quality: sphere_ellipsoids 1918 of 262 144 pixels missed, 20
+   *  with it). Runs that the iteration from the estimate left (rays passing a silhouette) are
+   *  not marched (skip_far_runs). */
+  bool march_failed_runs = true;
+  /** Plane iteration over the grid: march from the run's entry to every hit that ended more
+   *  than h / 2 from its start estimate or at |n^T d| < 0.2 (the hits that may have passed a
+   *  root in front of them), and take the frontmost valid root. Off by default: on the sphere
+   *  of pss_bench render it costs ~50 % more CPU for 40 % fewer differing pixels. */
+  bool certify_front = false;
+  /** Plane iteration over the grid: when the ray crosses a cell plane of weight >= 0.01 more
+   *  than h / 2 in front of the hit (a sheet it passes only off the planes' centres, below the
+   *  estimate's weight 0.1), iterate once more from there and keep the nearer valid root. */
+  bool front_restart = true;
+  double safeguard_step = 0.1;   ///< the smallest step of those marches, x s (as march_step), in (0, 0.5]
   double entry_step = 0.25;      ///< plane iteration / sphere tracing: the step x h that finds the domain at a segment's entry, in (0, 0.5]
   int max_steps = 200;           ///< sphere tracing steps per segment
   int leaf_size = 8;             ///< volumes per leaf of the hierarchy
@@ -122,6 +140,7 @@ struct RayInterval {
   double guess;   ///< estimated crossing in [t_in, t_out]
   double weight;  ///< weight of the estimate (how centrally the ray passes the support)
   bool sparse;    ///< grid run through a sparse region (skip_far_runs does not apply)
+  double front;   ///< grid run: the first crossing of a cell plane of weight >= 0.01 (+inf: none; 0 elsewhere)
 };
 
 /** \brief Ray intersection with a built point set surface. Construction builds the sample
@@ -181,6 +200,10 @@ private:
    *  steps kept inside the bracket, bisection otherwise; true with a valid hit. */
   bool refineBracket(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double lo, double hi, double t,
                      SurfaceEvaluation e, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
+  /** The fast path's safeguard: the frontmost valid root in [a, b] of the hierarchy's merged
+   *  segments by a march with steps max(march_step x s, kappa |f|) and bracketed refinement. */
+  bool marchRange(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double a, double b, double step_scale, RayHit& hit,
+                  PointSetSurface::Neighborhood& nb, int& evaluations) const;
   bool finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
               PointSetSurface::Neighborhood& nb) const;
 
