@@ -75,11 +75,12 @@ int grey(const RayHit& h, const Eigen::Vector3d& d) {
 
 /** One render_quality case: the fast path against the reference on the same frame. */
 void renderQuality(const std::string& name, const SurfaceSamples& samples, int width, int height, int repeats,
-                   int diagnose) {
+                   int diagnose, bool safeguards) {
   const PointSetSurface::ConstPtr surface = std::make_shared<const PointSetSurface>(samples);
   const PinholeCamera camera = frame(samples.positions, width, height);
   const std::vector<Ray> rays = camera.rays();
   RayIntersectionOptions fast_o, ref_o;
+  if (!safeguards) fast_o.march_failed_runs = fast_o.front_restart = false;
   ref_o.method = RayOperator::Marching;
   const RayIntersection fast(surface, fast_o), ref(surface, ref_o);
   std::vector<RayHit> a, b;
@@ -179,7 +180,7 @@ pcl::PointCloud<PointEllipsoid>::Ptr ellipsoidsOf(const pcl::PointCloud<pcl::Poi
   return out;
 }
 
-void runRenderQuality(const std::string& only, bool quick, int repeats, int diagnose) {
+void runRenderQuality(const std::string& only, bool quick, int repeats, int diagnose, bool safeguards) {
   const int size = quick ? 128 : 512;
   struct Scan {
     std::string name;
@@ -215,10 +216,10 @@ void runRenderQuality(const std::string& only, bool quick, int repeats, int diag
     }
   }
   for (const Scan& s : scans) {
-    if (only.empty() || only == s.name) renderQuality(s.name, toolSamples(*s.cloud, s.radius), size, size, repeats, diagnose);
+    if (only.empty() || only == s.name) renderQuality(s.name, toolSamples(*s.cloud, s.radius), size, size, repeats, diagnose, safeguards);
     const std::string en = s.name + "_ellipsoids";
     if (only.empty() || only == en)
-      renderQuality(en, toolSamples(*ellipsoidsOf(s.cloud), 0.0), size, size, repeats, diagnose);
+      renderQuality(en, toolSamples(*ellipsoidsOf(s.cloud), 0.0), size, size, repeats, diagnose, safeguards);
   }
 }
 
@@ -231,10 +232,12 @@ int runRender(int argc, char** argv) {
   const int repeats = so.repeats;
   bool quality = true, speed = true;
   int diagnose = 0;
+  bool safeguards = true;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-no_quality")) quality = false;
     if (!std::strcmp(argv[i], "-quality_only")) speed = false;
     if (!std::strcmp(argv[i], "-diagnose") && i + 1 < argc) diagnose = std::atoi(argv[++i]);
+    if (!std::strcmp(argv[i], "-no_safeguards")) safeguards = false;
   }
   const double radius = 0.05;
   const double sigma = 0.003;
@@ -291,7 +294,7 @@ int runRender(int argc, char** argv) {
       std::fflush(stdout);
     }
   }
-  if (quality) runRenderQuality(only, quick, repeats, diagnose);
+  if (quality) runRenderQuality(only, quick, repeats, diagnose, safeguards);
   return 0;
 }
 

@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
                 "  -no_quality    render: skip the render_quality lines\n"
                 "  -quality_only  render: only the render_quality lines\n"
                 "  -diagnose N    render: list N differing pixels and which heuristic makes the difference\n"
+                "  -no_safeguards render: the fast path without march_failed_runs and front_restart\n"
                 "  render_quality: the fast path (plane iteration) against the reference (march) on one frame;\n"
                 "    differing_pixels = fraction of pixels where hit/miss differs, or both hit at depths more\n"
                 "    than 1e-3 h apart (h the typical support radius), or the shaded grey level\n"
