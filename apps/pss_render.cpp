@@ -85,7 +85,8 @@ void printHelp() {
   pss::tools::printSupportHelp(help);
   print_info("    -operator OP     = plane | sphere | march (default: ");
   print_value("%s", toString(pss::RayIntersectionOptions().method));
-  print_info("; sphere tracing needs oriented normals)\n");
+  print_info("; sphere tracing needs oriented normals; march is the reference: fine steps\n"
+             "                       through every candidate segment, about ten times slower)\n");
   pss::tools::printNormalsHelp(help);
   pss::tools::printKernelHelp(help);
   pss::tools::printThreadsHelp(false);

@@ -9,11 +9,13 @@
 //
 // render_quality (issue 17): the same frame rendered by the fast path (the defaults: plane
 // iteration over the occupancy grid) and by the reference (RayOperator::Marching: fine steps
-// of RayIntersectionOptions::march_step x the local support through every candidate segment,
+// of RayIntersectionOptions::march_step (0.05) x the 10 % quantile of the smallest support
+// half-axes, through every merged segment of the hierarchy,
 // bracketed refinement, the same validity rules), on the sphere and the torus (global radius
 // 0.05) and on bun_zipper and cturtle from the shared data (radii chosen from the data, as
 // pss_render), each also with the covariance ellipsoids of pss_ellipsoids (k 16, 8 sectors).
-// A pixel differs when hit and miss differ, when both hit at depths more than 1e-3 h apart
+// -no_safeguards: the fast path without march_failed_runs and front_restart (the state before
+// issue 17). A pixel differs when hit and miss differ, when both hit at depths more than 1e-3 h apart
 // (h the typical support radius; both paths refine to 1e-4 of the local radius), or when the
 // grey level of pss_render's shading (255 (0.15 + 0.85 |n^T d|)) differs by more than 4.
 #include "bench_common.h"
@@ -99,7 +101,9 @@ void renderQuality(const std::string& name, const SurfaceSamples& samples, int w
   }
   const double h = surface->typicalRadius();
   std::size_t hit_miss = 0, fast_only = 0, depth = 0, shade = 0, hits = 0;
+  double evaluations = 0.0;  // RayHit::iterations: the hit's segment, or all segments of a miss
   for (std::size_t i = 0; i < rays.size(); ++i) {
+    evaluations += a[i].iterations;
     hits += b[i].hit();
     if (a[i].hit() != b[i].hit()) {
       ++hit_miss;
@@ -152,8 +156,9 @@ void renderQuality(const std::string& name, const SurfaceSamples& samples, int w
               name.c_str(), width, height, fmt(double(hit_miss + depth + shade) / n, 3).c_str(),
               fmt(n / best, 6).c_str(), fmt(n / best_ref, 6).c_str());
   std::printf("BENCH render_quality_detail case=%s points=%zu reference_hits=%zu hit_miss=%zu (fast only %zu) "
-              "depth=%zu grey=%zu threads=%d cpu_s=%s\n",
-              name.c_str(), samples.size(), hits, hit_miss, fast_only, depth, shade, omp_get_max_threads(), fmt(best_cpu).c_str());
+              "depth=%zu grey=%zu threads=%d cpu_s=%s evaluations_per_ray=%s\n",
+              name.c_str(), samples.size(), hits, hit_miss, fast_only, depth, shade, omp_get_max_threads(), fmt(best_cpu).c_str(),
+              fmt(evaluations / n).c_str());
   std::fflush(stdout);
 }
 
@@ -274,6 +279,7 @@ int runRender(int argc, char** argv) {
     for (int t : thread_counts) {
       RayIntersectionOptions o;
       o.threads = t;
+      if (!safeguards) o.march_failed_runs = o.front_restart = false;
       const RayIntersection caster(surface, o);
       std::vector<RayHit> hits;
       double best = 1e300;

@@ -512,6 +512,8 @@ TEST(RayIntersection, OptionChecksAndBadRays) {
   bad([](RayIntersectionOptions& o) { o.max_iterations = 0; }, "max_iterations");
   bad([](RayIntersectionOptions& o) { o.kappa = 1.5; }, "kappa");
   bad([](RayIntersectionOptions& o) { o.march_step = 0.6; }, "march_step");
+  bad([](RayIntersectionOptions& o) { o.entry_step = 0.0; }, "entry_step");
+  bad([](RayIntersectionOptions& o) { o.safeguard_step = 0.6; }, "safeguard_step");
   bad([](RayIntersectionOptions& o) { o.min_cosine = 1.0; }, "min_cosine");
   bad([](RayIntersectionOptions& o) { o.t_max = -1; }, "t_max");
   bad([](RayIntersectionOptions& o) { o.threads = -1; }, "threads");

@@ -177,7 +177,7 @@ void RayIntersection::traverse(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   while (true) {
     while (!pending.empty() && (top == 0 || group_end < static_cast<double>(stack[top - 1].below))) {
       // The merged segment, with the weighted mean of its samples' crossing estimates.
-      RayInterval seg{pending[0].t_in, group_end, 0.0, 0.0, false};
+      RayInterval seg{pending[0].t_in, group_end, 0.0, 0.0, false, 0.0};
       double wt = 0.0;
       for (std::size_t k = 0; k < group_size; ++k) {
         seg.weight += pending[k].weight;
@@ -380,7 +380,7 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
         // did not converge, or converged to an invalid point) although the run reached the
         // domain: the march through the run finds the valid root that the iteration missed
         // (the pinholes of ellipsoidal supports: sphere_ellipsoids of pss_bench render 1918
-        // of 262 144 pixels missed, 20 with it, at +6 % CPU on the plain sphere).
+        // of 262 144 pixels missed, 20 with it; +0.44 evaluations per ray on the plain sphere).
         int evaluations = 0;
         found = marchRange(o, d, run.t_in, run.t_out, options_.safeguard_step, hit, nb, evaluations);
         if (found)
