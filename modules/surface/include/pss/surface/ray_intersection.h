@@ -35,7 +35,7 @@ namespace pss {
 enum class RayOperator {
   PlaneIteration,  ///< t <- t + f(y) / (n(y)^T d): intersect the ray with the local plane [SGP03, SMI03]
   SphereTracing,   ///< t <- t + kappa |f(y)|: needs consistently oriented normals [T10]
-  Marching         ///< fixed steps until f changes sign, linear refinement, then plane iterations [T10]
+  Marching         ///< fixed fine steps until f changes sign, then bracketed plane iterations / bisection [T10]; the reference
 };
 
 /** \brief Parses "plane", "sphere" / "sphere_tracing", "march" / "marching". */
@@ -66,8 +66,31 @@ struct RayIntersectionOptions {
    *  hit the segment is iterated again from t_in. Same iteration, fixed point and rejection
    *  rules; about one evaluation (and one neighbourhood gather) fewer per hit. */
   bool start_from_estimate = true;
-  double march_step = 0.25;      ///< marching step x h, in (0, 0.5]; also the step that finds the domain at a segment's entry
-  int max_steps = 200;           ///< sphere tracing / marching steps per segment
+  /** Marching (the reference of the plane iteration): step x s, in (0, 0.5], with s the 10 %
+   *  quantile of the samples' smallest support half-axes (their radii for spherical supports),
+   *  so that the step stays well below the local support everywhere. Marching walks every
+   *  merged segment of the hierarchy (never the grid's runs, so no skip_far_runs) to its end. */
+  double march_step = 0.05;
+  /** Plane iteration over the grid: when the iteration fails in a run from every start (its
+   *  estimate, then the hierarchy's segments inside it) although the run reached the domain,
+   *  march the run (steps max(safeguard_step x s, |f| / 2), s as for march_step, bracketed
+   *  refinement) and take its frontmost valid root. Fixes the pinholes of ellipsoidal supports
+   *  (pss_bench render, render_quality: sphere_ellipsoids 1918 of 262 144 pixels missed, 20
+   *  with it). Runs that the iteration from the estimate left (rays passing a silhouette) are
+   *  not marched (skip_far_runs). */
+  bool march_failed_runs = true;
+  /** Plane iteration over the grid: march from the run's entry to every hit that ended more
+   *  than h / 2 from its start estimate or at |n^T d| < 0.2 (the hits that may have passed a
+   *  root in front of them), and take the frontmost valid root. Off by default: on the sphere
+   *  of pss_bench render it costs ~50 % more CPU for 40 % fewer differing pixels. */
+  bool certify_front = false;
+  /** Plane iteration over the grid: when the ray crosses a cell plane of weight >= 0.01 more
+   *  than h / 2 in front of the hit (a sheet it passes only off the planes' centres, below the
+   *  estimate's weight 0.1), iterate once more from there and keep the nearer valid root. */
+  bool front_restart = true;
+  double safeguard_step = 0.1;   ///< the smallest step of those marches, x s (as march_step), in (0, 0.5]
+  double entry_step = 0.25;      ///< plane iteration / sphere tracing: the step x h that finds the domain at a segment's entry, in (0, 0.5]
+  int max_steps = 200;           ///< sphere tracing steps per segment
   int leaf_size = 8;             ///< volumes per leaf of the hierarchy
   /** Candidate segments of intersect() from an occupancy grid instead of the hierarchy: cells
    *  of edge grid_cell x h flagged where some volume may overlap them (box, ball and slab
@@ -117,6 +140,7 @@ struct RayInterval {
   double guess;   ///< estimated crossing in [t_in, t_out]
   double weight;  ///< weight of the estimate (how centrally the ray passes the support)
   bool sparse;    ///< grid run through a sparse region (skip_far_runs does not apply)
+  double front;   ///< grid run: the first crossing of a cell plane of weight >= 0.01 (+inf: none; 0 elsewhere)
 };
 
 /** \brief Ray intersection with a built point set surface. Construction builds the sample
@@ -172,6 +196,14 @@ private:
   bool accept(const Eigen::Vector3d& y, double t, const SurfaceEvaluation& e, RayHit& hit) const;
   bool planeIterate(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, SurfaceEvaluation e, double lo,
                     double hi, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
+  /** Marching: the root of the oriented f in the bracket [lo, hi] (g(lo) < 0 <= g(hi)) by plane
+   *  steps kept inside the bracket, bisection otherwise; true with a valid hit. */
+  bool refineBracket(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double lo, double hi, double t,
+                     SurfaceEvaluation e, int& evaluations, RayHit& hit, PointSetSurface::Neighborhood& nb) const;
+  /** The fast path's safeguard: the frontmost valid root in [a, b] of the hierarchy's merged
+   *  segments by a march with steps max(march_step x s, kappa |f|) and bracketed refinement. */
+  bool marchRange(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double a, double b, double step_scale, RayHit& hit,
+                  PointSetSurface::Neighborhood& nb, int& evaluations) const;
   bool finish(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t, RayHit& hit,
               PointSetSurface::Neighborhood& nb) const;
 
@@ -179,6 +211,7 @@ private:
   RayIntersectionOptions options_;
   BoundingVolumeHierarchy bvh_;
   double gradient_step_ = 0.01;  ///< sqrt(tolerance): steps below this x h predict convergence
+  double march_scale_ = 0.0;     ///< Marching: the 10 % quantile of the samples' smallest half-axes
   bool slabs_ = false;
   bool ellipsoids_ = false;
   // Volumes in hierarchy order (structure of arrays): centre, slab normal, radius^2, slab
