@@ -364,9 +364,21 @@ void checkPly(const std::string& path, std::uint64_t& declared_points, std::uint
   while (readLine(in, line)) {
     ++line_no;
     const std::vector<std::string> t = tokens(line);
-    if (t.empty()) continue;
-    if (t[0] == "comment" || t[0] == "obj_info") continue;
+    // PCL's PLY parser reads header lines otherwise than a whitespace split does (a blank line,
+    // control bytes, "end_header" with more on its line): refuse what the two would disagree on.
+    if (t.empty()) throw bad("header line " + std::to_string(line_no) + " is empty");
+    // Control bytes anywhere (PCL's obj_info handler splits at spaces and tabs only and asserts
+    // on what its parser let through), bytes outside ASCII except in comments.
+    const bool comment = t[0] == "comment" || t[0] == "obj_info";
+    for (const char c : line) {
+      const unsigned char u = static_cast<unsigned char>(c);
+      if ((u < 0x20 && c != '\t') || u == 0x7f || (u > 0x7f && !comment))
+        throw bad("header line " + std::to_string(line_no) + " has the byte 0x" + hexByte(u) +
+                  " (a header is plain ASCII text)");
+    }
+    if (comment) continue;
     if (t[0] == "end_header") {
+      if (t.size() != 1) throw bad("the end_header line has more on it: '" + line.substr(0, 40) + "'");
       ended = true;
       break;
     }
