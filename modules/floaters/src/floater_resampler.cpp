@@ -202,7 +202,8 @@ void moveParticles(Particles& P, const PointSetSurface& surface, const LocalFeat
       Eigen::Vector3d q = y - e.normal * e.normal.dot(y - e.centroid);
       for (int extra = 0; extra < 2 && e.ok() && (q - y).norm() > 0.05 * P.sigma[i]; ++extra) {
         y = q;
-        nb.clear();
+        // The same workspace: q is within its margin of y, so the supports are the same and the
+        // result depends on this particle's own steps only (any thread count).
         e = surface.evaluate(y, false, nb);
         q = y - e.normal * e.normal.dot(y - e.centroid);
       }

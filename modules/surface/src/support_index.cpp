@@ -23,28 +23,28 @@ std::uint64_t mix(std::uint64_t k) {
 
 }  // namespace
 
-void SupportIndex::Level::cellRange(std::int64_t x, std::int64_t y, std::int64_t z, std::uint32_t& a,
-                                    std::uint32_t& b) const {
-  const std::int64_t key = x + dims[0] * (y + dims[1] * z);
+void SupportIndex::Level::rowRange(std::int64_t x0, std::int64_t x1, std::int64_t y, std::int64_t z,
+                                   std::uint32_t& a, std::uint32_t& b) const {
   if (dense) {
-    a = offsets[key];
-    b = offsets[key + 1];
+    const std::int64_t row = dims[0] * (y + dims[1] * z);
+    a = offsets[row + x0];
+    b = offsets[row + x1 + 1];
     return;
   }
+  a = b = 0;
+  const std::int64_t key = y + dims[1] * z;
   std::uint64_t h = mix(static_cast<std::uint64_t>(key)) & mask;
-  while (true) {
-    const std::int64_t k = keys[h];
-    if (k == key) {
-      a = offsets[slots[h]];
-      b = offsets[slots[h] + 1];
-      return;
-    }
-    if (k < 0) {
-      a = b = 0;
-      return;
-    }
+  while (keys[h] != key) {
+    if (keys[h] < 0) return;
     h = (h + 1) & mask;
   }
+  const std::uint32_t r = slots[h];
+  const auto first = cell_x.begin() + row_start[r], last = cell_x.begin() + row_start[r + 1];
+  const auto lo = std::lower_bound(first, last, static_cast<std::int32_t>(x0));
+  const auto hi = std::upper_bound(lo, last, static_cast<std::int32_t>(x1));
+  if (lo == hi) return;
+  a = offsets[static_cast<std::size_t>(lo - cell_x.begin())];
+  b = offsets[static_cast<std::size_t>(hi - cell_x.begin())];
 }
 
 void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
@@ -130,26 +130,36 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
       L.offsets[0] = static_cast<std::uint32_t>(first);
       for (std::int64_t c = 0; c < cells; ++c) L.offsets[c + 1] += L.offsets[c];
     } else {
-      std::vector<std::int64_t> occupied;
+      // Occupied cells in key order (x fastest): each row's cells are consecutive.
       L.offsets.clear();
+      L.cell_x.clear();
+      L.row_start.clear();
+      std::vector<std::int64_t> rows;
+      std::int64_t last_key = -1;
       for (std::size_t k = first; k < pos; ++k) {
         const std::int64_t kk = key[order_[k]];
-        if (occupied.empty() || occupied.back() != kk) {
-          occupied.push_back(kk);
-          L.offsets.push_back(static_cast<std::uint32_t>(k));
+        if (kk == last_key) continue;
+        last_key = kk;
+        const std::int64_t row = kk / L.dims[0];
+        if (rows.empty() || rows.back() != row) {
+          rows.push_back(row);
+          L.row_start.push_back(static_cast<std::uint32_t>(L.cell_x.size()));
         }
+        L.cell_x.push_back(static_cast<std::int32_t>(kk - row * L.dims[0]));
+        L.offsets.push_back(static_cast<std::uint32_t>(k));
       }
       L.offsets.push_back(static_cast<std::uint32_t>(pos));
+      L.row_start.push_back(static_cast<std::uint32_t>(L.cell_x.size()));
       std::uint64_t cap = 16;
-      while (cap < 2 * occupied.size()) cap <<= 1;
+      while (cap < 2 * rows.size()) cap <<= 1;
       L.mask = cap - 1;
       L.keys.assign(cap, -1);
       L.slots.assign(cap, 0);
-      for (std::size_t c = 0; c < occupied.size(); ++c) {
-        std::uint64_t h = mix(static_cast<std::uint64_t>(occupied[c])) & L.mask;
+      for (std::size_t r = 0; r < rows.size(); ++r) {
+        std::uint64_t h = mix(static_cast<std::uint64_t>(rows[r])) & L.mask;
         while (L.keys[h] >= 0) h = (h + 1) & L.mask;
-        L.keys[h] = occupied[c];
-        L.slots[h] = static_cast<std::uint32_t>(c);
+        L.keys[h] = rows[r];
+        L.slots[h] = static_cast<std::uint32_t>(r);
       }
     }
     levels_.push_back(std::move(L));
@@ -169,7 +179,8 @@ std::size_t SupportIndex::memoryBytes() const {
   std::size_t bytes = order_.size() * sizeof(std::int32_t);
   for (const Level& L : levels_)
     bytes += L.offsets.size() * sizeof(std::uint32_t) + L.keys.size() * sizeof(std::int64_t) +
-             L.slots.size() * sizeof(std::uint32_t);
+             L.slots.size() * sizeof(std::uint32_t) + L.cell_x.size() * sizeof(std::int32_t) +
+             L.row_start.size() * sizeof(std::uint32_t);
   return bytes;
 }
 

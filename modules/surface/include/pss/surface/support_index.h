@@ -63,11 +63,16 @@ private:
     std::uint32_t first = 0, last = 0;  ///< positions of this level's samples
     bool dense = true;
     std::vector<std::uint32_t> offsets;  ///< dense: per cell (+1); sparse: per occupied cell (+1)
-    std::vector<std::int64_t> keys;      ///< sparse: open-addressing table of occupied cell keys
-    std::vector<std::uint32_t> slots;    ///< sparse: cell number of keys[i]
+    // Sparse levels: the occupied cells in key order, so that those of one row (y, z) are
+    // consecutive; a query looks up each of its 25 rows once (not each of its 125 cells).
+    std::vector<std::int32_t> cell_x;     ///< sparse: x of each occupied cell
+    std::vector<std::uint32_t> row_start;  ///< sparse: first occupied cell of each occupied row (+1)
+    std::vector<std::int64_t> keys;        ///< sparse: open-addressing table of occupied row keys
+    std::vector<std::uint32_t> slots;      ///< sparse: row number of keys[i]
     std::uint64_t mask = 0;
-    /** Range of positions of cell (x, y, z), or an empty range. */
-    void cellRange(std::int64_t x, std::int64_t y, std::int64_t z, std::uint32_t& a, std::uint32_t& b) const;
+    /** Range of positions of the cells x0..x1 of row (y, z), possibly empty (a == b). */
+    void rowRange(std::int64_t x0, std::int64_t x1, std::int64_t y, std::int64_t z, std::uint32_t& a,
+                  std::uint32_t& b) const;
   };
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   std::vector<Level> levels_;
@@ -93,18 +98,9 @@ void SupportIndex::forEachRange(const Eigen::Vector3d& x, F&& f) const {
       if (z < 0 || z >= L.dims[2]) continue;
       for (std::int64_t y = iy - R; y <= iy + R; ++y) {
         if (y < 0 || y >= L.dims[1]) continue;
-        if (L.dense) {
-          std::uint32_t a, b, c, d;
-          L.cellRange(x0, y, z, a, b);
-          L.cellRange(x1, y, z, c, d);
-          if (a < d) f(a, d);  // cells of one row are adjacent in key order: one run
-        } else {
-          for (std::int64_t xx = x0; xx <= x1; ++xx) {
-            std::uint32_t a, b;
-            L.cellRange(xx, y, z, a, b);
-            if (a < b) f(a, b);
-          }
-        }
+        std::uint32_t a, b;
+        L.rowRange(x0, x1, y, z, a, b);
+        if (a < b) f(a, b);  // the cells of one row are adjacent in key order: one run
       }
     }
   }
