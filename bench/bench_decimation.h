@@ -18,6 +18,7 @@
 #include <functional>
 #include <limits>
 #include <type_traits>
+#include <vector>
 
 #include "bench_common.h"
 
@@ -29,17 +30,19 @@ using DenseCloud = pcl::PointCloud<pcl::PointXYZ>;
 // Distances of the dense points to their projections onto the surface of \a samples.
 struct Delta {
   double avg = std::nan(""), max = std::nan(""), truth = std::nan(""), failed = 0.0;
+  double median = std::nan(""), p99 = std::nan("");  ///< of the distances
+  double top1_share = std::nan("");                   ///< share of the mean from the largest 1 %
 };
 
 template <typename PointT>
 inline Delta projectDense(const typename pcl::PointCloud<PointT>::Ptr& samples, const DenseCloud::Ptr& dense, bool own_supports,
-                   const std::function<double(const Eigen::Vector3d&)>& truth) {
+                   const std::function<double(const Eigen::Vector3d&)>& truth, bool bias_corrected = false) {
   Delta d;
   pss::PSSProjection<PointT> proj;
   proj.setInputCloud(samples);
   if (!own_supports) proj.setKSearch(16);
   pss::PSSProjectionOptions o;
-  o.bias_correction = false;  // the surface f = 0 itself
+  o.bias_correction = bias_corrected;  // false: the surface f = 0 itself
   o.projection.compute_curvature = false;
   proj.setOptions(o);
   proj.setQueryPoints(dense);
@@ -53,11 +56,14 @@ inline Delta projectDense(const typename pcl::PointCloud<PointT>::Ptr& samples, 
   }
   double sum = 0.0, mx = 0.0, tsum = 0.0;
   std::size_t ok = 0;
+  std::vector<double> all;
+  all.reserve(out.size());
   for (std::size_t i = 0; i < out.size(); ++i) {
     if (!std::isfinite(out[i].x)) continue;
     const Eigen::Vector3d q(out[i].x, out[i].y, out[i].z), x((*dense)[i].x, (*dense)[i].y, (*dense)[i].z);
     const double m = (q - x).norm();
     sum += m;
+    all.push_back(m);
     mx = std::max(mx, m);
     if (truth) tsum += truth(q);
     ++ok;
@@ -66,6 +72,13 @@ inline Delta projectDense(const typename pcl::PointCloud<PointT>::Ptr& samples, 
   if (ok > 0) {
     d.avg = sum / ok;
     d.max = mx;
+    std::sort(all.begin(), all.end());
+    d.median = all[all.size() / 2];
+    const std::size_t q = std::min(all.size() - 1, all.size() * 99 / 100);
+    d.p99 = all[q];
+    double top = 0.0;
+    for (std::size_t k = q; k < all.size(); ++k) top += all[k];
+    d.top1_share = sum > 0.0 ? top / sum : 0.0;
     if (truth) d.truth = tsum / ok;
   }
   return d;

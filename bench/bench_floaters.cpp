@@ -70,9 +70,14 @@ int runFloaters(int argc, char** argv) {
   } else {
     std::vector<Eigen::Vector3d> v;
     std::vector<Eigen::Vector3i> f;
-    if (loadOff(shared + "/cgal/man.off", v, f))
+    if (loadOff(shared + "/cgal/man.off", v, f)) {
       cases.push_back({"torso", sampleMesh(v, f, so.quick ? 20000 : 142348, 8)});
-    else
+      // On request only (not one of the cases): the same samples on the mesh's Phong
+      // tessellation, a smooth surface through its vertices. Its Delta and input floor are
+      // those of the flat facets (0.000254 and 0.000104 at rho = 0.3), so the facets are not
+      // what keeps Delta above the seed's figure.
+      if (so.only == "torso_phong") cases.push_back({"torso_phong", sampleMesh(v, f, 142348, 8, true)});
+    } else
       std::printf("BENCH floaters case=torso skipped (cannot read cgal/man.off)\n");
     try {
       pcl::PointCloud<pcl::PointXYZ> raw;
@@ -103,6 +108,7 @@ int runFloaters(int argc, char** argv) {
     // resampling stays this far from them.
     const DenseCloud::Ptr all = pss::test::positionsOnly(*c.cloud).makeShared();
     const Delta floor = projectDense<pcl::PointXYZ>(all, all, false, nullptr);
+    const Delta floor_corrected = projectDense<pcl::PointXYZ>(all, all, false, nullptr, true);
     for (double rho : {0.3, 0.5}) {
       pss::FloaterResampling<pcl::PointNormal> fr;
       fr.setInputCloud(c.cloud);
@@ -142,6 +148,17 @@ int runFloaters(int argc, char** argv) {
                   fmt(r.lfs_min).c_str(), fmt(r.lfs_median).c_str(), fmt(r.lfs_max).c_str(), uni->size(),
                   fmt(dp.failed, 3).c_str(), fmt(du.failed, 3).c_str(), fmt(dp.avg / du.avg, 3).c_str(),
                   fmt(floor.avg).c_str(), fmt(floor.avg / diagonal).c_str());
+      // The same Delta with the bias-corrected projection (pss_project's default; math.md
+      // section 2), for this resampling, UniformSampling's points and the input itself.
+      const Delta dpc = projectDense<pss::PointRadius>(out, dense, true, nullptr, true);
+      const Delta duc = projectDense<pcl::PointXYZ>(uni, dense, false, nullptr, true);
+      std::printf("INFO floaters_bias_corrected case=%s rho=%g delta_avg=%s delta_max=%s delta_avg_rel=%s "
+                  "uniform_delta_avg=%s ratio=%s input_delta_avg_rel=%s\n"
+                  "INFO floaters_delta case=%s rho=%g median=%s p99=%s top1_share=%s uniform_median=%s input_median=%s input_p99=%s\n",
+                  c.name.c_str(), rho, fmt(dpc.avg).c_str(), fmt(dpc.max).c_str(), fmt(dpc.avg / diagonal).c_str(),
+                  fmt(duc.avg).c_str(), fmt(dpc.avg / duc.avg, 3).c_str(), fmt(floor_corrected.avg / diagonal).c_str(), c.name.c_str(), rho,
+                  fmt(dp.median).c_str(), fmt(dp.p99).c_str(), fmt(dp.top1_share, 3).c_str(), fmt(du.median).c_str(),
+                  fmt(floor.median).c_str(), fmt(floor.p99).c_str());
       std::fflush(stdout);
     }
   }
