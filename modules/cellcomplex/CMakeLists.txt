@@ -1,0 +1,5 @@
+pss_add_module(cellcomplex
+  SOURCES
+    src/cell_complex.cpp
+    src/cell_projection.cpp
+  DEPS pss::common)

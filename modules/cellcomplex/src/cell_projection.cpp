@@ -1,0 +1,456 @@
+// The inductive projection onto a point-sampled cell complex (seed 9.1-9.7, math.md section 10).
+#include "pss/cellcomplex/cell_complex.h"
+
+#include "cell_grid.h"
+#include "pss/cellcomplex/cell_weights.h"
+#include "pss/common/detail/util.h"
+#include "pss/common/exceptions.h"
+#include "pss/common/symmetric_eigen.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace pss {
+namespace {
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+const Eigen::Vector3d kNaN3 = Eigen::Vector3d::Constant(kNaN);
+
+/// Below this distance (relative to h) a boundary projection is the pole of omega (9.3).
+constexpr double kPole = 1e-12;
+
+/** What one sweep knows about one cell at the current point y. */
+struct CellEval {
+  bool done = false;
+  bool valid = false;       // a finite projection P_M(y) exists
+  bool in_support = false;  // y lies in the cell's support (own samples or boundary projections weigh)
+  Eigen::Vector3d point = kNaN3;
+  int landed = -1;  // the cell P_M(y) lies on (this cell, or one of its boundary cells after 9.4)
+  Eigen::Vector3d normal = kNaN3;   // frame of the landed cell: normal of a 2-cell
+  Eigen::Vector3d tangent = kNaN3;  // ... tangent of a 1-cell
+  Eigen::Vector3d fit_tangent = kNaN3;  // a 1-cell's own tangent at Q^inf (b_j of attached patches)
+  Eigen::Vector3d constraint_normal = Eigen::Vector3d::Zero();   // interpolated normal constraint
+  Eigen::Vector3d constraint_tangent = Eigen::Vector3d::Zero();  // a 0-cell's tangent constraint
+  PointStatus status = PointStatus::OutOfDomain;
+};
+
+/** A boundary projection q_j as seen from one cell during its local iteration. */
+struct BoundaryTerm {
+  int id;
+  Eigen::Vector3d q;
+};
+
+/** The weighted fit of one cell at the iterate z: centroid (9.2) and frame (9.7). */
+struct Fit {
+  double weight = 0.0;      // sum of all weights (omega of a pole counts as infinite)
+  double own_weight = 0.0;  // sum of theta
+  Eigen::Vector3d own_centroid = kNaN3;
+  Eigen::Vector3d c = kNaN3;
+  int pole = -1;  // index into the boundary terms of a pole, or -1
+  std::vector<double> omega;  // per boundary term
+  Eigen::Vector3d dir = kNaN3;  // tangent (1-cell) or normal (2-cell)
+  bool degenerate = false;
+};
+
+/** The natural tangent T(x) of a curve (before constraints, seed 9.3.2): the largest
+ *  eigenvector of its covariance. */
+Eigen::Vector3d naturalTangent(const Eigen::Matrix3d& cov) { return eigenSymmetric3(cov).vectors.col(2); }
+
+}  // namespace
+
+struct CellComplex::Query {
+  explicit Query(const CellComplex& cc) : self(cc), evals(cc.cells_.size()) {}
+  const CellComplex& self;
+  std::vector<CellEval> evals;
+  Eigen::Vector3d y;
+
+  const CellEval& eval(int id);
+  void evalCell(int id);
+  bool fitCell(int id, const Eigen::Vector3d& z, const std::vector<BoundaryTerm>& terms, Fit& fit) const;
+};
+
+const CellEval& CellComplex::Query::eval(int id) {
+  CellEval& e = evals[std::size_t(id)];
+  if (!e.done) {
+    evalCell(id);
+    e.done = true;
+  }
+  return e;
+}
+
+bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::vector<BoundaryTerm>& terms, Fit& fit) const {
+  const Cell& cell = self.cells_[std::size_t(id)];
+  const CellComplexOptions& opt = self.options_;
+  const double h = cell.h;
+  const WeightKernel theta(opt.kernel);
+  const detail::CellGrid& grid = *self.grids_[std::size_t(id)];
+
+  // Centroid (9.2): theta over the own samples, omega over the boundary projections.
+  Eigen::Vector3d own_sum = Eigen::Vector3d::Zero();
+  double own_w = 0.0;
+  grid.forEachInBall(z, [&](int i, double d2) {
+    const double w = theta.value(std::sqrt(d2) / h);
+    if (w > 0.0) {
+      own_sum += w * grid.points()[std::size_t(i)];
+      own_w += w;
+    }
+  });
+  fit.omega.assign(terms.size(), 0.0);
+  fit.pole = -1;
+  double bw = 0.0;
+  Eigen::Vector3d b_sum = Eigen::Vector3d::Zero();
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    const double r = (z - terms[k].q).norm();
+    if (r < kPole * h) {
+      if (fit.pole < 0) fit.pole = int(k);
+      continue;
+    }
+    const double w = singularWeight(r, h);
+    fit.omega[k] = w;
+    bw += w;
+    b_sum += w * terms[k].q;
+  }
+  fit.own_weight = own_w;
+  fit.own_centroid = own_w > 0.0 ? Eigen::Vector3d(own_sum / own_w) : kNaN3;
+  fit.weight = own_w + bw;
+  if (fit.pole < 0 && !(fit.weight > 0.0)) return false;
+  // The pole: omega is infinite, so c is q_j itself (q_j(x) = x implies c(x) = x, 9.2).
+  fit.c = fit.pole >= 0 ? terms[std::size_t(fit.pole)].q : Eigen::Vector3d((own_sum + b_sum) / fit.weight);
+
+  // Covariance (9.7). The boundary projections enter as weighted points too [recon: the seed
+  // prints only the samples and the constraint frames, but a cell sampled by one point (Fig.
+  // 9.6) has no frame without them]; a pole's term vanishes in the limit (c -> q_j).
+  const Eigen::Vector3d centre = opt.covariance_at_centroid ? fit.c : z;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  grid.forEachInBall(z, [&](int i, double d2) {
+    const double w = theta.value(std::sqrt(d2) / h);
+    if (w > 0.0) {
+      const Eigen::Vector3d d = grid.points()[std::size_t(i)] - centre;
+      cov.noalias() += w * d * d.transpose();
+    }
+  });
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    if (fit.omega[k] > 0.0) {
+      const Eigen::Vector3d d = terms[k].q - centre;
+      cov.noalias() += fit.omega[k] * d * d.transpose();
+    }
+  }
+
+  // Tangent constraints of the boundary samples (seed 9.3), weighted by omega h^2 so that
+  // they are commensurate with the sample terms (p - c)(p - c)^T [recon: the seed adds
+  // omega T_j T_j^T unscaled].
+  Eigen::Vector3d pole_frame = Eigen::Vector3d::Zero();
+  if (opt.use_constraints) {
+    Eigen::Matrix3d extra = Eigen::Matrix3d::Zero();
+    bool have_natural = false;
+    Eigen::Vector3d natural = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < terms.size(); ++k) {
+      const bool is_pole = int(k) == fit.pole;
+      const double w = fit.omega[k] * h * h;
+      if (!is_pole && !(w > 0.0)) continue;
+      const CellEval& b = evals[std::size_t(terms[k].id)];
+      if (cell.dim == 1) {
+        Eigen::Vector3d t = Eigen::Vector3d::Zero();
+        if (b.constraint_tangent.squaredNorm() > 0.0) {
+          t = b.constraint_tangent.normalized();  // 9.3.1: a prescribed curve tangent
+        } else if (b.constraint_normal.squaredNorm() > 0.0) {
+          // 9.3.2: the natural tangent T projected into the plane of the point's normal,
+          // t^ = (n x T) x n, instead of the 2-D frame itself (unstable near q).
+          if (!have_natural) {
+            natural = naturalTangent(cov);
+            have_natural = true;
+          }
+          const Eigen::Vector3d n = b.constraint_normal.normalized();
+          t = n.cross(natural).cross(n);
+          if (t.norm() < 1e-12) continue;
+          t.normalize();
+        } else {
+          continue;
+        }
+        if (is_pole) pole_frame = t;
+        else extra.noalias() += w * t * t.transpose();
+      } else if (cell.dim == 2 && b.constraint_normal.squaredNorm() > 0.0) {
+        const Eigen::Vector3d n = b.constraint_normal.normalized();
+        if (is_pole) pole_frame = n;
+        else extra.noalias() += w * (Eigen::Matrix3d::Identity() - n * n.transpose());
+      }
+    }
+    cov += extra;
+  }
+
+  const SymmetricEigen3 eig = eigenSymmetric3(cov);
+  const double trace = eig.values.sum();
+  if (!std::isfinite(trace)) return false;
+  const double gap = cell.dim == 1 ? eig.values(2) - eig.values(1) : eig.values(1) - eig.values(0);
+  fit.degenerate = !(trace > 0.0) || !(gap > opt.eigen_gap * trace);
+  fit.dir = cell.dim == 1 ? eig.vectors.col(2) : eig.vectors.col(0);
+  if (pole_frame.squaredNorm() > 0.0) {
+    // At the pole omega is infinite: the prescribed frame is the frame [recon: exact
+    // interpolation of the constraint instead of a dominant but finite term].
+    fit.dir = pole_frame;
+    fit.degenerate = false;
+  }
+  return true;
+}
+
+void CellComplex::Query::evalCell(int id) {
+  const Cell& cell = self.cells_[std::size_t(id)];
+  const CellComplexOptions& opt = self.options_;
+  CellEval& out = evals[std::size_t(id)];
+  const double h = cell.h;
+
+  if (cell.dim == 0) {
+    // Step 1 of the induction: a 0-cell projects to its location, wherever y is; whether it
+    // is a candidate depends on its support.
+    const CellSample& s = cell.samples.front();
+    out.valid = true;
+    out.point = s.position;
+    out.in_support = (y - s.position).norm() < h;
+    out.landed = id;
+    out.constraint_normal = s.normal;
+    out.constraint_tangent = s.tangent;
+    out.status = PointStatus::Ok;
+    return;
+  }
+
+  std::vector<BoundaryTerm> terms;
+  terms.reserve(cell.boundary.size());
+  for (int b : cell.boundary) {
+    const CellEval& be = eval(b);
+    if (be.valid) terms.push_back({b, be.point});
+  }
+
+  // Q^inf(y): the almost-orthogonal form keeps y and refits at the iterate (seed 3.1, 9.2);
+  // the boundary projections q_j(y) stay fixed within the sweep [recon].
+  Fit fit;
+  Eigen::Vector3d z = y;
+  Eigen::Vector3d q = kNaN3;
+  bool converged = false;
+  for (int it = 0; it < opt.max_local_iterations; ++it) {
+    if (!fitCell(id, z, terms, fit)) {
+      out.status = PointStatus::OutOfDomain;  // no weight at y (not in support) or the iterate left it
+      return;
+    }
+    if (it == 0) out.in_support = true;
+    if (fit.degenerate) break;
+    if (cell.dim == 1) q = fit.c + fit.dir * fit.dir.dot(y - fit.c);
+    else q = y - fit.dir * fit.dir.dot(y - fit.c);
+    if (!q.allFinite()) break;
+    const double step = (q - z).norm();
+    z = q;
+    if (step < opt.local_tolerance * h) {
+      converged = true;
+      break;
+    }
+  }
+
+  // Nearest weighted boundary projection to y, for the degenerate fallback.
+  const auto nearestBoundary = [&](const std::vector<int>& which) {
+    int best = -1;
+    double bd = std::numeric_limits<double>::infinity();
+    for (int k : which) {
+      const double d = (y - terms[std::size_t(k)].q).norm();
+      if (d < bd) {
+        bd = d;
+        best = k;
+      }
+    }
+    return best;
+  };
+  const auto landOnBoundary = [&](int k) {
+    const CellEval& b = evals[std::size_t(terms[std::size_t(k)].id)];
+    out.valid = true;
+    out.point = b.point;
+    out.landed = b.landed;
+    out.normal = b.normal;
+    out.tangent = b.tangent;
+    out.status = PointStatus::Ok;
+  };
+  std::vector<int> weighted;
+  for (std::size_t k = 0; k < terms.size(); ++k)
+    if (fit.omega[k] > 0.0 || int(k) == fit.pole) weighted.push_back(int(k));
+
+  if (fit.degenerate) {
+    // Only boundary projections weigh, or too few points for a frame: the geometry here is
+    // the boundary itself [recon].
+    if (!weighted.empty() && fit.own_weight == 0.0) {
+      landOnBoundary(nearestBoundary(weighted));
+      if (cell.dim == 1) out.fit_tangent = kNaN3;
+    } else {
+      out.status = PointStatus::Degenerate;
+    }
+    return;
+  }
+  if (!converged || !q.allFinite()) {
+    out.status = q.allFinite() ? PointStatus::NoConvergence : PointStatus::Degenerate;
+    return;
+  }
+
+  // Interpolated constraint normal of a curve (passed on to the patches it bounds, 9.3.1):
+  // the theta-weighted average of its samples' normals, sign-aligned to the first.
+  if (cell.dim == 1 && opt.use_constraints) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Vector3d ref = Eigen::Vector3d::Zero();
+    const WeightKernel theta(opt.kernel);
+    const detail::CellGrid& grid = *self.grids_[std::size_t(id)];
+    grid.forEachInBall(q, [&](int i, double d2) {
+      const Eigen::Vector3d& n = cell.samples[std::size_t(i)].normal;
+      if (n.squaredNorm() == 0.0) return;
+      if (ref.squaredNorm() == 0.0) ref = n;
+      sum += theta.value(std::sqrt(d2) / h) * (n.dot(ref) < 0.0 ? Eigen::Vector3d(-n) : n);
+    });
+    if (sum.norm() > 0.0) out.constraint_normal = sum.normalized();
+  }
+
+  // Half-space restriction (9.4, 9.5): b_j tangent to the cell and normal to the boundary
+  // frame at q_j, signed so that the centroid lies on its positive side.
+  int fail = -1;
+  double fail_dist = std::numeric_limits<double>::infinity();
+  double fail_hj = 0.0;
+  for (int k : weighted) {
+    const BoundaryTerm& t = terms[std::size_t(k)];
+    Eigen::Vector3d b;
+    if (cell.dim == 1) {
+      b = fit.dir;
+    } else {
+      const Eigen::Vector3d& tj = evals[std::size_t(t.id)].fit_tangent;
+      if (!tj.allFinite()) continue;
+      b = tj.cross(fit.dir);
+      const double bn = b.norm();
+      if (!(bn > 1e-12)) continue;
+      b /= bn;
+    }
+    double side = b.dot(fit.c - t.q);
+    if (std::abs(side) <= 1e-14 * h && fit.own_weight > 0.0) side = b.dot(fit.own_centroid - t.q);
+    if (std::abs(side) <= 1e-14 * h) continue;
+    if (side < 0.0) b = -b;
+    const double hj = b.dot(q - t.q);  // (9.5)
+    if (hj < 0.0) {
+      const double d = (y - t.q).norm();
+      if (d < fail_dist) {
+        fail_dist = d;
+        fail = k;
+        fail_hj = hj;
+      }
+    }
+  }
+  if (cell.dim == 1) out.fit_tangent = fit.dir;
+  if (fail >= 0 && opt.boundary_mode == BoundaryMode::HalfSpace) {
+    landOnBoundary(fail);
+    return;
+  }
+  out.valid = true;
+  out.landed = id;
+  out.status = PointStatus::Ok;
+  if (cell.dim == 1) out.tangent = fit.dir;
+  else out.normal = fit.dir;
+  if (fail >= 0) {
+    // (9.6) with h_j / h in the exponent [recon: scale invariance].
+    const double g = std::exp(-(fail_hj / h) * (fail_hj / h));
+    out.point = g * q + (1.0 - g) * terms[std::size_t(fail)].q;
+  } else {
+    out.point = q;
+  }
+}
+
+CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell) const {
+  CellProjection res;
+  if (!x.allFinite()) {
+    res.status = PointStatus::InvalidInput;
+    return res;
+  }
+  std::vector<int> active;
+  if (only_cell >= 0) {
+    std::vector<char> in(cells_.size(), 0);
+    std::vector<int> stack{only_cell};
+    in[std::size_t(only_cell)] = 1;
+    while (!stack.empty()) {
+      const int c = stack.back();
+      stack.pop_back();
+      for (int b : cells_[std::size_t(c)].boundary)
+        if (!in[std::size_t(b)]) {
+          in[std::size_t(b)] = 1;
+          stack.push_back(b);
+        }
+    }
+    for (int id : order_)
+      if (in[std::size_t(id)]) active.push_back(id);
+  } else {
+    active = order_;
+  }
+
+  Query query(*this);
+  Eigen::Vector3d y = x;
+  for (int sweep = 1; sweep <= options_.max_sweeps; ++sweep) {
+    query.y = y;
+    for (auto& e : query.evals) e = CellEval();
+    // One inductive sweep (9.1): cells in dimension order, boundaries first (memoised).
+    int best = -1;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (int id : active) {
+      const Eigen::Vector3d& lo = box_min_[std::size_t(id)];
+      const Eigen::Vector3d& hi = box_max_[std::size_t(id)];
+      if ((y.array() < lo.array()).any() || (y.array() > hi.array()).any()) continue;
+      const CellEval& e = query.eval(id);
+      if (only_cell >= 0 && id != only_cell) continue;
+      if (!e.valid || !e.in_support) continue;
+      const double d = (e.point - y).norm();
+      // Nearest candidate; ties to the lower-dimensional landing cell, then the lower id.
+      if (best < 0 || d < best_d ||
+          (d == best_d && (cells_[std::size_t(e.landed)].dim < res.dim ||
+                           (cells_[std::size_t(e.landed)].dim == res.dim && e.landed < res.cell)))) {
+        best = id;
+        best_d = d;
+        res.cell = e.landed;
+        res.dim = cells_[std::size_t(e.landed)].dim;
+      }
+    }
+    res.sweeps = sweep;
+    if (best < 0) {
+      CellProjection none;
+      none.sweeps = sweep;
+      none.status = PointStatus::OutOfDomain;
+      return none;
+    }
+    const CellEval& e = query.evals[std::size_t(best)];
+    res.point = e.point;
+    res.normal = e.normal;
+    res.tangent = e.tangent;
+    const double step = (e.point - y).norm();
+    y = e.point;
+    if (step < options_.sweep_tolerance * cells_[std::size_t(res.cell)].h) {
+      res.status = PointStatus::Ok;
+      return res;
+    }
+  }
+  res.status = PointStatus::NoConvergence;
+  return res;
+}
+
+CellProjection CellComplex::project(const Eigen::Vector3d& x) const {
+  requireBuilt("project");
+  return projectImpl(x, -1);
+}
+
+CellProjection CellComplex::projectOntoCell(int id, const Eigen::Vector3d& x) const {
+  requireBuilt("projectOntoCell");
+  if (id < 0 || id >= size())
+    throw InvalidInputError("CellComplex::projectOntoCell: cell id " + std::to_string(id) + " out of range [0, " +
+                            std::to_string(size()) + ")");
+  return projectImpl(x, id);
+}
+
+std::vector<CellProjection> CellComplex::projectPoints(const Eigen::Ref<const Eigen::Matrix3Xd>& points) const {
+  requireBuilt("projectPoints");
+  const long n = long(points.cols());
+  std::vector<CellProjection> out(static_cast<std::size_t>(n));
+  const int threads = detail::threadCount(options_.threads);
+  // Every point is independent and written to its own slot: identical for any thread count.
+#pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
+  for (long i = 0; i < n; ++i) out[std::size_t(i)] = projectImpl(points.col(i), -1);
+  return out;
+}
+
+}  // namespace pss

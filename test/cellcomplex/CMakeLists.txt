@@ -1,0 +1,2 @@
+# Unit tests of modules/cellcomplex.
+pss_add_test(test_cellcomplex test_cellcomplex.cpp LIBS pss::cellcomplex)

@@ -1,0 +1,501 @@
+// Tests of the point-sampled cell complexes (seed ch. 9, math.md section 10), each against
+// analytic truth; the tolerances and where they come from are stated with each test.
+#include <pss/cellcomplex/cell_complex.h>
+#include <pss/cellcomplex/cell_weights.h>
+#include <pss/common/exceptions.h>
+#include "support/expect_invalid.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+namespace {
+
+using pss::Cell;
+using pss::CellComplex;
+using pss::CellProjection;
+using pss::CellSample;
+using pss::PointStatus;
+using V3 = Eigen::Vector3d;
+
+const double kPi = 3.14159265358979323846;
+
+/** A curve cell from samples at a + (b - a) t for t in \a ts, bounded by \a bounds. */
+int addSegment(CellComplex& cc, const V3& a, const V3& b, const std::vector<double>& ts, double h,
+               std::vector<int> bounds) {
+  Cell c;
+  c.dim = 1;
+  c.h = h;
+  for (double t : ts) c.samples.emplace_back(V3(a + (b - a) * t));
+  c.boundary = std::move(bounds);
+  return cc.addCell(std::move(c));
+}
+
+std::vector<double> interiorParams(int n) {  // (1..n) / (n + 1)
+  std::vector<double> t;
+  for (int i = 1; i <= n; ++i) t.push_back(double(i) / double(n + 1));
+  return t;
+}
+
+// ---------------------------------------------------------------------------------------
+// omega (9.3)
+
+TEST(SingularWeight, EdgeValuesMonotoneAndPole) {
+  const double h = 0.7;
+  EXPECT_EQ(pss::singularWeight(h, h), 0.0);
+  EXPECT_EQ(pss::singularWeight(2 * h, h), 0.0);
+  EXPECT_TRUE(std::isinf(pss::singularWeight(0.0, h)));
+  // Near the edge omega = (1 - u)^3 + (11/12)(1 - u)^4 + ... (series of ln^2 u - (1 - u)^2 at
+  // u = 1): the cancellation-free form keeps full relative accuracy there (the naive formula
+  // loses all digits at 1 - u = 1e-6). Relative tolerance: 1.0 x the next term, 11/12 e.
+  for (double e : {1e-2, 1e-4, 1e-6}) {
+    const double w = pss::singularWeight((1 - e) * h, h);
+    EXPECT_NEAR(w / (e * e * e), 1.0 + 11.0 / 12.0 * e, 1.0 * e * e + 1e-9) << e;
+  }
+  double prev = std::numeric_limits<double>::infinity();
+  for (int i = 1; i <= 1000; ++i) {
+    const double r = h * std::pow(10.0, -15.0 + 15.0 * i / 1000.0) * (1 - 1e-12);
+    const double w = pss::singularWeight(r, h);
+    EXPECT_TRUE(std::isfinite(w));
+    EXPECT_LE(w, prev);
+    prev = w;
+  }
+  // No overflow close to the pole: ln(1e-300)^2 ~ 4.8e5.
+  EXPECT_NEAR(pss::singularWeight(1e-300 * h, h), std::pow(std::log(1e-300), 2) - 1.0, 1e-6);
+  // Against the printed formula away from the edge.
+  const double u = 0.3;
+  EXPECT_NEAR(pss::singularWeight(u * h, h), std::pow(std::log(u), 2) - u * u + 2 * u - 1, 1e-14);
+}
+
+// ---------------------------------------------------------------------------------------
+// validate()
+
+TEST(CellComplexValidate, BadComplexesNameTheCell) {
+  {  // dangling reference
+    CellComplex cc;
+    cc.addPoint(V3(0, 0, 0), 0.5);
+    addSegment(cc, V3(0, 0, 0), V3(1, 0, 0), {0.5}, 0.8, {0, 7});
+    pss::test::expectInvalid([&] { cc.validate(); }, "cell 1 has a dangling boundary reference 7");
+  }
+  {  // a cycle (two curves bounding each other)
+    CellComplex cc;
+    cc.addPoint(V3(0, 0, 0), 0.5);
+    addSegment(cc, V3(0, 0, 0), V3(1, 0, 0), {0.5}, 0.8, {2});
+    addSegment(cc, V3(0, 0, 0), V3(0, 1, 0), {0.5}, 0.8, {1});
+    pss::test::expectInvalid([&] { cc.validate(); }, "cycle of boundary references");
+    pss::test::expectInvalid([&] { cc.validate(); }, "cell 1 ");
+  }
+  {  // a cell without samples
+    CellComplex cc;
+    cc.addPoint(V3(0, 0, 0), 0.5);
+    cc.addPoint(V3(1, 0, 0), 0.5);
+    Cell empty;
+    empty.dim = 1;
+    empty.h = 0.5;
+    empty.boundary = {0, 1};
+    cc.addCell(empty);
+    pss::test::expectInvalid([&] { cc.validate(); }, "cell 2 has no samples");
+    pss::test::expectInvalid([&] { cc.build(); }, "cell 2 has no samples");
+  }
+  {  // wrong boundary dimension, bad h, 0-cell with two samples
+    CellComplex cc;
+    cc.addPoint(V3(0, 0, 0), 0.5);
+    Cell face;
+    face.dim = 2;
+    face.h = 1.0;
+    face.samples.emplace_back(V3(0, 0, 0));
+    face.boundary = {0};
+    cc.addCell(face);
+    pss::test::expectInvalid([&] { cc.validate(); }, "cell 1 (dimension 2) is bounded by cell 0 of dimension 0");
+    CellComplex c2;
+    c2.addPoint(V3(0, 0, 0), 0.0);
+    pss::test::expectInvalid([&] { c2.validate(); }, "cell 0 has support radius h = 0");
+    CellComplex c3;
+    Cell two;
+    two.h = 1;
+    two.samples = {CellSample(V3(0, 0, 0)), CellSample(V3(1, 0, 0))};
+    c3.addCell(two);
+    pss::test::expectInvalid([&] { c3.validate(); }, "cell 0 is a 0-cell with 2 samples");
+  }
+  {  // projecting before build()
+    CellComplex cc;
+    cc.addPoint(V3(0, 0, 0), 0.5);
+    pss::test::expectInvalid([&] { cc.project(V3(0, 0, 0)); }, "not built");
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Fig. 9.6: 5 points, 5 curves, 1 face, one sample per element.
+
+struct Fig96 {
+  CellComplex cc;
+  std::vector<V3> corners;
+  std::vector<int> curve_ids;
+  int face = -1;
+  V3 face_sample = V3(0.0, 0.0, 0.2);
+  Fig96() {
+    for (int k = 0; k < 5; ++k) {
+      const double a = 2 * kPi * k / 5;
+      corners.emplace_back(std::cos(a), std::sin(a), 0.0);
+      cc.addPoint(corners.back(), 0.5);
+    }
+    // Edge length 2 sin 36 deg = 1.18: h = 1.6 holds both end points and the sample for every
+    // point of the curve; the face's h = 2.6 exceeds the shape's diameter (~2.3).
+    for (int k = 0; k < 5; ++k) {
+      const V3 mid = 0.5 * (corners[k] + corners[(k + 1) % 5]);
+      Cell c;
+      c.dim = 1;
+      c.h = 1.6;
+      c.samples.emplace_back(V3(1.12 * mid.x(), 1.12 * mid.y(), 0.05));  // bulging out and up
+      c.boundary = {k, (k + 1) % 5};
+      curve_ids.push_back(cc.addCell(std::move(c)));
+    }
+    Cell f;
+    f.dim = 2;
+    f.h = 2.6;
+    f.samples.emplace_back(face_sample);
+    f.boundary = curve_ids;
+    face = cc.addCell(std::move(f));
+    cc.build();
+  }
+};
+
+TEST(CellComplexFig96, CurvesPassThroughTheirEndPoints) {
+  // At an end point x = q_j the weight omega is at its pole, so c = x and Q(x) = x: exact up to
+  // rounding (|P(q) - q| < 1e-9 per the spec; the pole rule returns q_j itself).
+  Fig96 s;
+  for (int k = 0; k < 5; ++k) {
+    for (int end : {k, (k + 1) % 5}) {
+      const CellProjection r = s.cc.projectOntoCell(s.curve_ids[k], s.corners[end]);
+      ASSERT_EQ(r.status, PointStatus::Ok);
+      EXPECT_LT((r.point - s.corners[end]).norm(), 1e-9) << "curve " << k << " end " << end;
+    }
+    // The whole complex: the corner itself (nearest candidate, lowest dimension on ties).
+    const CellProjection r = s.cc.project(s.corners[k]);
+    ASSERT_EQ(r.status, PointStatus::Ok);
+    EXPECT_EQ(r.dim, 0);
+    EXPECT_EQ(r.cell, k);
+    EXPECT_LT((r.point - s.corners[k]).norm(), 1e-9);
+  }
+}
+
+TEST(CellComplexFig96, FacePointsNearTheBoundaryStayInside) {
+  Fig96 s;
+  int on_face = 0, on_boundary = 0;
+  // Query points in a ring around the boundary (radius 0.8 .. 1.3 of the corner circle) and
+  // at heights -0.1 .. 0.3.
+  for (int i = 0; i < 40; ++i) {
+    const double a = 2 * kPi * (i + 0.37) / 40;
+    for (double rad : {0.8, 0.95, 1.05, 1.3}) {
+      for (double z : {-0.1, 0.1, 0.3}) {
+        const V3 x(rad * std::cos(a), rad * std::sin(a), z);
+        const CellProjection r = s.cc.project(x);
+        ASSERT_EQ(r.status, PointStatus::Ok) << x.transpose();
+        // On the surface S = {P(x) = x} (eq. 9.1), up to the sweep tolerance 1e-10 h with
+        // h <= 2.6, hence 1e-9.
+        const CellProjection again = s.cc.project(r.point);
+        EXPECT_LT((again.point - r.point).norm(), 1e-9) << x.transpose();
+        if (r.dim != 2) {
+          ++on_boundary;
+          continue;
+        }
+        ++on_face;
+        // No face point beyond a half-space (9.4): recompute b_k = t_k x n for every curve at
+        // its projection q_k(P), signed towards the face's sample (which dominates the
+        // centroid), and require b_k^T (P - q_k) >= 0 up to 1e-9 (the same quantities as the
+        // library's at the converged point, only evaluated independently; rounding ~1e-15).
+        for (int k = 0; k < 5; ++k) {
+          const CellProjection q = s.cc.projectOntoCell(s.curve_ids[k], r.point);
+          // A curve with no support at P does not restrict the face there (nor in the library).
+          if (q.status != PointStatus::Ok || q.dim != 1) continue;
+          V3 b = q.tangent.cross(r.normal).normalized();
+          if (b.dot(s.face_sample - q.point) < 0) b = -b;
+          EXPECT_GE(b.dot(r.point - q.point), -1e-9) << "curve " << k << " x " << x.transpose();
+        }
+      }
+    }
+  }
+  EXPECT_GT(on_face, 100);
+  EXPECT_GT(on_boundary, 20);
+}
+
+TEST(CellComplexFig96, FaceContainsItsBoundaryCurves) {
+  // A point q on a curve has q_j(q) = q: the pole of omega makes c = q, so the face's
+  // projection returns q (within rounding, 1e-9).
+  Fig96 s;
+  for (int k = 0; k < 5; ++k) {
+    for (double t : {0.2, 0.5, 0.8}) {
+      const V3 x = (1 - t) * s.corners[k] + t * s.corners[(k + 1) % 5] + V3(0, 0, 0.05);
+      const CellProjection q = s.cc.projectOntoCell(s.curve_ids[k], x);
+      ASSERT_EQ(q.status, PointStatus::Ok);
+      ASSERT_EQ(q.dim, 1);
+      const CellProjection f = s.cc.projectOntoCell(s.face, q.point);
+      ASSERT_EQ(f.status, PointStatus::Ok);
+      EXPECT_LT((f.point - q.point).norm(), 1e-9) << "curve " << k << " t " << t;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// A unit square patch bounded by 4 straight curves and 4 corner points.
+
+CellComplex unitSquare() {
+  CellComplex cc;
+  const V3 p[4] = {V3(0, 0, 0), V3(1, 0, 0), V3(1, 1, 0), V3(0, 1, 0)};
+  for (const V3& c : p) cc.addPoint(c, 0.25);
+  std::vector<int> curves;
+  for (int k = 0; k < 4; ++k) curves.push_back(addSegment(cc, p[k], p[(k + 1) % 4], interiorParams(9), 0.25, {k, (k + 1) % 4}));
+  Cell f;
+  f.dim = 2;
+  f.h = 0.25;
+  for (int i = 1; i <= 9; ++i)
+    for (int j = 1; j <= 9; ++j) f.samples.emplace_back(V3(0.1 * i, 0.1 * j, 0.0));
+  f.boundary = curves;
+  cc.addCell(std::move(f));
+  cc.build();
+  return cc;
+}
+
+TEST(CellComplexSquare, ReproducesThePlane) {
+  // Every sample and every boundary projection has z = 0 exactly, so the centroid does and the
+  // covariance's z row vanishes: the plane z = 0 is reproduced up to rounding (1e-9), and the
+  // orthogonal foot point keeps (u, v).
+  const CellComplex cc = unitSquare();
+  for (int i = 0; i <= 18; ++i)
+    for (int j = 0; j <= 18; ++j)
+      for (double z : {0.01, 0.05, 0.12}) {
+        const double u = 0.05 + 0.05 * i, v = 0.05 + 0.05 * j;
+        const CellProjection r = cc.project(V3(u, v, z));
+        ASSERT_EQ(r.status, PointStatus::Ok);
+        EXPECT_LT(std::abs(r.point.z()), 1e-9);
+        if (r.dim == 2) {
+          EXPECT_LT(std::abs(r.point.x() - u) + std::abs(r.point.y() - v), 1e-9);
+          EXPECT_NEAR(std::abs(r.normal.z()), 1.0, 1e-12);
+        }
+      }
+}
+
+TEST(CellComplexSquare, OutsideTheBoundaryLandsOnIt) {
+  // Beyond a side the half-space (9.4) resets to the curve, which is the straight segment:
+  // exact to 1e-9. Beyond a corner, the corner point.
+  const CellComplex cc = unitSquare();
+  for (double u : {0.2, 0.5, 0.8}) {
+    const CellProjection r = cc.project(V3(u, -0.06, 0.03));
+    ASSERT_EQ(r.status, PointStatus::Ok);
+    EXPECT_EQ(r.dim, 1);
+    EXPECT_LT((r.point - V3(u, 0, 0)).norm(), 1e-9);
+  }
+  const CellProjection r = cc.project(V3(1.05, 1.05, 0.02));
+  ASSERT_EQ(r.status, PointStatus::Ok);
+  EXPECT_EQ(r.dim, 0);
+  EXPECT_EQ(r.cell, 2);
+}
+
+// ---------------------------------------------------------------------------------------
+// A cylinder side patch bounded by two closed circles (no 0-cells).
+
+TEST(CellComplexCylinder, ProjectionsLieOnTheCylinderWithinTheBias) {
+  const double R = 1.0, hc = 0.3, hs = 0.3;
+  const int n_around = 64;
+  CellComplex cc;
+  int circle[2];
+  for (int k = 0; k < 2; ++k) {
+    Cell c;
+    c.dim = 1;
+    c.h = hc;
+    c.closed = true;
+    for (int i = 0; i < n_around; ++i) {
+      const double a = 2 * kPi * i / n_around;
+      c.samples.emplace_back(V3(R * std::cos(a), R * std::sin(a), double(k)));
+    }
+    circle[k] = cc.addCell(std::move(c));
+  }
+  Cell side;
+  side.dim = 2;
+  side.h = hs;
+  for (int row = 0; row < 10; ++row)
+    for (int i = 0; i < n_around; ++i) {
+      const double a = 2 * kPi * (i + 0.5 * (row % 2)) / n_around;
+      side.samples.emplace_back(V3(R * std::cos(a), R * std::sin(a), 0.05 + 0.1 * row));
+    }
+  side.boundary = {circle[0], circle[1]};
+  const int patch = cc.addCell(std::move(side));
+  cc.build();
+
+  // Bias bound [derived, math.md sections 2/10]: the weighted centroid of samples on a curve
+  // of curvature 1/R lies m2 / (2R) inside, m2 the second moment of the weights along it. For
+  // poly4 over a line m2 = h^2 / 11 (ratio of Beta integrals), so the circles shrink by
+  // h_c^2 / (22 R) = 0.0041; the patch, with the disc moment h^2 / 12 per axis along the
+  // curved direction, by h_s^2 / (24 R) = 0.0038. Near the circles the patch interpolates
+  // them. Bound: 1.5 x the larger (the discrete sampling at ~3 samples per h shifts the
+  // moments by tens of percent), on the inner side only (+1e-6 for rounding of the outer).
+  const double bias = std::max(hc * hc / (22 * R), hs * hs / (24 * R));
+  double worst = 0.0;
+  for (int i = 0; i < 36; ++i) {
+    const double a = 2 * kPi * (i + 0.21) / 36;
+    for (double z : {0.01, 0.08, 0.3, 0.5, 0.77, 0.95, 0.995})
+      for (double rad : {0.93, 1.0, 1.06}) {
+        const CellProjection r = cc.project(V3(rad * std::cos(a), rad * std::sin(a), z));
+        ASSERT_EQ(r.status, PointStatus::Ok);
+        const double rr = std::hypot(r.point.x(), r.point.y());
+        worst = std::max(worst, R - rr);
+        EXPECT_LE(rr, R + 1e-6);
+        EXPECT_GE(rr, R - 1.5 * bias) << "z " << z << " a " << a;
+        // Inside the half-spaces of the two circles (9.4), up to the circles' own bias tilt.
+        EXPECT_GE(r.point.z(), -1e-9);
+        EXPECT_LE(r.point.z(), 1.0 + 1e-9);
+        if (r.cell == patch) {
+          // Normal radial to ~ the bias over h (the fit tilts by at most that order).
+          const V3 radial = V3(r.point.x(), r.point.y(), 0).normalized();
+          EXPECT_GT(std::abs(r.normal.dot(radial)), std::cos(bias / hs * 2));
+        }
+      }
+  }
+  RecordProperty("worst_inward_offset", std::to_string(worst));
+  std::printf("cylinder: worst inward offset %.5f (bound %.5f)\n", worst, 1.5 * bias);
+}
+
+// ---------------------------------------------------------------------------------------
+// A cube: 8 points, 12 curves, 6 faces.
+
+struct Cube {
+  CellComplex cc;
+  std::vector<int> edge_ids;
+  std::vector<std::pair<int, int>> edge_ends;
+  std::vector<int> face_ids;
+  explicit Cube(int samples_per_edge = 9) {
+    for (int i = 0; i < 8; ++i) cc.addPoint(corner(i), 0.25);
+    // Edges: corner pairs differing in one bit.
+    for (int i = 0; i < 8; ++i)
+      for (int bit = 0; bit < 3; ++bit) {
+        const int j = i | (1 << bit);
+        if (j == i) continue;
+        edge_ends.push_back({i, j});
+        edge_ids.push_back(addSegment(cc, corner(i), corner(j), interiorParams(samples_per_edge), 0.25, {i, j}));
+      }
+    // Faces: axis a fixed at value v; samples on the 9 x 9 interior grid.
+    for (int a = 0; a < 3; ++a)
+      for (int v = 0; v < 2; ++v) {
+        Cell f;
+        f.dim = 2;
+        f.h = 0.25;
+        const int b = (a + 1) % 3, c = (a + 2) % 3;
+        for (int i = 1; i <= 9; ++i)
+          for (int j = 1; j <= 9; ++j) {
+            V3 p;
+            p(a) = v;
+            p(b) = 0.1 * i;
+            p(c) = 0.1 * j;
+            f.samples.emplace_back(p);
+          }
+        for (std::size_t e = 0; e < edge_ends.size(); ++e) {
+          const V3 p = corner(edge_ends[e].first), q = corner(edge_ends[e].second);
+          if (p(a) == v && q(a) == v) f.boundary.push_back(edge_ids[e]);
+        }
+        face_ids.push_back(cc.addCell(std::move(f)));
+      }
+    cc.build();
+  }
+  static V3 corner(int i) { return V3(i & 1, (i >> 1) & 1, (i >> 2) & 1); }
+  int edgeBetween(int i, int j) const {
+    for (std::size_t e = 0; e < edge_ends.size(); ++e)
+      if ((edge_ends[e].first == i && edge_ends[e].second == j) || (edge_ends[e].first == j && edge_ends[e].second == i))
+        return edge_ids[e];
+    return -1;
+  }
+};
+
+TEST(CellComplexCube, NearAnEdgeLandsOnTheEdgeSegment) {
+  // The straight edge is reproduced exactly (collinear samples and end points: the covariance
+  // has rank one along the edge), and both faces reset to it outside their half-spaces; the
+  // nearest candidate is the foot point on the edge: 1e-9.
+  const Cube cube;
+  const int edge = cube.edgeBetween(5, 7);  // x = 1, z = 1, y in [0, 1]
+  ASSERT_GE(edge, 0);
+  for (double y : {0.15, 0.3, 0.5, 0.72, 0.85})
+    for (const V3& off : {V3(0.05, 0, 0.05), V3(0.1, 0, 0.02), V3(0.02, 0, 0.1), V3(0.01, 0, 0.01)}) {
+      const CellProjection r = cube.cc.project(V3(V3(1, y, 1) + off));
+      ASSERT_EQ(r.status, PointStatus::Ok);
+      EXPECT_EQ(r.dim, 1);
+      EXPECT_EQ(r.cell, edge);
+      EXPECT_LT((r.point - V3(1, y, 1)).norm(), 1e-9) << y << " " << off.transpose();
+      EXPECT_NEAR(std::abs(r.tangent.y()), 1.0, 1e-12);
+    }
+  // Beyond a corner: the corner (cell 7).
+  const CellProjection c = cube.cc.project(V3(1.04, 1.05, 1.06));
+  ASSERT_EQ(c.status, PointStatus::Ok);
+  EXPECT_EQ(c.dim, 0);
+  EXPECT_EQ(c.cell, 7);
+}
+
+TEST(CellComplexCube, NearAFaceMiddleLandsOnTheFacePlane) {
+  // Planar samples and boundary: exact plane (1e-9), foot point keeps the tangential
+  // coordinates.
+  const Cube cube;
+  for (double u : {0.3, 0.5, 0.66})
+    for (double v : {0.35, 0.5, 0.61})
+      for (double d : {-0.08, 0.03, 0.1}) {
+        const CellProjection r = cube.cc.project(V3(u, v, 1 + d));
+        ASSERT_EQ(r.status, PointStatus::Ok);
+        EXPECT_EQ(r.dim, 2);
+        EXPECT_EQ(r.cell, cube.face_ids[2 * 2 + 1]);  // axis z, value 1
+        EXPECT_LT((r.point - V3(u, v, 1)).norm(), 1e-9);
+      }
+}
+
+TEST(CellComplexCube, FaceNormalsMeetAtNinetyDegrees) {
+  // Two faces meeting at the edge x = 1, z = 1: normals +-e_z and +-e_x; 90 deg +- 1 deg.
+  const Cube cube;
+  for (double y : {0.2, 0.5, 0.8}) {
+    const CellProjection top = cube.cc.project(V3(0.93, y, 1.04));
+    const CellProjection side = cube.cc.project(V3(1.04, y, 0.93));
+    ASSERT_EQ(top.status, PointStatus::Ok);
+    ASSERT_EQ(side.status, PointStatus::Ok);
+    ASSERT_EQ(top.dim, 2);
+    ASSERT_EQ(side.dim, 2);
+    const double angle = std::acos(std::min(1.0, std::abs(top.normal.dot(side.normal)))) * 180 / kPi;
+    EXPECT_NEAR(angle, 90.0, 1.0);
+  }
+}
+
+TEST(CellComplexCube, DeterministicForOneAndTwoThreads) {
+  Cube cube;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> uni(-0.15, 1.15);
+  Eigen::Matrix3Xd pts(3, 3000);
+  for (int i = 0; i < pts.cols(); ++i) {
+    V3 p(uni(rng), uni(rng), uni(rng));
+    // Push towards the nearest face so most points are near the surface.
+    int a = 0;
+    double best = 1e9;
+    for (int k = 0; k < 3; ++k)
+      for (double v : {0.0, 1.0})
+        if (std::abs(p(k) - v) < best) {
+          best = std::abs(p(k) - v);
+          a = k;
+        }
+    p(a) = std::round(p(a)) + (p(a) - std::round(p(a))) * 0.5;
+    pts.col(i) = p;
+  }
+  pss::CellComplexOptions o;
+  o.threads = 1;
+  cube.cc.setOptions(o);
+  const std::vector<CellProjection> one = cube.cc.projectPoints(pts);
+  o.threads = 2;
+  cube.cc.setOptions(o);
+  const std::vector<CellProjection> two = cube.cc.projectPoints(pts);
+  ASSERT_EQ(one.size(), two.size());
+  int ok = 0;
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(std::memcmp(one[i].point.data(), two[i].point.data(), sizeof(double) * 3), 0) << i;
+    EXPECT_EQ(one[i].cell, two[i].cell);
+    EXPECT_EQ(one[i].status, two[i].status);
+    ok += one[i].status == PointStatus::Ok;
+  }
+  EXPECT_GT(ok, 2900);
+}
+
+}  // namespace
