@@ -142,13 +142,15 @@ struct Fig96 {
       corners.emplace_back(std::cos(a), std::sin(a), 0.0);
       cc.addPoint(corners.back(), 0.5);
     }
-    // Edge length 2 sin 36 deg = 1.18: h = 1.6 holds both end points and the sample for every
-    // point of the curve; the face's h = 2.6 exceeds the shape's diameter (~2.3).
+    // The face's h = 2.6 exceeds the shape's diameter (~2.3), and so do the curves': a curve
+    // whose support ended inside the face's would drop out of the face's sums abruptly (its
+    // q_j(x) ceases to exist while omega_face(|x - q_j|) > 0), a discontinuity of P that the
+    // support rule of seed 9.2.3 excludes.
     for (int k = 0; k < 5; ++k) {
       const V3 mid = 0.5 * (corners[k] + corners[(k + 1) % 5]);
       Cell c;
       c.dim = 1;
-      c.h = 1.6;
+      c.h = 2.6;
       c.samples.emplace_back(V3(1.12 * mid.x(), 1.12 * mid.y(), 0.05));  // bulging out and up
       c.boundary = {k, (k + 1) % 5};
       curve_ids.push_back(cc.addCell(std::move(c)));

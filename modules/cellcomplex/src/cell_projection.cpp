@@ -36,10 +36,11 @@ struct CellEval {
   PointStatus status = PointStatus::OutOfDomain;
 };
 
-/** A boundary projection q_j as seen from one cell during its local iteration. */
+/** A boundary projection q_j(z) as seen from one cell during its local iteration. */
 struct BoundaryTerm {
   int id;
   Eigen::Vector3d q;
+  CellEval eval;
 };
 
 /** The weighted fit of one cell at the iterate z: centroid (9.2) and frame (9.7). */
@@ -60,24 +61,36 @@ Eigen::Vector3d naturalTangent(const Eigen::Matrix3d& cov) { return eigenSymmetr
 
 }  // namespace
 
+/** The work of one query: the cell evaluations at the sweep point y0, memoised (boundary
+ *  cells are shared), and fresh evaluations at the iterates of the local operators. */
 struct CellComplex::Query {
   explicit Query(const CellComplex& cc) : self(cc), evals(cc.cells_.size()) {}
   const CellComplex& self;
-  std::vector<CellEval> evals;
-  Eigen::Vector3d y;
+  std::vector<CellEval> evals;  // at y0
+  Eigen::Vector3d y0;
 
   const CellEval& eval(int id);
-  void evalCell(int id);
+  CellEval evalCell(int id, const Eigen::Vector3d& y);
+  void gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms);
   bool fitCell(int id, const Eigen::Vector3d& z, const std::vector<BoundaryTerm>& terms, Fit& fit) const;
 };
 
 const CellEval& CellComplex::Query::eval(int id) {
   CellEval& e = evals[std::size_t(id)];
   if (!e.done) {
-    evalCell(id);
+    e = evalCell(id, y0);
     e.done = true;
   }
   return e;
+}
+
+void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms) {
+  terms.clear();
+  const bool at_sweep_point = (z.array() == y0.array()).all();
+  for (int b : self.cells_[std::size_t(id)].boundary) {
+    CellEval be = at_sweep_point ? eval(b) : evalCell(b, z);
+    if (be.valid) terms.push_back({b, be.point, be});
+  }
 }
 
 bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::vector<BoundaryTerm>& terms, Fit& fit) const {
@@ -150,7 +163,7 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
       const bool is_pole = int(k) == fit.pole;
       const double w = fit.omega[k] * h * h;
       if (!is_pole && !(w > 0.0)) continue;
-      const CellEval& b = evals[std::size_t(terms[k].id)];
+      const CellEval& b = terms[k].eval;
       if (cell.dim == 1) {
         Eigen::Vector3d t = Eigen::Vector3d::Zero();
         if (b.constraint_tangent.squaredNorm() > 0.0) {
@@ -195,10 +208,10 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
   return true;
 }
 
-void CellComplex::Query::evalCell(int id) {
+CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
   const Cell& cell = self.cells_[std::size_t(id)];
   const CellComplexOptions& opt = self.options_;
-  CellEval& out = evals[std::size_t(id)];
+  CellEval out;
   const double h = cell.h;
 
   if (cell.dim == 0) {
@@ -212,26 +225,24 @@ void CellComplex::Query::evalCell(int id) {
     out.constraint_normal = s.normal;
     out.constraint_tangent = s.tangent;
     out.status = PointStatus::Ok;
-    return;
+    return out;
   }
 
+  // Q^inf(y): the almost-orthogonal form keeps y and refits at the iterate z (seed 3.1, 9.2),
+  // the boundary projections included: q_j(z) is recomputed at every iterate, so that the
+  // fixed point z* has P_M(z*) = z* (a point of the cell), not only of the geometry frozen at
+  // q_j(y) [recon].
   std::vector<BoundaryTerm> terms;
   terms.reserve(cell.boundary.size());
-  for (int b : cell.boundary) {
-    const CellEval& be = eval(b);
-    if (be.valid) terms.push_back({b, be.point});
-  }
-
-  // Q^inf(y): the almost-orthogonal form keeps y and refits at the iterate (seed 3.1, 9.2);
-  // the boundary projections q_j(y) stay fixed within the sweep [recon].
   Fit fit;
   Eigen::Vector3d z = y;
   Eigen::Vector3d q = kNaN3;
   bool converged = false;
   for (int it = 0; it < opt.max_local_iterations; ++it) {
+    gather(id, z, terms);
     if (!fitCell(id, z, terms, fit)) {
       out.status = PointStatus::OutOfDomain;  // no weight at y (not in support) or the iterate left it
-      return;
+      return out;
     }
     if (it == 0) out.in_support = true;
     if (fit.degenerate) break;
@@ -260,7 +271,7 @@ void CellComplex::Query::evalCell(int id) {
     return best;
   };
   const auto landOnBoundary = [&](int k) {
-    const CellEval& b = evals[std::size_t(terms[std::size_t(k)].id)];
+    const CellEval& b = terms[std::size_t(k)].eval;
     out.valid = true;
     out.point = b.point;
     out.landed = b.landed;
@@ -281,11 +292,11 @@ void CellComplex::Query::evalCell(int id) {
     } else {
       out.status = PointStatus::Degenerate;
     }
-    return;
+    return out;
   }
   if (!converged || !q.allFinite()) {
     out.status = q.allFinite() ? PointStatus::NoConvergence : PointStatus::Degenerate;
-    return;
+    return out;
   }
 
   // Interpolated constraint normal of a curve (passed on to the patches it bounds, 9.3.1):
@@ -315,7 +326,7 @@ void CellComplex::Query::evalCell(int id) {
     if (cell.dim == 1) {
       b = fit.dir;
     } else {
-      const Eigen::Vector3d& tj = evals[std::size_t(t.id)].fit_tangent;
+      const Eigen::Vector3d& tj = t.eval.fit_tangent;
       if (!tj.allFinite()) continue;
       b = tj.cross(fit.dir);
       const double bn = b.norm();
@@ -339,7 +350,7 @@ void CellComplex::Query::evalCell(int id) {
   if (cell.dim == 1) out.fit_tangent = fit.dir;
   if (fail >= 0 && opt.boundary_mode == BoundaryMode::HalfSpace) {
     landOnBoundary(fail);
-    return;
+    return out;
   }
   out.valid = true;
   out.landed = id;
@@ -353,6 +364,7 @@ void CellComplex::Query::evalCell(int id) {
   } else {
     out.point = q;
   }
+  return out;
 }
 
 CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell) const {
@@ -384,7 +396,7 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
   Query query(*this);
   Eigen::Vector3d y = x;
   for (int sweep = 1; sweep <= options_.max_sweeps; ++sweep) {
-    query.y = y;
+    query.y0 = y;
     for (auto& e : query.evals) e = CellEval();
     // One inductive sweep (9.1): cells in dimension order, boundaries first (memoised).
     int best = -1;
