@@ -296,6 +296,75 @@ TEST(CellComplexSquare, OutsideTheBoundaryLandsOnIt) {
   EXPECT_EQ(r.cell, 2);
 }
 
+TEST(CellComplexSquare, SmoothBlendKeepsThePlaneAndTheInterior) {
+  // eq. 9.6 as a function: exactly g Q + (1 - g) q_j with g = exp(-(h_j/h)^2), Q where h_j >= 0.
+  const V3 Q(1, 2, 3), q(0, 0, 1);
+  EXPECT_EQ(pss::smoothBoundaryBlend(Q, q, 0.0, 0.5), Q);
+  const double g = std::exp(-0.25);
+  EXPECT_LT((pss::smoothBoundaryBlend(Q, q, -0.25, 0.5) - (g * Q + (1 - g) * q)).norm(), 1e-15);
+  // In the complex the blend changes only the reference points of curves beyond their end
+  // points; over the square those lie in z = 0 too, so the plane stays exact (1e-9), and
+  // inside the square (where every edge projection is within its segment) the results are
+  // bitwise those of the half-space mode.
+  CellComplex hard = unitSquare();
+  CellComplex blend = unitSquare();
+  pss::CellComplexOptions o;
+  o.boundary_mode = pss::BoundaryMode::SmoothBlend;
+  blend.setOptions(o);
+  for (int i = -2; i <= 22; ++i)
+    for (int j = -2; j <= 22; ++j) {
+      const V3 x(0.05 * i, 0.05 * j, 0.04);
+      const CellProjection a = hard.project(x), b = blend.project(x);
+      ASSERT_EQ(b.status, PointStatus::Ok) << x.transpose();
+      EXPECT_LT(std::abs(b.point.z()), 1e-9);
+      if (i >= 1 && i <= 19 && j >= 1 && j <= 19) {
+        EXPECT_EQ(a.point, b.point) << x.transpose();
+        EXPECT_EQ(a.cell, b.cell);
+      }
+    }
+}
+
+TEST(CellComplexSquare, FarOrInvalidQueriesFailWithNaN) {
+  const CellComplex cc = unitSquare();
+  const CellProjection far = cc.project(V3(5, 5, 5));
+  EXPECT_EQ(far.status, PointStatus::OutOfDomain);
+  EXPECT_TRUE(far.point.array().isNaN().all());
+  EXPECT_EQ(far.cell, -1);
+  const CellProjection bad = cc.project(V3(std::nan(""), 0, 0));
+  EXPECT_EQ(bad.status, PointStatus::InvalidInput);
+  EXPECT_TRUE(bad.point.array().isNaN().all());
+}
+
+TEST(CellComplexSquare, LargeCellUsesTheGrid) {
+  // 250 x 250 samples in one patch, h = 3 spacings: with the grid each query touches ~30
+  // samples, so 4000 queries take milliseconds (an O(n) scan would touch 2.5e8). Plane exact
+  // to 1e-9 as above.
+  CellComplex cc;
+  const int n = 250;
+  const double s = 1.0 / (n + 1);
+  const V3 p[4] = {V3(0, 0, 0), V3(1, 0, 0), V3(1, 1, 0), V3(0, 1, 0)};
+  for (const V3& c : p) cc.addPoint(c, 3 * s);
+  std::vector<int> curves;
+  for (int k = 0; k < 4; ++k) curves.push_back(addSegment(cc, p[k], p[(k + 1) % 4], interiorParams(n), 3 * s, {k, (k + 1) % 4}));
+  Cell f;
+  f.dim = 2;
+  f.h = 3 * s;
+  for (int i = 1; i <= n; ++i)
+    for (int j = 1; j <= n; ++j) f.samples.emplace_back(V3(s * i, s * j, 0.0));
+  f.boundary = curves;
+  cc.addCell(std::move(f));
+  cc.build();
+  Eigen::Matrix3Xd q(3, 4000);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  for (int i = 0; i < q.cols(); ++i) q.col(i) = V3(uni(rng), uni(rng), (uni(rng) - 0.5) * s);
+  const std::vector<CellProjection> r = cc.projectPoints(q);
+  for (int i = 0; i < q.cols(); ++i) {
+    ASSERT_EQ(r[std::size_t(i)].status, PointStatus::Ok);
+    EXPECT_LT(std::abs(r[std::size_t(i)].point.z()), 1e-9);
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // A cylinder side patch bounded by two closed circles (no 0-cells).
 
@@ -358,6 +427,49 @@ TEST(CellComplexCylinder, ProjectionsLieOnTheCylinderWithinTheBias) {
   }
   RecordProperty("worst_inward_offset", std::to_string(worst));
   std::printf("cylinder: worst inward offset %.5f (bound %.5f)\n", worst, 1.5 * bias);
+}
+
+// ---------------------------------------------------------------------------------------
+// Tangent constraints (seed 9.3.1).
+
+TEST(CellComplexConstraints, PrescribedEndTangentIsInterpolated) {
+  // A bent curve from A = 0 to B = e_x through (0.25, 0.1), (0.5, 0.15), (0.75, 0.1). Its
+  // natural tangent at A points ~20 deg up; with the tangent e_x prescribed in A, the frame at
+  // the pole is e_x exactly (1e-12), and close to A the constraint term omega h^2 t t^T
+  // (omega = ln^2(r/h) ~ 50 at r = 1e-3 h) outweighs the samples' covariance (~0.07) by ~700,
+  // so the tangent is within 1 deg; without the constraint it stays > 10 deg off.
+  const auto make = [](bool constrained) {
+    CellComplex cc;
+    Cell a;
+    a.h = 0.8;
+    CellSample s(V3(0, 0, 0));
+    if (constrained) s.tangent = V3(1, 0, 0);
+    a.samples.push_back(s);
+    cc.addCell(a);
+    cc.addPoint(V3(1, 0, 0), 0.8);
+    Cell c;
+    c.dim = 1;
+    c.h = 0.8;
+    for (const V3& p : {V3(0.25, 0.1, 0), V3(0.5, 0.15, 0), V3(0.75, 0.1, 0)}) c.samples.emplace_back(p);
+    c.boundary = {0, 1};
+    cc.addCell(c);
+    cc.build();
+    return cc;
+  };
+  const CellComplex with = make(true), without = make(false);
+  const auto angleDeg = [](const V3& t) { return std::acos(std::min(1.0, std::abs(t.normalized().x()))) * 180 / kPi; };
+  const CellProjection at = with.projectOntoCell(2, V3(0, 0, 0));
+  ASSERT_EQ(at.status, PointStatus::Ok);
+  ASSERT_EQ(at.dim, 1);
+  EXPECT_LT(1.0 - std::abs(at.tangent.x()), 1e-12);
+  const V3 near(8e-4, 1e-4, 0);
+  const CellProjection a = with.projectOntoCell(2, near), b = without.projectOntoCell(2, near);
+  ASSERT_EQ(a.status, PointStatus::Ok);
+  ASSERT_EQ(b.status, PointStatus::Ok);
+  ASSERT_EQ(a.dim, 1);
+  ASSERT_EQ(b.dim, 1);
+  EXPECT_LT(angleDeg(a.tangent), 1.0);
+  EXPECT_GT(angleDeg(b.tangent), 10.0);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -498,6 +610,28 @@ TEST(CellComplexCube, DeterministicForOneAndTwoThreads) {
     ok += one[i].status == PointStatus::Ok;
   }
   EXPECT_GT(ok, 2900);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(CellComplexReadme, ExampleCompilesAndHolds) {
+  // The README example: a straight edge between two points; exact (1e-12).
+  pss::CellComplex cc;
+  int a = cc.addPoint({0, 0, 0}, 0.4), b = cc.addPoint({1, 0, 0}, 0.4);
+  pss::Cell edge;
+  edge.dim = 1;
+  edge.h = 0.4;
+  edge.boundary = {a, b};
+  for (double t : {0.25, 0.5, 0.75}) edge.samples.emplace_back(Eigen::Vector3d(t, 0, 0));
+  cc.addCell(edge);
+  cc.build();
+  pss::CellProjection r = cc.project({0.5, 0.1, 0});
+  ASSERT_EQ(r.status, pss::PointStatus::Ok);
+  EXPECT_EQ(r.dim, 1);
+  EXPECT_EQ(r.cell, 2);
+  EXPECT_LT((r.point - Eigen::Vector3d(0.5, 0, 0)).norm(), 1e-12);
 }
 
 }  // namespace

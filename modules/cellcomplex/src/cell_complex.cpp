@@ -37,6 +37,13 @@ double singularWeight(double r, double h) {
   return w > 0.0 ? w : 0.0;
 }
 
+Eigen::Vector3d smoothBoundaryBlend(const Eigen::Vector3d& q_inf, const Eigen::Vector3d& q_j, double h_j, double h) {
+  if (!(h_j < 0.0)) return q_inf;
+  const double t = h_j / h;
+  const double g = std::exp(-t * t);
+  return g * q_inf + (1.0 - g) * q_j;
+}
+
 CellComplex::CellComplex() = default;
 CellComplex::~CellComplex() = default;
 CellComplex::CellComplex(const CellComplex&) = default;

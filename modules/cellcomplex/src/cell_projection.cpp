@@ -26,7 +26,8 @@ struct CellEval {
   bool done = false;
   bool valid = false;       // a finite projection P_M(y) exists
   bool in_support = false;  // y lies in the cell's support (own samples or boundary projections weigh)
-  Eigen::Vector3d point = kNaN3;
+  Eigen::Vector3d point = kNaN3;      // the candidate P_M(y) (eq. 9.4)
+  Eigen::Vector3d reference = kNaN3;  // q passed to the cells this one bounds: P_M(y), or S_M(y) of eq. 9.6
   int landed = -1;  // the cell P_M(y) lies on (this cell, or one of its boundary cells after 9.4)
   Eigen::Vector3d normal = kNaN3;   // frame of the landed cell: normal of a 2-cell
   Eigen::Vector3d tangent = kNaN3;  // ... tangent of a 1-cell
@@ -89,7 +90,7 @@ void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<Bo
   const bool at_sweep_point = (z.array() == y0.array()).all();
   for (int b : self.cells_[std::size_t(id)].boundary) {
     CellEval be = at_sweep_point ? eval(b) : evalCell(b, z);
-    if (be.valid) terms.push_back({b, be.point, be});
+    if (be.valid) terms.push_back({b, be.reference, be});
   }
 }
 
@@ -220,6 +221,7 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
     const CellSample& s = cell.samples.front();
     out.valid = true;
     out.point = s.position;
+    out.reference = s.position;
     out.in_support = (y - s.position).norm() < h;
     out.landed = id;
     out.constraint_normal = s.normal;
@@ -274,6 +276,7 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
     const CellEval& b = terms[std::size_t(k)].eval;
     out.valid = true;
     out.point = b.point;
+    out.reference = b.point;
     out.landed = b.landed;
     out.normal = b.normal;
     out.tangent = b.tangent;
@@ -348,8 +351,14 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
     }
   }
   if (cell.dim == 1) out.fit_tangent = fit.dir;
-  if (fail >= 0 && opt.boundary_mode == BoundaryMode::HalfSpace) {
+  if (fail >= 0) {
+    // Outside a half-space the cell has no geometry (9.4): the candidate is q_j. With the
+    // smooth blend (9.6) only the reference point handed to the cells bounded by this one
+    // is blended [recon: S_M has no fixed points where h_j < 0, so the repeated sweep could
+    // not converge on it; the seed uses S_M for the attached cells' geometry].
     landOnBoundary(fail);
+    if (opt.boundary_mode == BoundaryMode::SmoothBlend)
+      out.reference = smoothBoundaryBlend(q, terms[std::size_t(fail)].q, fail_hj, h);
     return out;
   }
   out.valid = true;
@@ -357,13 +366,8 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
   out.status = PointStatus::Ok;
   if (cell.dim == 1) out.tangent = fit.dir;
   else out.normal = fit.dir;
-  if (fail >= 0) {
-    // (9.6) with h_j / h in the exponent [recon: scale invariance].
-    const double g = std::exp(-(fail_hj / h) * (fail_hj / h));
-    out.point = g * q + (1.0 - g) * terms[std::size_t(fail)].q;
-  } else {
-    out.point = q;
-  }
+  out.point = q;
+  out.reference = q;
   return out;
 }
 
@@ -421,9 +425,16 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
     }
     res.sweeps = sweep;
     if (best < 0) {
+      // No candidate: say why, if a cell in reach failed numerically.
       CellProjection none;
       none.sweeps = sweep;
       none.status = PointStatus::OutOfDomain;
+      for (int id : active) {
+        const CellEval& e = query.evals[std::size_t(id)];
+        if (e.done && e.status == PointStatus::Degenerate) none.status = PointStatus::Degenerate;
+        if (e.done && e.status == PointStatus::NoConvergence && none.status == PointStatus::OutOfDomain)
+          none.status = PointStatus::NoConvergence;
+      }
       return none;
     }
     const CellEval& e = query.evals[std::size_t(best)];

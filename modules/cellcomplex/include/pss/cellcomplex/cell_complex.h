@@ -63,7 +63,12 @@ struct Cell {
 /** \brief How a cell is restricted by its boundary. */
 enum class BoundaryMode {
   HalfSpace,   ///< eq. 9.4: reset to q_j where b_j^T (Q^inf - q_j) < 0 (the default; keeps P(x) = x on the cell)
-  SmoothBlend  ///< eq. 9.6: blend towards q_j with exp(-(h_j/h)^2) [recon: h_j / h for scale invariance]
+  /** eq. 9.6: the candidate of the cell is still q_j outside a half-space (no geometry there),
+   *  but the reference point a curve hands to the patches it bounds is blended,
+   *  exp(-(h_j/h)^2) Q^inf + (1 - exp(-(h_j/h)^2)) q_j, so the patches are smooth across the
+   *  planes through the curve's end points [recon: h_j / h for scale invariance; the blended
+   *  point is used only as a reference, since it is a fixed point nowhere in h_j < 0]. */
+  SmoothBlend
 };
 
 /** \brief Options of the cell-complex projection ([recon] where noted). */
