@@ -5,7 +5,8 @@ pss_add_module(io
     src/atomic_file.cpp
     src/image_io.cpp
     src/mesh_io.cpp
-  DEPS pss::common
+    src/cell_complex_io.cpp
+  DEPS pss::common pss::cellcomplex
   PCL_LIBS ${PCL_IO_LIBRARIES})
 # libpng (Debian libpng-dev, also pulled in by VTK) reads PNGs back (loadRgbPng).
 find_package(PNG REQUIRED)
