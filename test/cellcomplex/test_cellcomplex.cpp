@@ -472,6 +472,57 @@ TEST(CellComplexConstraints, PrescribedEndTangentIsInterpolated) {
   EXPECT_GT(angleDeg(b.tangent), 10.0);
 }
 
+TEST(CellComplexConstraints, PrescribedNormalsMakeTwoPatchesMeetSmoothly) {
+  // The parabolic cylinder z = x^2 / 2 cut along the line x = 0 into two patches A (x < 0) and
+  // B (x > 0) bounded by one curve C (with two end points). Analytic normals at x = -+d are
+  // (-+d, 0, 1) / |.|: a jump of 2 atan(d) = 0.57 deg at d = 0.005. Each patch alone fits its
+  // plane one-sidedly, tilting it by about the slope at the mean |x| of its support (~h/3 =
+  // 0.05 rad = 3 deg per side, so a jump of ~6 deg). With the normal e_z prescribed on C's
+  // samples (9.3.1), the frames at the curve are e_z and the jump falls below 1 deg; without,
+  // it stays above 3 deg (measured: 0.09 deg with, 4.0 deg without).
+  const auto make = [](bool constrained) {
+    const double h = 0.15;
+    CellComplex cc;
+    cc.addPoint(V3(0, -0.6, 0), h);
+    cc.addPoint(V3(0, 0.6, 0), h);
+    Cell c;
+    c.dim = 1;
+    c.h = h;
+    for (int i = -11; i <= 11; ++i) c.samples.emplace_back(V3(0, 0.05 * i, 0), constrained ? V3(0, 0, 1) : V3(0, 0, 0));
+    c.boundary = {0, 1};
+    const int curve = cc.addCell(c);
+    for (double side : {-1.0, 1.0}) {
+      Cell f;
+      f.dim = 2;
+      f.h = h;
+      for (int i = 1; i <= 12; ++i)
+        for (int j = -12; j <= 12; ++j) {
+          const double x = side * 0.05 * i;
+          f.samples.emplace_back(V3(x, 0.05 * j, 0.5 * x * x));
+        }
+      f.boundary = {curve};
+      cc.addCell(f);
+    }
+    cc.build();
+    return cc;
+  };
+  const double d = 0.005;
+  for (bool constrained : {true, false}) {
+    const CellComplex cc = make(constrained);
+    for (double y : {-0.2, 0.0, 0.23}) {
+      const CellProjection a = cc.projectOntoCell(3, V3(-d, y, 0.5 * d * d + 0.01));
+      const CellProjection b = cc.projectOntoCell(4, V3(d, y, 0.5 * d * d + 0.01));
+      ASSERT_EQ(a.status, PointStatus::Ok);
+      ASSERT_EQ(b.status, PointStatus::Ok);
+      ASSERT_EQ(a.dim, 2);
+      ASSERT_EQ(b.dim, 2);
+      const double jump = std::acos(std::min(1.0, std::abs(a.normal.dot(b.normal)))) * 180 / kPi;
+      if (constrained) EXPECT_LT(jump, 1.0) << y;
+      else EXPECT_GT(jump, 3.0) << y;
+    }
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // A cube: 8 points, 12 curves, 6 faces.
 
