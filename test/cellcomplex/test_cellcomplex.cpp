@@ -241,6 +241,42 @@ TEST(CellComplexFig96, FaceContainsItsBoundaryCurves) {
   }
 }
 
+TEST(CellComplexFig96, SmoothBlendKeepsInterpolationAndChangesTheCorners) {
+  // With the blend (9.6) the curves still pass through their end points and the face still
+  // contains its curves (the reference a curve hands on equals its candidate wherever that
+  // lies inside its half-spaces, in particular on the curve), both to 1e-9 as above; near the
+  // corners, where the curves' planes through their end points cut the face's support, the
+  // face moves (the blend's purpose): some face point differs from the half-space mode by
+  // more than 1e-3 (measured 4.5e-3 on this ring at 0.85 x the corner radius).
+  Fig96 hard;
+  Fig96 s;
+  pss::CellComplexOptions o;
+  o.boundary_mode = pss::BoundaryMode::SmoothBlend;
+  s.cc.setOptions(o);
+  for (int k = 0; k < 5; ++k) {
+    const CellProjection r = s.cc.projectOntoCell(s.curve_ids[k], s.corners[k]);
+    ASSERT_EQ(r.status, PointStatus::Ok);
+    EXPECT_LT((r.point - s.corners[k]).norm(), 1e-9);
+    const V3 x = 0.5 * (s.corners[k] + s.corners[(k + 1) % 5]) + V3(0, 0, 0.05);
+    const CellProjection q = s.cc.projectOntoCell(s.curve_ids[k], x);
+    ASSERT_EQ(q.status, PointStatus::Ok);
+    const CellProjection f = s.cc.projectOntoCell(s.face, q.point);
+    ASSERT_EQ(f.status, PointStatus::Ok);
+    EXPECT_LT((f.point - q.point).norm(), 1e-9);
+  }
+  double largest = 0.0;
+  for (int i = 0; i < 50; ++i) {
+    const double a = 2 * kPi * i / 50;
+    const V3 x(0.85 * std::cos(a), 0.85 * std::sin(a), 0.2);
+    const CellProjection p = hard.cc.projectOntoCell(hard.face, x), q = s.cc.projectOntoCell(s.face, x);
+    ASSERT_EQ(p.status, PointStatus::Ok);
+    ASSERT_EQ(q.status, PointStatus::Ok);
+    largest = std::max(largest, (p.point - q.point).norm());
+  }
+  EXPECT_GT(largest, 1e-3);
+  std::printf("fig 9.6 blend: largest change %.3g\n", largest);
+}
+
 // ---------------------------------------------------------------------------------------
 // A unit square patch bounded by 4 straight curves and 4 corner points.
 

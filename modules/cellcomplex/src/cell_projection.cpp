@@ -89,6 +89,12 @@ void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<Bo
   terms.clear();
   const bool at_sweep_point = (z.array() == y0.array()).all();
   for (int b : self.cells_[std::size_t(id)].boundary) {
+    // Outside a curve's box no sample and no end point weighs at z: it has no projection
+    // there, so skipping it changes nothing (0-cells are constant and always taken).
+    if (self.cells_[std::size_t(b)].dim > 0 && !at_sweep_point &&
+        ((z.array() < self.box_min_[std::size_t(b)].array()).any() ||
+         (z.array() > self.box_max_[std::size_t(b)].array()).any()))
+      continue;
     CellEval be = at_sweep_point ? eval(b) : evalCell(b, z);
     if (be.valid) terms.push_back({b, be.reference, be});
   }
