@@ -371,6 +371,31 @@ TEST(CellComplexSquare, FarOrInvalidQueriesFailWithNaN) {
   EXPECT_TRUE(bad.point.array().isNaN().all());
 }
 
+TEST(CellComplexSquare, DegenerateCellsFailWithNaN) {
+  // A patch whose samples lie on one line has no plane (the covariance has rank one): every
+  // query in reach fails as Degenerate with a NaN point; a curve with all samples at one
+  // point likewise. Nothing throws or crashes, including queries exactly at a sample.
+  CellComplex cc;
+  Cell line;
+  line.dim = 2;
+  line.h = 0.3;
+  for (int i = 0; i < 10; ++i) line.samples.emplace_back(V3(0.1 * i, 0, 0));
+  line.closed = true;
+  cc.addCell(line);
+  Cell dot;
+  dot.dim = 1;
+  dot.h = 0.3;
+  for (int i = 0; i < 5; ++i) dot.samples.emplace_back(V3(5, 5, 5));
+  cc.addCell(dot);
+  cc.build();
+  for (const V3& x : {V3(0.35, 0.05, 0.02), V3(0.3, 0, 0), V3(5, 5, 5), V3(5.1, 5, 5)}) {
+    const CellProjection r = cc.project(x);
+    EXPECT_EQ(r.status, PointStatus::Degenerate) << x.transpose();
+    EXPECT_TRUE(r.point.array().isNaN().all());
+    EXPECT_EQ(r.cell, -1);
+  }
+}
+
 TEST(CellComplexSquare, LargeCellUsesTheGrid) {
   // 250 x 250 samples in one patch, h = 3 spacings: with the grid each query touches ~30
   // samples, so 4000 queries take milliseconds (an O(n) scan would touch 2.5e8). Plane exact
