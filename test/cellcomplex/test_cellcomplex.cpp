@@ -120,6 +120,16 @@ TEST(CellComplexValidate, BadComplexesNameTheCell) {
     c3.addCell(two);
     pss::test::expectInvalid([&] { c3.validate(); }, "cell 0 is a 0-cell with 2 samples");
   }
+  {  // options out of range
+    CellComplex cc;
+    pss::CellComplexOptions o;
+    o.local_tolerance = 0.0;
+    pss::test::expectInvalid([&] { cc.setOptions(o); }, "local_tolerance = 0");
+    o = pss::CellComplexOptions();
+    o.max_sweeps = 0;
+    pss::test::expectInvalid([&] { cc.setOptions(o); }, "max_sweeps = 0");
+    pss::test::expectInvalid([&] { cc.projectOntoCell(0, V3(0, 0, 0)); }, "not built");
+  }
   {  // projecting before build()
     CellComplex cc;
     cc.addPoint(V3(0, 0, 0), 0.5);
