@@ -77,3 +77,29 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pssConfigVersion.cm
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pssConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/pssConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pss)
+
+# API reference of the public headers: cmake --build build --target doc (build/doc/html).
+# Doxygen warnings are errors (docs/doxygen/Doxyfile.in); the test doc.public_headers runs it.
+find_package(Doxygen QUIET)
+if(DOXYGEN_FOUND)
+  file(GLOB pss_doc_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/modules/*/include)
+  set(PSS_DOC_INPUT "")
+  foreach(d ${pss_doc_dirs})
+    string(APPEND PSS_DOC_INPUT " \"${d}\"")
+  endforeach()
+  set(PSS_DOC_STRIP "${PSS_DOC_INPUT}")
+  set(PSS_DOC_OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/doc)
+  configure_file(docs/doxygen/Doxyfile.in ${CMAKE_CURRENT_BINARY_DIR}/Doxyfile @ONLY)
+  add_custom_target(doc
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${PSS_DOC_OUTPUT}
+    COMMAND ${DOXYGEN_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/Doxyfile
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    COMMENT "Doxygen: API reference in ${PSS_DOC_OUTPUT}/html (warnings are errors)"
+    VERBATIM)
+  if(PSS_BUILD_TESTS)
+    add_test(NAME doc.public_headers_without_warnings
+      COMMAND ${CMAKE_COMMAND} --build ${CMAKE_CURRENT_BINARY_DIR} --target doc)
+  endif()
+else()
+  message(STATUS "Doxygen not found: no doc target (scripts/install_deps.sh installs it)")
+endif()
