@@ -103,3 +103,18 @@ if(DOXYGEN_FOUND)
 else()
   message(STATUS "Doxygen not found: no doc target (scripts/install_deps.sh installs it)")
 endif()
+
+# A Debian package of the libraries, headers, CMake package and tools: cpack -G DEB (in the
+# build directory). The test consumer.deb_package_and_examples builds one, unpacks it into a
+# temporary root, and builds and runs the consumer project and examples/ against it.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME pss)
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Point set surfaces for the Point Cloud Library (libraries, headers, tools)")
+set(CPACK_PACKAGE_CONTACT "PSS developers <pss@localhost>")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libpcl-dev (>= 1.13), libeigen3-dev, libpng-dev, libomp-dev")
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS OFF)
+include(CPack)
