@@ -65,6 +65,7 @@ struct Settings {
   bool size_given = false;
   double azimuth = kDefaultAzimuth, elevation = kDefaultElevation, fov = kDefaultFov;
   bool fov_given = false;
+  bool orbit_given = false;  ///< -azimuth or -elevation
   pss::tools::SurfaceSettings support;  // -radius -k -radius_scale -normals -kernel -eps -no_off_center -threads
   pss::RayOperator method = pss::RayIntersectionOptions().method;
   View view = View::Auto;
@@ -213,9 +214,13 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     if (!(x[0] < x[1])) throw UsageError("option " + a + ": '" + v + "' needs L < H");
     s.range_lo = x[0], s.range_hi = x[1], s.has_range = true;
   });
-  parser.value("-azimuth", [&](const std::string& a, const std::string& v) { s.azimuth = parseDouble(a, v); });
+  parser.value("-azimuth", [&](const std::string& a, const std::string& v) {
+    s.azimuth = parseDouble(a, v);
+    s.orbit_given = true;
+  });
   parser.value("-elevation", [&](const std::string& a, const std::string& v) {
     s.elevation = parseDouble(a, v);
+    s.orbit_given = true;
     if (!(std::abs(s.elevation) <= 90.0)) throw UsageError("option -elevation: " + v + " must be in [-90, 90]");
   });
   parser.value("-fov", [&](const std::string& a, const std::string& v) {
@@ -350,17 +355,25 @@ pss::PinholeCamera makeCamera(const Settings& s, const pcl::PointCloud<PointT>& 
     return c;
   }
   // Orbit (or -from / -look_at) in the world frame.
-  Eigen::Vector3d up;
-  if (s.up_axis >= 0)
-    up = pss::PinholeCamera::axis(s.up_axis, s.up_sign);
-  else
-    up = organized && identity ? Eigen::Vector3d(0, -1, 0) : Eigen::Vector3d(0, 1, 0);
   Eigen::Vector3d lo = R * samples.positions[0] + t, hi = lo;
   for (const Eigen::Vector3d& p : samples.positions) {
     const Eigen::Vector3d w = R * p + t;
     lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
   }
   const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  const Eigen::Vector3d target = s.has_look_at ? s.look_at : centre;
+  // A scan is seen from its sensor's side: with no -azimuth / -elevation / -from, and the
+  // sensor origin (the VIEWPOINT translation; the origin for an identity pose) outside the
+  // cloud's bounding box, the camera sits on the line from the target towards the sensor, at
+  // the orbit's distance. Models (the origin inside their box) keep the default orbit.
+  const Eigen::Vector3d margin = 0.05 * (hi - lo);
+  const bool outside = ((t.array() < (lo - margin).array()) || (t.array() > (hi + margin).array())).any();
+  const bool sensor_side = !s.has_from && !s.orbit_given && outside && (t - target).norm() > 0.0;
+  Eigen::Vector3d up;
+  if (s.up_axis >= 0)
+    up = pss::PinholeCamera::axis(s.up_axis, s.up_sign);
+  else  // a scan in its sensor frame (identity pose) has y down, as pcl_viewer shows it
+    up = (organized || sensor_side) && identity ? Eigen::Vector3d(0, -1, 0) : Eigen::Vector3d(0, 1, 0);
   double radius = 0.0;
   for (const Eigen::Vector3d& p : samples.positions) radius = std::max(radius, (R * p + t - centre).norm());
   pss::PinholeCamera w;
@@ -368,9 +381,14 @@ pss::PinholeCamera makeCamera(const Settings& s, const pcl::PointCloud<PointT>& 
     w = pss::PinholeCamera::lookAt(s.from, s.has_look_at ? s.look_at : centre, up, s.width, s.height, s.fov);
     described = "from the given point";
   } else {
-    w = pss::PinholeCamera::orbit(s.has_look_at ? s.look_at : centre, radius, s.azimuth, s.elevation, s.width, s.height,
-                                  s.fov, up);
+    w = pss::PinholeCamera::orbit(target, radius, s.azimuth, s.elevation, s.width, s.height, s.fov, up);
     described = "orbit";
+    if (sensor_side) {
+      const double distance = (w.eye - target).norm();
+      w = pss::PinholeCamera::lookAt(target + distance * (t - target).normalized(), target, up, s.width, s.height,
+                                     s.fov);
+      described = "orbit from the sensor's side";
+    }
   }
   const char* names[] = {"x", "y", "z"};
   int k = 0;

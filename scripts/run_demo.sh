@@ -20,8 +20,8 @@ mkdir -p "$root/out"
 echo
 "$build/apps/pss_mesh" "$root/data/milk.pcd" "$root/out/milk_mesh.ply"
 echo
-# The Kinect looks along +z: a camera below the x-y plane (elevation -80) sees the scanned side.
-"$build/apps/pss_render" "$root/data/milk.pcd" "$root/out/milk.png" -azimuth -90 -elevation -80
+# The default camera sees a scan from its sensor's side, upright (y down in the sensor frame).
+"$build/apps/pss_render" "$root/data/milk.pcd" "$root/out/milk.png" -shadows
 echo
 echo "Results:"
 echo "  out/milk_pss.pcd   (pcl_viewer out/milk_pss.pcd -normals 5 -normals_scale 0.01)"

@@ -211,6 +211,47 @@ TEST_F(PssRender, UpAxisKeepsAModelUpright) {
   EXPECT_GT(lying.x1 - lying.x0, lying.y1 - lying.y0);
 }
 
+// A scan away from its sensor (identity VIEWPOINT: the sensor at the origin) is seen from the
+// sensor's side by default, in the sensor frame's convention (x right, y down, as pcl_viewer
+// shows it): a square at z = 2 with its (x > 0, y < 0) quadrant cut away shows the gap at the
+// upper right. A model around the origin keeps the plain orbit.
+TEST_F(PssRender, ScanIsSeenFromItsSensorSide) {
+  pcl::PointCloud<pcl::PointXYZ> scan;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j) {
+      const float x = -0.5f + i / 59.0f, y = -0.5f + j / 59.0f;
+      if (x > 0.05f && y < -0.05f) continue;
+      scan.push_back(pcl::PointXYZ(x, y, 2.0f + 0.05f * x * x));
+    }
+  pss::io::saveCloud((out_ / "scan.pcd").string(), scan, true);
+  const Result r = run("OUT/scan.pcd OUT/s.png -width 120 -height 120 -k 12");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("orbit from the sensor's side, up -y"), std::string::npos) << r.out;
+  const pss::io::RgbImage image = pss::io::loadRgbPng((out_ / "s.png").string());
+  int x0 = 1 << 30, x1 = -1, y0 = 1 << 30, y1 = -1;
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x)
+      if (!isBackground(image.pixel(x, y))) x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+  ASSERT_GT(x1 - x0, 20);
+  const int cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+  int quadrant[2][2] = {{0, 0}, {0, 0}};  // [bottom][right]
+  for (int y = y0; y <= y1; ++y)
+    for (int x = x0; x <= x1; ++x)
+      if (!isBackground(image.pixel(x, y))) ++quadrant[y > cy][x > cx];
+  std::printf("[ measured ] hits per quadrant: top left %d, top right %d, bottom left %d, bottom right %d\n",
+              quadrant[0][0], quadrant[0][1], quadrant[1][0], quadrant[1][1]);
+  EXPECT_LT(quadrant[0][1], quadrant[0][0] / 2);  // the surface reaches a support radius into the gap
+  EXPECT_GT(quadrant[1][1], quadrant[0][0] / 2);
+  EXPECT_GT(quadrant[1][0], quadrant[0][0] / 2);
+  // A model whose box holds the sensor origin: the orbit.
+  pcl::PointCloud<pcl::PointXYZ> model;
+  for (const auto& p : scan) model.push_back(pcl::PointXYZ(p.x, p.y, p.z - 2.0f));
+  pss::io::saveCloud((out_ / "model.pcd").string(), model, true);
+  const Result m = run("OUT/model.pcd OUT/m.png -width 64 -height 64 -k 12");
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_NE(m.out.find("camera orbit, up +y"), std::string::npos) << m.out;
+}
+
 // Colour by a field of the input: the bar at the right edge runs from blue (low, bottom) to
 // red (high, top); curvature works too. Shadows and occlusion stay thread-independent.
 TEST_F(PssRender, ColourBarShadowsAndOcclusion) {
