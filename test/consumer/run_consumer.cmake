@@ -3,14 +3,8 @@ file(REMOVE_RECURSE ${PSS_CONSUMER_WORK})
 set(prefix ${PSS_CONSUMER_WORK}/prefix)
 set(build ${PSS_CONSUMER_WORK}/build)
 
-function(step name)
-  message(STATUS "consumer: ${name}")
-  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "consumer: ${name} failed (${rc})\n${out}\n${err}")
-  endif()
-  set(step_output "${out}" PARENT_SCOPE)
-endfunction()
+set(step_prefix consumer)
+include(${CMAKE_CURRENT_LIST_DIR}/steps.cmake)
 
 step("install" ${CMAKE_COMMAND} --install ${PSS_BUILD_DIR} --prefix ${prefix})
 step("configure" ${CMAKE_COMMAND} -S ${PSS_CONSUMER_SOURCE} -B ${build}
