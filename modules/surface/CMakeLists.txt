@@ -22,6 +22,7 @@ pss_add_module(surface
     src/marching_cubes.cpp
     src/pss_reconstruction.cpp
     src/ray_tracing.cpp
+    src/distance.cpp
   DEPS pss::common
   PCL_LIBS ${PCL_SURFACE_LIBRARIES})
 # The hot loop is also built for AVX2+FMA and chosen at run time (__builtin_cpu_supports).

@@ -25,6 +25,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -217,6 +218,31 @@ void loadCloud(const std::string& path, pcl::PCLPointCloud2& cloud, Eigen::Vecto
   if (orientation) *orientation = q;
 }
 
+namespace {
+
+/** Rewrites the PLY file \a tmp with "comment <line>" lines after its format line (PCL's
+ *  writer has no way to add comments). Returns "" or why it failed. */
+std::string insertPlyComments(const std::string& tmp, const std::vector<std::string>& comments) {
+  std::string bytes;
+  {
+    std::ifstream in(tmp, std::ios::binary);
+    if (!in) return "cannot read back the temporary file";
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::size_t format = bytes.find("\nformat ");
+  const std::size_t end = format == std::string::npos ? format : bytes.find('\n', format + 1);
+  if (end == std::string::npos) return "PCL's writer produced a PLY header without a format line";
+  std::string lines;
+  for (const std::string& c : comments) lines += "comment " + c + "\n";
+  bytes.insert(end + 1, lines);
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  return out ? "" : "cannot write the header comments (disk full?)";
+}
+
+}  // namespace
+
 void saveCloud(const std::string& path, const pcl::PCLPointCloud2& cloud, const SaveOptions& options) {
   const std::string fn = "pss::io::saveCloud";
   const CloudFormat format = formatFromPath(path);
@@ -225,6 +251,12 @@ void saveCloud(const std::string& path, const pcl::PCLPointCloud2& cloud, const 
   if (cloud.fields.empty()) throw InvalidInputError(fn + ": the cloud for " + quoted(path) + " has no fields");
   if (cloud.data.size() < n * cloud.point_step)
     throw InvalidInputError(fn + ": the cloud for " + quoted(path) + " has less data than width x height points");
+
+  for (const std::string& c : options.comments)
+    if (c.find_first_of("\r\n") != std::string::npos)
+      throw InvalidInputError(fn + ": a header comment for " + quoted(path) + " contains a line break");
+  if (!options.comments.empty() && format != CloudFormat::Ply)
+    throw InvalidInputError(fn + ": header comments are written to PLY files only, not to " + quoted(path));
 
   detail::writeAtomically(fn, path, [&](const std::string& tmp) -> std::string {
     int rc;
@@ -237,7 +269,9 @@ void saveCloud(const std::string& path, const pcl::PCLPointCloud2& cloud, const 
       rc = options.binary ? writer.writeBinary(tmp, cloud, options.origin, options.orientation, false)
                           : writer.writeASCII(tmp, cloud, options.origin, options.orientation, 8, false);
     }
-    return rc < 0 ? "PCL's writer failed (disk full or not writable?)" : "";
+    if (rc < 0) return "PCL's writer failed (disk full or not writable?)";
+    if (!options.comments.empty()) return insertPlyComments(tmp, options.comments);
+    return "";
   });
 }
 

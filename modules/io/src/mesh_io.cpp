@@ -1,4 +1,5 @@
 #include <pss/common/detail/util.h>
+#include <pss/io/cloud_io.h>
 #include <pss/io/mesh_io.h>
 
 #include "atomic_file.h"
@@ -82,6 +83,44 @@ void saveMesh(const std::string& path, const pcl::PolygonMesh& mesh, const SaveM
     if (::stat(tmp.c_str(), &written) != 0 || written.st_size == 0) return "PCL's writer produced no data";
     return "";
   });
+}
+
+std::size_t plyFaceCount(const std::string& path) {
+  std::string ext = pss::detail::toLower(fs::path(path).extension().string());
+  if (ext != ".ply") return 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IOError("pss::io::plyFaceCount: cannot open " + quoted(path));
+  std::string line;
+  for (int k = 0; k < 10000 && std::getline(in, line); ++k) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line == "end_header") break;
+    if (line.rfind("element face ", 0) == 0) {
+      const std::string count = line.substr(13);
+      char* end = nullptr;
+      const unsigned long long n = std::strtoull(count.c_str(), &end, 10);
+      return end != count.c_str() ? static_cast<std::size_t>(n) : 0;
+    }
+  }
+  return 0;
+}
+
+void loadMesh(const std::string& path, pcl::PolygonMesh& mesh) {
+  const std::string fn = "pss::io::loadMesh";
+  pcl::PCLPointCloud2 vertices;
+  loadCloud(path, vertices);  // the checks of the header and the vertex data
+  pcl::PolygonMesh read;
+  pcl::PLYReader reader;
+  if (reader.read(path, read) < 0) throw IOError(fn + ": PCL's PLY reader failed on " + quoted(path));
+  if (read.polygons.empty()) throw IOError(fn + ": " + quoted(path) + " has no faces");
+  const std::size_t n = static_cast<std::size_t>(vertices.width) * vertices.height;
+  for (std::size_t p = 0; p < read.polygons.size(); ++p)
+    for (const auto v : read.polygons[p].vertices)
+      if (static_cast<std::size_t>(v) >= n)
+        throw IOError(fn + ": face " + std::to_string(p) + " of " + quoted(path) + " names vertex " +
+                      std::to_string(v) + " (the file has " + std::to_string(n) + ")");
+  mesh.cloud = std::move(vertices);
+  mesh.polygons = std::move(read.polygons);
+  mesh.header = read.header;
 }
 
 }  // namespace io

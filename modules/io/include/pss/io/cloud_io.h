@@ -122,6 +122,9 @@ struct SaveOptions {
   bool binary = true;  ///< binary PCD / binary_little_endian PLY; false writes ascii (8 significant digits)
   Eigen::Vector4f origin = Eigen::Vector4f::Zero();                 ///< sensor origin (PCD VIEWPOINT)
   Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();  ///< sensor orientation (PCD VIEWPOINT)
+  /** PLY only: lines written as "comment <line>" in the header, after PCL's own comments
+   *  (e.g. what a colour map means). A line must not contain a line break. */
+  std::vector<std::string> comments;
 };
 
 /** \brief Writes a blob to a .pcd or .ply file, atomically.

@@ -1,6 +1,6 @@
 #pragma once
 /** \file mesh_io.h
- *  \brief Atomic writing of triangle meshes (pcl::PolygonMesh) as PLY, VTK or OBJ.
+ *  \brief Atomic writing of triangle meshes (pcl::PolygonMesh) as PLY, VTK or OBJ; reading PLY meshes.
  *
  *  Like saveCloud: the format comes from the extension, the mesh is written to a temporary
  *  file beside the target, flushed and renamed onto it, so the target is either the old file
@@ -13,6 +13,7 @@
  *  \endcode */
 #include <pcl/PolygonMesh.h>
 
+#include <cstddef>
 #include <string>
 
 namespace pss {
@@ -42,6 +43,17 @@ struct SaveMeshOptions {
  *  cloud without x y z fields, or a polygon index out of range
  *  \throws IOError when the directory does not exist or the file cannot be written */
 void saveMesh(const std::string& path, const pcl::PolygonMesh& mesh, const SaveMeshOptions& options = SaveMeshOptions());
+
+/** \brief The number of faces the header of the PLY file \a path declares ("element face N");
+ *  0 for a file that is not .ply or has no face element. Reads the header only.
+ *  \throws IOError when the file cannot be opened */
+std::size_t plyFaceCount(const std::string& path);
+
+/** \brief Reads a PLY mesh: its vertices, checked as loadCloud checks a cloud, into
+ *  mesh.cloud, and its faces into mesh.polygons.
+ *  \throws IOError when the file is missing, malformed, has no faces, or a face names a vertex
+ *  that does not exist */
+void loadMesh(const std::string& path, pcl::PolygonMesh& mesh);
 
 }  // namespace io
 }  // namespace pss
