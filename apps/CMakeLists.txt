@@ -1,6 +1,6 @@
 # Command-line tools, PCL-tools style: one small main() per tool.
 # What the tools share: option parsing, help lines, progress, the support/surface option block.
-add_library(pss_tools STATIC tool_support.cpp support_options.cpp)
+add_library(pss_tools STATIC tool_support.cpp support_options.cpp drawing.cpp)
 target_link_libraries(pss_tools PUBLIC pss::surface pss::io)
 target_compile_options(pss_tools PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
@@ -34,3 +34,8 @@ add_executable(pss_resample pss_resample.cpp)
 target_link_libraries(pss_resample PRIVATE pss_tools pss::floaters pss::io)
 target_compile_options(pss_resample PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_resample RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(pss_distance pss_distance.cpp)
+target_link_libraries(pss_distance PRIVATE pss_tools pss::surface pss::io)
+target_compile_options(pss_distance PRIVATE -Wall -Wextra -Wno-unused-parameter)
+install(TARGETS pss_distance RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

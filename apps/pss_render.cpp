@@ -16,6 +16,7 @@
 #include <pss/surface/ray_intersection.h>
 #include <pss/surface/ray_tracing.h>
 
+#include "drawing.h"
 #include "support_options.h"
 #include "tool_support.h"
 
@@ -41,6 +42,9 @@ using pss::tools::parseDouble;
 using pss::tools::parseInt;
 using pss::tools::parseName;
 using pss::tools::UsageError;
+using pss::tools::coolWarm;
+using pss::tools::drawText;
+using pss::tools::shortNumber;
 
 namespace {
 
@@ -242,54 +246,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
 }
 
 // ---------------------------------------------------------------------------------------
-// Colour: a diverging cool-warm map, a colour bar and its range in a small pixel font.
-
-/** Blue (low) - grey - red (high), linear in RGB between three stops (Moreland's cool-warm
- *  end points). \a u in [0, 1]. */
-void coolWarm(double u, double rgb[3]) {
-  static const double stops[3][3] = {{0.230, 0.299, 0.754}, {0.865, 0.865, 0.865}, {0.706, 0.016, 0.150}};
-  u = std::clamp(u, 0.0, 1.0);
-  const int k = u < 0.5 ? 0 : 1;
-  const double f = u < 0.5 ? 2 * u : 2 * u - 1;
-  for (int c = 0; c < 3; ++c) rgb[c] = (1 - f) * stops[k][c] + f * stops[k + 1][c];
-}
-
-/** 3 x 5 glyphs of the characters of a number (rows top down, 3 bits each, high bit left). */
-const unsigned char* glyph(char ch) {
-  static const unsigned char digits[10][5] = {{7, 5, 5, 5, 7}, {2, 6, 2, 2, 7}, {7, 1, 7, 4, 7}, {7, 1, 7, 1, 7},
-                                              {5, 5, 7, 1, 1}, {7, 4, 7, 1, 7}, {7, 4, 7, 5, 7}, {7, 1, 1, 1, 1},
-                                              {7, 5, 7, 5, 7}, {7, 5, 7, 1, 7}};
-  static const unsigned char dot[5] = {0, 0, 0, 0, 2}, minus[5] = {0, 0, 7, 0, 0}, plus[5] = {0, 2, 7, 2, 0},
-                             e[5] = {7, 4, 7, 4, 7}, blank[5] = {0, 0, 0, 0, 0};
-  if (ch >= '0' && ch <= '9') return digits[ch - '0'];
-  if (ch == '.') return dot;
-  if (ch == '-') return minus;
-  if (ch == '+') return plus;
-  if (ch == 'e') return e;
-  return blank;
-}
-
-/** Draws \a text at (x, y) (top left) with glyphs scaled by \a scale, clipped to the image. */
-void drawText(pss::io::RgbImage& image, int x, int y, const std::string& text, int scale, const unsigned char rgb[3]) {
-  for (std::size_t k = 0; k < text.size(); ++k) {
-    const unsigned char* g = glyph(text[k]);
-    const int x0 = x + static_cast<int>(k) * 4 * scale;
-    for (int r = 0; r < 5; ++r)
-      for (int c = 0; c < 3; ++c)
-        if (g[r] & (4 >> c))
-          for (int dy = 0; dy < scale; ++dy)
-            for (int dx = 0; dx < scale; ++dx) {
-              const int px = x0 + c * scale + dx, py = y + r * scale + dy;
-              if (px >= 0 && px < image.width && py >= 0 && py < image.height) std::copy(rgb, rgb + 3, image.pixel(px, py));
-            }
-  }
-}
-
-std::string shortNumber(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3g", v);
-  return b;
-}
+// Colour: a colour bar and its range in the small pixel font (apps/drawing.h).
 
 /** A vertical colour bar at the right edge, high at the top, its range written above and below. */
 void drawColourBar(pss::io::RgbImage& image, double lo, double hi) {
