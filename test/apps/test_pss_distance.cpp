@@ -100,6 +100,7 @@ protected:
     put("sphere.pcd", shell(3000, 1.0, 0));
     put("shell.pcd", shell(500, 1.1, 1));
     put("near.pcd", shell(400, 1.02, 0));
+    put("far.pcd", shell(50, 5.0, 0));
     put("mesh.ply", sphereMesh());
     put("empty.pcd", cloudHeader(0));
     std::string nan = cloudHeader(5);
@@ -142,7 +143,7 @@ const BadCase kBadCases[] = {
     {"BinsZero", "sphere.pcd shell.pcd -histogram OUT/h.png -bins 0", "option -bins: 0 must be at least 1", 2},
     {"UnknownOption", "sphere.pcd shell.pcd -out OUT/o.ply -frobnicate", "unknown option '-frobnicate'", 2},
     {"MissingDirectory", "sphere.pcd shell.pcd -out OUT/no/o.ply", "does not exist", 1},
-    {"SurfaceOutOfReach", "sphere.pcd nan.pcd -to_surface -out OUT/o.ply", "got a distance", 1},
+    {"SurfaceOutOfReach", "sphere.pcd far.pcd -to_surface -radius 0.2 -out OUT/o.ply", "outside the surface's support", 1},
 };
 
 class PssDistanceBadInput : public PssDistance, public ::testing::WithParamInterface<BadCase> {};

@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 namespace fs = std::filesystem;
@@ -87,6 +88,33 @@ TEST_F(CloudIo, EllipsoidRoundTripPcdAndPly) {
     }
   }
   EXPECT_EQ(temporaries(), 0);
+}
+
+TEST_F(CloudIo, PlyHeaderComments) {
+  pcl::PointCloud<pcl::PointXYZ> c;
+  c.push_back(pcl::PointXYZ(1, 2, 3));
+  pcl::PCLPointCloud2 blob;
+  pss::io::toPackedCloud2(c, blob);
+  pss::io::SaveOptions o;
+  o.comments = {"colour map: cool-warm", "range: 0 1"};
+  for (bool binary : {true, false}) {
+    o.binary = binary;
+    pss::io::saveCloud(path("c.ply"), blob, o);
+    std::ifstream in(path("c.ply"), std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t end = text.find("end_header");
+    EXPECT_LT(text.find("comment colour map: cool-warm\ncomment range: 0 1\n"), end);
+    pcl::PointCloud<pcl::PointXYZ> back;
+    pss::io::loadCloud(path("c.ply"), back);
+    ASSERT_EQ(back.size(), 1u);
+    EXPECT_EQ(back[0].z, 3.0f);
+  }
+  o.comments = {"two\nlines"};
+  EXPECT_THROW(pss::io::saveCloud(path("d.ply"), blob, o), pss::InvalidInputError);
+  o.comments = {"pcd"};
+  EXPECT_THROW(pss::io::saveCloud(path("d.pcd"), blob, o), pss::InvalidInputError);
+  EXPECT_FALSE(fs::exists(path("d.ply")));
+  EXPECT_FALSE(fs::exists(path("d.pcd")));
 }
 
 TEST_F(CloudIo, PackedBlobHasNoPadding) {

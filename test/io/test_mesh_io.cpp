@@ -77,6 +77,33 @@ TEST_F(MeshIo, PlyRoundTripBinaryAndAscii) {
   EXPECT_EQ(temporaries(), 0);
 }
 
+TEST_F(MeshIo, LoadMeshAndFaceCount) {
+  pss::io::saveMesh(path("t.ply"), tetrahedron());
+  EXPECT_EQ(pss::io::plyFaceCount(path("t.ply")), 4u);
+  pcl::PolygonMesh back;
+  pss::io::loadMesh(path("t.ply"), back);
+  EXPECT_EQ(back.cloud.width * back.cloud.height, 4u);
+  ASSERT_EQ(back.polygons.size(), 4u);
+  EXPECT_EQ(back.polygons[3].vertices, tetrahedron().polygons[3].vertices);
+  // A cloud has no faces; another extension counts none.
+  std::ofstream(path("c.ply")) << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                                  "property float z\nend_header\n0 0 0\n";
+  EXPECT_EQ(pss::io::plyFaceCount(path("c.ply")), 0u);
+  EXPECT_EQ(pss::io::plyFaceCount(path("t.obj")), 0u);
+  EXPECT_THROW(pss::io::loadMesh(path("c.ply"), back), pss::IOError);
+  // A face naming a vertex that does not exist.
+  std::ofstream(path("bad.ply")) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                    "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                    "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n";
+  try {
+    pss::io::loadMesh(path("bad.ply"), back);
+    ADD_FAILURE() << "no exception";
+  } catch (const pss::IOError& e) {
+    EXPECT_NE(std::string(e.what()).find("names vertex 7"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(pss::io::plyFaceCount(path("missing.ply")), pss::IOError);
+}
+
 TEST_F(MeshIo, VtkAndObj) {
   const pcl::PolygonMesh m = tetrahedron();
   pss::io::saveMesh(path("t.vtk"), m);

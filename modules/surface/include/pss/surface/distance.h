@@ -112,7 +112,8 @@ DistanceStatistics summarize(const std::vector<double>& distances);
 
 /** \brief Counts of values in equal bins over [lo, hi] (see histogram()). */
 struct Histogram {
-  double lo = 0.0, hi = 1.0;
+  double lo = 0.0;                  ///< low end of the first bin
+  double hi = 1.0;                  ///< high end of the last bin
   std::vector<std::size_t> counts;  ///< one per bin
   std::size_t below = 0;            ///< finite values < lo
   std::size_t above = 0;            ///< finite values > hi
