@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -143,7 +144,7 @@ TEST(Distance, CloudToCloudSphere) {
     worst = std::max(worst, std::sqrt(std::max(0.0, d[i] * d[i] - (r - R) * (r - R)) * R / r));
   }
   std::printf("[ measured ] cloud to cloud: largest chord to the nearest sample %.3e (bound %.3e)\n", worst, delta);
-  // The grid search is exact: equal to the minimum over all samples (the same arithmetic).
+  // The search is exact: equal to the minimum over all samples (the same arithmetic).
   for (int i = 0; i < q.cols(); i += 10) {
     double best = std::numeric_limits<double>::infinity();
     for (int k = 0; k < ref.cols(); ++k) best = std::min(best, (ref.col(k) - q.col(i)).squaredNorm());
@@ -162,6 +163,27 @@ TEST(Distance, CloudToCloudNonFiniteAndErrors) {
   Eigen::Matrix3Xd bad(3, 1);
   bad << NAN, 0, 0;
   pss::test::expectInvalid([&] { pd::cloudToCloud(bad, q); }, "no finite point");
+}
+
+// A stray point far away does not spoil the search (a uniform grid over the bounding box would
+// put every other point into one cell); still exact.
+TEST(Distance, FarOutlierInTheReference) {
+  const Eigen::Matrix3Xd sphere = positions(pss::test::fibonacciSphere(20000, 1.0));
+  Eigen::Matrix3Xd ref(3, sphere.cols() + 1);
+  ref << sphere, Eigen::Vector3d(1e6, 0, 0);
+  Rng rng(8);
+  Eigen::Matrix3Xd q = pointsAtRadii({0.9, 1.1}, 2000, rng);
+  q.col(0) = Eigen::Vector3d(1e6 + 3, 4, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<double> d = pd::cloudToCloud(ref, q);
+  std::printf("[ measured ] 20001 points with a stray one at 1e6, 2000 queries: %.1f ms\n",
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  EXPECT_DOUBLE_EQ(d[0], 5.0);
+  for (int i = 1; i < q.cols(); i += 20) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < ref.cols(); ++k) best = std::min(best, (ref.col(k) - q.col(i)).squaredNorm());
+    EXPECT_EQ(d[i], std::sqrt(best)) << i;
+  }
 }
 
 TEST(Distance, ThreadCountDoesNotMatter) {
@@ -206,7 +228,7 @@ TEST(Distance, CloudToMeshSphere) {
   }
   std::printf("[ measured ] cloud to mesh (%ld triangles): largest | d - |r-R| | %.3e (sagitta bound %.3e)\n",
               static_cast<long>(t.cols()), worst, s);
-  // The grid search equals the minimum over all triangles.
+  // The search equals the minimum over all triangles.
   for (int i = 0; i < q.cols(); i += 15) {
     double best = std::numeric_limits<double>::infinity();
     for (int k = 0; k < t.cols(); ++k)

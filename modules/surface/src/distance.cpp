@@ -4,6 +4,7 @@
 
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
+#include <pss/surface/bounding_volume_hierarchy.h>
 
 #include <omp.h>
 
@@ -19,6 +20,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::int64_t kBlock = 64;  // points per parallel work item (and per surface workspace)
+constexpr int kLeafSize = 4;          // points or triangles per leaf of the hierarchy
 
 bool finite(const Eigen::Vector3d& p) { return p.allFinite(); }
 
@@ -31,132 +33,71 @@ Eigen::Vector3d closestOnSegment(const Eigen::Vector3d& p, const Eigen::Vector3d
   return a + t * ab;
 }
 
-/** A uniform grid of cells over axis-aligned boxes of items (points or triangles): each item
- *  is listed in every cell its box touches (compressed rows: start_[cell] .. start_[cell+1]). */
-class CellGrid {
+/** The hierarchy of pss::BoundingVolumeHierarchy (median splits, depth-first nodes) with
+ *  tight double boxes of its own: the hierarchy pads its float boxes for rays by a fraction of
+ *  the whole extent, which a stray far point makes large enough to defeat any pruning. */
+class NearestTree {
 public:
-  /** \a boxes: 6 x n (min x y z, max x y z) of the items to insert; \a min_cell a lower
-   *  bound of the cell size (the typical item size for triangles). */
-  void build(const std::vector<Eigen::Matrix<double, 6, 1>>& boxes, const std::vector<int>& ids, double min_cell) {
-    lo_ = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-    Eigen::Vector3d hi = -lo_;
-    for (const auto& b : boxes) {
-      lo_ = lo_.cwiseMin(b.head<3>());
-      hi = hi.cwiseMax(b.tail<3>());
-    }
-    const Eigen::Vector3d extent = hi - lo_;
-    const double n = static_cast<double>(boxes.size());
-    // The cell size that gives about one cell per item (cells(h) falls with h; bisection in
-    // log space), capped so that the grid stays small for any data.
-    const double largest = std::max(extent.maxCoeff(), 1e-300);
-    auto cells = [&](double h) {
-      double c = 1.0;
-      for (int a = 0; a < 3; ++a) c *= std::floor(extent[a] / h) + 1.0;
-      return c;
-    };
-    const double target = std::min(std::max(n, 1.0), 1.0 * (1 << 24));
-    double h_lo = largest * 1e-7, h_hi = largest * 2.0;
-    for (int it = 0; it < 60; ++it) {
-      const double mid = std::sqrt(h_lo * h_hi);
-      (cells(mid) > target ? h_lo : h_hi) = mid;
-    }
-    h_ = std::max(h_hi, min_cell);
-    if (!(h_ > 0.0)) h_ = 1.0;
-    inv_h_ = 1.0 / h_;
-    for (int a = 0; a < 3; ++a) dims_[a] = static_cast<int>(std::floor(extent[a] * inv_h_)) + 1;
-    const std::size_t total = static_cast<std::size_t>(dims_[0]) * dims_[1] * dims_[2];
-    start_.assign(total + 1, 0);
-    for (int pass = 0; pass < 2; ++pass) {
-      std::vector<std::size_t> fill;
-      if (pass == 1) {
-        for (std::size_t c = 0; c < total; ++c) start_[c + 1] += start_[c];
-        items_.resize(start_[total]);
-        fill.assign(start_.begin(), start_.end() - 1);
-      }
-      for (std::size_t i = 0; i < boxes.size(); ++i) {
-        const Eigen::Vector3i c0 = cellOf(boxes[i].head<3>()), c1 = cellOf(boxes[i].tail<3>());
-        for (int z = c0[2]; z <= c1[2]; ++z)
-          for (int y = c0[1]; y <= c1[1]; ++y)
-            for (int x = c0[0]; x <= c1[0]; ++x) {
-              const std::size_t c = index(x, y, z);
-              if (pass == 0)
-                ++start_[c + 1];
-              else
-                items_[fill[c]++] = ids[i];
-            }
+  NearestTree(const std::vector<Eigen::Vector3d>& lo, const std::vector<Eigen::Vector3d>& hi) {
+    bvh_.build(lo, hi, kLeafSize);
+    const auto& nodes = bvh_.nodes();
+    lo_.resize(nodes.size());
+    hi_.resize(nodes.size());
+    // Children come after their parent in the depth-first array: fill from the back.
+    for (std::size_t n = nodes.size(); n-- > 0;) {
+      const BoundingVolumeHierarchy::Node& node = nodes[n];
+      if (node.leaf()) {
+        lo_[n] = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+        hi_[n] = -lo_[n];
+        for (std::uint32_t k = node.first; k < node.first + node.count; ++k) {
+          lo_[n] = lo_[n].cwiseMin(lo[bvh_.order()[k]]);
+          hi_[n] = hi_[n].cwiseMax(hi[bvh_.order()[k]]);
+        }
+      } else {
+        lo_[n] = lo_[n + 1].cwiseMin(lo_[node.first]);
+        hi_[n] = hi_[n + 1].cwiseMax(hi_[node.first]);
       }
     }
   }
 
-  /** The smallest value of dist2(item) over all items (and that item, -1 when there is none):
-   *  rings of cells around the query's cell, until the ring box holds every cell or no cell
-   *  outside it can be nearer than the best found. */
+  /** The smallest dist2(item) over all items (input indices): depth-first, nearer child
+   *  first, skipping every box no nearer than the best found. Exact: only boxes that cannot
+   *  hold anything nearer are skipped. */
   template <typename Dist2>
-  double nearest(const Eigen::Vector3d& q, Dist2 dist2, int* best_item = nullptr) const {
-    // Clamping onto the grid's box moves q no farther from any item (the box is convex and
-    // holds the items), so bounds measured from the clamped point are valid for q.
-    const Eigen::Vector3d hi = lo_ + h_ * dims_.cast<double>();
-    const Eigen::Vector3d qc = q.cwiseMax(lo_).cwiseMin(hi);
-    const Eigen::Vector3i c = cellOf(qc);
+  double nearest(const Eigen::Vector3d& q, Dist2 dist2) const {
+    const auto& nodes = bvh_.nodes();
+    const auto& order = bvh_.order();
     double best = std::numeric_limits<double>::infinity();
-    int best_id = -1;
-    const int max_ring = dims_.maxCoeff();
-    for (int r = 0; r <= max_ring; ++r) {
-      const int z0 = std::max(c[2] - r, 0), z1 = std::min(c[2] + r, dims_[2] - 1);
-      const int y0 = std::max(c[1] - r, 0), y1 = std::min(c[1] + r, dims_[1] - 1);
-      const int x0 = std::max(c[0] - r, 0), x1 = std::min(c[0] + r, dims_[0] - 1);
-      for (int z = z0; z <= z1; ++z)
-        for (int y = y0; y <= y1; ++y) {
-          // On a face of the ring box every cell of the row is in the ring, else its two ends.
-          const bool face = std::abs(z - c[2]) == r || std::abs(y - c[1]) == r;
-          auto visit = [&](int x) {
-            const std::size_t cell = index(x, y, z);
-            for (std::size_t k = start_[cell]; k < start_[cell + 1]; ++k) {
-              const int id = items_[k];
-              const double d2 = dist2(id);
-              if (d2 < best) {
-                best = d2;
-                best_id = id;
-              }
-            }
-          };
-          if (face) {
-            for (int x = x0; x <= x1; ++x) visit(x);
-          } else {
-            if (c[0] - r >= 0) visit(c[0] - r);
-            if (c[0] + r < dims_[0]) visit(c[0] + r);
-          }
-        }
-      // Every unseen cell lies outside the ring box [c - r, c + r]: bound the distance from
-      // qc to the box's faces on the sides where there are cells beyond it.
-      double bound = std::numeric_limits<double>::infinity();
-      for (int a = 0; a < 3; ++a) {
-        if (c[a] - r > 0) bound = std::min(bound, qc[a] - (lo_[a] + h_ * (c[a] - r)));
-        if (c[a] + r < dims_[a] - 1) bound = std::min(bound, lo_[a] + h_ * (c[a] + r + 1) - qc[a]);
+    std::uint32_t stack[2 * BoundingVolumeHierarchy::kMaxDepth + 2];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const std::uint32_t n = stack[--top];
+      if (!(boxDistance2(n, q) < best)) continue;
+      const BoundingVolumeHierarchy::Node& node = nodes[n];
+      if (node.leaf()) {
+        for (std::uint32_t k = node.first; k < node.first + node.count; ++k) best = std::min(best, dist2(order[k]));
+        continue;
       }
-      if (bound == std::numeric_limits<double>::infinity()) break;  // every cell seen
-      if (best <= bound * bound) break;
+      const std::uint32_t left = n + 1, right = node.first;
+      const double dl = boxDistance2(left, q), dr = boxDistance2(right, q);
+      // Push the farther child first, so that the nearer one is searched first.
+      const bool left_first = dl <= dr;
+      const std::uint32_t far = left_first ? right : left, near = left_first ? left : right;
+      if ((left_first ? dr : dl) < best) stack[top++] = far;
+      if ((left_first ? dl : dr) < best) stack[top++] = near;
     }
-    if (best_item) *best_item = best_id;
     return best;
   }
 
 private:
-  Eigen::Vector3i cellOf(const Eigen::Vector3d& p) const {
-    Eigen::Vector3i c;
-    for (int a = 0; a < 3; ++a)
-      c[a] = std::clamp(static_cast<int>(std::floor((p[a] - lo_[a]) * inv_h_)), 0, dims_[a] - 1);
-    return c;
-  }
-  std::size_t index(int x, int y, int z) const {
-    return (static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x;
+  /** Squared distance from \a q to the box of node \a n (0 inside). */
+  double boxDistance2(std::uint32_t n, const Eigen::Vector3d& q) const {
+    return (lo_[n] - q).cwiseMax(q - hi_[n]).cwiseMax(0.0).squaredNorm();
   }
 
-  Eigen::Vector3d lo_ = Eigen::Vector3d::Zero();
-  double h_ = 1.0, inv_h_ = 1.0;
-  Eigen::Vector3i dims_ = Eigen::Vector3i::Ones();
-  std::vector<std::size_t> start_;
-  std::vector<int> items_;
+  BoundingVolumeHierarchy bvh_;
+  std::vector<Eigen::Vector3d> lo_, hi_;
 };
 
 /** Runs per(i) for every compared point in parallel blocks of kBlock, counting progress. */
@@ -211,26 +152,23 @@ double pointTriangleDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
 
 std::vector<double> cloudToCloud(const Eigen::Ref<const Eigen::Matrix3Xd>& reference,
                                  const Eigen::Ref<const Eigen::Matrix3Xd>& compared, const DistanceOptions& options) {
-  std::vector<Eigen::Matrix<double, 6, 1>> boxes;
+  std::vector<Eigen::Vector3d> points;
   std::vector<int> ids;
   for (Eigen::Index i = 0; i < reference.cols(); ++i)
     if (finite(reference.col(i))) {
-      Eigen::Matrix<double, 6, 1> b;
-      b << reference.col(i), reference.col(i);
-      boxes.push_back(b);
+      points.push_back(reference.col(i));
       ids.push_back(static_cast<int>(i));
     }
-  if (boxes.empty())
+  if (points.empty())
     throw InvalidInputError("pss::distance::cloudToCloud: the reference has no finite point (of " +
                             std::to_string(reference.cols()) + ")");
-  CellGrid grid;
-  grid.build(boxes, ids, 0.0);
+  const NearestTree tree(points, points);
   std::vector<double> out(static_cast<std::size_t>(compared.cols()), kNaN);
   forEachBlock(compared.cols(), options, [&](std::int64_t i0, std::int64_t i1) {
     for (std::int64_t i = i0; i < i1; ++i) {
       const Eigen::Vector3d q = compared.col(i);
       if (!finite(q)) continue;
-      out[i] = std::sqrt(grid.nearest(q, [&](int id) { return (reference.col(id) - q).squaredNorm(); }));
+      out[i] = std::sqrt(tree.nearest(q, [&](std::uint32_t k) { return (reference.col(ids[k]) - q).squaredNorm(); }));
     }
   });
   return out;
@@ -239,9 +177,8 @@ std::vector<double> cloudToCloud(const Eigen::Ref<const Eigen::Matrix3Xd>& refer
 std::vector<double> cloudToMesh(const Eigen::Ref<const Eigen::Matrix3Xd>& vertices,
                                 const Eigen::Ref<const Eigen::Matrix3Xi>& triangles,
                                 const Eigen::Ref<const Eigen::Matrix3Xd>& compared, const DistanceOptions& options) {
-  std::vector<Eigen::Matrix<double, 6, 1>> boxes;
+  std::vector<Eigen::Vector3d> lo, hi;
   std::vector<int> ids;
-  std::vector<double> sizes;
   for (Eigen::Index t = 0; t < triangles.cols(); ++t) {
     bool ok = true;
     for (int k = 0; k < 3; ++k) {
@@ -255,25 +192,21 @@ std::vector<double> cloudToMesh(const Eigen::Ref<const Eigen::Matrix3Xd>& vertic
     if (!ok) continue;
     const Eigen::Vector3d a = vertices.col(triangles(0, t)), b = vertices.col(triangles(1, t)),
                           c = vertices.col(triangles(2, t));
-    Eigen::Matrix<double, 6, 1> box;
-    box << a.cwiseMin(b).cwiseMin(c), a.cwiseMax(b).cwiseMax(c);
-    boxes.push_back(box);
+    lo.push_back(a.cwiseMin(b).cwiseMin(c));
+    hi.push_back(a.cwiseMax(b).cwiseMax(c));
     ids.push_back(static_cast<int>(t));
-    sizes.push_back((box.tail<3>() - box.head<3>()).maxCoeff());
   }
-  if (boxes.empty())
+  if (ids.empty())
     throw InvalidInputError("pss::distance::cloudToMesh: the mesh has no triangle with finite corners (of " +
                             std::to_string(triangles.cols()) + ")");
-  // Cells no smaller than a typical triangle, so that a triangle touches few cells.
-  std::nth_element(sizes.begin(), sizes.begin() + sizes.size() / 2, sizes.end());
-  CellGrid grid;
-  grid.build(boxes, ids, sizes[sizes.size() / 2]);
+  const NearestTree tree(lo, hi);
   std::vector<double> out(static_cast<std::size_t>(compared.cols()), kNaN);
   forEachBlock(compared.cols(), options, [&](std::int64_t i0, std::int64_t i1) {
     for (std::int64_t i = i0; i < i1; ++i) {
       const Eigen::Vector3d q = compared.col(i);
       if (!finite(q)) continue;
-      out[i] = std::sqrt(grid.nearest(q, [&](int t) {
+      out[i] = std::sqrt(tree.nearest(q, [&](std::uint32_t k) {
+        const int t = ids[k];
         return closestPointOnTriangle(q, vertices.col(triangles(0, t)), vertices.col(triangles(1, t)),
                                       vertices.col(triangles(2, t)))
             .squared_distance;

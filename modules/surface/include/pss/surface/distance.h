@@ -7,9 +7,10 @@
  *
  *  Math layer: Eigen data in, one double per compared point out, in the order of the compared
  *  points; NaN where a point gets no distance (non-finite coordinates, a failed projection).
- *  Cloud and mesh queries run on a uniform grid of cells (points, or triangles by their
- *  bounding boxes) searched ring by ring around the query until no unseen cell can be nearer
- *  than the best found, so the distances are exact (up to rounding) for any data.
+ *  Cloud and mesh queries descend a pss::BoundingVolumeHierarchy over the reference points
+ *  (or the triangles' bounding boxes), nearer child first, skipping every box no nearer than
+ *  the best found: the distances are exact (the minimum over all points or triangles, bit for
+ *  bit) and the cost stays logarithmic for any spread, stray far points included.
  *  Every function runs in parallel over the compared points (OpenMP); each point is computed
  *  on its own, so the result does not depend on the thread count.
  *
@@ -59,7 +60,7 @@ double pointTriangleDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
 
 /** \brief Distance from each compared point to the nearest reference point.
  *  Reference points with non-finite coordinates are ignored; a non-finite compared point
- *  gets NaN. Cost: O(n) to build the grid, then about O(points per cell) per query.
+ *  gets NaN. Cost: O(n log n) to build the hierarchy, then about O(log n) per query.
  *  \throws InvalidInputError when \a reference has no finite point */
 std::vector<double> cloudToCloud(const Eigen::Ref<const Eigen::Matrix3Xd>& reference,
                                  const Eigen::Ref<const Eigen::Matrix3Xd>& compared,
