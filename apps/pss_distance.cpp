@@ -74,7 +74,8 @@ void printHelp() {
       "    a cloud     the nearest reference point;\n"
       "    a mesh      (a PLY with faces) the nearest triangle, exact point-triangle distance;\n"
       "    -to_surface the reference's point set surface (Adamson & Alexa): |x - P(x)|, P the\n"
-      "                projection, built with the support options below.\n"
+      "                projection, built with the support options below (a mesh's vertices\n"
+      "                are its samples).\n"
       "  Prints the mean, RMS, max and the 50/90/95/99th percentiles on stdout, one per line, and\n"
       "  the count of points without a distance (NaN: non-finite coordinates, failed projection).\n"
       "  Inputs are never modified; outputs are written atomically (temporary file + rename).\n");

@@ -1,5 +1,5 @@
 // Tests of pss/surface/distance.h against analytic distances on a sphere and brute force:
-// the exact point-triangle distance against dense sampling of the triangle, the grid searches
+// the exact point-triangle distance against dense sampling of the triangle, the searches
 // against the minimum over every point or triangle, and the three references (cloud, mesh,
 // point set surface) against |r - R| within the bound of each.
 #include <pss/surface/distance.h>
