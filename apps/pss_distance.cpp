@@ -171,12 +171,6 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   return s;
 }
 
-Eigen::Matrix3Xd positionsOf(const pcl::PointCloud<pcl::PointXYZ>& cloud) {
-  Eigen::Matrix3Xd m(3, cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) m.col(i) = cloud[i].getVector3fMap().cast<double>();
-  return m;
-}
-
 /** The heartbeat line of the distance loop. */
 std::function<std::string()> progressMessage(const std::atomic<std::size_t>& done, std::size_t n, int threads) {
   return [&done, n, threads] {
@@ -339,7 +333,7 @@ int runTool(const Settings& s) {
   pss::tools::loadInput(s.input, s.verbose, cmp_blob, "compared");
   pcl::PointCloud<pcl::PointXYZ> compared;
   pss::io::fromCloud2(cmp_blob, compared, s.input);
-  const Eigen::Matrix3Xd q = positionsOf(compared);
+  const Eigen::Matrix3Xd q = pss::distance::positionsOf(compared);
   const int threads = s.support.threadCount();
 
   std::vector<double> d;
@@ -354,7 +348,7 @@ int runTool(const Settings& s) {
   } else {
     pcl::PointCloud<pcl::PointXYZ> ref;
     pss::io::fromCloud2(ref_blob, ref, s.reference);
-    const Eigen::Matrix3Xd rv = positionsOf(ref);
+    const Eigen::Matrix3Xd rv = pss::distance::positionsOf(ref);
     pss::distance::DistanceOptions o;
     o.threads = s.support.threads;
     std::atomic<std::size_t> done{0};
@@ -366,20 +360,16 @@ int runTool(const Settings& s) {
         pss::tools::QuietPcl quiet(s.verbose);
         pss::io::loadMesh(s.reference, mesh);
       }
-      std::vector<Eigen::Vector3i> tris;  // polygons as fans
-      for (const pcl::Vertices& p : mesh.polygons)
-        for (std::size_t k = 2; k < p.vertices.size(); ++k)
-          tris.emplace_back(static_cast<int>(p.vertices[0]), static_cast<int>(p.vertices[k - 1]),
-                            static_cast<int>(p.vertices[k]));
-      Eigen::Matrix3Xi t(3, tris.size());
-      for (std::size_t k = 0; k < tris.size(); ++k) t.col(k) = tris[k];
+      Eigen::Matrix3Xd mv;
+      Eigen::Matrix3Xi t;
+      pss::distance::meshTriangles(mesh, mv, t);
       print_info("Reference is a mesh: ");
       print_value("%zu", mesh.polygons.size());
       print_info(" faces, ");
-      print_value("%zu", tris.size());
+      print_value("%ld", static_cast<long>(t.cols()));
       print_info(" triangles\n");
       pss::tools::runTimed(kTool, progressMessage(done, q.cols(), threads), s.reference,
-                           [&] { d = pss::distance::cloudToMesh(rv, t, q, o); });
+                           [&] { d = pss::distance::cloudToMesh(mv, t, q, o); });
       mode = "mesh, nearest triangle";
     } else {
       pss::tools::runTimed(kTool, progressMessage(done, q.cols(), threads), s.reference,

@@ -7,6 +7,9 @@
 #include "support/expect_invalid.h"
 #include "support/samplers.h"
 
+#include <pcl/conversions.h>
+#include <pcl/point_types.h>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -256,6 +259,31 @@ TEST(Distance, CloudToMeshRandomTrianglesAgainstBruteForce) {
   Eigen::Matrix3Xi bad(3, 1);
   bad << 0, 1, 300;
   pss::test::expectInvalid([&] { pd::cloudToMesh(v, bad, q); }, "vertex index 300");
+}
+
+TEST(Distance, PolygonMeshAsFans) {
+  pcl::PointCloud<pcl::PointXYZ> c;
+  for (const auto& p : {Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(1, 0, 0), Eigen::Vector3f(1, 1, 0), Eigen::Vector3f(0, 1, 0)})
+    c.push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+  pcl::PolygonMesh mesh;
+  pcl::toPCLPointCloud2(c, mesh.cloud);
+  pcl::Vertices quad, edge;
+  quad.vertices = {0, 1, 2, 3};
+  edge.vertices = {0, 1};
+  mesh.polygons = {quad, edge};
+  Eigen::Matrix3Xd v;
+  Eigen::Matrix3Xi t;
+  pd::meshTriangles(mesh, v, t);
+  ASSERT_EQ(t.cols(), 2);
+  EXPECT_EQ(t.col(1), Eigen::Vector3i(0, 2, 3));
+  Eigen::Matrix3Xd q(3, 2);
+  q << 0.5, 2, 0.5, 0.5, 2, 0;
+  const std::vector<double> d = pd::cloudToMesh(mesh, q);
+  EXPECT_DOUBLE_EQ(d[0], 2.0);
+  EXPECT_DOUBLE_EQ(d[1], 1.0);
+  EXPECT_EQ(pd::positionsOf(c).col(2), Eigen::Vector3d(1, 1, 0));
+  mesh.polygons[0].vertices[2] = 9;
+  pss::test::expectInvalid([&] { pd::meshTriangles(mesh, v, t); }, "vertex index 9");
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -6,6 +6,9 @@
 #include <pss/common/exceptions.h>
 #include <pss/surface/bounding_volume_hierarchy.h>
 
+#include <pcl/conversions.h>
+#include <pcl/point_types.h>
+
 #include <omp.h>
 
 #include <algorithm>
@@ -214,6 +217,36 @@ std::vector<double> cloudToMesh(const Eigen::Ref<const Eigen::Matrix3Xd>& vertic
     }
   });
   return out;
+}
+
+void meshTriangles(const pcl::PolygonMesh& mesh, Eigen::Matrix3Xd& vertices, Eigen::Matrix3Xi& triangles) {
+  for (const char* name : {"x", "y", "z"})
+    if (std::none_of(mesh.cloud.fields.begin(), mesh.cloud.fields.end(),
+                     [&](const pcl::PCLPointField& f) { return f.name == name; }))
+      throw InvalidInputError(std::string("pss::distance::meshTriangles: the mesh's cloud has no field ") + name);
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  pcl::fromPCLPointCloud2(mesh.cloud, cloud);
+  vertices = positionsOf(cloud);
+  std::vector<Eigen::Vector3i> tris;
+  for (std::size_t p = 0; p < mesh.polygons.size(); ++p) {
+    const std::vector<pcl::index_t>& v = mesh.polygons[p].vertices;
+    for (const pcl::index_t i : v)
+      if (i < 0 || static_cast<std::size_t>(i) >= cloud.size())
+        throw InvalidInputError("pss::distance::meshTriangles: polygon " + std::to_string(p) + " has vertex index " +
+                                std::to_string(i) + " (the mesh has " + std::to_string(cloud.size()) + " vertices)");
+    for (std::size_t k = 2; k < v.size(); ++k)
+      tris.emplace_back(static_cast<int>(v[0]), static_cast<int>(v[k - 1]), static_cast<int>(v[k]));
+  }
+  triangles.resize(3, static_cast<Eigen::Index>(tris.size()));
+  for (std::size_t k = 0; k < tris.size(); ++k) triangles.col(static_cast<Eigen::Index>(k)) = tris[k];
+}
+
+std::vector<double> cloudToMesh(const pcl::PolygonMesh& mesh, const Eigen::Ref<const Eigen::Matrix3Xd>& compared,
+                                const DistanceOptions& options) {
+  Eigen::Matrix3Xd vertices;
+  Eigen::Matrix3Xi triangles;
+  meshTriangles(mesh, vertices, triangles);
+  return cloudToMesh(vertices, triangles, compared, options);
 }
 
 std::vector<double> cloudToSurface(const PointSetSurface& surface, const Eigen::Ref<const Eigen::Matrix3Xd>& compared,

@@ -21,6 +21,9 @@
 #include <pss/surface/point_set_surface.h>
 #include <pss/surface/projection.h>
 
+#include <pcl/PolygonMesh.h>
+#include <pcl/point_cloud.h>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -76,6 +79,24 @@ std::vector<double> cloudToMesh(const Eigen::Ref<const Eigen::Matrix3Xd>& vertic
                                 const Eigen::Ref<const Eigen::Matrix3Xi>& triangles,
                                 const Eigen::Ref<const Eigen::Matrix3Xd>& compared,
                                 const DistanceOptions& options = DistanceOptions());
+
+/** \brief The triangles of \a mesh (polygons with more corners as fans from their first
+ *  corner; fewer than three corners are skipped) and its vertex positions, for cloudToMesh.
+ *  \throws InvalidInputError when the mesh's cloud has no x y z or a polygon index is out of range */
+void meshTriangles(const pcl::PolygonMesh& mesh, Eigen::Matrix3Xd& vertices, Eigen::Matrix3Xi& triangles);
+
+/** \brief cloudToMesh on a pcl::PolygonMesh (meshTriangles). */
+std::vector<double> cloudToMesh(const pcl::PolygonMesh& mesh, const Eigen::Ref<const Eigen::Matrix3Xd>& compared,
+                                const DistanceOptions& options = DistanceOptions());
+
+/** \brief The x y z of \a cloud as a 3 x n matrix (NaN kept), the input of the queries. */
+template <typename PointT>
+Eigen::Matrix3Xd positionsOf(const pcl::PointCloud<PointT>& cloud) {
+  Eigen::Matrix3Xd m(3, cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    m.col(static_cast<Eigen::Index>(i)) = Eigen::Vector3d(cloud[i].x, cloud[i].y, cloud[i].z);
+  return m;
+}
 
 /** \brief Distance from each compared point to its projection onto \a surface
  *  (PointSetSurface::project with \a projection): |x - P(x)|, the distance to the surface
