@@ -6,6 +6,7 @@ pss_add_module(io
     src/image_io.cpp
     src/mesh_io.cpp
     src/cell_complex_io.cpp
+    src/triangle_mesh_io.cpp
   DEPS pss::common pss::cellcomplex
   PCL_LIBS ${PCL_IO_LIBRARIES})
 # libpng (Debian libpng-dev, also pulled in by VTK) reads PNGs back (loadRgbPng).

@@ -1,2 +1,3 @@
 # Unit tests of modules/cellcomplex.
 pss_add_test(test_cellcomplex test_cellcomplex.cpp LIBS pss::cellcomplex)
+pss_add_test(test_mesh_complex test_mesh_complex.cpp LIBS pss::cellcomplex pss::io)

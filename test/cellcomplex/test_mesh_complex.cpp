@@ -1,0 +1,375 @@
+// Tests of complexFromMesh (mesh_complex.h): cells found on meshes with known sharp edges, and
+// projections onto the complexes built from them; the OFF reader on the fandisk.
+#include <pss/cellcomplex/mesh_complex.h>
+#include <pss/common/exceptions.h>
+#include <pss/io/triangle_mesh_io.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <random>
+#include <vector>
+
+namespace {
+
+using pss::CellComplex;
+using pss::CellProjection;
+using pss::PointStatus;
+using V3 = Eigen::Vector3d;
+const double kPi = 3.14159265358979323846;
+
+struct Mesh {
+  std::vector<V3> v;
+  std::vector<Eigen::Vector3i> t;
+  std::map<std::array<long, 3>, int> index;
+  int vertex(const V3& p) {  // merges equal positions (to 1e-9)
+    const std::array<long, 3> k{std::lround(p.x() * 1e9), std::lround(p.y() * 1e9), std::lround(p.z() * 1e9)};
+    auto it = index.find(k);
+    if (it != index.end()) return it->second;
+    v.push_back(p);
+    index[k] = int(v.size()) - 1;
+    return int(v.size()) - 1;
+  }
+  Eigen::Matrix3Xd V() const {
+    Eigen::Matrix3Xd m(3, Eigen::Index(v.size()));
+    for (std::size_t i = 0; i < v.size(); ++i) m.col(Eigen::Index(i)) = v[i];
+    return m;
+  }
+  Eigen::Matrix3Xi T() const {
+    Eigen::Matrix3Xi m(3, Eigen::Index(t.size()));
+    for (std::size_t i = 0; i < t.size(); ++i) m.col(Eigen::Index(i)) = t[i];
+    return m;
+  }
+};
+
+/** The unit cube [0, 1]^3, each face an n x n grid of quads split into two triangles,
+ *  outward oriented. */
+Mesh cubeMesh(int n) {
+  Mesh m;
+  for (int a = 0; a < 3; ++a)
+    for (int s = 0; s < 2; ++s) {
+      const int b = (a + 1) % 3, c = (a + 2) % 3;
+      std::vector<int> ids((n + 1) * (n + 1));
+      for (int i = 0; i <= n; ++i)
+        for (int j = 0; j <= n; ++j) {
+          V3 p;
+          p(a) = s;
+          p(b) = double(i) / n;
+          p(c) = double(j) / n;
+          ids[std::size_t(i * (n + 1) + j)] = m.vertex(p);
+        }
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          const int p00 = ids[std::size_t(i * (n + 1) + j)], p10 = ids[std::size_t((i + 1) * (n + 1) + j)];
+          const int p01 = ids[std::size_t(i * (n + 1) + j + 1)], p11 = ids[std::size_t((i + 1) * (n + 1) + j + 1)];
+          // (b, c, a) is right-handed: b x c = a, so (p00, p10, p11) faces +a.
+          if (s == 1) {
+            m.t.emplace_back(p00, p10, p11);
+            m.t.emplace_back(p00, p11, p01);
+          } else {
+            m.t.emplace_back(p00, p11, p10);
+            m.t.emplace_back(p00, p01, p11);
+          }
+        }
+    }
+  return m;
+}
+
+/** A cylinder of radius 1, z in [0, 1], m segments around, k rows, with capped ends (a centre
+ *  vertex and one inner ring at radius 1/2). */
+Mesh cylinderMesh(int m_seg, int k) {
+  Mesh m;
+  auto ring = [&](double r, double z, int i) { return m.vertex(V3(r * std::cos(2 * kPi * i / m_seg), r * std::sin(2 * kPi * i / m_seg), z)); };
+  for (int row = 0; row < k; ++row)
+    for (int i = 0; i < m_seg; ++i) {
+      const double z0 = double(row) / k, z1 = double(row + 1) / k;
+      const int a = ring(1, z0, i), b = ring(1, z0, i + 1), c = ring(1, z1, i + 1), d = ring(1, z1, i);
+      m.t.emplace_back(a, b, c);
+      m.t.emplace_back(a, c, d);
+    }
+  for (int s = 0; s < 2; ++s) {
+    const double z = s;
+    const int centre = m.vertex(V3(0, 0, z));
+    for (int i = 0; i < m_seg; ++i) {
+      const int a = ring(0.5, z, i), b = ring(0.5, z, i + 1), c = ring(1, z, i + 1), d = ring(1, z, i);
+      if (s == 1) {
+        m.t.emplace_back(centre, a, b);
+        m.t.emplace_back(a, d, c);
+        m.t.emplace_back(a, c, b);
+      } else {
+        m.t.emplace_back(centre, b, a);
+        m.t.emplace_back(a, c, d);
+        m.t.emplace_back(a, b, c);
+      }
+    }
+  }
+  return m;
+}
+
+int countDim(const CellComplex& cc, int dim) {
+  int n = 0;
+  for (const auto& c : cc.cells()) n += c.dim == dim;
+  return n;
+}
+
+TEST(MeshComplex, CubeHasEightTwelveSix) {
+  const Mesh m = cubeMesh(6);
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), pss::MeshComplexOptions(), &info);
+  EXPECT_EQ(info.points, 8);
+  EXPECT_EQ(info.curves, 12);
+  EXPECT_EQ(info.patches, 6);
+  EXPECT_EQ(countDim(cc, 0), 8);
+  EXPECT_EQ(countDim(cc, 1), 12);
+  EXPECT_EQ(countDim(cc, 2), 6);
+  for (const auto& c : cc.cells()) {
+    if (c.dim == 1) EXPECT_EQ(c.boundary.size(), 2u);
+    if (c.dim == 2) EXPECT_EQ(c.boundary.size(), 4u);
+    if (c.dim == 2) EXPECT_EQ(c.samples.size(), 25u);  // (n - 1)^2 interior grid vertices
+  }
+  EXPECT_EQ(info.sharp_edges.size(), 12u * 6u);
+}
+
+TEST(MeshComplex, CubeProjectionsLandOnEdgesCornersAndFacePlanes) {
+  // Straight edges and planar faces are reproduced exactly (collinear / coplanar samples):
+  // 1e-9 as the hand-built cube of test_cellcomplex.
+  const Mesh m = cubeMesh(6);
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T());
+  cc.build();
+  for (double y : {0.2, 0.5, 0.77})
+    for (const V3& off : {V3(0.04, 0, 0.04), V3(0.02, 0, 0.05), V3(0.01, 0, 0.01)}) {
+      const CellProjection r = cc.project(V3(V3(1, y, 1) + off));
+      ASSERT_EQ(r.status, PointStatus::Ok);
+      EXPECT_EQ(r.dim, 1);
+      EXPECT_LT((r.point - V3(1, y, 1)).norm(), 1e-9) << y;
+    }
+  for (const V3& c : {V3(1, 1, 1), V3(0, 0, 0), V3(1, 0, 1)}) {
+    const V3 q = c + 0.05 * (c - V3(0.5, 0.5, 0.5)).normalized();
+    const CellProjection r = cc.project(q);
+    ASSERT_EQ(r.status, PointStatus::Ok);
+    EXPECT_EQ(r.dim, 0);
+    EXPECT_LT((r.point - c).norm(), 1e-9);
+  }
+  for (double u : {0.3, 0.5, 0.65})
+    for (double d : {-0.05, 0.04}) {
+      const CellProjection r = cc.project(V3(u, 0.45, 1 + d));
+      ASSERT_EQ(r.status, PointStatus::Ok);
+      EXPECT_EQ(r.dim, 2);
+      EXPECT_LT((r.point - V3(u, 0.45, 1)).norm(), 1e-9);
+      const CellProjection s = cc.project(V3(d, u, 0.55));
+      ASSERT_EQ(s.status, PointStatus::Ok);
+      EXPECT_EQ(s.dim, 2);
+      EXPECT_LT(std::abs(s.point.x()), 1e-9);
+    }
+  // Every mesh vertex is a fixed point: on the cube's surface to 1e-9.
+  for (const V3& p : m.v) {
+    const CellProjection r = cc.project(p);
+    ASSERT_EQ(r.status, PointStatus::Ok);
+    EXPECT_LT((r.point - p).norm(), 1e-9) << p.transpose();
+  }
+}
+
+TEST(MeshComplex, GivenSharpEdgesAreUsed) {
+  // Tagging only the 12 edges of the top face's rim, the rest smooth (sharp dihedral of 90 deg
+  // ignored): the top face (1 patch) and the remaining 5 faces (1 patch), one closed... no:
+  // the rim has 4 corners of turning angle 90 deg > 60 deg, so 4 points and 4 curves.
+  const int n = 4;
+  const Mesh m = cubeMesh(n);
+  std::vector<std::array<int, 2>> e;
+  const Eigen::Matrix3Xd V = m.V();
+  for (const auto& t : m.t)
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[k], b = t[(k + 1) % 3];
+      if (a < b && V(2, a) == 1 && V(2, b) == 1 && (V(0, a) == V(0, b) ? (V(0, a) == 0 || V(0, a) == 1) : (V(1, a) == V(1, b) && (V(1, a) == 0 || V(1, a) == 1))))
+        e.push_back({a, b});
+    }
+  ASSERT_EQ(e.size(), 4u * n);
+  Eigen::Matrix2Xi E(2, Eigen::Index(e.size()));
+  for (std::size_t i = 0; i < e.size(); ++i) E.col(Eigen::Index(i)) << e[i][0], e[i][1];
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), E, pss::MeshComplexOptions(), &info);
+  EXPECT_EQ(info.points, 4);
+  EXPECT_EQ(info.curves, 4);
+  EXPECT_EQ(info.patches, 2);
+  // With a turning-angle threshold above 90 deg the rim is one closed curve.
+  pss::MeshComplexOptions o;
+  o.corner_angle_deg = 120;
+  CellComplex cc2 = pss::complexFromMesh(m.V(), m.T(), E, o, &info);
+  EXPECT_EQ(info.points, 0);
+  EXPECT_EQ(info.curves, 1);
+  EXPECT_EQ(info.patches, 2);
+  EXPECT_TRUE(cc2.cell(0).closed);
+}
+
+TEST(MeshComplex, CylinderHasTwoClosedCurvesAndThreePatches) {
+  const Mesh m = cylinderMesh(32, 6);
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), pss::MeshComplexOptions(), &info);
+  EXPECT_EQ(info.points, 0);
+  EXPECT_EQ(info.curves, 2);
+  EXPECT_EQ(info.patches, 3);
+  for (const auto& c : cc.cells())
+    if (c.dim == 1) {
+      EXPECT_TRUE(c.closed);
+      EXPECT_EQ(c.samples.size(), 32u);
+    }
+  cc.build();
+  // Points near the side land on the side within the MLS bias of a polygon of 32 segments
+  // (chord sag 1 - cos(pi / 32) = 0.0048, plus the curve bias h^2 / 22): 0.02.
+  for (double z : {0.3, 0.5, 0.7})
+    for (double phi : {0.1, 1.0, 2.5}) {
+      const CellProjection r = cc.project(V3(1.05 * std::cos(phi), 1.05 * std::sin(phi), z));
+      ASSERT_EQ(r.status, PointStatus::Ok);
+      EXPECT_EQ(r.dim, 2);
+      EXPECT_NEAR(std::hypot(r.point.x(), r.point.y()), 1.0, 0.02);
+    }
+  // Cap: planar, exact.
+  const CellProjection c = cc.project(V3(0.2, 0.1, 1.03));
+  ASSERT_EQ(c.status, PointStatus::Ok);
+  EXPECT_EQ(c.dim, 2);
+  EXPECT_NEAR(c.point.z(), 1.0, 1e-9);
+}
+
+TEST(MeshComplex, OpenBoundaryEdgesAreCurves) {
+  // A flat 4 x 4 grid: no dihedral edges; its rim is an open boundary: 4 corners (turning
+  // angle 90 deg), 4 curves, 1 patch; the plane is exact.
+  Mesh m;
+  const int n = 4;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const int a = m.vertex(V3(i, j, 0)), b = m.vertex(V3(i + 1, j, 0)), c = m.vertex(V3(i + 1, j + 1, 0)),
+                d = m.vertex(V3(i, j + 1, 0));
+      m.t.emplace_back(a, b, c);
+      m.t.emplace_back(a, c, d);
+    }
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), pss::MeshComplexOptions(), &info);
+  EXPECT_EQ(info.points, 4);
+  EXPECT_EQ(info.curves, 4);
+  EXPECT_EQ(info.patches, 1);
+  cc.build();
+  const CellProjection r = cc.project(V3(1.3, 2.2, 0.2));
+  ASSERT_EQ(r.status, PointStatus::Ok);
+  EXPECT_LT((r.point - V3(1.3, 2.2, 0)).norm(), 1e-9);
+}
+
+TEST(MeshComplex, BadInputNamesTheProblem) {
+  const Mesh m = cubeMesh(2);
+  Eigen::Matrix3Xi T = m.T();
+  T(1, 3) = 1000;
+  EXPECT_THROW(pss::complexFromMesh(m.V(), T), pss::InvalidInputError);
+  pss::MeshComplexOptions o;
+  o.sharp_angle_deg = 0;
+  EXPECT_THROW(pss::complexFromMesh(m.V(), m.T(), o), pss::InvalidInputError);
+  Eigen::Matrix2Xi E(2, 1);
+  E << 0, 0;
+  EXPECT_THROW(pss::complexFromMesh(m.V(), m.T(), E), pss::InvalidInputError);
+  try {
+    Eigen::Matrix3Xd V = m.V();
+    V(0, 2) = std::nan("");
+    pss::complexFromMesh(V, m.T());
+    FAIL();
+  } catch (const pss::InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("vertex 2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(OffReader, ReadsAndRefusesWithFileAndLine) {
+  const std::string path = ::testing::TempDir() + "pss_off_test.off";
+  {
+    std::ofstream f(path);
+    f << "OFF\n# a comment\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0 # end\n4 0 1 2 3 255 0 0\n3 0 2 3\n";
+  }
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(path);
+  EXPECT_EQ(m.vertices.cols(), 4);
+  EXPECT_EQ(m.triangles.cols(), 3);  // the quad as a fan of two
+  {
+    std::ofstream f(path);
+    f << "OFF 3 1 0\n0 0 0\n1 0 0\n1 1 x\n3 0 1 2\n";
+  }
+  try {
+    pss::io::loadOff(path);
+    FAIL();
+  } catch (const pss::IOError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  {
+    std::ofstream f(path);
+    f << "OFF 3 1 0\n0 0 0\n1 0 0\n1 1 0\n3 0 1 3\n";
+  }
+  EXPECT_THROW(pss::io::loadOff(path), pss::IOError);
+  {
+    std::ofstream f(path);
+    f << "OFF 3 2 0\n0 0 0\n1 0 0\n1 1 0\n3 0 1 2\n";
+  }
+  EXPECT_THROW(pss::io::loadOff(path), pss::IOError);
+  EXPECT_THROW(pss::io::loadOff(path + ".missing"), pss::IOError);
+  std::remove(path.c_str());
+}
+
+TEST(MeshComplex, FandiskAtThirtyDegrees) {
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
+  ASSERT_EQ(m.vertices.cols(), 6475);
+  ASSERT_EQ(m.triangles.cols(), 12946);
+  pss::MeshComplexInfo info;
+  pss::MeshComplexOptions mo;
+  if (std::getenv("PSS_HF")) mo.h_factor = std::atof(std::getenv("PSS_HF"));
+  CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles, mo, &info);
+  std::printf("fandisk at 30 deg: %d points, %d curves, %d patches, %zu sharp edges\n", info.points, info.curves,
+              info.patches, info.sharp_edges.size());
+  EXPECT_NO_THROW(cc.validate());
+  EXPECT_GE(info.patches, 10);
+  EXPECT_LE(info.patches, 40);
+  EXPECT_GE(info.curves, 15);
+  EXPECT_LE(info.curves, 80);
+  EXPECT_GE(info.points, 8);
+  EXPECT_LE(info.points, 60);
+  cc.build();
+  double mean_edge = 0.0;
+  for (Eigen::Index f = 0; f < m.triangles.cols(); ++f)
+    for (int k = 0; k < 3; ++k)
+      mean_edge += (m.vertices.col(m.triangles(k, f)) - m.vertices.col(m.triangles((k + 1) % 3, f))).norm();
+  mean_edge /= 3.0 * double(m.triangles.cols());
+  // Every 4th vertex projected.
+  std::vector<double> err;
+  int failed = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  Eigen::Matrix3Xd q(3, (m.vertices.cols() + 3) / 4);
+  for (Eigen::Index i = 0; i < q.cols(); ++i) q.col(i) = m.vertices.col(4 * i);
+  const std::vector<CellProjection> r = cc.projectPoints(q);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  for (Eigen::Index i = 0; i < q.cols(); ++i) {
+    if (r[std::size_t(i)].status != PointStatus::Ok) {
+      ++failed;
+      continue;
+    }
+    err.push_back((r[std::size_t(i)].point - q.col(i)).norm() / mean_edge);
+  }
+  if (std::getenv("PSS_DEBUG_FANDISK"))
+    for (Eigen::Index i = 0; i < q.cols(); ++i) {
+      const double e = (r[std::size_t(i)].point - q.col(i)).norm() / mean_edge;
+      const int vc = info.vertex_cell[std::size_t(4 * i)];
+      if (!(e < 0.2))
+        std::printf("v %ld status %d err %.3g vcell %d (dim %d, h %.3g) landed %d (dim %d)\n", long(4 * i), int(r[std::size_t(i)].status), e, vc,
+                    cc.cell(vc).dim, cc.cell(vc).h, r[std::size_t(i)].cell, r[std::size_t(i)].dim);
+    }
+  std::sort(err.begin(), err.end());
+  const double median = err[err.size() / 2], p99 = err[err.size() * 99 / 100], worst = err.back();
+  std::printf("fandisk: mean edge %.4g, %zu vertices projected in %.0f ms, %d failed; |P(v) - v| / mean edge: median %.3g, 99%% %.3g, max %.3g\n",
+              mean_edge, std::size_t(q.cols()), ms, failed, median, p99, worst);
+  // Measured at h_factor 2.5: 2 of 1619 NoConvergence, median 0.0018, 99 % 0.36, max 2.8 mean
+  // edges (a few vertices of the large curved patch land on a neighbouring patch; the 99 %
+  // is the MLS bias where that patch's sampling is coarse). Bounds with some margin:
+  EXPECT_LE(failed * 100, int(q.cols()));
+  EXPECT_LT(median, 0.02);
+  EXPECT_LT(p99, 0.5);
+  EXPECT_LT(worst, 5.0);
+}
+
+}  // namespace
