@@ -34,3 +34,8 @@ add_executable(pss_resample pss_resample.cpp)
 target_link_libraries(pss_resample PRIVATE pss_tools pss::floaters pss::io)
 target_compile_options(pss_resample PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_resample RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(pss_complex pss_complex.cpp)
+target_link_libraries(pss_complex PRIVATE pss_tools pss::cellcomplex pss::io)
+target_compile_options(pss_complex PRIVATE -Wall -Wextra -Wno-unused-parameter)
+install(TARGETS pss_complex RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,297 @@
+// pss_complex: point-sampled cell complexes (seed ch. 9) from meshes with sharp edges, and
+// projection of point clouds onto them, in the style of the other pss tools.
+#include <pss/cellcomplex/cell_complex.h>
+#include <pss/cellcomplex/mesh_complex.h>
+#include <pss/common/exceptions.h>
+#include <pss/io/cell_complex_io.h>
+#include <pss/io/cloud_io.h>
+#include <pss/io/triangle_mesh_io.h>
+
+#include "tool_support.h"
+
+#include <pcl/common/io.h>
+#include <pcl/console/print.h>
+#include <pcl/console/time.h>
+#include <pcl/point_types.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
+
+using namespace pcl::console;
+using pss::tools::QuietPcl;
+using pss::tools::UsageError;
+
+namespace {
+
+const char* const kTool = "pss_complex";
+
+struct Settings {
+  std::string command;          // build | project
+  std::string input, query, output;
+  pss::MeshComplexOptions mesh;  // -angle -corner_angle -h_factor
+  int threads = 0;
+  bool ascii = false;
+  bool verbose = false;
+};
+
+std::string lowerExtension(const std::string& path) {
+  const std::size_t dot = path.find_last_of('.');
+  const std::size_t slash = path.find_last_of('/');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+  std::string e = path.substr(dot);
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return e;
+}
+
+void printHelp() {
+  const pss::MeshComplexOptions d;
+  print_info("Syntax is: %s build mesh.{off,ply} complex.ply [options]\n", kTool);
+  print_info("           %s project complex.ply query.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
+  print_info(
+      "  build: turns a triangle mesh with sharp edges into a point-sampled cell complex (seed\n"
+      "  ch. 9, Fig. 9.9): edges whose dihedral angle exceeds -angle, open boundary edges and\n"
+      "  non-manifold edges are sharp; vertices with sharp valence other than 2, or a turning\n"
+      "  angle above -corner_angle, are points (0-cells); the sharp chains between them are\n"
+      "  curves (1-cells), loops without corners closed curves; the faces flood-filled across\n"
+      "  the other edges are patches (2-cells). Each cell's support radius is -h_factor times\n"
+      "  its mean edge length (at least that of the cells it bounds). Prints the cell counts\n"
+      "  n0 / n1 / n2 and writes the cell-complex PLY (psc_version 1), atomically.\n"
+      "  project: projects every point of the query cloud onto the complex (the inductive\n"
+      "  projection, eq. 9.1) and writes one point per query point, in query order: x y z,\n"
+      "  normal_x normal_y normal_z (a patch's unit normal; a curve's unit tangent; zero on a\n"
+      "  point), curvature (0), and cell (the id of the cell it landed on, -1 if it failed).\n"
+      "  Points that fail are NaN (kept, so the order survives; is_dense is then false).\n");
+  print_info("  where options are:\n");
+  pss::tools::printOption("    -angle A         = build: dihedral angle in degrees above which an edge is sharp, in (0, 180)",
+                          std::to_string(int(d.sharp_angle_deg)));
+  pss::tools::printOption("    -corner_angle C  = build: turning angle in degrees above which a sharp polyline's vertex is a point, in (0, 180]",
+                          std::to_string(int(d.corner_angle_deg)));
+  char hf[32];
+  std::snprintf(hf, sizeof(hf), "%g", d.h_factor);
+  pss::tools::printOption("    -h_factor F      = build: support radius of a cell in its mean edge lengths", hf);
+  pss::tools::printThreadsHelp();
+  print_info("    -ascii           = write ascii instead of binary\n");
+  pss::tools::printHelpTail();
+}
+
+double parseAngle(const std::string& option, const std::string& text, bool allow_180) {
+  const double v = pss::tools::parseDouble(option, text);
+  if (!(v > 0.0 && (allow_180 ? v <= 180.0 : v < 180.0)))
+    throw UsageError("option " + option + ": " + text + " must be in (0, 180" + (allow_180 ? "]" : ")"));
+  return v;
+}
+
+Settings parseCommandLine(int argc, char** argv, bool& help) {
+  Settings s;
+  pss::tools::OptionParser parser(kTool);
+  parser.flag("-ascii", [&] { s.ascii = true; });
+  parser.flag("-v", [&] { s.verbose = true; });
+  parser.value("-angle", [&](const std::string& a, const std::string& v) { s.mesh.sharp_angle_deg = parseAngle(a, v, false); });
+  parser.value("-corner_angle",
+               [&](const std::string& a, const std::string& v) { s.mesh.corner_angle_deg = parseAngle(a, v, true); });
+  parser.value("-h_factor", [&](const std::string& a, const std::string& v) { s.mesh.h_factor = pss::tools::parsePositive(a, v); });
+  parser.value("-threads", [&](const std::string& a, const std::string& v) { s.threads = pss::tools::parseIntAtLeast(a, v, 1); });
+  const std::vector<std::string> files = parser.parse(argc, argv, help);
+  if (help) return s;
+  if (files.empty()) throw UsageError("expected a command: build or project");
+  s.command = files[0];
+  if (s.command == "build") {
+    if (files.size() != 3) throw UsageError("build expects an input mesh and an output complex (got " + std::to_string(files.size() - 1) + " files)");
+    s.input = files[1];
+    s.output = files[2];
+    const std::string ei = lowerExtension(s.input), eo = lowerExtension(s.output);
+    if (ei != ".off" && ei != ".ply") throw UsageError("'" + s.input + "': the mesh must be .off or .ply");
+    if (eo != ".ply") throw UsageError("'" + s.output + "': the complex is written as .ply");
+  } else if (s.command == "project") {
+    if (files.size() != 4)
+      throw UsageError("project expects a complex, a query cloud and an output cloud (got " + std::to_string(files.size() - 1) + " files)");
+    s.input = files[1];
+    s.query = files[2];
+    s.output = files[3];
+    if (lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
+    pss::tools::requireCloudPaths({&s.query, &s.output});
+  } else {
+    throw UsageError("unknown command '" + s.command + "' (expected build or project)");
+  }
+  if (s.input == s.output || s.query == s.output) throw UsageError("the output must not be an input file");
+  return s;
+}
+
+int countDim(const pss::CellComplex& cc, int dim) {
+  int n = 0;
+  for (const pss::Cell& c : cc.cells()) n += c.dim == dim;
+  return n;
+}
+
+int runBuild(const Settings& s) {
+  pss::tools::checkOutputPath(s.output);
+  TicToc tt;
+  tt.tic();
+  const pss::io::TriangleMesh mesh = pss::io::loadTriangleMesh(s.input);
+  print_info("Loaded mesh ");
+  print_value("%s ", s.input.c_str());
+  print_info("[");
+  print_value("%g", tt.toc());
+  print_info(" ms : ");
+  print_value("%ld", long(mesh.vertices.cols()));
+  print_info(" vertices, ");
+  print_value("%ld", long(mesh.triangles.cols()));
+  print_info(" triangles]\n");
+  pss::MeshComplexInfo info;
+  pss::CellComplex cc;
+  const double ms = pss::tools::runTimed(kTool, [] { return std::string("building the complex "); }, s.input,
+                                         [&] { cc = pss::complexFromMesh(mesh.vertices, mesh.triangles, s.mesh, &info); });
+  print_info("Built the complex in ");
+  print_value("%g", ms);
+  print_info(" ms (sharp angle ");
+  print_value("%g", s.mesh.sharp_angle_deg);
+  print_info(" deg, ");
+  print_value("%zu", info.sharp_edges.size());
+  print_info(" sharp edges): n0 = ");
+  print_value("%d", info.points);
+  print_info(" points, n1 = ");
+  print_value("%d", info.curves);
+  print_info(" curves, n2 = ");
+  print_value("%d", info.patches);
+  print_info(" patches\n");
+  pss::io::SaveCellComplexOptions so;
+  so.binary = !s.ascii;
+  tt.tic();
+  pss::io::saveCellComplex(s.output, cc, so);
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(cc.size()) + " cells");
+  return 0;
+}
+
+/** x y z normal_x normal_y normal_z curvature (float) and cell (int32), packed. */
+pcl::PCLPointCloud2 outputBlob(const std::vector<pss::CellProjection>& r, std::uint32_t width, std::uint32_t height) {
+  pcl::PCLPointCloud2 out;
+  const char* names[] = {"x", "y", "z", "normal_x", "normal_y", "normal_z", "curvature", "cell"};
+  for (int k = 0; k < 8; ++k) {
+    pcl::PCLPointField f;
+    f.name = names[k];
+    f.offset = std::uint32_t(4 * k);
+    f.datatype = k == 7 ? pcl::PCLPointField::INT32 : pcl::PCLPointField::FLOAT32;
+    f.count = 1;
+    out.fields.push_back(f);
+  }
+  out.point_step = 32;
+  out.width = width;
+  out.height = height;
+  out.row_step = out.point_step * width;
+  out.data.resize(r.size() * 32);
+  bool dense = true;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    float v[7];
+    std::int32_t cell = -1;
+    const pss::CellProjection& p = r[i];
+    if (p.status == pss::PointStatus::Ok) {
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      if (p.dim == 2) n = p.normal;
+      else if (p.dim == 1) n = p.tangent;
+      for (int k = 0; k < 3; ++k) {
+        v[k] = float(p.point(k));
+        v[3 + k] = float(n(k));
+      }
+      v[6] = 0.0f;
+      cell = p.cell;
+    } else {
+      for (float& x : v) x = nan;
+      dense = false;
+    }
+    std::memcpy(&out.data[i * 32], v, sizeof(v));
+    std::memcpy(&out.data[i * 32 + 28], &cell, 4);
+  }
+  out.is_dense = dense;
+  return out;
+}
+
+int runProject(const Settings& s) {
+  pss::tools::checkOutputPath(s.output);
+  TicToc tt;
+  tt.tic();
+  pss::CellComplex cc;
+  try {
+    cc = pss::io::loadCellComplex(s.input);
+  } catch (const pss::InvalidInputError& e) {  // the complex read does not validate
+    throw pss::InvalidInputError("'" + s.input + "': " + pss::tools::messageOf(e));
+  }
+  print_info("Loaded complex ");
+  print_value("%s ", s.input.c_str());
+  print_info("[");
+  print_value("%g", tt.toc());
+  print_info(" ms : n0 = ");
+  print_value("%d", countDim(cc, 0));
+  print_info(", n1 = ");
+  print_value("%d", countDim(cc, 1));
+  print_info(", n2 = ");
+  print_value("%d", countDim(cc, 2));
+  print_info("]\n");
+  pss::CellComplexOptions o = cc.options();
+  o.threads = s.threads;
+  cc.setOptions(o);
+  cc.build();
+
+  pcl::PCLPointCloud2 qblob;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  pss::tools::loadInput(s.query, s.verbose, qblob, "query", &origin, &orientation);
+  pcl::PointCloud<pcl::PointXYZ> query;
+  pss::io::fromCloud2(qblob, query, s.query);
+  Eigen::Matrix3Xd q(3, Eigen::Index(query.size()));
+  for (std::size_t i = 0; i < query.size(); ++i) q.col(Eigen::Index(i)) = query[i].getVector3fMap().cast<double>();
+
+  std::vector<pss::CellProjection> r;
+  const int threads = s.threads > 0 ? s.threads : omp_get_max_threads();
+  const double ms = pss::tools::runTimed(kTool, [threads] { return "projecting " + pss::tools::withThreads(threads); },
+                                         s.input, [&] { r = cc.projectPoints(q); });
+  std::size_t by_dim[3] = {0, 0, 0}, failed = 0;
+  for (const pss::CellProjection& p : r)
+    if (p.status == pss::PointStatus::Ok && p.dim >= 0 && p.dim <= 2) ++by_dim[p.dim];
+    else ++failed;
+  print_info("Projected ");
+  print_value("%zu", r.size());
+  print_info(" points in ");
+  print_value("%g", ms);
+  print_info(" ms: ");
+  print_value("%zu", by_dim[2]);
+  print_info(" on patches, ");
+  print_value("%zu", by_dim[1]);
+  print_info(" on curves, ");
+  print_value("%zu", by_dim[0]);
+  print_info(" on points, ");
+  print_value("%zu", failed);
+  print_info(" failed (NaN)\n");
+  if (failed == r.size())
+    throw pss::InvalidInputError("'" + s.query + "': all " + std::to_string(r.size()) +
+                                 " points failed to project (outside the supports of '" + s.input + "'?)");
+
+  const pcl::PCLPointCloud2 out = outputBlob(r, qblob.width, qblob.height);
+  pss::io::SaveOptions so;
+  so.binary = !s.ascii;
+  so.origin = origin;
+  so.orientation = orientation;
+  tt.tic();
+  {
+    QuietPcl quiet(s.verbose);
+    pss::io::saveCloud(s.output, out, so);
+  }
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(r.size()) + " points: " + pcl::getFieldsList(out));
+  return 0;
+}
+
+int runTool(const Settings& s) { return s.command == "build" ? runBuild(s) : runProject(s); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return pss::tools::toolMain(kTool, argc, argv, parseCommandLine, runTool, printHelp);
+}

@@ -1,0 +1,183 @@
+// End-to-end tests of the pss_complex command-line tool: build a complex from a small cube OFF
+// (8 / 12 / 6 cells), project a cloud onto it (points on the cube, a cell field, NaN for the
+// failures), the help, and bad inputs: one error line, a non-zero exit code and no output.
+#include <pss/cellcomplex/cell_complex.h>
+#include <pss/io/cell_complex_io.h>
+#include <pss/io/cloud_io.h>
+
+#include <pcl/conversions.h>
+#include <pcl/point_types.h>
+
+#include "tool_test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kData = PSS_DATA_DIR;
+using Result = pss::test::ToolResult;
+
+/** The unit cube, each face an n x n grid of quads, as OFF text (quads as 4-gons). */
+std::string cubeOff(int n) {
+  std::map<std::array<int, 3>, int> index;
+  std::vector<std::array<int, 3>> v;
+  std::vector<std::array<int, 4>> q;
+  auto vertex = [&](std::array<int, 3> p) {
+    auto it = index.find(p);
+    if (it != index.end()) return it->second;
+    v.push_back(p);
+    return index[p] = int(v.size()) - 1;
+  };
+  for (int a = 0; a < 3; ++a)
+    for (int s = 0; s < 2; ++s) {
+      const int b = (a + 1) % 3, c = (a + 2) % 3;
+      auto at = [&](int i, int j) {
+        std::array<int, 3> p{};
+        p[std::size_t(a)] = s * n;
+        p[std::size_t(b)] = i;
+        p[std::size_t(c)] = j;
+        return vertex(p);
+      };
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          if (s == 1) q.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)});
+          else q.push_back({at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)});
+        }
+    }
+  std::ostringstream o;
+  o << "OFF\n" << v.size() << ' ' << q.size() << " 0\n";
+  for (const auto& p : v) o << double(p[0]) / n << ' ' << double(p[1]) / n << ' ' << double(p[2]) / n << '\n';
+  for (const auto& f : q) o << "4 " << f[0] << ' ' << f[1] << ' ' << f[2] << ' ' << f[3] << '\n';
+  return o.str();
+}
+
+std::string header(std::size_t points) {
+  return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " + std::to_string(points) +
+         "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(points) + "\nDATA ascii\n";
+}
+
+class PssComplex : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    dir_ = pss::test::makeScratchDir("pss_complex_test");
+    const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
+    put("cube.off", cubeOff(4));
+    put("garbage.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n");
+    put("notoff.off", "PLY\n");
+    // Query: near a face middle, near an edge, near a corner, far away, NaN.
+    put("query.pcd", header(5) + "0.5 0.45 1.03\n1.02 0.5 1.02\n1.03 1.03 1.03\n9 9 9\nnan nan nan\n");
+    put("far.pcd", header(2) + "9 9 9\n-9 5 5\n");
+    put("bad_complex.ply", "ply\nformat ascii 1.0\ncomment psc_version 1\nelement vertex 1\nproperty float x\n"
+                           "property float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
+                           "property int cell\nelement cell 1\nproperty uchar dim\nproperty uchar closed\n"
+                           "property float h\nproperty list uchar int boundary\nend_header\n0 0 0 0 0 0 0\n1 0 -1 0\n");
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  void SetUp() override { out_ = pss::test::freshTestDir(dir_); }
+  Result run(const std::string& args) const { return pss::test::runTool(PSS_COMPLEX_EXE, dir_, out_, kData, args); }
+  std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }
+  static fs::path dir_;
+  fs::path out_;
+};
+
+fs::path PssComplex::dir_;
+
+using pss::test::BadCase;
+
+const BadCase kBadCases[] = {
+    {"NoCommand", "-angle 30", "expected a command", 2},
+    {"UnknownCommand", "mesh cube.off OUT/c.ply", "unknown command 'mesh'", 2},
+    {"MissingFile", "build nothere.off OUT/c.ply", "cannot read 'nothere.off'", 1},
+    {"TruncatedOff", "build garbage.off OUT/c.ply", "'garbage.off' line 5: unexpected end of file", 1},
+    {"NotOff", "build notoff.off OUT/c.ply", "not an OFF file", 1},
+    {"BadAngle", "build cube.off OUT/c.ply -angle 0", "option -angle: 0 must be in (0, 180)", 2},
+    {"AngleNotANumber", "build cube.off OUT/c.ply -angle abc", "option -angle: 'abc' is not a number", 2},
+    {"BadHFactor", "build cube.off OUT/c.ply -h_factor -1", "option -h_factor: -1 must be positive", 2},
+    {"BuildMissingOutput", "build cube.off", "build expects an input mesh and an output complex", 2},
+    {"BuildWrongExtension", "build cube.off OUT/c.pcd", "the complex is written as .ply", 2},
+    {"OutputDirectoryMissing", "build cube.off OUT/nodir/c.ply", "does not exist", 1},
+    {"ProjectMissingComplex", "project nothere.ply query.pcd OUT/o.pcd", "nothere.ply", 1},
+    {"ProjectInvalidComplex", "project bad_complex.ply query.pcd OUT/o.pcd", "bad_complex.ply", 1},
+    {"ProjectMissingQuery", "project bad_complex.ply", "project expects a complex, a query cloud and an output cloud", 2},
+    {"UnknownOption", "build cube.off OUT/c.ply -frobnicate", "unknown option '-frobnicate'", 2},
+};
+
+class PssComplexBadInput : public PssComplex, public ::testing::WithParamInterface<BadCase> {};
+
+TEST_P(PssComplexBadInput, FailsWithOneLineAndNoOutput) {
+  const BadCase& c = GetParam();
+  const Result r = run(c.args);
+  pss::test::expectOneLineError(r, c, "pss_complex", outputs());
+}
+
+INSTANTIATE_TEST_SUITE_P(Table, PssComplexBadInput, ::testing::ValuesIn(kBadCases),
+                         [](const ::testing::TestParamInfo<BadCase>& info) { return std::string(info.param.name); });
+
+TEST_F(PssComplex, HelpListsTheOptionsWithTheirDefaults) {
+  const Result r = run("-h");
+  EXPECT_EQ(r.code, 0);
+  for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "-angle A",
+                        "(default: 30)", "-corner_angle C", "(default: 60)", "-h_factor F", "(default: 2.5)",
+                        "-threads N", "-ascii", "Exit status"})
+    EXPECT_NE(r.out.find(o), std::string::npos) << o;
+}
+
+TEST_F(PssComplex, BuildsTheCubeAndProjectsOntoIt) {
+  const std::string before = pss::test::readFile(dir_ / "cube.off");
+  Result r = run("build cube.off OUT/c.ply");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("n0 = 8 points, n1 = 12 curves, n2 = 6 patches"), std::string::npos) << r.out;
+  EXPECT_EQ(pss::test::readFile(dir_ / "cube.off"), before);
+  const pss::CellComplex cc = pss::io::loadCellComplex((out_ / "c.ply").string());
+  EXPECT_EQ(cc.size(), 26);
+
+  r = run("project OUT/c.ply query.pcd OUT/p.pcd");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("1 on patches, 1 on curves, 1 on points, 2 failed (NaN)"), std::string::npos) << r.out;
+  pcl::PCLPointCloud2 blob;
+  pss::io::loadCloud((out_ / "p.pcd").string(), blob);
+  EXPECT_EQ(pss::io::describeFields(blob).list(), "x y z normal_x normal_y normal_z curvature cell");
+  EXPECT_FALSE(blob.is_dense);
+  pcl::PointCloud<pcl::PointNormal> p;
+  pcl::fromPCLPointCloud2(blob, p);
+  ASSERT_EQ(p.size(), 5u);
+  // float output: 1e-6.
+  EXPECT_NEAR(p[0].x, 0.5, 1e-6);
+  EXPECT_NEAR(p[0].y, 0.45, 1e-6);
+  EXPECT_NEAR(p[0].z, 1.0, 1e-6);
+  EXPECT_NEAR(std::abs(p[0].normal_z), 1.0, 1e-6);
+  EXPECT_NEAR(p[1].x, 1.0, 1e-6);
+  EXPECT_NEAR(p[1].z, 1.0, 1e-6);
+  EXPECT_NEAR(p[2].x, 1.0, 1e-6);
+  EXPECT_NEAR(p[2].y, 1.0, 1e-6);
+  EXPECT_NEAR(p[2].z, 1.0, 1e-6);
+  EXPECT_TRUE(std::isnan(p[3].x));
+  EXPECT_TRUE(std::isnan(p[4].x));
+  const std::vector<double> cell = pss::io::fieldValues(blob, "cell");
+  ASSERT_EQ(cell.size(), 5u);
+  EXPECT_EQ(cc.cell(int(cell[0])).dim, 2);
+  EXPECT_EQ(cc.cell(int(cell[1])).dim, 1);
+  EXPECT_EQ(cc.cell(int(cell[2])).dim, 0);
+  EXPECT_EQ(cell[3], -1.0);
+}
+
+TEST_F(PssComplex, AllPointsFailingIsAnErrorWithoutOutput) {
+  ASSERT_EQ(run("build cube.off OUT/c.ply").code, 0);
+  const Result r = run("project OUT/c.ply far.pcd OUT/p.pcd");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("all 2 points failed"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out_ / "p.pcd"));
+}
+
+}  // namespace
