@@ -18,18 +18,18 @@ cxx=${PSS_FUZZ_CXX:-clang++-14}
 
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
   -DPSS_BUILD_FUZZERS=ON -DPSS_BUILD_TESTS=OFF -DPSS_BUILD_APPS=OFF -DPSS_BUILD_BENCH=OFF
-cmake --build "$build" -j"$jobs" --target fuzz_load_cloud fuzz_surface
+cmake --build "$build" -j"$jobs" --target fuzz_load_cloud fuzz_surface fuzz_cell_complex
 
 export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:fast_unwind_on_malloc=0"
 export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1"
 mkdir -p "$build/artifacts"
-for target in load_cloud surface; do
+for target in load_cloud surface cell_complex; do
   work="$build/corpus/$target"
   mkdir -p "$work"
-  # The surface target runs about ten times slower per input: a third of the inputs keeps it
-  # well inside the time cap, so the whole run stays repeatable.
+  # The surface and cell-complex targets run about ten times slower per input: a third of the
+  # inputs keeps them well inside the time cap, so the whole run stays repeatable.
   target_runs=$runs
-  [ "$target" = surface ] && target_runs=$((runs / 3))
+  case $target in surface | cell_complex) target_runs=$((runs / 3)) ;; esac
   echo "[run_fuzz] fuzz_$target: $target_runs inputs, seed $seed, at most ${seconds} s"
   OMP_NUM_THREADS=1 "$build/test/fuzz/fuzz_$target" -seed="$seed" -runs="$target_runs" -max_total_time="$seconds" \
     -timeout=20 -rss_limit_mb=2048 \

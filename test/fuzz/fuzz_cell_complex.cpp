@@ -1,0 +1,103 @@
+// libFuzzer target: decodes a small point-sampled cell complex from arbitrary bytes,
+// validates it, and when valid builds it and projects query points on and near it.
+//
+// Layout: byte 0 = flags (bit 0: smooth blend 9.6, bit 1: no constraints, bit 2: covariance
+// at the query, bit 3: samples carry a normal and a tangent), byte 1 = cells (1 + byte % 8),
+// byte 2 = queries (1 + byte % 8); then per cell: byte dim (% 3), byte closed (bit 0), float
+// h, byte boundary count (% 4) and one byte per reference (byte - 4: dangling and negative
+// ids occur), byte sample count (% 7), then per sample float x y z [nx ny nz tx ty tz]; then
+// per query: byte cell, byte sample, float dx dy dz (an offset in units of the cell's h,
+// clamped to [-2, 2]). Missing bytes read as zero.
+//
+// pss::InvalidInputError is the expected outcome of a complex that does not validate. A
+// crash, a sanitizer report, another exception, a hang, or a projection with status Ok and a
+// non-finite point is a bug.
+#include <pss/cellcomplex/cell_complex.h>
+#include <pss/common/exceptions.h>
+
+#include <pcl/console/print.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+namespace {
+
+class Reader {
+public:
+  Reader(const std::uint8_t* d, std::size_t n) : d_(d), n_(n) {}
+  unsigned byte() { return i_ < n_ ? d_[i_++] : 0u; }
+  float real() {
+    std::uint8_t b[4] = {0, 0, 0, 0};
+    for (auto& x : b) x = std::uint8_t(byte());
+    float v;
+    std::memcpy(&v, b, sizeof v);
+    return v;
+  }
+  Eigen::Vector3d vec() {
+    const float x = real(), y = real(), z = real();
+    return Eigen::Vector3d(x, y, z);
+  }
+
+private:
+  const std::uint8_t* d_;
+  std::size_t n_, i_ = 0;
+};
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size < 3) return 0;
+  Reader in(data, size);
+  const unsigned flags = in.byte();
+  const int n_cells = 1 + int(in.byte() % 8);
+  const int n_queries = 1 + int(in.byte() % 8);
+  pss::CellComplex cc;
+  for (int c = 0; c < n_cells; ++c) {
+    pss::Cell cell;
+    cell.dim = int(in.byte() % 3);
+    cell.closed = (in.byte() & 1u) != 0;
+    cell.h = in.real();
+    const int nb = int(in.byte() % 4);
+    for (int k = 0; k < nb; ++k) cell.boundary.push_back(int(in.byte()) - 4);
+    const int ns = int(in.byte() % 7);
+    for (int s = 0; s < ns; ++s) {
+      pss::CellSample sample(in.vec());
+      if (flags & 8u) {
+        sample.normal = in.vec();
+        sample.tangent = in.vec();
+      }
+      cell.samples.push_back(sample);
+    }
+    cc.addCell(std::move(cell));
+  }
+  pss::CellComplexOptions o;
+  o.boundary_mode = (flags & 1u) ? pss::BoundaryMode::SmoothBlend : pss::BoundaryMode::HalfSpace;
+  o.use_constraints = (flags & 2u) == 0;
+  o.covariance_at_centroid = (flags & 4u) == 0;
+  o.threads = 1;
+  try {
+    cc.setOptions(o);
+    cc.build();  // validates
+  } catch (const pss::InvalidInputError&) {
+    return 0;
+  }
+  for (int q = 0; q < n_queries; ++q) {
+    const pss::Cell& cell = cc.cell(int(in.byte()) % cc.size());
+    const pss::CellSample& s = cell.samples[in.byte() % cell.samples.size()];
+    Eigen::Vector3d off = in.vec();
+    for (int k = 0; k < 3; ++k) off(k) = std::isfinite(off(k)) ? std::clamp(off(k), -2.0, 2.0) : 0.0;
+    const Eigen::Vector3d x = s.position + cell.h * off;
+    for (const pss::CellProjection& r : {cc.project(s.position), cc.project(x), cc.projectOntoCell(0, x)})
+      if (r.status == pss::PointStatus::Ok && !r.point.allFinite()) std::abort();  // the property under test
+  }
+  return 0;
+}
