@@ -175,9 +175,9 @@ TEST(MeshComplex, CubeProjectionsLandOnEdgesCornersAndFacePlanes) {
 }
 
 TEST(MeshComplex, GivenSharpEdgesAreUsed) {
-  // Tagging only the 12 edges of the top face's rim, the rest smooth (sharp dihedral of 90 deg
-  // ignored): the top face (1 patch) and the remaining 5 faces (1 patch), one closed... no:
-  // the rim has 4 corners of turning angle 90 deg > 60 deg, so 4 points and 4 curves.
+  // Tagging only the rim of the top face (the other 90 deg edges are not sharp): the top face
+  // and the other five faces are two patches; the rim's 4 corners turn by 90 deg > 60 deg, so
+  // 4 points and 4 curves.
   const int n = 4;
   const Mesh m = cubeMesh(n);
   std::vector<std::array<int, 2>> e;
