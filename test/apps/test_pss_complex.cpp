@@ -73,6 +73,19 @@ protected:
     dir_ = pss::test::makeScratchDir("pss_complex_test");
     const auto put = [](const std::string& name, const std::string& text) { std::ofstream(dir_ / name) << text; };
     put("cube.off", cubeOff(4));
+    {  // the same cube as an ascii PLY mesh
+      std::istringstream off(cubeOff(4));
+      std::string keyword;
+      std::size_t nv = 0, nf = 0, ne = 0;
+      off >> keyword >> nv >> nf >> ne;
+      std::ostringstream ply;
+      ply << "ply\nformat ascii 1.0\nelement vertex " << nv << "\nproperty float x\nproperty float y\nproperty float z\n"
+          << "element face " << nf << "\nproperty list uchar int vertex_indices\nend_header\n";
+      std::string line;
+      std::getline(off, line);
+      while (std::getline(off, line)) ply << line << '\n';
+      put("cube_mesh.ply", ply.str());
+    }
     put("garbage.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n");
     put("notoff.off", "PLY\n");
     // Query: near a face middle, near an edge, near a corner, far away, NaN.
@@ -170,6 +183,13 @@ TEST_F(PssComplex, BuildsTheCubeAndProjectsOntoIt) {
   EXPECT_EQ(cc.cell(int(cell[1])).dim, 1);
   EXPECT_EQ(cc.cell(int(cell[2])).dim, 0);
   EXPECT_EQ(cell[3], -1.0);
+}
+
+TEST_F(PssComplex, BuildsFromAPlyMesh) {
+  const Result r = run("build cube_mesh.ply OUT/c.ply -ascii");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("n0 = 8 points, n1 = 12 curves, n2 = 6 patches"), std::string::npos) << r.out;
+  EXPECT_EQ(pss::io::loadCellComplex((out_ / "c.ply").string()).size(), 26);
 }
 
 TEST_F(PssComplex, AllPointsFailingIsAnErrorWithoutOutput) {

@@ -318,9 +318,7 @@ TEST(MeshComplex, FandiskAtThirtyDegrees) {
   ASSERT_EQ(m.vertices.cols(), 6475);
   ASSERT_EQ(m.triangles.cols(), 12946);
   pss::MeshComplexInfo info;
-  pss::MeshComplexOptions mo;
-  if (std::getenv("PSS_HF")) mo.h_factor = std::atof(std::getenv("PSS_HF"));
-  CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles, mo, &info);
+  CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles, pss::MeshComplexOptions(), &info);
   std::printf("fandisk at 30 deg: %d points, %d curves, %d patches, %zu sharp edges\n", info.points, info.curves,
               info.patches, info.sharp_edges.size());
   EXPECT_NO_THROW(cc.validate());
@@ -355,6 +353,10 @@ TEST(MeshComplex, FandiskAtThirtyDegrees) {
     for (Eigen::Index i = 0; i < q.cols(); ++i) {
       const double e = (r[std::size_t(i)].point - q.col(i)).norm() / mean_edge;
       const int vc = info.vertex_cell[std::size_t(4 * i)];
+      if (!(e < 0.2)) {
+        const CellProjection own = cc.projectOntoCell(vc, q.col(i));
+        std::printf("   own cell: status %d err %.3g landed %d sweeps %d\n", int(own.status), (own.point - q.col(i)).norm() / mean_edge, own.cell, own.sweeps);
+      }
       if (!(e < 0.2))
         std::printf("v %ld status %d err %.3g vcell %d (dim %d, h %.3g) landed %d (dim %d)\n", long(4 * i), int(r[std::size_t(i)].status), e, vc,
                     cc.cell(vc).dim, cc.cell(vc).h, r[std::size_t(i)].cell, r[std::size_t(i)].dim);
@@ -363,7 +365,10 @@ TEST(MeshComplex, FandiskAtThirtyDegrees) {
   const double median = err[err.size() / 2], p99 = err[err.size() * 99 / 100], worst = err.back();
   std::printf("fandisk: mean edge %.4g, %zu vertices projected in %.0f ms, %d failed; |P(v) - v| / mean edge: median %.3g, 99%% %.3g, max %.3g\n",
               mean_edge, std::size_t(q.cols()), ms, failed, median, p99, worst);
-  // Measured at h_factor 2.5: 2 of 1619 NoConvergence, median 0.0018, 99 % 0.36, max 2.8 mean
+  // PSS_DEBUG_FANDISK=1 lists the vertices off by more than 0.2 mean edges and their own
+  // cell's projection. Measured at h_factor 2.5: 2 of 1619 NoConvergence (the local iteration
+  // on the largest curved patch converges slowly; with max_local_iterations = max_sweeps = 300
+  // none fails and the max drops to 1.8), median 0.0018, 99 % 0.36, max 2.8 mean
   // edges (a few vertices of the large curved patch land on a neighbouring patch; the 99 %
   // is the MLS bias where that patch's sampling is coarse). Bounds with some margin:
   EXPECT_LE(failed * 100, int(q.cols()));
