@@ -3,4 +3,5 @@ pss_add_module(cellcomplex
     src/cell_complex.cpp
     src/cell_projection.cpp
     src/mesh_complex.cpp
+    src/complex_mesh.cpp
   DEPS pss::common)

@@ -378,3 +378,46 @@ TEST(MeshComplex, FandiskAtThirtyDegrees) {
 }
 
 }  // namespace
+
+#include <pss/cellcomplex/complex_mesh.h>
+
+namespace {
+
+TEST(ComplexMesh, CubeMeshIsClosedOnTheCubeWithItsEdges) {
+  const Mesh m = cubeMesh(6);
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T());
+  cc.build();
+  const pss::ComplexMesh out = pss::meshCellComplex(cc);
+  std::printf("cube complex mesh: %ld vertices, %ld triangles\n", long(out.vertices.cols()), long(out.triangles.cols()));
+  ASSERT_GT(out.triangles.cols(), 0);
+  // Every vertex on the cube's surface (1e-9: planar faces and straight edges are exact).
+  for (Eigen::Index i = 0; i < out.vertices.cols(); ++i) {
+    const V3 p = out.vertices.col(i);
+    double d = 1e9;
+    for (int k = 0; k < 3; ++k) d = std::min({d, std::abs(p(k)), std::abs(p(k) - 1)});
+    EXPECT_LT(d, 1e-9) << p.transpose();
+    EXPECT_GE(p.minCoeff(), -1e-9);
+    EXPECT_LE(p.maxCoeff(), 1 + 1e-9);
+  }
+  // Closed: every undirected edge in exactly two triangles, so the sharp edges are mesh
+  // polylines shared by the two faces.
+  std::map<std::pair<int, int>, int> uses;
+  for (Eigen::Index t = 0; t < out.triangles.cols(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.triangles(k, t), b = out.triangles((k + 1) % 3, t);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  int bad = 0;
+  for (const auto& e : uses) bad += e.second != 2;
+  EXPECT_EQ(bad, 0);
+  // Area 6.
+  double area = 0.0;
+  for (Eigen::Index t = 0; t < out.triangles.cols(); ++t) {
+    const V3 a = out.vertices.col(out.triangles(0, t)), b = out.vertices.col(out.triangles(1, t)),
+             c = out.vertices.col(out.triangles(2, t));
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  EXPECT_NEAR(area, 6.0, 1e-9);
+}
+
+}  // namespace
