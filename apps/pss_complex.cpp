@@ -1,15 +1,18 @@
 // pss_complex: point-sampled cell complexes (seed ch. 9) from meshes with sharp edges, and
 // projection of point clouds onto them, in the style of the other pss tools.
 #include <pss/cellcomplex/cell_complex.h>
+#include <pss/cellcomplex/complex_mesh.h>
 #include <pss/cellcomplex/mesh_complex.h>
 #include <pss/common/exceptions.h>
 #include <pss/io/cell_complex_io.h>
 #include <pss/io/cloud_io.h>
+#include <pss/io/mesh_io.h>
 #include <pss/io/triangle_mesh_io.h>
 
 #include "tool_support.h"
 
 #include <pcl/common/io.h>
+#include <pcl/conversions.h>
 #include <pcl/console/print.h>
 #include <pcl/console/time.h>
 #include <pcl/point_types.h>
@@ -55,6 +58,7 @@ void printHelp() {
   const pss::MeshComplexOptions d;
   print_info("Syntax is: %s build mesh.{off,ply} complex.ply [options]\n", kTool);
   print_info("           %s project complex.ply query.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
+  print_info("           %s mesh complex.ply output.{ply,vtk,obj} [options]\n", kTool);
   print_info(
       "  build: turns a triangle mesh with sharp edges into a point-sampled cell complex (seed\n"
       "  ch. 9, Fig. 9.9): edges whose dihedral angle exceeds -angle, open boundary edges and\n"
@@ -68,7 +72,11 @@ void printHelp() {
       "  projection, eq. 9.1) and writes one point per query point, in query order: x y z,\n"
       "  normal_x normal_y normal_z (a patch's unit normal; a curve's unit tangent; zero on a\n"
       "  point), curvature (0), and cell (the id of the cell it landed on, -1 if it failed).\n"
-      "  Points that fail are NaN (kept, so the order survives; is_dense is then false).\n");
+      "  Points that fail are NaN (kept, so the order survives; is_dense is then false).\n"
+      "  mesh: a triangle mesh in which the curves stay mesh polylines shared by the patches\n"
+      "  they bound: per patch, a Delaunay triangulation (in the patch's principal plane) of its\n"
+      "  samples projected onto it and of its curves' samples, keeping the triangles whose\n"
+      "  centroid projects onto the patch; a patch must be a height field over that plane.\n");
   print_info("  where options are:\n");
   pss::tools::printOption("    -angle A         = build: dihedral angle in degrees above which an edge is sharp, in (0, 180)",
                           std::to_string(int(d.sharp_angle_deg)));
@@ -101,7 +109,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.value("-threads", [&](const std::string& a, const std::string& v) { s.threads = pss::tools::parseIntAtLeast(a, v, 1); });
   const std::vector<std::string> files = parser.parse(argc, argv, help);
   if (help) return s;
-  if (files.empty()) throw UsageError("expected a command: build or project");
+  if (files.empty()) throw UsageError("expected a command: build, project or mesh");
   s.command = files[0];
   if (s.command == "build") {
     if (files.size() != 3) throw UsageError("build expects an input mesh and an output complex (got " + std::to_string(files.size() - 1) + " files)");
@@ -118,8 +126,18 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     s.output = files[3];
     if (lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
     pss::tools::requireCloudPaths({&s.query, &s.output});
+  } else if (s.command == "mesh") {
+    if (files.size() != 3) throw UsageError("mesh expects a complex and an output mesh (got " + std::to_string(files.size() - 1) + " files)");
+    s.input = files[1];
+    s.output = files[2];
+    if (lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
+    try {
+      pss::io::meshFormatFromPath(s.output);
+    } catch (const pcl::PCLException&) {
+      throw UsageError("'" + s.output + "': unknown extension (expected .ply, .vtk or .obj)");
+    }
   } else {
-    throw UsageError("unknown command '" + s.command + "' (expected build or project)");
+    throw UsageError("unknown command '" + s.command + "' (expected build, project or mesh)");
   }
   if (s.input == s.output || s.query == s.output) throw UsageError("the output must not be an input file");
   return s;
@@ -214,8 +232,7 @@ pcl::PCLPointCloud2 outputBlob(const std::vector<pss::CellProjection>& r, std::u
   return out;
 }
 
-int runProject(const Settings& s) {
-  pss::tools::checkOutputPath(s.output);
+pss::CellComplex loadComplex(const Settings& s) {
   TicToc tt;
   tt.tic();
   pss::CellComplex cc;
@@ -239,6 +256,49 @@ int runProject(const Settings& s) {
   o.threads = s.threads;
   cc.setOptions(o);
   cc.build();
+  return cc;
+}
+
+int runMesh(const Settings& s) {
+  pss::tools::checkOutputPath(s.output);
+  const pss::CellComplex cc = loadComplex(s);
+  pss::ComplexMesh m;
+  const double ms = pss::tools::runTimed(kTool, [] { return std::string("meshing the complex "); }, s.input,
+                                         [&] { m = pss::meshCellComplex(cc); });
+  print_info("Meshed the complex in ");
+  print_value("%g", ms);
+  print_info(" ms: ");
+  print_value("%ld", long(m.vertices.cols()));
+  print_info(" vertices, ");
+  print_value("%ld", long(m.triangles.cols()));
+  print_info(" triangles\n");
+  if (m.triangles.cols() == 0) throw pss::InvalidInputError("'" + s.input + "': no patch could be meshed");
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  for (Eigen::Index i = 0; i < m.vertices.cols(); ++i)
+    cloud.push_back(pcl::PointXYZ(float(m.vertices(0, i)), float(m.vertices(1, i)), float(m.vertices(2, i))));
+  pcl::PolygonMesh mesh;
+  pcl::toPCLPointCloud2(cloud, mesh.cloud);
+  for (Eigen::Index t = 0; t < m.triangles.cols(); ++t) {
+    pcl::Vertices v;
+    for (int k = 0; k < 3; ++k) v.vertices.push_back(std::uint32_t(m.triangles(k, t)));
+    mesh.polygons.push_back(v);
+  }
+  pss::io::SaveMeshOptions so;
+  so.binary = !s.ascii;
+  TicToc tt;
+  tt.tic();
+  {
+    QuietPcl quiet(s.verbose);
+    pss::io::saveMesh(s.output, mesh, so);
+  }
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(m.triangles.cols()) + " triangles");
+  return 0;
+}
+
+int runProject(const Settings& s) {
+  pss::tools::checkOutputPath(s.output);
+  pss::CellComplex cc = loadComplex(s);
+  TicToc tt;
 
   pcl::PCLPointCloud2 qblob;
   Eigen::Vector4f origin;
@@ -288,7 +348,11 @@ int runProject(const Settings& s) {
   return 0;
 }
 
-int runTool(const Settings& s) { return s.command == "build" ? runBuild(s) : runProject(s); }
+int runTool(const Settings& s) {
+  if (s.command == "build") return runBuild(s);
+  if (s.command == "mesh") return runMesh(s);
+  return runProject(s);
+}
 
 }  // namespace
 

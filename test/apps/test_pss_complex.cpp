@@ -4,6 +4,7 @@
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/io/cell_complex_io.h>
 #include <pss/io/cloud_io.h>
+#include <pss/io/triangle_mesh_io.h>
 
 #include <pcl/conversions.h>
 #include <pcl/point_types.h>
@@ -12,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -110,7 +112,10 @@ using pss::test::BadCase;
 
 const BadCase kBadCases[] = {
     {"NoCommand", "-angle 30", "expected a command", 2},
-    {"UnknownCommand", "mesh cube.off OUT/c.ply", "unknown command 'mesh'", 2},
+    {"UnknownCommand", "frob cube.off OUT/c.ply", "unknown command 'frob'", 2},
+    {"MeshWrongExtension", "mesh bad_complex.ply OUT/m.stl", "unknown extension (expected .ply, .vtk or .obj)", 2},
+    {"MeshInvalidComplex", "mesh bad_complex.ply OUT/m.ply", "bad_complex.ply", 1},
+    {"MeshMissingComplex", "mesh nothere.ply OUT/m.ply", "nothere.ply", 1},
     {"MissingFile", "build nothere.off OUT/c.ply", "cannot read 'nothere.off'", 1},
     {"TruncatedOff", "build garbage.off OUT/c.ply", "'garbage.off' line 5: unexpected end of file", 1},
     {"NotOff", "build notoff.off OUT/c.ply", "not an OFF file", 1},
@@ -140,7 +145,7 @@ INSTANTIATE_TEST_SUITE_P(Table, PssComplexBadInput, ::testing::ValuesIn(kBadCase
 TEST_F(PssComplex, HelpListsTheOptionsWithTheirDefaults) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "-angle A",
+  for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "mesh complex.ply output.{ply,vtk,obj}", "-angle A",
                         "(default: 30)", "-corner_angle C", "(default: 60)", "-h_factor F", "(default: 2.5)",
                         "-threads N", "-ascii", "Exit status"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
@@ -183,6 +188,22 @@ TEST_F(PssComplex, BuildsTheCubeAndProjectsOntoIt) {
   EXPECT_EQ(cc.cell(int(cell[1])).dim, 1);
   EXPECT_EQ(cc.cell(int(cell[2])).dim, 0);
   EXPECT_EQ(cell[3], -1.0);
+}
+
+TEST_F(PssComplex, MeshesTheCubeWithItsEdges) {
+  ASSERT_EQ(run("build cube.off OUT/c.ply").code, 0);
+  const Result r = run("mesh OUT/c.ply OUT/m.ply");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh((out_ / "m.ply").string());
+  // 6 faces x 4 x 4 quads x 2 triangles over the 8 + 12 x 3 + 6 x 9 grid vertices.
+  EXPECT_EQ(m.triangles.cols(), 192);
+  EXPECT_EQ(m.vertices.cols(), 98);
+  for (Eigen::Index i = 0; i < m.vertices.cols(); ++i) {  // on the cube (float file: 1e-6)
+    const Eigen::Vector3d p = m.vertices.col(i);
+    double d = 1e9;
+    for (int k = 0; k < 3; ++k) d = std::min({d, std::abs(p(k)), std::abs(p(k) - 1)});
+    EXPECT_LT(d, 1e-6);
+  }
 }
 
 TEST_F(PssComplex, BuildsFromAPlyMesh) {

@@ -421,3 +421,35 @@ TEST(ComplexMesh, CubeMeshIsClosedOnTheCubeWithItsEdges) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ComplexMesh, FandiskMeshStatistics) {
+  // Measured, not a quality claim: the patches of the fandisk are meshed in their principal
+  // planes; a patch that is not a height field over that plane loses triangles (holes), and
+  // a Delaunay triangle across a concave stretch of a boundary whose centroid still projects
+  // onto the patch overlaps its neighbour. Measured: 6425 vertices, 12657 triangles (the
+  // input: 12946), 167 open edges, 97 edges in more than two triangles, 0.4 s.
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
+  CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
+  cc.build();
+  const auto t0 = std::chrono::steady_clock::now();
+  const pss::ComplexMesh out = pss::meshCellComplex(cc);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::map<std::pair<int, int>, int> uses;
+  for (Eigen::Index t = 0; t < out.triangles.cols(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.triangles(k, t), b = out.triangles((k + 1) % 3, t);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  int open = 0, over = 0;
+  for (const auto& e : uses) {
+    open += e.second == 1;
+    over += e.second > 2;
+  }
+  std::printf("fandisk complex mesh: %ld vertices, %ld triangles in %.0f ms; %d open edges, %d edges in > 2 triangles\n",
+              long(out.vertices.cols()), long(out.triangles.cols()), ms, open, over);
+  EXPECT_GT(out.triangles.cols(), m.triangles.cols() / 2);
+}
+
+}  // namespace
