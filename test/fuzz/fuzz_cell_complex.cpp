@@ -1,5 +1,5 @@
 // libFuzzer target: decodes a small point-sampled cell complex from arbitrary bytes,
-// validates it, and when valid builds it and projects query points on and near it.
+// validates it, and when valid builds it, projects query points on and near it and meshes it.
 //
 // Layout: byte 0 = flags (bit 0: smooth blend 9.6, bit 1: no constraints, bit 2: covariance
 // at the query, bit 3: samples carry a normal and a tangent), byte 1 = cells (1 + byte % 8),
@@ -10,9 +10,10 @@
 // clamped to [-2, 2]). Missing bytes read as zero.
 //
 // pss::InvalidInputError is the expected outcome of a complex that does not validate. A
-// crash, a sanitizer report, another exception, a hang, or a projection with status Ok and a
-// non-finite point is a bug.
+// crash, a sanitizer report, another exception, a hang, a projection with status Ok and a
+// non-finite point, or a mesh (meshCellComplex) with a vertex index out of range is a bug.
 #include <pss/cellcomplex/cell_complex.h>
+#include <pss/cellcomplex/complex_mesh.h>
 #include <pss/common/exceptions.h>
 
 #include <pcl/console/print.h>
@@ -99,5 +100,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (const pss::CellProjection& r : {cc.project(s.position), cc.project(x), cc.projectOntoCell(0, x)})
       if (r.status == pss::PointStatus::Ok && !r.point.allFinite()) std::abort();  // the property under test
   }
+  // The mesh of the complex: indices in range.
+  const pss::ComplexMesh m = pss::meshCellComplex(cc);
+  for (Eigen::Index t = 0; t < m.triangles.cols(); ++t)
+    for (int k = 0; k < 3; ++k)
+      if (m.triangles(k, t) < 0 || m.triangles(k, t) >= m.vertices.cols()) std::abort();
   return 0;
 }
