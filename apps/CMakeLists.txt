@@ -39,3 +39,8 @@ add_executable(pss_distance pss_distance.cpp)
 target_link_libraries(pss_distance PRIVATE pss_tools pss::surface pss::io)
 target_compile_options(pss_distance PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_distance RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_executable(pss_complex pss_complex.cpp)
+target_link_libraries(pss_complex PRIVATE pss_tools pss::cellcomplex pss::io)
+target_compile_options(pss_complex PRIVATE -Wall -Wextra -Wno-unused-parameter)
+install(TARGETS pss_complex RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -2,4 +2,6 @@ pss_add_module(cellcomplex
   SOURCES
     src/cell_complex.cpp
     src/cell_projection.cpp
+    src/mesh_complex.cpp
+    src/complex_mesh.cpp
   DEPS pss::common)
