@@ -1,6 +1,6 @@
 # Command-line tools, PCL-tools style: one small main() per tool.
 # What the tools share: option parsing, help lines, progress, the support/surface option block.
-add_library(pss_tools STATIC tool_support.cpp support_options.cpp)
+add_library(pss_tools STATIC tool_support.cpp support_options.cpp camera_options.cpp)
 target_link_libraries(pss_tools PUBLIC pss::surface pss::io)
 target_compile_options(pss_tools PRIVATE -Wall -Wextra -Wno-unused-parameter)
 

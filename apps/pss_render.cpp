@@ -16,6 +16,7 @@
 #include <pss/surface/ray_intersection.h>
 #include <pss/surface/ray_tracing.h>
 
+#include "camera_options.h"
 #include "support_options.h"
 #include "tool_support.h"
 
@@ -41,36 +42,24 @@ using pss::tools::parseDouble;
 using pss::tools::parseInt;
 using pss::tools::parseName;
 using pss::tools::UsageError;
+using pss::tools::parseNumbers;
+using pss::tools::shortNumber;
 
 namespace {
 
 const char* const kTool = "pss_render";
 
-// Defaults of the camera, shown by -h.
-constexpr int kDefaultSize = 512;
-constexpr double kDefaultAzimuth = 30.0;
-constexpr double kDefaultElevation = 20.0;
-constexpr double kDefaultFov = 30.0;
 constexpr double kAmbient = 0.15;
 const unsigned char kBackground[3] = {32, 32, 40};
 const double kBaseColour[3] = {0.85, 0.82, 0.75};
 
 constexpr int kDefaultOcclusionRays = 16;  // with -ao and no count
 
-enum class View { Auto, Orbit, Sensor };
-
 struct Settings {
   std::string input, output;
-  int width = kDefaultSize, height = kDefaultSize;
-  bool size_given = false;
-  double azimuth = kDefaultAzimuth, elevation = kDefaultElevation, fov = kDefaultFov;
-  bool fov_given = false;
+  pss::tools::CameraSettings cam;  // -width -height -view -up -from -look_at -azimuth -elevation -fov
   pss::tools::SurfaceSettings support;  // -radius -k -radius_scale -normals -kernel -eps -no_off_center -threads
   pss::RayOperator method = pss::RayIntersectionOptions().method;
-  View view = View::Auto;
-  int up_axis = -1, up_sign = 1;  // -1: the default (y, or -y for an organized scan in its sensor frame)
-  bool has_from = false, has_look_at = false;
-  Eigen::Vector3d from = Eigen::Vector3d::Zero(), look_at = Eigen::Vector3d::Zero();
   std::vector<pss::DirectionalLight> lights;
   bool shadows = false;
   int occlusion_rays = 0;
@@ -79,20 +68,6 @@ struct Settings {
   double range_lo = 0, range_hi = 0;
   bool verbose = false;
 };
-
-std::vector<double> parseNumbers(const std::string& option, const std::string& v, std::size_t lo, std::size_t hi) {
-  std::vector<double> out;
-  std::string item;
-  std::stringstream ss(v);
-  while (std::getline(ss, item, ',')) out.push_back(parseDouble(option, item));
-  if (out.size() < lo || out.size() > hi)
-    throw UsageError("option " + option + ": '" + v + "' needs " +
-                     (lo == hi ? std::to_string(lo) : std::to_string(lo) + " or " + std::to_string(hi)) +
-                     " comma-separated numbers");
-  for (double x : out)
-    if (!std::isfinite(x)) throw UsageError("option " + option + ": '" + v + "' has a non-finite number");
-  return out;
-}
 
 void printHelp() {
   pss::tools::SurfaceHelp help;
@@ -109,25 +84,8 @@ void printHelp() {
       "  Support as in pss_project: the file's own radius/ellipsoid fields when present, else\n"
       "  per-point radii chosen from the data, or -k / -radius.\n");
   print_info("  where options are:\n");
-  print_info("    -width W         = image width in pixels (default: ");
-  print_value("%d", kDefaultSize);
-  print_info(")\n    -height H        = image height in pixels (default: ");
-  print_value("%d", kDefaultSize);
-  print_info(")\n    -view V          = orbit | sensor (default: sensor when the VIEWPOINT is not the identity,\n"
-             "                       else orbit; sensor on an organized cloud fits the scan's intrinsics and\n"
-             "                       renders its width x height unless -width / -height say otherwise)\n");
-  print_info("    -up AXIS         = x | y | z | -x | -y | -z, the world's up for the orbit and -from (default: ");
-  print_value("y");
-  print_info(",\n                       or -y for an organized cloud with an identity VIEWPOINT: the sensor frame)\n");
-  print_info("    -azimuth A       = orbit azimuth in degrees about the up axis (default: ");
-  print_value("%g", kDefaultAzimuth);
-  print_info(")\n    -elevation E     = orbit elevation in degrees above the plane normal to up (default: ");
-  print_value("%g", kDefaultElevation);
-  print_info(")\n    -from X,Y,Z      = camera position instead of the orbit (looks at the centre or -look_at)\n");
-  print_info("    -look_at X,Y,Z   = point the camera looks at (with the orbit's distance when -from is not given)\n");
-  print_info("    -fov F           = vertical field of view in degrees, 0 < F < 180 (default: ");
-  print_value("%g", kDefaultFov);
-  print_info(")\n    -light X,Y,Z[,I] = a directional light towards (X, Y, Z) with intensity I (default 1);\n"
+  pss::tools::CameraSettings::printHelp();
+  print_info("    -light X,Y,Z[,I] = a directional light towards (X, Y, Z) with intensity I (default 1);\n"
              "                       repeat for more lights (default: one headlight)\n");
   print_info("    -shadows         = exact hard shadows: a shadow ray to every light from every hit (default: off;\n"
              "                       without -light, a key light from above left behind the camera)\n");
@@ -160,38 +118,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   pss::tools::OptionParser parser(kTool);
   s.support.addTo(parser);
   parser.flag("-v", [&] { s.verbose = true; });
-  for (const char* size : {"-width", "-height"})
-    parser.value(size, [&](const std::string& a, const std::string& v) {
-      const int n = parseInt(a, v);
-      if (n < 1 || n > 16384) throw UsageError("option " + a + ": " + v + " must be in [1, 16384]");
-      (a == "-width" ? s.width : s.height) = n;
-      s.size_given = true;
-    });
-  parser.value("-view", [&](const std::string& a, const std::string& v) {
-    if (v == "orbit") s.view = View::Orbit;
-    else if (v == "sensor") s.view = View::Sensor;
-    else throw UsageError("option " + a + ": '" + v + "' is not orbit or sensor");
-  });
-  parser.value("-up", [&](const std::string& a, const std::string& v) {
-    std::string axis = pss::detail::toLower(v);
-    s.up_sign = 1;
-    if (!axis.empty() && (axis[0] == '-' || axis[0] == '+')) {
-      s.up_sign = axis[0] == '-' ? -1 : 1;
-      axis = axis.substr(1);
-    }
-    if (axis != "x" && axis != "y" && axis != "z") throw UsageError("option " + a + ": '" + v + "' is not x, y, z, -x, -y or -z");
-    s.up_axis = axis[0] - 'x';
-  });
-  parser.value("-from", [&](const std::string& a, const std::string& v) {
-    const std::vector<double> x = parseNumbers(a, v, 3, 3);
-    s.from = Eigen::Vector3d(x[0], x[1], x[2]);
-    s.has_from = true;
-  });
-  parser.value("-look_at", [&](const std::string& a, const std::string& v) {
-    const std::vector<double> x = parseNumbers(a, v, 3, 3);
-    s.look_at = Eigen::Vector3d(x[0], x[1], x[2]);
-    s.has_look_at = true;
-  });
+  s.cam.addTo(parser);
   parser.value("-light", [&](const std::string& a, const std::string& v) {
     const std::vector<double> x = parseNumbers(a, v, 3, 4);
     pss::DirectionalLight l;
@@ -212,16 +139,6 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     const std::vector<double> x = parseNumbers(a, v, 2, 2);
     if (!(x[0] < x[1])) throw UsageError("option " + a + ": '" + v + "' needs L < H");
     s.range_lo = x[0], s.range_hi = x[1], s.has_range = true;
-  });
-  parser.value("-azimuth", [&](const std::string& a, const std::string& v) { s.azimuth = parseDouble(a, v); });
-  parser.value("-elevation", [&](const std::string& a, const std::string& v) {
-    s.elevation = parseDouble(a, v);
-    if (!(std::abs(s.elevation) <= 90.0)) throw UsageError("option -elevation: " + v + " must be in [-90, 90]");
-  });
-  parser.value("-fov", [&](const std::string& a, const std::string& v) {
-    s.fov = parseDouble(a, v);
-    s.fov_given = true;
-    if (!(s.fov > 0.0 && s.fov < 180.0)) throw UsageError("option -fov: " + v + " must be in (0, 180)");
   });
   parser.value("-operator", [&](const std::string& a, const std::string& v) {
     s.method = parseName(a, v, pss::rayOperatorFromString);
@@ -285,12 +202,6 @@ void drawText(pss::io::RgbImage& image, int x, int y, const std::string& text, i
   }
 }
 
-std::string shortNumber(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3g", v);
-  return b;
-}
-
 /** A vertical colour bar at the right edge, high at the top, its range written above and below. */
 void drawColourBar(pss::io::RgbImage& image, double lo, double hi) {
   const int scale = image.height >= 400 ? 2 : 1;
@@ -317,72 +228,13 @@ void drawColourBar(pss::io::RgbImage& image, double lo, double hi) {
 template <typename PointT>
 pss::PinholeCamera makeCamera(const Settings& s, const pcl::PointCloud<PointT>& cloud, const pss::SurfaceSamples& samples,
                               const Eigen::Vector4f& origin, const Eigen::Quaternionf& orientation, std::string& described) {
-  // pcl_viewer's reading of VIEWPOINT: the stored points are in the sensor frame and
-  // world = R p + t. The camera is set up in the world and brought back to the stored frame.
-  const Eigen::Matrix3d R = orientation.normalized().toRotationMatrix().cast<double>();
-  const Eigen::Vector3d t = origin.head<3>().cast<double>();
-  const bool identity = R.isIdentity(1e-9) && t.norm() == 0.0;
-  const bool organized = cloud.height > 1;
-  View view = s.view;
-  if (view == View::Auto) view = identity || s.has_from || s.has_look_at ? View::Orbit : View::Sensor;
-  if (view == View::Sensor) {
-    pss::PinholeCamera c;
-    if (organized) {
-      std::vector<Eigen::Vector3d> grid(cloud.size());
-      for (std::size_t i = 0; i < cloud.size(); ++i) grid[i] = cloud[i].getVector3fMap().template cast<double>();
-      const bool fitted = pss::PinholeCamera::sensor(grid, static_cast<int>(cloud.width), static_cast<int>(cloud.height), c);
-      if (fitted && s.size_given) {  // the same view at another resolution
-        const double sx = double(s.width) / cloud.width, sy = double(s.height) / cloud.height;
-        c.fx *= sx, c.cx = (c.cx + 0.5) * sx - 0.5, c.fy *= sy, c.cy = (c.cy + 0.5) * sy - 0.5;
-        c.width = s.width, c.height = s.height;
-      }
-      described = fitted ? "sensor pose, intrinsics fitted to the organized grid (fx " + shortNumber(c.fx) + ", fy " +
-                               shortNumber(c.fy) + ")"
-                         : "sensor pose (no intrinsics from the grid: too few points in front of the sensor)";
-      if (!fitted && s.size_given) c.width = s.width, c.height = s.height;
-    } else {
-      pss::PinholeCamera::sensor({}, s.width, s.height, c);
-      c.tan_half_fov = std::tan(0.5 * s.fov * M_PI / 180.0);
-      described = "sensor pose";
-    }
-    if (!s.fov_given || c.fx > 0) return c;
-    c.tan_half_fov = std::tan(0.5 * s.fov * M_PI / 180.0);
-    return c;
+  std::vector<Eigen::Vector3d> grid;
+  if (cloud.height > 1) {
+    grid.resize(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) grid[i] = cloud[i].getVector3fMap().template cast<double>();
   }
-  // Orbit (or -from / -look_at) in the world frame.
-  Eigen::Vector3d up;
-  if (s.up_axis >= 0)
-    up = pss::PinholeCamera::axis(s.up_axis, s.up_sign);
-  else
-    up = organized && identity ? Eigen::Vector3d(0, -1, 0) : Eigen::Vector3d(0, 1, 0);
-  Eigen::Vector3d lo = R * samples.positions[0] + t, hi = lo;
-  for (const Eigen::Vector3d& p : samples.positions) {
-    const Eigen::Vector3d w = R * p + t;
-    lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
-  }
-  const Eigen::Vector3d centre = 0.5 * (lo + hi);
-  double radius = 0.0;
-  for (const Eigen::Vector3d& p : samples.positions) radius = std::max(radius, (R * p + t - centre).norm());
-  pss::PinholeCamera w;
-  if (s.has_from) {
-    w = pss::PinholeCamera::lookAt(s.from, s.has_look_at ? s.look_at : centre, up, s.width, s.height, s.fov);
-    described = "from the given point";
-  } else {
-    w = pss::PinholeCamera::orbit(s.has_look_at ? s.look_at : centre, radius, s.azimuth, s.elevation, s.width, s.height,
-                                  s.fov, up);
-    described = "orbit";
-  }
-  const char* names[] = {"x", "y", "z"};
-  int k = 0;
-  for (int a = 0; a < 3; ++a)
-    if (std::abs(up[a]) > 0.5) k = a;
-  described += std::string(", up ") + (up[k] < 0 ? "-" : "+") + names[k];
-  pss::PinholeCamera c = w;
-  c.eye = R.transpose() * (w.eye - t);
-  c.forward = R.transpose() * w.forward;
-  c.right = R.transpose() * w.right;
-  c.up = R.transpose() * w.up;
-  return c;
+  return s.cam.camera(grid, static_cast<int>(cloud.width), static_cast<int>(cloud.height), samples.positions, origin,
+                      orientation, described);
 }
 
 template <typename PointT>
