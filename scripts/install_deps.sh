@@ -11,6 +11,7 @@ packages=(
   libpng-dev                        # PNG reader of pss::io (loadRgbPng)
   libnanoflann-dev                  # header-only k-d tree of the kNN graph (private to pss_common)
   pcl-tools                         # pcl_viewer etc. to look at the results
+  xvfb                              # X server in memory: the pss_viewer tests (xvfb-run -a)
   doxygen                           # API reference (the doc target; CI checks it builds without warnings)
   clang-14 libclang-rt-14-dev       # libFuzzer targets (scripts/run_fuzz.sh): clang, libFuzzer + sanitizer runtimes
 )
