@@ -462,8 +462,8 @@ private:
       viewer_->setPointCloudRenderingProperties(pcl::visualization::PCL_VISUALIZER_COLOR, 1.0, 0.85, 0.2, name);
     } else if (l == Supports) {
       viewer_->addModelFromPolyData(supportGlyphs(in), name);
-      viewer_->setShapeRenderingProperties(pcl::visualization::PCL_VISUALIZER_COLOR, 0.95, 0.55, 0.25, name);
-      viewer_->setShapeRenderingProperties(pcl::visualization::PCL_VISUALIZER_OPACITY, 0.55, name);
+      viewer_->setShapeRenderingProperties(pcl::visualization::PCL_VISUALIZER_COLOR, 0.90, 0.55, 0.30, name);
+      viewer_->setShapeRenderingProperties(pcl::visualization::PCL_VISUALIZER_OPACITY, 1.0, name);
     } else if (l == Curvature) {
       print_info("Projecting %s ...\n", in.path.c_str());
       const pcl::PointCloud<pcl::PointNormal> projected = in.project();
