@@ -38,11 +38,18 @@
 #include <vtkSmartPointer.h>
 #include <vtkTransform.h>
 
+#ifdef PSS_VIEWER_HAVE_X11
+#include <X11/Xlib.h>
+#endif
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <functional>
+#include <limits>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -79,6 +86,7 @@ struct Settings {
   pss::tools::CameraSettings cam;
   pss::tools::SurfaceSettings support;
   std::string mesh, screenshot;
+  std::string camera;  // -camera: pcl_viewer's -cam parameters or a .cam file
   std::array<bool, kLayers> layers{{true, false, false, false, false, false}};
   int point_size = kDefaultPointSize;
   double normal_scale = 0;  // 0: a typical support radius
@@ -103,6 +111,9 @@ void printHelp() {
   print_info("    -layers L,...    = layers on at the start: points, normals, supports, curvature, mesh, surface (default: ");
   print_value("points");
   print_info(")\n    -screenshot F.png = draw once and write the window into F.png, then exit (no interaction)\n");
+  print_info("    -camera C        = pcl_viewer's camera (its -cam): a .cam file, or\n"
+             "                       clip_near,far/focal x,y,z/position x,y,z/view_up x,y,z/fovy/win_w,h/win_x,y\n"
+             "                       as the 'c' key prints it; replaces the camera options below\n");
   print_info("    -mesh F.ply      = the mesh layer from a file (pss_mesh output) instead of PSSReconstruction\n");
   print_info("    -point_size N    = point size in pixels (default: ");
   print_value("%d", kDefaultPointSize);
@@ -146,6 +157,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     if (!endsWith(v, ".png")) throw UsageError("option " + a + ": '" + v + "' must be a .png file");
     s.screenshot = v;
   });
+  parser.value("-camera", [&](const std::string&, const std::string& v) { s.camera = v; });
   parser.value("-mesh", [&](const std::string& a, const std::string& v) {
     if (!endsWith(v, ".ply")) throw UsageError("option " + a + ": '" + v + "' must be a .ply file");
     s.mesh = v;
@@ -386,7 +398,7 @@ private:
       for (const Eigen::Vector3d& p : i->samples.positions)
         positions.push_back(in.R.transpose() * (i->world(p) - in.t));
     std::string described;
-    const pss::PinholeCamera c =
+    pss::PinholeCamera c =
         s_.cam.camera(in.grid, in.grid_width, in.grid_height, positions, in.origin, in.orientation, described);
     const Eigen::Vector3d eye = in.world(c.eye), forward = in.R * c.forward, up = in.R * c.up;
     double centre_distance = 1.0;
@@ -402,6 +414,19 @@ private:
     viewer_->setCameraFieldOfView(2.0 * std::atan(tan_half));
     viewer_->setSize(c.width, c.height);
     main_->ResetCameraClippingRange();
+    if (!s_.camera.empty()) {
+      std::string program = kTool, option = "-cam", value = s_.camera;
+      char* argv[] = {&program[0], &option[0], &value[0], nullptr};
+      bool ok = false;
+      {
+        pss::tools::QuietPcl quiet(s_.verbose);
+        ok = viewer_->getCameraParameters(3, argv);
+      }
+      if (!ok) throw pss::InvalidInputError("-camera: cannot read camera parameters from '" + s_.camera + "'");
+      described = "-camera " + s_.camera;
+      const int* size = viewer_->getRenderWindow()->GetSize();
+      c.width = size[0], c.height = size[1];
+    }
     print_info("Camera: ");
     print_value("%s", described.c_str());
     print_info(", window ");
@@ -465,31 +490,9 @@ private:
       viewer_->setShapeRenderingProperties(pcl::visualization::PCL_VISUALIZER_COLOR, 0.90, 0.55, 0.30, name);
       viewer_->setShapeRenderingProperties(pcl::visualization::PCL_VISUALIZER_OPACITY, 1.0, name);
     } else if (l == Curvature) {
-      print_info("Projecting %s ...\n", in.path.c_str());
-      const pcl::PointCloud<pcl::PointNormal> projected = in.project();
-      std::vector<double> values;
-      for (const pcl::PointNormal& p : projected) values.push_back(p.curvature);
-      const auto range = robustRange(values);
-      auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZRGB>>();
-      std::size_t coloured = 0;
-      for (const pcl::PointNormal& p : projected) {
-        if (!std::isfinite(p.curvature) || !p.getVector3fMap().allFinite()) continue;
-        double c[3];
-        rainbow((p.curvature - range.first) / (range.second - range.first), c);
-        const Eigen::Vector3d w = in.world(p.getVector3fMap().cast<double>());
-        pcl::PointXYZRGB q(static_cast<std::uint8_t>(std::lround(255 * c[0])), static_cast<std::uint8_t>(std::lround(255 * c[1])),
-                           static_cast<std::uint8_t>(std::lround(255 * c[2])));
-        q.getVector3fMap() = w.cast<float>();
-        cloud->push_back(q);
-        ++coloured;
-      }
-      print_info("Mean curvature of ");
-      print_value("%zu", coloured);
-      print_info(" projected points: colour range [");
-      print_value("%g, %g", range.first, range.second);
-      print_info("] (2nd to 98th percentile, blue to red)\n");
-      pcl::visualization::PointCloudColorHandlerRGBField<pcl::PointXYZRGB> colour(cloud);
-      viewer_->addPointCloud<pcl::PointXYZRGB>(cloud, colour, name);
+      if (!curvature_.count(k)) curvature_[k] = curvatureCloud(in);
+      pcl::visualization::PointCloudColorHandlerRGBField<pcl::PointXYZRGB> colour(curvature_[k]);
+      viewer_->addPointCloud<pcl::PointXYZRGB>(curvature_[k], colour, name);
       viewer_->setPointCloudRenderingProperties(pcl::visualization::PCL_VISUALIZER_POINT_SIZE, s_.point_size + 1, name);
     } else if (l == Mesh) {
       pcl::PolygonMesh mesh;
@@ -518,6 +521,34 @@ private:
       viewer_->setPointCloudRenderingProperties(pcl::visualization::PCL_VISUALIZER_COLOR, kBaseColour[0], kBaseColour[1],
                                                 kBaseColour[2], name);
     }
+  }
+
+  /** The projected points of \a in coloured by their mean curvature, in the world frame. */
+  static pcl::PointCloud<pcl::PointXYZRGB>::Ptr curvatureCloud(const Input& in) {
+    print_info("Projecting %s ...\n", in.path.c_str());
+    const pcl::PointCloud<pcl::PointNormal> projected = in.project();
+    std::vector<double> values;
+    for (const pcl::PointNormal& p : projected) values.push_back(p.curvature);
+    const auto range = robustRange(values);
+    auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZRGB>>();
+    std::size_t coloured = 0;
+    for (const pcl::PointNormal& p : projected) {
+      if (!std::isfinite(p.curvature) || !p.getVector3fMap().allFinite()) continue;
+      double c[3];
+      rainbow((p.curvature - range.first) / (range.second - range.first), c);
+      const Eigen::Vector3d w = in.world(p.getVector3fMap().cast<double>());
+      pcl::PointXYZRGB q(static_cast<std::uint8_t>(std::lround(255 * c[0])), static_cast<std::uint8_t>(std::lround(255 * c[1])),
+                         static_cast<std::uint8_t>(std::lround(255 * c[2])));
+      q.getVector3fMap() = w.cast<float>();
+      cloud->push_back(q);
+      ++coloured;
+    }
+    print_info("Mean curvature of ");
+    print_value("%zu", coloured);
+    print_info(" projected points: colour range [");
+    print_value("%g, %g", range.first, range.second);
+    print_info("] (2nd to 98th percentile, blue to red)\n");
+    return cloud;
   }
 
   /** Discs of the radii (normal to the sample's normal) or the ellipsoids, as polygons. */
@@ -673,6 +704,7 @@ private:
   vtkSmartPointer<vtkImageMapper> image_mapper_;
   std::array<bool, kLayers> shown_{};
   std::map<std::size_t, pcl::PolygonMesh> meshes_;
+  std::map<std::size_t, pcl::PointCloud<pcl::PointXYZRGB>::Ptr> curvature_;
 };
 
 int runTool(const Settings& s) {
@@ -686,6 +718,15 @@ int runTool(const Settings& s) {
     throw std::runtime_error(
         "no display: DISPLAY is not set, and the visualizer needs an X server even for -screenshot "
         "(run under xvfb-run -a)");
+#ifdef PSS_VIEWER_HAVE_X11
+  // VTK aborts the process when it cannot open the display: check first, and keep this
+  // connection open while VTK's opens (an X server resets when its last client leaves, and a
+  // connection during the reset fails).
+  std::unique_ptr<Display, int (*)(Display*)> x(XOpenDisplay(nullptr), XCloseDisplay);
+  if (!x)
+    throw std::runtime_error(std::string("no display: cannot open the X display '") + display +
+                             "' (run under xvfb-run -a)");
+#endif
   Viewer viewer(s, inputs);
   if (!s.screenshot.empty())
     viewer.screenshot(s.screenshot);

@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -82,22 +84,25 @@ protected:
   }
 
   /** Runs the viewer (under xvfb-run -a without a display) with \a args. */
-  Result run(const std::string& args, bool display = true) const {
+  Result run(const std::string& args, bool display = true) const {  // NOLINT: counts runs_
     std::string env = "OMP_NUM_THREADS=2";
     if (!display)
       env = "env -u DISPLAY OMP_NUM_THREADS=2";
-    else if (!hasDisplay())
-      env += " xvfb-run -a";
+    else if (!hasDisplay())  // -a from a server number of this process: parallel runs of xvfb-run
+      env += " xvfb-run -a -n " + std::to_string(200 + (::getpid() % 400) * 16 + (runs_++ % 16));  // all start at :99 otherwise
+
     return pss::test::runTool(PSS_VIEWER_EXE, dir_, out_, kData, args, env);
   }
 
   std::vector<std::string> outputs() const { return pss::test::fileNames(out_); }
 
   static fs::path dir_;
+  static int runs_;
   fs::path out_;
 };
 
 fs::path PssViewer::dir_;
+int PssViewer::runs_ = 0;
 
 TEST_F(PssViewer, ScreenshotOfBundledScanIsNonEmptyAndDeterministic) {
   const std::string view = " -width 200 -height 150 -azimuth 20 -elevation 10";
@@ -151,6 +156,16 @@ TEST_F(PssViewer, EllipsoidSupportsAreDrawn) {
   EXPECT_GT(countPixels(out_ / "supports.png", notBackground), 2 * countPixels(out_ / "points.png", notBackground));
 }
 
+TEST_F(PssViewer, PclViewerCameraParameters) {
+  // clip/focal/position/view up/fovy (radians)/window size, as pcl_viewer's 'c' key prints them.
+  const Result r = run("sphere_ellipsoids.pcd -screenshot OUT/cam.png -layers points -camera 0.1,20/0,0,0/0,0,5/0,1,0/0.5236/100,80/0,0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const pss::io::RgbImage im = pss::io::loadRgbPng((out_ / "cam.png").string());
+  EXPECT_EQ(im.width, 100);
+  EXPECT_EQ(im.height, 80);
+  EXPECT_GT(countPixels(out_ / "cam.png", notBackground), 500u);
+}
+
 TEST_F(PssViewer, HelpListsLayersAndKeys) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
@@ -175,12 +190,17 @@ INSTANTIATE_TEST_SUITE_P(
         pss::test::BadCase{"bad_extension", "DATA/README.md -screenshot OUT/s.png", "unknown extension", 2},
         pss::test::BadCase{"missing_mesh", "DATA/bun0.pcd -screenshot OUT/s.png -layers mesh -mesh OUT/../none.ply", "none.ply", 1},
         pss::test::BadCase{"no_directory", "DATA/bun0.pcd -screenshot OUT/sub/s.png", "does not exist", 1},
+        pss::test::BadCase{"bad_camera", "DATA/bun0.pcd -screenshot OUT/s.png -camera OUT/../none.cam", "-camera", 1},
         pss::test::BadCase{"bad_up", "DATA/bun0.pcd -screenshot OUT/s.png -up w", "-up", 2}),
     [](const ::testing::TestParamInfo<pss::test::BadCase>& i) { return std::string(i.param.name); });
 
 TEST_F(PssViewer, NoDisplayIsOneClearLine) {
   const Result r = run("DATA/bun0.pcd -screenshot OUT/s.png", false);
   pss::test::expectOneLineError(r, {"no_display", "", "no display", 1}, "pss_viewer", outputs());
+  // A display that cannot be opened: the same, not VTK's abort.
+  const Result bad = pss::test::runTool(PSS_VIEWER_EXE, dir_, out_, kData, "DATA/bun0.pcd -screenshot OUT/s.png",
+                                        "DISPLAY=:12345");
+  pss::test::expectOneLineError(bad, {"bad_display", "", "no display", 1}, "pss_viewer", outputs());
 }
 
 }  // namespace
