@@ -87,6 +87,7 @@ struct Settings {
   pss::tools::SurfaceSettings support;
   std::string mesh, screenshot;
   std::string camera;  // -camera: pcl_viewer's -cam parameters or a .cam file
+  std::vector<std::string> keys;  // -keys: pressed in order before the screenshot
   std::array<bool, kLayers> layers{{true, false, false, false, false, false}};
   int point_size = kDefaultPointSize;
   double normal_scale = 0;  // 0: a typical support radius
@@ -114,6 +115,7 @@ void printHelp() {
   print_info("    -camera C        = pcl_viewer's camera (its -cam): a .cam file, or\n"
              "                       clip_near,far/focal x,y,z/position x,y,z/view_up x,y,z/fovy/win_w,h/win_x,y\n"
              "                       as the 'c' key prints it; replaces the camera options below\n");
+  print_info("    -keys K,...      = with -screenshot: press these keys in order first (a scripted session)\n");
   print_info("    -mesh F.ply      = the mesh layer from a file (pss_mesh output) instead of PSSReconstruction\n");
   print_info("    -point_size N    = point size in pixels (default: ");
   print_value("%d", kDefaultPointSize);
@@ -156,6 +158,16 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.value("-screenshot", [&](const std::string& a, const std::string& v) {
     if (!endsWith(v, ".png")) throw UsageError("option " + a + ": '" + v + "' must be a .png file");
     s.screenshot = v;
+  });
+  parser.value("-keys", [&](const std::string& a, const std::string& v) {
+    std::stringstream ss(v);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      bool known = item == "h" || item == "y";
+      for (int l = 0; l < kLayers; ++l) known = known || item == kLayerKeys[l];
+      if (!known) throw UsageError("option " + a + ": '" + item + "' is not a layer key (k n b v m t y h)");
+      s.keys.push_back(item);
+    }
   });
   parser.value("-camera", [&](const std::string&, const std::string& v) { s.camera = v; });
   parser.value("-mesh", [&](const std::string& a, const std::string& v) {
@@ -363,6 +375,11 @@ public:
       viewer_->registerKeyboardCallback([this](const pcl::visualization::KeyboardEvent& e) { onKey(e); });
     for (int l = 0; l < kLayers; ++l)
       if (s.layers[l]) setLayer(static_cast<Layer>(l), true);
+    for (const std::string& key : s.keys) {
+      if (!offscreen) break;
+      main_->ResetCameraClippingRange();
+      onKey(pcl::visualization::KeyboardEvent(true, key, static_cast<unsigned char>(key[0]), false, false, false), true);
+    }
   }
 
   /** Draws once and writes the window into \a path. */
@@ -670,7 +687,8 @@ private:
     print_info("    y = recompute the ray-cast surface for the current view\n");
   }
 
-  void onKey(const pcl::visualization::KeyboardEvent& e) {
+  /** A key press; \a rethrow (scripted keys) passes failures on instead of printing them. */
+  void onKey(const pcl::visualization::KeyboardEvent& e, bool rethrow = false) {
     if (!e.keyDown()) return;
     const std::string key = e.getKeySym();
     try {
@@ -691,6 +709,7 @@ private:
           viewer_->getRenderWindow()->Render();
         }
     } catch (const pcl::PCLException& ex) {
+      if (rethrow) throw;
       print_error("[%s] error: %s\n", kTool, pss::tools::messageOf(ex).c_str());
     }
   }

@@ -166,6 +166,16 @@ TEST_F(PssViewer, PclViewerCameraParameters) {
   EXPECT_GT(countPixels(out_ / "cam.png", notBackground), 500u);
 }
 
+TEST_F(PssViewer, KeysToggleLayersLikeTheLayersOption) {
+  // v turns the curvature on; k twice leaves the points as they were; t then y: the surface.
+  const std::string view = "DATA/bun0.pcd -width 160 -height 120";
+  ASSERT_EQ(run(view + " -screenshot OUT/layers.png -layers points,curvature,surface").code, 0);
+  const Result keys = run(view + " -screenshot OUT/keys.png -layers points -keys v,k,k,t,y");
+  ASSERT_EQ(keys.code, 0) << keys.err;
+  EXPECT_NE(keys.out.find("curvature on"), std::string::npos) << keys.out;
+  EXPECT_TRUE(readFile(out_ / "layers.png") == readFile(out_ / "keys.png")) << "the keys gave another picture";
+}
+
 TEST_F(PssViewer, HelpListsLayersAndKeys) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
@@ -191,6 +201,7 @@ INSTANTIATE_TEST_SUITE_P(
         pss::test::BadCase{"missing_mesh", "DATA/bun0.pcd -screenshot OUT/s.png -layers mesh -mesh OUT/../none.ply", "none.ply", 1},
         pss::test::BadCase{"no_directory", "DATA/bun0.pcd -screenshot OUT/sub/s.png", "does not exist", 1},
         pss::test::BadCase{"bad_camera", "DATA/bun0.pcd -screenshot OUT/s.png -camera OUT/../none.cam", "-camera", 1},
+        pss::test::BadCase{"bad_key", "DATA/bun0.pcd -screenshot OUT/s.png -keys v,q", "'q' is not a layer key", 2},
         pss::test::BadCase{"bad_up", "DATA/bun0.pcd -screenshot OUT/s.png -up w", "-up", 2}),
     [](const ::testing::TestParamInfo<pss::test::BadCase>& i) { return std::string(i.param.name); });
 
