@@ -1,6 +1,6 @@
 # Command-line tools, PCL-tools style: one small main() per tool.
 # What the tools share: option parsing, help lines, progress, the support/surface option block.
-add_library(pss_tools STATIC tool_support.cpp support_options.cpp drawing.cpp)
+add_library(pss_tools STATIC tool_support.cpp support_options.cpp drawing.cpp camera_options.cpp)
 target_link_libraries(pss_tools PUBLIC pss::surface pss::io)
 target_compile_options(pss_tools PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
@@ -44,3 +44,29 @@ add_executable(pss_complex pss_complex.cpp)
 target_link_libraries(pss_complex PRIVATE pss_tools pss::cellcomplex pss::io)
 target_compile_options(pss_complex PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_complex RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# pss_viewer: the only target that links pcl_visualization (VTK); its headers stay in pss_viewer.cpp.
+find_package(PCL 1.13 QUIET COMPONENTS visualization)
+if(PCL_VISUALIZATION_FOUND)
+  set(pss_viewer_default ON)
+else()
+  set(pss_viewer_default OFF)
+endif()
+option(PSS_BUILD_VIEWER "Build pss_viewer (needs PCL's visualization component, VTK)" ${pss_viewer_default})
+if(PSS_BUILD_VIEWER)
+  if(NOT PCL_VISUALIZATION_FOUND)
+    message(FATAL_ERROR "PSS_BUILD_VIEWER is ON but PCL's visualization component was not found (libpcl-dev with VTK)")
+  endif()
+  add_executable(pss_viewer pss_viewer.cpp)
+  target_include_directories(pss_viewer SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(pss_viewer PRIVATE pss_tools pss::surface pss::io ${PCL_VISUALIZATION_LIBRARIES} ${PCL_IO_LIBRARIES})
+  target_compile_options(pss_viewer PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  find_package(X11 QUIET)
+  if(X11_FOUND)  # checks the display before VTK, which aborts when it cannot open it
+    target_link_libraries(pss_viewer PRIVATE X11::X11)
+    target_compile_definitions(pss_viewer PRIVATE PSS_VIEWER_HAVE_X11)
+  endif()
+  install(TARGETS pss_viewer RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+else()
+  message(STATUS "pss_viewer not built (PSS_BUILD_VIEWER is OFF)")
+endif()
