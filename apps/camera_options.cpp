@@ -1,5 +1,6 @@
 // Body of camera_options.h: the camera options of pss_render and pss_viewer.
 #include "camera_options.h"
+#include "drawing.h"  // shortNumber
 
 #include <pss/common/detail/util.h>
 
@@ -26,12 +27,6 @@ std::vector<double> parseNumbers(const std::string& option, const std::string& v
   for (double x : out)
     if (!std::isfinite(x)) throw UsageError("option " + option + ": '" + v + "' has a non-finite number");
   return out;
-}
-
-std::string shortNumber(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3g", v);
-  return b;
 }
 
 void CameraSettings::addTo(OptionParser& parser) {

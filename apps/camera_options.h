@@ -57,8 +57,6 @@ struct CameraSettings {
                        const Eigen::Quaternionf& orientation, std::string& described) const;
 };
 
-/** "%.3g" of \a v. */
-std::string shortNumber(double v);
 
 }  // namespace tools
 }  // namespace pss
