@@ -3,6 +3,7 @@
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/cellcomplex/complex_mesh.h>
 #include <pss/cellcomplex/mesh_complex.h>
+#include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/io/cell_complex_io.h>
 #include <pss/io/cloud_io.h>
@@ -44,15 +45,6 @@ struct Settings {
   bool ascii = false;
   bool verbose = false;
 };
-
-std::string lowerExtension(const std::string& path) {
-  const std::size_t dot = path.find_last_of('.');
-  const std::size_t slash = path.find_last_of('/');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
-  std::string e = path.substr(dot);
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  return e;
-}
 
 void printHelp() {
   const pss::MeshComplexOptions d;
@@ -115,7 +107,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     if (files.size() != 3) throw UsageError("build expects an input mesh and an output complex (got " + std::to_string(files.size() - 1) + " files)");
     s.input = files[1];
     s.output = files[2];
-    const std::string ei = lowerExtension(s.input), eo = lowerExtension(s.output);
+    const std::string ei = pss::detail::lowerExtension(s.input), eo = pss::detail::lowerExtension(s.output);
     if (ei != ".off" && ei != ".ply") throw UsageError("'" + s.input + "': the mesh must be .off or .ply");
     if (eo != ".ply") throw UsageError("'" + s.output + "': the complex is written as .ply");
   } else if (s.command == "project") {
@@ -124,13 +116,13 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     s.input = files[1];
     s.query = files[2];
     s.output = files[3];
-    if (lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
+    if (pss::detail::lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
     pss::tools::requireCloudPaths({&s.query, &s.output});
   } else if (s.command == "mesh") {
     if (files.size() != 3) throw UsageError("mesh expects a complex and an output mesh (got " + std::to_string(files.size() - 1) + " files)");
     s.input = files[1];
     s.output = files[2];
-    if (lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
+    if (pss::detail::lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
     try {
       pss::io::meshFormatFromPath(s.output);
     } catch (const pcl::PCLException&) {

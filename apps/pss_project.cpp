@@ -97,15 +97,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.flag("-ascii", [&] { s.ascii = true; });
   parser.flag("-v", [&] { s.verbose = true; });
   parser.value("-query", [&](const std::string&, const std::string& v) { s.query = v; });
-  parser.value("-operator", [&](const std::string& a, const std::string& v) {
-    s.projection.method = parseName(a, v, pss::projectionOperatorFromString);
-  });
-  parser.value("-max_iterations", [&](const std::string& a, const std::string& v) {
-    s.projection.max_iterations = pss::tools::parseIntAtLeast(a, v, 1);
-  });
-  parser.value("-tolerance", [&](const std::string& a, const std::string& v) {
-    s.projection.tolerance = pss::tools::parsePositive(a, v);
-  });
+  pss::tools::addProjectionOptions(parser, s.projection);
   const std::vector<std::string> files = parser.parse(argc, argv, help);
   if (help) return s;
   parser.requireInputAndOutput(files);

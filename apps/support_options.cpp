@@ -151,5 +151,17 @@ void printKernelHelp(const SurfaceHelp& help) {
   print_info(")\n");
 }
 
+void addProjectionOptions(OptionParser& parser, ProjectionOptions& projection) {
+  parser.value("-operator", [&projection](const std::string& a, const std::string& v) {
+    projection.method = parseName(a, v, projectionOperatorFromString);
+  });
+  parser.value("-max_iterations", [&projection](const std::string& a, const std::string& v) {
+    projection.max_iterations = parseIntAtLeast(a, v, 1);
+  });
+  parser.value("-tolerance", [&projection](const std::string& a, const std::string& v) {
+    projection.tolerance = parsePositive(a, v);
+  });
+}
+
 }  // namespace tools
 }  // namespace pss

@@ -145,6 +145,9 @@ void printNormalsHelp(const SurfaceHelp& help = SurfaceHelp());
 /** The -kernel, -eps and -no_off_center help lines. */
 void printKernelHelp(const SurfaceHelp& help = SurfaceHelp());
 
+/** Registers -operator, -max_iterations and -tolerance of a projection on \a parser. */
+void addProjectionOptions(OptionParser& parser, ProjectionOptions& projection);
+
 /** The number of points of \a cloud with finite coordinates; refuses a cloud without any. */
 template <typename PointT>
 std::size_t countFinite(const pcl::PointCloud<PointT>& cloud, const std::string& input) {

@@ -15,6 +15,13 @@ std::string toLower(std::string s) {
   return s;
 }
 
+std::string lowerExtension(const std::string& path) {
+  const std::size_t dot = path.find_last_of('.');
+  const std::size_t slash = path.find_last_of('/');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+  return toLower(path.substr(dot));
+}
+
 std::string formatNumber(double v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%g", v);

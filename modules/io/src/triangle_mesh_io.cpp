@@ -1,5 +1,7 @@
 // Reading triangle meshes (triangle_mesh_io.h): OFF by hand, PLY through pcl::io.
 #include <pss/io/triangle_mesh_io.h>
+
+#include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 
 #include "file_checks.h"
@@ -116,15 +118,6 @@ private:
   long line_ = 0;
 };
 
-std::string lowerExtension(const std::string& path) {
-  const std::size_t dot = path.find_last_of('.');
-  const std::size_t slash = path.find_last_of('/');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
-  std::string e = path.substr(dot);
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  return e;
-}
-
 TriangleMesh loadPlyMesh(const std::string& path) {
   {
     std::ifstream probe(path);
@@ -168,7 +161,7 @@ TriangleMesh loadPlyMesh(const std::string& path) {
 TriangleMesh loadOff(const std::string& path) { return OffReader(path).read(); }
 
 TriangleMesh loadTriangleMesh(const std::string& path) {
-  const std::string e = lowerExtension(path);
+  const std::string e = pss::detail::lowerExtension(path);
   if (e == ".off") return loadOff(path);
   if (e == ".ply") return loadPlyMesh(path);
   throw IOError("cannot read the mesh '" + path + "': unknown extension (expected .off or .ply)");

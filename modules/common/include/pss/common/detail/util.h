@@ -14,6 +14,10 @@ int threadCount(int threads);
 /** \brief \a s in ASCII lower case (names of options, kernels, file extensions). */
 std::string toLower(std::string s);
 
+/** \brief The extension of the last path component of \a path with its dot, in ASCII lower
+ *  case (".ply"), or "" when it has none. */
+std::string lowerExtension(const std::string& path);
+
 /** \brief \a v as printf's "%g" (values in error messages). */
 std::string formatNumber(double v);
 
