@@ -18,8 +18,11 @@ fi
 rm -rf "$probe"
 export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=$leaks:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1"
 export UBSAN_OPTIONS="halt_on_error=1:abort_on_error=1:print_stacktrace=1"
+# Leaks inside system libraries (PCL's libpcl_surface under VTK, in pss_viewer) are suppressed.
+export LSAN_OPTIONS="suppressions=$root/scripts/lsan_suppressions.txt:print_suppressions=0"
 echo "[run_sanitizers] ASAN_OPTIONS=$ASAN_OPTIONS"
 echo "[run_sanitizers] UBSAN_OPTIONS=$UBSAN_OPTIONS"
+echo "[run_sanitizers] LSAN_OPTIONS=$LSAN_OPTIONS"
 
 # -O1, as the sanitizers' documentation recommends: the instrumented test files compile in half
 # the time of -O3 (56 s against 106 s of CPU for test_pss_reconstruction.cpp), which is most of
