@@ -70,6 +70,7 @@ struct Settings {
   bool has_range = false;
   double range_lo = 0, range_hi = 0;
   bool verbose = false;
+  bool bias_correction = true;
 };
 
 void printHelp() {
@@ -103,6 +104,9 @@ void printHelp() {
   print_value("%s", toString(pss::RayIntersectionOptions().method));
   print_info("; sphere tracing needs oriented normals; march is the reference: fine steps\n"
              "                       through every candidate segment, about ten times slower)\n");
+  print_info("    -no_bias_correction = ray cast the plain surface f = 0 (default: the bias-corrected surface\n"
+             "                       f + a = 0, a = -tr(II M) / 2 the smoothing bias, math.md 2b, as pss_project\n"
+             "                       and pss_mesh put their points)\n");
   pss::tools::printNormalsHelp(help);
   pss::tools::printKernelHelp(help);
   pss::tools::printThreadsHelp(false);
@@ -133,6 +137,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     s.lights.push_back(l);
   });
   parser.flag("-shadows", [&] { s.shadows = true; });
+  parser.flag("-no_bias_correction", [&] { s.bias_correction = false; });
   parser.value("-ao", [&](const std::string& a, const std::string& v) {
     s.occlusion_rays = parseInt(a, v);
     if (s.occlusion_rays < 1 || s.occlusion_rays > 1024) throw UsageError("option " + a + ": " + v + " must be in [1, 1024]");
@@ -222,7 +227,8 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
     }
     for (int i : extraction.kept) sample_values.push_back(all[i]);
   }
-  const pss::SurfaceOptions& so = st.surface;
+  pss::SurfaceOptions so = st.surface;
+  so.bias_correction = s.bias_correction;
   TicToc tt;
   tt.tic();
   pss::PointSetSurface::ConstPtr surface;

@@ -5,6 +5,7 @@ pss_add_module(surface
     src/surface_neighborhood.cpp
     src/surface_evaluation.cpp
     src/surface_curvature.cpp
+    src/surface_bias.cpp
     src/accumulate_generic.cpp
     src/accumulate_avx2.cpp
     src/projection.cpp

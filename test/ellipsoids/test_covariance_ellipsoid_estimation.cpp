@@ -221,13 +221,17 @@ std::shared_ptr<pss::PointSetSurface> surfaceOf(const Ellipsoids& ell, const pss
 struct RingSurface {
   double worst = 0, delta = 0;
   int failed = 0;
+  double worst_true = 0;  ///< max |r - R|
+  double mean_true = 0;   ///< mean r - R
 };
-RingSurface ringSurface(double dz, const pss::CovarianceEllipsoidOptions& opt = {}) {
+RingSurface ringSurface(double dz, const pss::CovarianceEllipsoidOptions& opt = {}, bool corrected = false) {
   const int rings = 14, per_ring = 60;
   const double R = 1.0;
   const auto cloud = pss::test::cylinderRings(rings, per_ring, R, 0.0, dz);
   const auto ell = estimate(cloud, 16, opt);
-  const auto surf = surfaceOf(ell);
+  pss::SurfaceOptions so;
+  so.bias_correction = corrected;
+  const auto surf = surfaceOf(ell, so);
   // Bias (math.md section 2): the centroid moves towards the axis by k E_w[v^2] / 2 with v the
   // circumferential offset; for poly4 over an ellipse of circumferential half-axis a2 with
   // uniform density E_w[v^2] = a2^2 / 12, so r* = R - a2^2 / (24 R) (the axial half-axis
@@ -257,10 +261,11 @@ RingSurface ringSurface(double dz, const pss::CovarianceEllipsoidOptions& opt = 
       sum += rad - r_star;
       ++n;
     }
-  std::printf("cylinder surface dz=%.2f%s: mean a2 %.4f, r* = %.5f (delta %.5f), mean r - r* %.2e, "
+  std::printf("cylinder surface dz=%.2f%s%s: mean a2 %.4f, r* = %.5f (delta %.5f), mean r - r* %.2e, "
               "max |r - r*| %.2e, max |r - R| %.2e, %d failed of %d\n",
-              dz, opt.sectors ? " (sectors)" : "", a2, r_star, delta, sum / n, worst, worst_naive, failed, n + failed);
-  return {worst, delta, failed};
+              dz, opt.sectors ? " (sectors)" : "", corrected ? " (bias-corrected)" : "", a2, r_star, delta, sum / n,
+              worst, worst_naive, failed, n + failed);
+  return {worst, delta, failed, worst_naive, sum / n - delta};
 }
 
 TEST(EllipsoidSurface, CylinderRingsReproduceTheRadius) {
@@ -270,6 +275,19 @@ TEST(EllipsoidSurface, CylinderRingsReproduceTheRadius) {
   // axial ripple of only ~3 rings under each support (measured: max |r - r*| = 6.1e-4 R against
   // max |r - R| = 4.9e-3 R, so the bias model is confirmed).
   EXPECT_LT(s.worst, 0.1 * s.delta + 7.5e-4);
+}
+
+// The bias correction (math.md 2b) with the moments of the ellipsoidal weights: the corrected
+// surface lies on the cylinder itself. A mean-curvature correction H m2 / 2 would move it by
+// (a1^2 + a2^2) / (48 R), past R by several times delta on these long ellipses.
+TEST(EllipsoidSurface, BiasCorrectedCylinderRingsLieOnTheCylinder) {
+  const RingSurface plain = ringSurface(0.3), fixed = ringSurface(0.3, {}, true);
+  EXPECT_EQ(fixed.failed, 0);
+  // The mean lands on R (measured: 1 % of delta); what is left is the axial ripple of ~3 rings
+  // under each support, which the slope fit follows in part (measured max 1.65e-3 against the
+  // plain surface's 5.03e-3 from R).
+  EXPECT_LT(std::abs(fixed.mean_true), 0.05 * fixed.delta);
+  EXPECT_LT(fixed.worst_true, 0.4 * plain.worst_true);
 }
 
 // The sector neighbourhood [recon] on rings 4.8 s apart (Fig. 8.8: the compact case): the 16

@@ -316,9 +316,9 @@ struct IterationFixture {
 };
 
 // ---------------------------------------------------------------------------------------------
-// Bias correction (SurfaceOptions::bias_correction): the result moves back by H m2 / 2 along n,
-// with H from the smoothed curvature field. What remains is the next order of the expansion,
-// O(delta (h k)^2), 4 % of delta at h k = 0.2, and the error of the smoothed H; the test allows
+// Bias correction (SurfaceOptions::bias_correction): the result moves back by a = -tr(II M) / 2
+// along n, from the local second-order fit (test_surface_bias has the fit itself). What remains
+// is the next order of the expansion, O(delta (h k)^2), 4 % of delta at h k = 0.2; the test allows
 // 10 % of delta (the same allowance as the r* tests) plus the sampling term, around the true
 // surface instead of r*. Off by default: the plain surface is the thesis's.
 
@@ -331,7 +331,7 @@ SurfaceOptions corrected() {
 TEST(Projection, BiasCorrectionOffByDefault) {
   const PointSetSurface surface(globalSamples(pss::test::fibonacciSphere(4000, 1.0), 0.3));
   EXPECT_FALSE(surface.biasCorrected());
-  EXPECT_TRUE(std::isnan(surface.meanCurvatureVector(Eigen::Vector3d(1, 0, 0)).x()));
+  EXPECT_EQ(surface.correctedValue(Eigen::Vector3d(1.02, 0, 0)), surface.value(Eigen::Vector3d(1.02, 0, 0)));
   const ProjectionResult r = surface.project(Eigen::Vector3d(1.02, 0, 0));
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r.bias_shift, 0.0);
@@ -346,15 +346,6 @@ TEST(Projection, BiasCorrectedSphereCylinderTorus) {
     const PointSetSurface surface(globalSamples(pss::test::fibonacciSphere(n, R), h), corrected());
     ASSERT_TRUE(surface.biasCorrected());
     const BiasTolerance tol = biasTolerance(1 / R, 1 / R, h, std::sqrt(4 * M_PI * R * R / n));
-    // The field: H n with H = 1/R along the radius. Cells keep H along their own reference
-    // normal, and the interpolation mixes cells up to a cell (h) apart, whose normals differ by
-    // up to h / R: a tangential part below |H| h / R.
-    for (int t = 0; t < 20; ++t) {
-      const Eigen::Vector3d u = randomUnit(rng);
-      const Eigen::Vector3d kappa = surface.meanCurvatureVector(u);
-      EXPECT_NEAR(std::abs(kappa.dot(u)), 1 / R, 0.03 / R);
-      EXPECT_LT((kappa - u * kappa.dot(u)).norm(), h / (R * R));
-    }
     Stats radius;
     for (int t = 0; t < 500; ++t) {
       const Eigen::Vector3d v = randomUnit(rng);
@@ -403,7 +394,7 @@ TEST(Projection, BiasCorrectedSphereCylinderTorus) {
         const double q = p.point.head<2>().norm() - R;
         radius.add(std::sqrt(q * q + p.point.z() * p.point.z()) - r);
       }
-      // H varies along the tube; the smoothed field lags it by O(h^2 H''), included in the 10 %.
+      // H varies along the tube by O(h^2 H'') over a support, included in the 10 %.
       const double allowed = 0.1 * std::abs(outer.delta) + tol.sampling;
       std::printf("[ measured ] corrected torus %s: delta=%.3e dist-r mean %.2e max %.2e (tol %.2e)\n", b.name,
                   tol.delta, radius.avg(), radius.max_abs, allowed);
@@ -413,7 +404,7 @@ TEST(Projection, BiasCorrectedSphereCylinderTorus) {
 }
 
 // Noisy samples (sigma = h / 17, the projection benchmark's torus): the correction removes the
-// mean offset and lowers the mean error; the spread of the smoothed H adds less than it removes.
+// mean offset and lowers the mean error; the noise of the local fit adds less than it removes.
 TEST(Projection, BiasCorrectionOnNoisyTorus) {
   const double h = 0.05;
   const auto cloud = pss::test::torus(200000, 1.0, 0.3, 0.003, 7);

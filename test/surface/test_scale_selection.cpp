@@ -202,7 +202,7 @@ void expectNearBestGlobalRadius(const RadiusShape& sh) {
     };
     const double selected = projectionError<pcl::PointNormal>(sh.cloud, withCorrection, sh.truth);
     double best = 1e300, best_h = 0;
-    for (double hs : corrected ? std::vector<double>{4, 6, 8, 10} : std::vector<double>{3, 4, 5, 6}) {
+    for (double hs : corrected ? std::vector<double>{4, 6, 8, 10, 12} : std::vector<double>{3, 4, 5, 6}) {
       const double e = projectionError<pcl::PointNormal>(sh.cloud, [&](pss::PSSProjection<pcl::PointNormal>& p) {
         p.setSearchRadius(hs * sh.spacing);
         withCorrection(p);

@@ -37,16 +37,37 @@ struct GradientSums {
   double G[3] = {}, T[3] = {}, P1[3] = {}, P2[3] = {};
 };
 
+/** The frame of the bias pass (math.md 2b): the centroid c (relative to x), the frame normal n
+ *  and two tangents. With d_i = p_i - x - c, u = (d.e1, d.e2), z = d.n it sums the weighted
+ *  moments of a height fit z = a + b.u + u^T S u / 2 and, with sample normals m_i (turned to
+ *  face n; those more than ~70 degrees off are left out), of a slope fit
+ *  -(m.e1, m.e2) / m.n = b + S u. */
+struct QuadricFrame {
+  double c[3] = {}, n[3] = {}, e1[3] = {}, e2[3] = {};
+};
+
+struct QuadricSums {
+  double W = 0;
+  /// sum w u1^i u2^j for i + j in 1..4: u1 u2 | u1^2 u1u2 u2^2 | u1^3 u1^2u2 u1u2^2 u2^3 | u1^4 u1^3u2 u1^2u2^2 u1u2^3 u2^4
+  double U[14] = {};
+  /// sum w z, sum w z u1, z u2, z u1^2, z u1u2, z u2^2
+  double Z[6] = {};
+  /// slope fit: sum w', w'u1, w'u2, w'u1^2, w'u1u2, w'u2^2; sum w'g1, w'g2, w'g1u1, w'g1u2, w'g2u1, w'g2u2
+  double NW[6] = {}, NG[6] = {};
+};
+
 enum : int { kGlobal = 0, kPerPoint = 1, kEllipsoid = 2 };
 enum : int { kPoly4 = 0, kWendland = 1, kGaussian = 2 };
 
 using AccumulateFn = void (*)(const NeighborView&, double, double, double, LocalSums&);
 using GradientFn = void (*)(const NeighborView&, double, double, double, const GradientFrame&, GradientSums&);
+using QuadricFn = void (*)(const NeighborView&, double, double, double, const QuadricFrame&, QuadricSums&);
 
 /** The accumulation functions for a kernel, support mode and normals. */
 struct Accumulators {
   AccumulateFn value = nullptr;
   GradientFn gradient = nullptr;
+  QuadricFn quadric = nullptr;
 };
 Accumulators accumulatorsGeneric(int kernel, int mode, bool normals);
 Accumulators accumulatorsAvx2(int kernel, int mode, bool normals);

@@ -117,6 +117,55 @@ void accumulateGradient(const NeighborView& v, double x, double y, double z, con
   out.P2[0] = Qx, out.P2[1] = Qy, out.P2[2] = Qz;
 }
 
+// Bias pass (math.md 2b): the moments of the local height and slope fits in the value pass's
+// frame. Run once per corrected result, not per iteration, so plain loops suffice.
+template <typename K, int Mode, bool Normals>
+void accumulateQuadric(const NeighborView& v, double x, double y, double z, const QuadricFrame& f,
+                       QuadricSums& out) {
+  QuadricSums q;
+  const double ox = x + f.c[0], oy = y + f.c[1], oz = z + f.c[2];
+  for (int k = 0; k < v.n; ++k) {
+    const double dx = v.px[k] - x, dy = v.py[k] - y, dz = v.pz[k] - z;
+    double s;
+    if (Mode == kEllipsoid) {
+      const double mx = v.m[0][k] * dx + v.m[1][k] * dy + v.m[2][k] * dz;
+      const double my = v.m[3][k] * dx + v.m[4][k] * dy + v.m[5][k] * dz;
+      const double mz = v.m[6][k] * dx + v.m[7][k] * dy + v.m[8][k] * dz;
+      s = mx * mx + my * my + mz * mz;
+    } else {
+      s = (dx * dx + dy * dy + dz * dz) * ((Mode == kPerPoint) ? v.ir2[k] : v.global_ir2);
+    }
+    if (!(s < 1.0)) continue;
+    const double w = K::value(s);
+    const double ex = v.px[k] - ox, ey = v.py[k] - oy, ez = v.pz[k] - oz;
+    const double u1 = ex * f.e1[0] + ey * f.e1[1] + ez * f.e1[2];
+    const double u2 = ex * f.e2[0] + ey * f.e2[1] + ez * f.e2[2];
+    const double h = ex * f.n[0] + ey * f.n[1] + ez * f.n[2];
+    const double a2[3] = {u1 * u1, u1 * u2, u2 * u2};
+    q.W += w;
+    q.U[0] += w * u1, q.U[1] += w * u2;
+    q.U[2] += w * a2[0], q.U[3] += w * a2[1], q.U[4] += w * a2[2];
+    q.U[5] += w * a2[0] * u1, q.U[6] += w * a2[0] * u2, q.U[7] += w * a2[2] * u1, q.U[8] += w * a2[2] * u2;
+    q.U[9] += w * a2[0] * a2[0], q.U[10] += w * a2[0] * a2[1], q.U[11] += w * a2[0] * a2[2];
+    q.U[12] += w * a2[1] * a2[2], q.U[13] += w * a2[2] * a2[2];
+    q.Z[0] += w * h, q.Z[1] += w * h * u1, q.Z[2] += w * h * u2;
+    q.Z[3] += w * h * a2[0], q.Z[4] += w * h * a2[1], q.Z[5] += w * h * a2[2];
+    if (Normals) {
+      double mn = v.nx[k] * f.n[0] + v.ny[k] * f.n[1] + v.nz[k] * f.n[2];
+      const double sg = mn < 0.0 ? -1.0 : 1.0;
+      mn *= sg;
+      if (!(mn > 0.34)) continue;  // slope above ~2.8: outside the height field
+      const double g1 = -sg * (v.nx[k] * f.e1[0] + v.ny[k] * f.e1[1] + v.nz[k] * f.e1[2]) / mn;
+      const double g2 = -sg * (v.nx[k] * f.e2[0] + v.ny[k] * f.e2[1] + v.nz[k] * f.e2[2]) / mn;
+      q.NW[0] += w, q.NW[1] += w * u1, q.NW[2] += w * u2;
+      q.NW[3] += w * a2[0], q.NW[4] += w * a2[1], q.NW[5] += w * a2[2];
+      q.NG[0] += w * g1, q.NG[1] += w * g2, q.NG[2] += w * g1 * u1, q.NG[3] += w * g1 * u2;
+      q.NG[4] += w * g2 * u1, q.NG[5] += w * g2 * u2;
+    }
+  }
+  out = q;
+}
+
 template <typename K>
 Accumulators pick(int mode, bool normals) {
   Accumulators a;
@@ -124,6 +173,7 @@ Accumulators pick(int mode, bool normals) {
   if (mode == M) {                                                                           \
     a.value = normals ? &accumulateValue<K, M, true> : &accumulateValue<K, M, false>;         \
     a.gradient = normals ? &accumulateGradient<K, M, true> : &accumulateGradient<K, M, false>; \
+    a.quadric = normals ? &accumulateQuadric<K, M, true> : &accumulateQuadric<K, M, false>;     \
   }
   PSS_PICK(kGlobal)
   PSS_PICK(kPerPoint)

@@ -204,7 +204,10 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
                                         : detail::accumulatorsGeneric(kernel, mode, has_normals_);
   accumulators_.value = acc.value;
   accumulators_.gradient = acc.gradient;
-  if (options.bias_correction) buildCurvatureField();
+  accumulators_.quadric = acc.quadric;
+  // II of the bias correction comes from the sample normals where there are any; the
+  // smoothed field serves spherical supports without them (math.md 2b).
+  if (options.bias_correction && !has_normals_ && mode_ != SupportMode::Ellipsoid) buildCurvatureField();
 }
 
 void PointSetSurface::storeSupports(const SurfaceSamples& s, std::vector<Eigen::Vector3d>& extents) {

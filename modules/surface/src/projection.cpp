@@ -3,7 +3,6 @@
 
 #include "pss/surface/point_set_surface.h"
 
-#include "curvature_field.h"
 
 #include <pss/common/exceptions.h>
 
@@ -163,14 +162,11 @@ ProjectionResult PointSetSurface::projectImpl(const Eigen::Vector3d& xl, const P
   } else {
     r.normal = fin.normal;
   }
-  if (curvature_field_ && std::isfinite(fin.tangential_moment)) {
-    // The plane through c(q) lies H m2 / 2 off the sampled surface, toward its concave side
-    // (SurfaceOptions::bias_correction): step back by that much along n.
-    const Eigen::Vector3d kappa = curvature_field_->at(q);
-    if (kappa.allFinite()) {
-      r.bias_shift = 0.5 * fin.tangential_moment * kappa.dot(fin.normal);
-      r.point = q + fin.normal * r.bias_shift;
-    }
+  if (options_.bias_correction) {
+    // The plane through c(q) lies a = -tr(II M) / 2 off the sampled surface (math.md 2b):
+    // step onto f_c = f + a = 0 along n.
+    r.bias_shift = biasLocal(q, fin, nb).offset;
+    r.point = q + fin.normal * r.bias_shift;
   }
   if (opt.compute_curvature) {
     const SurfaceCurvature k = curvatureLocal(q, fin, nb);

@@ -391,7 +391,23 @@ RayHit RayIntersection::intersect(const Ray& ray) const {
       return found;
     });
   }
-  if (!hit.hit()) hit.iterations = iterations;
+  if (!hit.hit()) {
+    hit.iterations = iterations;
+  } else if (options_.bias_correction && s.biasCorrected()) {
+    // The corrected surface f_c = f + a = 0 (math.md 2b) lies a along n from the root of f:
+    // along the ray that is a / (n^T d), limited at grazing angles to four times a.
+    const Eigen::Vector3d y = hit.point - s.origin();
+    const SurfaceEvaluation e = s.evaluateLocal(y, false, nb);
+    if (e.defined()) {
+      const double a = s.biasLocal(y, e, nb).offset;
+      const double dn = e.normal.dot(d);
+      const double dt = a / std::copysign(std::max(std::abs(dn), 0.25), dn);
+      if (std::isfinite(dt)) {
+        hit.t += dt;
+        hit.point += dt * d;
+      }
+    }
+  }
   return hit;
 }
 

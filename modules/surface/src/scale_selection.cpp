@@ -94,6 +94,8 @@ ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const
                             " must be in [3, neighbors]");
   if (!(o.min_scale > 0.0) || !std::isfinite(o.min_scale) || !(o.max_scale >= o.min_scale) || !std::isfinite(o.max_scale))
     throw InvalidInputError(fn + ": scale selection needs 0 < min_scale <= max_scale");
+  if (!(o.max_scale_curvature >= 0.0) || !std::isfinite(o.max_scale_curvature))
+    throw InvalidInputError(fn + ": scale selection max_scale_curvature must be finite and >= 0 (0: no limit)");
   if (!(o.residual_bias >= 0.0) || !(o.residual_bias <= 1.0))
     throw InvalidInputError(fn + ": scale selection residual_bias must be in (0, 1] (or 0: automatic)");
   if (!(o.lipschitz > 0.0) || !std::isfinite(o.lipschitz))
@@ -187,6 +189,10 @@ ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const
   std::vector<double> h(n), next(n);
   for (std::size_t i = 0; i < n; ++i)
     h[i] = std::isnan(s.optimal[i]) ? hmin[i] : std::min(hmax[i], std::max(hmin[i], s.optimal[i]));
+  // Thin parts and close sheets: h kappa at most max_scale_curvature (math.md 2b).
+  if (o.max_scale_curvature > 0.0)
+    for (std::size_t i = 0; i < n; ++i)
+      if (s.curvature[i] > 0.0) h[i] = std::max(hmin[i], std::min(h[i], o.max_scale_curvature / s.curvature[i]));
   // Rate limit h_i <= h_j + L d_ij over the K neighbours (Jacobi passes: thread-independent).
   for (int pass = 0; pass < 32; ++pass) {
     int changed = 0;

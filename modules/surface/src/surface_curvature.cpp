@@ -104,9 +104,5 @@ void PointSetSurface::buildCurvatureField() {
   curvature_field_ = field;
 }
 
-Eigen::Vector3d PointSetSurface::meanCurvatureVector(const Eigen::Vector3d& x) const {
-  if (!curvature_field_) return Eigen::Vector3d::Constant(kNaN);
-  return curvature_field_->at(x - origin_);
-}
 
 }  // namespace pss

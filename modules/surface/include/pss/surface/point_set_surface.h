@@ -30,6 +30,8 @@ namespace detail {
 struct NeighborView;
 struct LocalSums;
 struct GradientFrame;
+struct QuadricFrame;
+struct QuadricSums;
 struct GradientSums;
 class CurvatureField;
 }  // namespace detail
@@ -65,12 +67,17 @@ struct SurfaceOptions {
   double off_center_epsilon = 0.15;  ///< eps of eq. 8.10: valid iff ||c'(x)|| < 1 - eps
   double eigen_gap = 1e-6;      ///< relative eigen-gap (of the trace) below which the frame is degenerate
   double curvature_step = 1e-3;  ///< central-difference step of the Hessian, times the local support radius
-  /** Correct the smoothing bias of projections [recon]: the weighted centroid of a curved
-   *  patch lies off the surface by H m2 / 2 along n (H mean curvature, m2 the tangential
-   *  second moment of the weights; math.md section 2, r*). With this set the surface builds a
-   *  smoothed mean-curvature field once (one gradient evaluation at every eighth sample,
-   *  medians over blocks of 3 x 3 x 3 support-sized cells) and project() moves its result by
-   *  H m2 / 2 along n. The result is then nearer the sampled surface, and no longer on f = 0. */
+  /** Correct the smoothing bias [recon] (math.md section 2b): the plane through the weighted
+   *  centroid of a curved patch lies a = -1/2 tr(II M) off the sampled surface along n (II the
+   *  second fundamental form, M the tangential second-moment tensor of the weights, anisotropic
+   *  for ellipsoidal supports). With this set, a is estimated at each result from the same
+   *  weighted samples: II from their normals when they have them (a slope fit); without
+   *  normals, for spherical supports, from a smoothed mean-curvature field built once (one
+   *  gradient evaluation at every eighth sample, medians over 3 x 3 x 3 support-sized cells),
+   *  else from a height quadric. It is tapered to zero where h kappa is too large for the
+   *  quadratic model. project() moves its result by a along n (onto f_c = f + a = 0),
+   *  correctedValue() gives f_c, and rays (RayIntersection) end on f_c = 0. The plain f = 0 is
+   *  the thesis's surface. */
   bool bias_correction = false;
   int threads = 0;  ///< OpenMP threads of the construction (the bias-correction field), 0 = all; results do not depend on it
 };
@@ -91,6 +98,26 @@ struct SurfaceEvaluation {
   /** In the domain with a well-defined frame (the off-center limit is not part of it). */
   bool defined() const { return status == PointStatus::Ok || status == PointStatus::OffCenter; }
   bool ok() const { return status == PointStatus::Ok; }
+};
+
+/** \brief The smoothing bias of f at a point and what it was estimated from (math.md 2b). */
+struct SurfaceBias {
+  PointStatus status = PointStatus::OutOfDomain;  ///< of the evaluation at x (Ok or OffCenter: estimated)
+  /** a: the signed distance along n(x) from the centroid's plane to the local second-order fit
+   *  of the samples (the correction applied, after the taper; 0 where the fit is unusable). */
+  double offset = std::numeric_limits<double>::quiet_NaN();
+  /** a before the taper: -tr(II M) / 2 / (1 + 0.06 (h kappa)^2), the factor the next order of
+   *  the expansion (measured on spheres and cylinders). */
+  double raw_offset = std::numeric_limits<double>::quiet_NaN();
+  /** II in the world frame (tangential, II n = 0), signed against n(x): a sphere seen with n
+   *  outward has -I/R on its tangent plane. */
+  Eigen::Matrix3d shape = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  /** M: the weights' tangential second-moment tensor about the centroid (world frame). */
+  Eigen::Matrix3d moments = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  double scale_curvature = std::numeric_limits<double>::quiet_NaN();  ///< h kappa: largest |II| eigenvalue x sqrt(12 x largest M eigenvalue)
+  double taper = 0.0;          ///< factor in [0, 1] applied to raw_offset (1 below h kappa 1.2, 0 above 2; h kappa also from the height quadric)
+  bool from_normals = false;   ///< II from the sample normals (slope fit)
+  bool from_field = false;     ///< II (partly) from the smoothed mean-curvature field (no sample normals, spherical supports, h kappa < 0.8); neither: from the heights (quadric fit)
 };
 
 /** \brief Principal curvatures at a point (math.md section 5). */
@@ -123,11 +150,16 @@ public:
   /** \brief Median support radius (largest half-axis for ellipsoids). */
   double typicalRadius() const { return typical_radius_; }
   const SupportIndex& index() const { return index_; }
-  /** \brief Whether projections are bias-corrected (SurfaceOptions::bias_correction). */
-  bool biasCorrected() const { return static_cast<bool>(curvature_field_); }
-  /** \brief The smoothed mean-curvature vector H n near x (orientation-free; NaN where the
-   *  field has no data or bias correction is off). */
-  Eigen::Vector3d meanCurvatureVector(const Eigen::Vector3d& x) const;
+  /** \brief Whether results are bias-corrected (SurfaceOptions::bias_correction). */
+  bool biasCorrected() const { return options_.bias_correction; }
+
+  /** \brief The smoothing bias at x (math.md section 2b), whether or not the surface corrects
+   *  it. Cost: one evaluation and one more pass over the support. */
+  SurfaceBias bias(const Eigen::Vector3d& x) const;
+
+  /** \brief f_c(x) = f(x) + a(x): the implicit function of the bias-corrected surface (f(x)
+   *  when bias correction is off); NaN outside the domain. */
+  double correctedValue(const Eigen::Vector3d& x) const;
 
   /** \brief c(x), n(x), f(x), W(x), neighbour count and ||c'(x)||; with \a with_gradient
    *  also grad f (math.md section 5). Cost: one pass over the support candidates. */
@@ -223,6 +255,8 @@ public:
   /** \throws InvalidInputError on a non-positive tolerance or max_iterations < 1 */
   ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
   SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, Neighborhood& nb) const;
+  /** Bias at \a xl from its evaluation \a e there (gathered in \a nb); local coordinates. */
+  SurfaceBias biasLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
   ///@}
 
 private:
@@ -250,6 +284,8 @@ private:
     void (*value)(const detail::NeighborView&, double, double, double, detail::LocalSums&) = nullptr;
     void (*gradient)(const detail::NeighborView&, double, double, double, const detail::GradientFrame&,
                      detail::GradientSums&) = nullptr;
+    void (*quadric)(const detail::NeighborView&, double, double, double, const detail::QuadricFrame&,
+                    detail::QuadricSums&) = nullptr;
   };
   AccumulatorTable accumulators_;
   // Structure of arrays, in index order (a cell list reads contiguous memory).

@@ -66,6 +66,10 @@ struct RayIntersectionOptions {
    *  hit the segment is iterated again from t_in. Same iteration, fixed point and rejection
    *  rules; about one evaluation (and one neighbourhood gather) fewer per hit. */
   bool start_from_estimate = true;
+  /** On a bias-corrected surface (SurfaceOptions::bias_correction) end each hit on the
+   *  corrected surface f_c = f + a = 0 (math.md 2b): the root of f moved by a / (n^T d) along
+   *  the ray (at most 4 a, at grazing angles). The normal stays the exact normal of f. */
+  bool bias_correction = true;
   /** Marching (the reference of the plane iteration): step x s, in (0, 0.5], with s the 10 %
    *  quantile of the samples' smallest support half-axes (their radii for spherical supports),
    *  so that the step stays well below the local support everywhere. Marching walks every

@@ -51,6 +51,12 @@ struct ScaleSelectionOptions {
    *  kCorrectedResidualBias where PSSProjection corrects the bias. */
   double residual_bias = 0.0;
   double lipschitz = 1.0;  ///< L of the rate limit between neighbours (> 0)
+  /** tau: h_i <= tau / kappa_i (kappa of the curvature fit), before the rate limit; 0 = no
+   *  limit [recon]. Where the radius of curvature nears the support the quadratic model of
+   *  the bias and of its correction fails, and thin parts and close sheets enter the support
+   *  (math.md 2b; pss_bench fidelity: 0.3 lowered the denoising error by 9 % on man and 9 % on
+   *  mannequin-devil, with true normals). */
+  double max_scale_curvature = 0.3;
   Kernel kernel = Kernel::Poly4;  ///< the weight profile the radii are for (its moments enter h*)
 };
 
@@ -58,12 +64,14 @@ struct ScaleSelectionOptions {
 constexpr int kScaleSelectionMinPoints = 13;
 
 
-/** \brief gamma of bias-corrected projections (PSSProjection's default) [recon]. On the noisy
- *  analytic sphere and torus the correction removes ~90 % of the bias and 0.12 is best there
- *  (test_scale_selection); on the man and mannequin-devil models of pss_bench fidelity (thin
- *  parts, where the smoothed curvature field of the correction blurs) 1 and 0.5 are within
- *  6 % of each other and 0.3 is worse. 0.5 serves both. */
-constexpr double kCorrectedResidualBias = 0.5;
+/** \brief gamma of bias-corrected projections (PSSProjection's default) [recon]. With the
+ *  correction of math.md 2b (II from the sample normals or the field, the higher-order factor)
+ *  and the h kappa limit (ScaleSelectionOptions::max_scale_curvature 0.3), gamma 0.5 / 0.3 /
+ *  0.2 gave 1.88 / 1.87 / 1.90e-4 on man with true normals, 2.37 / 2.36 / 2.42e-4 without, and
+ *  9.64 / 9.07 / 8.77e-3 on mannequin-devil with normals (pss_bench fidelity); without the
+ *  limit 0.5 was best and 0.15 was 30 % worse (larger supports reach thin parts). On the
+ *  analytic sphere and torus, where the correction is exact, smaller gammas do better still. */
+constexpr double kCorrectedResidualBias = 0.3;
 
 /** \brief The result of selectScales: one entry per position. */
 struct ScaleSelection {
