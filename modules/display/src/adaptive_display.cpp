@@ -1,0 +1,370 @@
+// Adaptive image/object-space sampling for display (seed ch. 10; math.md "Adaptive sampling
+// for display"). The seed names the pieces (query quads from 16 x 16 pixels, valid quads,
+// the quad queue, the test map, temporary quads); the thresholds and the handling of partly
+// covered quads are [recon] (DisplayOptions).
+#include <pss/display/adaptive_display.h>
+
+#include <pss/common/detail/util.h>
+#include <pss/common/exceptions.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace pss {
+namespace {
+
+/** A query quad: the pixel centres x0..x1, y0..y1 (x1 > x0, y1 > y0). */
+struct Query {
+  int x0, y0, x1, y1;
+  bool terminal() const { return x1 - x0 <= 1 && y1 - y0 <= 1; }
+  int xm() const { return (x0 + x1) / 2; }
+  int ym() const { return (y0 + y1) / 2; }
+};
+
+enum class Outcome : std::uint8_t { Valid, Empty, Split, Pixels };
+
+/** The rays of one view on the pixel lattice: each pixel's ray is cast at most once. */
+class FrameRays {
+public:
+  FrameRays(int width, int height) : width_(width), index_(static_cast<std::size_t>(width) * height, -1) {}
+  void request(int x, int y) {
+    const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
+    if (index_[k] != -1) return;
+    index_[k] = -2;
+    pending_.push_back(k);
+  }
+  /** Casts the pending rays as one batch (RayIntersection's parallel call: thread-count independent). */
+  void cast(const PinholeCamera& camera, const RayIntersection& caster) {
+    if (pending_.empty()) return;
+    std::vector<Ray> batch(pending_.size());
+    for (std::size_t i = 0; i < pending_.size(); ++i)
+      batch[i] = camera.ray(static_cast<int>(pending_[i] % width_), static_cast<int>(pending_[i] / width_));
+    std::vector<RayHit> hits;
+    caster.intersect(batch, hits);
+    for (std::size_t i = 0; i < pending_.size(); ++i) {
+      index_[pending_[i]] = static_cast<std::int32_t>(rays_.size());
+      DisplayRay r;
+      r.x = static_cast<int>(pending_[i] % width_);
+      r.y = static_cast<int>(pending_[i] / width_);
+      r.hit = hits[i];
+      rays_.push_back(r);
+    }
+    pending_.clear();
+  }
+  const RayHit& at(int x, int y) const { return rays_[index_[static_cast<std::size_t>(y) * width_ + x]].hit; }
+  std::int32_t index(std::size_t k) const { return index_[k]; }
+  std::vector<DisplayRay>& rays() { return rays_; }
+
+private:
+  int width_;
+  std::vector<std::int32_t> index_;
+  std::vector<std::size_t> pending_;
+  std::vector<DisplayRay> rays_;
+};
+
+/** Object-space size of one pixel at \a depth. */
+double pixelFootprint(const PinholeCamera& camera, double depth) {
+  if (camera.fx > 0) return depth / std::max(camera.fx, camera.fy);
+  return depth * 2.0 * camera.tan_half_fov / camera.height;
+}
+
+/** Counts of uncovered pixels over rectangles (a summed-area table). */
+class UncoveredCount {
+public:
+  UncoveredCount(const std::vector<std::uint8_t>& covered, int width, int height)
+      : w_(width + 1), sum_(static_cast<std::size_t>(width + 1) * (height + 1), 0) {
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x)
+        sum_[at(x + 1, y + 1)] = sum_[at(x, y + 1)] + sum_[at(x + 1, y)] - sum_[at(x, y)] +
+                                 (covered[static_cast<std::size_t>(y) * width + x] ? 0 : 1);
+  }
+  /** Uncovered pixels with x0 <= x <= x1, y0 <= y <= y1. */
+  std::int64_t count(const Query& q) const {
+    return sum_[at(q.x1 + 1, q.y1 + 1)] - sum_[at(q.x0, q.y1 + 1)] - sum_[at(q.x1 + 1, q.y0)] + sum_[at(q.x0, q.y0)];
+  }
+
+private:
+  std::size_t at(int x, int y) const { return static_cast<std::size_t>(y) * w_ + x; }
+  int w_;
+  std::vector<std::int64_t> sum_;
+};
+
+/** The children of \a q: halves along each side longer than one pixel. */
+void split(const Query& q, std::vector<Query>& out) {
+  const int xs[3] = {q.x0, q.xm(), q.x1}, ys[3] = {q.y0, q.ym(), q.y1};
+  const int nx = q.x1 - q.x0 >= 2 ? 2 : 1, ny = q.y1 - q.y0 >= 2 ? 2 : 1;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const Query c = nx == 2 ? Query{xs[i], 0, xs[i + 1], 0} : Query{q.x0, 0, q.x1, 0};
+      const Query r = ny == 2 ? Query{c.x0, ys[j], c.x1, ys[j + 1]} : Query{c.x0, q.y0, c.x1, q.y1};
+      out.push_back(r);
+    }
+}
+
+/** Splits partly covered quads on the coverage alone (no rays): fully uncovered ones become
+ *  query quads; the uncovered pixels of a partly covered one-pixel quad cast rays alone. */
+void coverageSplit(const Query& q, const UncoveredCount& uncovered, const std::vector<std::uint8_t>& covered, int width,
+                   std::vector<Query>& queries, FrameRays& rays) {
+  const std::int64_t u = uncovered.count(q);
+  if (u == 0) return;
+  if (u == std::int64_t(q.x1 - q.x0 + 1) * (q.y1 - q.y0 + 1)) {
+    queries.push_back(q);
+    return;
+  }
+  if (q.terminal()) {
+    for (int y = q.y0; y <= q.y1; ++y)
+      for (int x = q.x0; x <= q.x1; ++x)
+        if (!covered[static_cast<std::size_t>(y) * width + x]) rays.request(x, y);
+    return;
+  }
+  std::vector<Query> children;
+  split(q, children);
+  for (const Query& c : children) coverageSplit(c, uncovered, covered, width, queries, rays);
+}
+
+}  // namespace
+
+AdaptiveDisplaySampler::AdaptiveDisplaySampler(const RayIntersection& caster, const DisplayOptions& options)
+    : caster_(caster), options_(options) {
+  const std::string fn = "AdaptiveDisplaySampler: ";
+  const DisplayOptions& o = options_;
+  if (o.root_size < 1) throw InvalidInputError(fn + "root_size = " + std::to_string(o.root_size) + " must be >= 1");
+  if (!(o.normal_angle > 0 && o.normal_angle < 180)) throw InvalidInputError(fn + "normal_angle must be in (0, 180)");
+  if (!(o.centre_normal_angle > 0 && o.centre_normal_angle < 180))
+    throw InvalidInputError(fn + "centre_normal_angle must be in (0, 180)");
+  if (!(o.jump_angle > 0 && o.jump_angle <= 90)) throw InvalidInputError(fn + "jump_angle must be in (0, 90]");
+  if (!(o.epsilon >= 0) || !std::isfinite(o.epsilon)) throw InvalidInputError(fn + "epsilon must be >= 0");
+  if (!(o.epsilon_pixels > 0) || !std::isfinite(o.epsilon_pixels))
+    throw InvalidInputError(fn + "epsilon_pixels must be positive");
+  if (o.max_queue < 1) throw InvalidInputError(fn + "max_queue must be >= 1");
+  if (o.gap_size < 0) throw InvalidInputError(fn + "gap_size must be >= 0");
+  if (!(o.gap_depth >= 0)) throw InvalidInputError(fn + "gap_depth must be >= 0");
+  if (!(o.ambient >= 0 && o.ambient <= 1)) throw InvalidInputError(fn + "ambient must be in [0, 1]");
+}
+
+namespace {
+
+/** The smoothness tests of a quad with all four corners hit: corner normals pairwise within
+ *  normal_angle, and no edge or diagonal leaving a corner's tangent plane by more than
+ *  jump_angle (a depth jump). */
+bool smoothQuad(const DisplayQuad& q, const DisplayOptions& o) {
+  const double cos_n = std::cos(o.normal_angle * M_PI / 180.0), sin_j = std::sin(o.jump_angle * M_PI / 180.0);
+  for (int a = 0; a < 4; ++a)
+    for (int b = a + 1; b < 4; ++b) {
+      if (q.normal[a].dot(q.normal[b]) < cos_n) return false;
+      const Eigen::Vector3d e = q.corner[b] - q.corner[a];
+      const double len = e.norm();
+      if (std::abs(q.normal[a].dot(e)) > sin_j * len || std::abs(q.normal[b].dot(e)) > sin_j * len) return false;
+    }
+  return true;
+}
+
+/** The normal of \a h turned towards the ray's origin (direction \a d). */
+Eigen::Vector3d facing(const RayHit& h, const Eigen::Vector3d& d) {
+  return h.normal.dot(d) > 0 ? Eigen::Vector3d(-h.normal) : h.normal;
+}
+
+/** One query quad whose rays are cast: Valid (with \a out), Empty, Split or Pixels (a
+ *  one-pixel quad that is not valid: its four pixels keep their own rays). */
+Outcome evaluate(const Query& q, const FrameRays& rays, const PinholeCamera& camera, const DisplayOptions& o,
+                 DisplayQuad& out) {
+  const int xs[4] = {q.x0, q.x1, q.x1, q.x0}, ys[4] = {q.y0, q.y0, q.y1, q.y1};
+  int hits = 0;
+  for (int k = 0; k < 4; ++k) hits += rays.at(xs[k], ys[k]).hit();
+  const bool terminal = q.terminal();
+  const RayHit* centre = terminal ? nullptr : &rays.at(q.xm(), q.ym());
+  if (hits == 0 && (terminal || !centre->hit())) return Outcome::Empty;
+  const Outcome fail = terminal ? Outcome::Pixels : Outcome::Split;
+  if (hits < 4) return fail;
+  for (int k = 0; k < 4; ++k) {
+    const RayHit& h = rays.at(xs[k], ys[k]);
+    out.corner[k] = h.point;
+    out.normal[k] = facing(h, h.point - camera.eye);
+  }
+  if (!smoothQuad(out, o)) return fail;
+  if (!terminal) {
+    if (!centre->hit()) return Outcome::Split;
+    const double u = double(q.xm() - q.x0) / (q.x1 - q.x0), v = double(q.ym() - q.y0) / (q.y1 - q.y0);
+    const double w[4] = {(1 - u) * (1 - v), u * (1 - v), u * v, (1 - u) * v};
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 4; ++k) p += w[k] * out.corner[k], n += w[k] * out.normal[k];
+    const double depth = (centre->point - camera.eye).dot(camera.forward);
+    const double eps = o.epsilon > 0 ? o.epsilon : o.epsilon_pixels * pixelFootprint(camera, depth);
+    // The drawn triangles meet along the diagonal 0-2: its midpoint leaves the bilinear centre by the twist.
+    const double twist = 0.25 * (out.corner[0] + out.corner[2] - out.corner[1] - out.corner[3]).norm();
+    if ((centre->point - p).norm() > eps || twist > eps) return Outcome::Split;
+    const Eigen::Vector3d nc = facing(*centre, centre->point - camera.eye);
+    if (!(n.norm() > 0) || nc.dot(n.normalized()) < std::cos(o.centre_normal_angle * M_PI / 180.0))
+      return Outcome::Split;
+  }
+  out.x0 = q.x0, out.y0 = q.y0, out.x1 = q.x1, out.y1 = q.y1;
+  return Outcome::Valid;
+}
+
+/** Temporary quads: an uncovered pixel between two covered pixels of similar depth at most
+ *  gap_size apart in its row (else its column) takes their linear interpolation. Reads only
+ *  the quads' coverage, so every pixel is independent. */
+void fillGaps(const TestMap& map, const DisplayOptions& o, std::vector<std::uint8_t>& temp, std::vector<float>& depth,
+              std::vector<Eigen::Vector3f>& normal, int threads) {
+  const int w = map.width, h = map.height, g = o.gap_size;
+  temp.assign(map.quad.size(), 0);
+  depth.assign(map.quad.size(), std::numeric_limits<float>::infinity());
+  normal.assign(map.quad.size(), Eigen::Vector3f::Zero());
+  if (g <= 0) return;
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t k = static_cast<std::size_t>(y) * w + x;
+      if (map.quad[k] >= 0) continue;
+      for (int axis = 0; axis < 2 && !temp[k]; ++axis) {
+        const int dx = axis == 0 ? 1 : 0, dy = 1 - dx;
+        int lo = 1, hi = 1;
+        auto inside = [&](int s) { return x + s * dx >= 0 && x + s * dx < w && y + s * dy >= 0 && y + s * dy < h; };
+        auto cov = [&](int s) { return map.quad[static_cast<std::size_t>(y + s * dy) * w + x + s * dx] >= 0; };
+        while (lo <= g && inside(-lo) && !cov(-lo)) ++lo;
+        while (hi <= g && inside(hi) && !cov(hi)) ++hi;
+        if (lo + hi - 1 > g || !inside(-lo) || !inside(hi) || !cov(-lo) || !cov(hi)) continue;
+        const std::size_t a = static_cast<std::size_t>(y - lo * dy) * w + x - lo * dx;
+        const std::size_t b = static_cast<std::size_t>(y + hi * dy) * w + x + hi * dx;
+        if (std::abs(map.depth[a] - map.depth[b]) > o.gap_depth * std::min(map.depth[a], map.depth[b])) continue;
+        const float t = float(lo) / float(lo + hi);
+        const Eigen::Vector3f n = (1 - t) * map.normal[a] + t * map.normal[b];
+        if (!(n.norm() > 0)) continue;
+        temp[k] = 1;
+        depth[k] = (1 - t) * map.depth[a] + t * map.depth[b];
+        normal[k] = n.normalized();
+      }
+    }
+}
+
+}  // namespace
+
+DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
+  const int w = camera.width, h = camera.height;
+  if (w < 2 || h < 2)
+    throw InvalidInputError("AdaptiveDisplaySampler::render: the image is " + std::to_string(w) + " x " +
+                            std::to_string(h) + "; it needs at least 2 x 2 pixels");
+  const int threads = detail::threadCount(options_.threads);
+  DisplayFrame frame;
+  frame.width = w, frame.height = h;
+  const std::size_t pixels = static_cast<std::size_t>(w) * h;
+
+  // 1. The queue into the test map, culled by the stricter rule and by winding.
+  TestMap map(w, h);
+  for (const DisplayQuad& q : queue_) {
+    if (facesAway(q, camera.eye)) continue;
+    if (rasterizeQuad(q, camera, static_cast<std::int32_t>(frame.quads.size()), map) > 0) frame.quads.push_back(q);
+  }
+  frame.reused_quads = frame.quads.size();
+
+  // 2. Temporary quads over small gaps; 3. query quads over what stays uncovered.
+  std::vector<std::uint8_t> temp, covered(pixels);
+  std::vector<float> temp_depth;
+  std::vector<Eigen::Vector3f> temp_normal;
+  fillGaps(map, options_, temp, temp_depth, temp_normal, threads);
+  for (std::size_t k = 0; k < pixels; ++k) covered[k] = map.quad[k] >= 0 || temp[k];
+  const UncoveredCount uncovered(covered, w, h);
+  FrameRays rays(w, h);
+  std::vector<Query> level;
+  const int r = options_.root_size;
+  for (int y0 = 0; y0 < h - 1; y0 += r)
+    for (int x0 = 0; x0 < w - 1; x0 += r)
+      coverageSplit(Query{x0, y0, std::min(x0 + r, w - 1), std::min(y0 + r, h - 1)}, uncovered, covered, w, level, rays);
+
+  // Level by level: one batch of rays, then every quad of the level on its own (in parallel).
+  std::vector<DisplayQuad> made;
+  while (!level.empty()) {
+    for (const Query& q : level) {
+      rays.request(q.x0, q.y0), rays.request(q.x1, q.y0), rays.request(q.x1, q.y1), rays.request(q.x0, q.y1);
+      if (!q.terminal()) rays.request(q.xm(), q.ym());
+    }
+    rays.cast(camera, caster_);
+    std::vector<Outcome> outcome(level.size());
+    std::vector<DisplayQuad> quad(level.size());
+#pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
+    for (std::int64_t i = 0; i < static_cast<std::int64_t>(level.size()); ++i) {
+      outcome[i] = evaluate(level[i], rays, camera, options_, quad[i]);
+      quad[i].frame = frame_;
+    }
+    frame.query_quads += level.size();
+    std::vector<Query> next;
+    for (std::size_t i = 0; i < level.size(); ++i) {
+      if (outcome[i] == Outcome::Valid) made.push_back(quad[i]);
+      if (outcome[i] == Outcome::Split) split(level[i], next);
+    }
+    level.swap(next);
+  }
+  rays.cast(camera, caster_);  // the lone pixels of partly covered one-pixel quads, when no level followed
+  for (const DisplayQuad& q : made) {
+    rasterizeQuad(q, camera, static_cast<std::int32_t>(frame.quads.size()), map);
+    frame.quads.push_back(q);
+  }
+  frame.new_quads = made.size();
+
+  // 4. The image: a pixel's own ray first, then the quads, then the temporary quads.
+  frame.light.assign(pixels, std::numeric_limits<float>::quiet_NaN());
+  frame.depth.assign(pixels, std::numeric_limits<float>::infinity());
+  frame.source.assign(pixels, PixelSource::Background);
+  const double amb = options_.ambient;
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t k = static_cast<std::size_t>(y) * w + x;
+      const Eigen::Vector3d d = camera.ray(x, y).direction;
+      Eigen::Vector3d n;
+      if (rays.index(k) >= 0) {
+        const RayHit& hit = rays.rays()[rays.index(k)].hit;
+        if (!hit.hit()) continue;
+        frame.source[k] = PixelSource::Ray;
+        frame.depth[k] = static_cast<float>((hit.point - camera.eye).dot(camera.forward));
+        n = hit.normal;
+      } else if (map.quad[k] >= 0) {
+        frame.source[k] = PixelSource::Quad;
+        frame.depth[k] = map.depth[k];
+        n = map.normal[k].cast<double>();
+      } else if (temp[k]) {
+        frame.source[k] = PixelSource::Temporary;
+        frame.depth[k] = temp_depth[k];
+        n = temp_normal[k].cast<double>();
+      } else {
+        continue;
+      }
+      frame.light[k] = static_cast<float>(amb + (1.0 - amb) * std::abs(n.dot(d)));
+    }
+  for (std::size_t k = 0; k < pixels; ++k) frame.temporary_pixels += frame.source[k] == PixelSource::Temporary;
+  frame.rays = std::move(rays.rays());
+
+  for (const DisplayQuad& q : made) queue_.push_back(q);
+  while (queue_.size() > options_.max_queue) queue_.pop_front();
+  ++frame_;
+  return frame;
+}
+
+double psnr(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b) {
+  if (a.size() != b.size() || a.empty())
+    throw InvalidInputError("psnr: the images have " + std::to_string(a.size()) + " and " + std::to_string(b.size()) +
+                            " bytes; they need the same non-zero size");
+  double se = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double d = double(a[i]) - double(b[i]);
+    se += d * d;
+  }
+  if (se == 0.0) return std::numeric_limits<double>::infinity();
+  return 10.0 * std::log10(255.0 * 255.0 * double(a.size()) / se);
+}
+
+std::vector<std::uint8_t> shadeRgb(const std::vector<float>& light, const double base[3],
+                                   const unsigned char background[3]) {
+  std::vector<std::uint8_t> rgb(3 * light.size());
+  for (std::size_t k = 0; k < light.size(); ++k)
+    for (int c = 0; c < 3; ++c) {
+      const double v = std::isnan(light[k]) ? background[c]
+                                            : std::clamp(255.0 * base[c] * std::clamp(double(light[k]), 0.0, 1.0), 0.0, 255.0);
+      rgb[3 * k + c] = static_cast<std::uint8_t>(std::lround(v));
+    }
+  return rgb;
+}
+
+}  // namespace pss

@@ -1,0 +1,214 @@
+// Tests of pss/display/adaptive_display.h on the point set surface of a Fibonacci sphere
+// against per-pixel ray casting of the same frames: the shaded image to a PSNR derived
+// below, far fewer rays than pixels in the first view and fewer again in a second view that
+// reuses the quad queue, the same output for any thread count, quads that straddle the
+// silhouette split down to one pixel, the stricter backface rule, and the queue's limit.
+#include <pss/display/adaptive_display.h>
+
+#include <pss/common/exceptions.h>
+
+#include <pcl/point_types.h>
+
+#include "support/expect_invalid.h"
+#include "support/samplers.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+namespace {
+
+const double kBase[3] = {0.85, 0.82, 0.75};  // pss_render's colours
+const unsigned char kBackground[3] = {32, 32, 40};
+
+struct Sphere {
+  pss::PointSetSurface::ConstPtr surface;
+  std::unique_ptr<pss::RayIntersection> caster;
+  explicit Sphere(int threads = 0) {
+    // 4000 samples on the unit sphere, about 0.056 apart; supports 0.2 (r* = 1 - h^2 / (12 R)).
+    surface = std::make_shared<const pss::PointSetSurface>(
+        pss::test::globalSamples(pss::test::fibonacciSphere(4000, 1.0), 0.2));
+    pss::RayIntersectionOptions o;
+    o.threads = threads;
+    caster.reset(new pss::RayIntersection(surface, o));
+  }
+};
+
+pss::PinholeCamera view(double azimuth, int size = 160) {
+  return pss::PinholeCamera::orbit(Eigen::Vector3d::Zero(), 1.0, azimuth, 20.0, size, size);
+}
+
+/** The per-pixel rendering (pss_render's path) shaded as the sampler shades. */
+std::vector<float> perPixel(const pss::RayIntersection& caster, const pss::PinholeCamera& camera,
+                            std::vector<pss::RayHit>& hits) {
+  const std::vector<pss::Ray> rays = camera.rays();
+  caster.intersect(rays, hits);
+  std::vector<float> light(rays.size(), std::nanf(""));
+  for (std::size_t i = 0; i < rays.size(); ++i)
+    if (hits[i].hit()) light[i] = float(0.15 + 0.85 * std::abs(hits[i].normal.dot(rays[i].direction)));
+  return light;
+}
+
+double psnrOf(const std::vector<float>& a, const std::vector<float>& b) {
+  return pss::psnr(pss::shadeRgb(a, kBase, kBackground), pss::shadeRgb(b, kBase, kBackground));
+}
+
+// The PSNR bound. A pixel inside a valid quad takes the normal of the drawn patch along its
+// ray. On a sphere the normal of the patch at q is that of the radial projection of q, so it
+// errs by the angle |q - p| sin(a) / R, a the angle between the ray and the normal, and |q - p|
+// is at most the sagitta of the quad's diagonal L over cos(a): L^2 / (8 R cos a). Here the
+// sphere spans about 150 px, a 16 px quad has L / R < 0.31, and quads at a > 60 degrees split
+// (the centre normal test), so the angle is below 0.31^2 / 8 tan(60) = 0.21 rad x ... at
+// most 0.021 rad, a grey error of 255 x 0.85 x 0.85 sin(a) x 0.021 < 3.4 levels, RMS below
+// that: >= 37.5 dB on the disc. Silhouette pixels are their own rays (exact). Shading each
+// quad flat instead errs by up to half its normal spread (~0.15 rad, 25 levels): ~25 dB.
+constexpr double kMinPsnr = 37.5;
+
+TEST(AdaptiveDisplaySampler, FirstViewMatchesPerPixelRayCastingWithFarFewerRays) {
+  const Sphere s;
+  const pss::PinholeCamera cam = view(30.0);
+  pss::AdaptiveDisplaySampler sampler(*s.caster);
+  const pss::DisplayFrame f = sampler.render(cam);
+  std::vector<pss::RayHit> ref_hits;
+  const std::vector<float> ref = perPixel(*s.caster, cam, ref_hits);
+  const double db = psnrOf(f.light, ref);
+  const std::size_t pixels = std::size_t(cam.width) * cam.height;
+  EXPECT_GE(db, kMinPsnr);
+  EXPECT_LT(f.rays.size() * 4, pixels) << f.rays.size() << " rays for " << pixels << " pixels";
+  EXPECT_GT(f.new_quads, 0u);
+  EXPECT_EQ(f.reused_quads, 0u);
+  EXPECT_EQ(sampler.queue().size(), f.new_quads);
+  // Every ray was cast once, at its own pixel, and agrees with the per-pixel rendering.
+  std::vector<int> seen(pixels, 0);
+  for (const pss::DisplayRay& r : f.rays) {
+    const std::size_t k = std::size_t(r.y) * cam.width + r.x;
+    EXPECT_EQ(++seen[k], 1);
+    EXPECT_EQ(r.hit.hit(), ref_hits[k].hit());
+    if (r.hit.hit()) EXPECT_NEAR(r.hit.t, ref_hits[k].t, 1e-9);
+  }
+  // Background agrees pixel for pixel: no quad reaches beyond the silhouette.
+  std::size_t hit_miss = 0;
+  for (std::size_t k = 0; k < pixels; ++k) hit_miss += std::isnan(f.light[k]) != std::isnan(ref[k]);
+  EXPECT_EQ(hit_miss, 0u);
+}
+
+TEST(AdaptiveDisplaySampler, ASecondViewReusesTheQueueAndCastsFewerRays) {
+  const Sphere s;
+  pss::AdaptiveDisplaySampler sampler(*s.caster);
+  const pss::DisplayFrame first = sampler.render(view(30.0));
+  const pss::PinholeCamera cam = view(35.0);
+  const pss::DisplayFrame second = sampler.render(cam);
+  std::vector<pss::RayHit> ref_hits;
+  const std::vector<float> ref = perPixel(*s.caster, cam, ref_hits);
+  EXPECT_GT(second.reused_quads, first.new_quads / 2);
+  EXPECT_LT(second.rays.size() * 2, first.rays.size()) << second.rays.size() << " vs " << first.rays.size();
+  EXPECT_GE(psnrOf(second.light, ref), kMinPsnr);
+  EXPECT_EQ(sampler.queue().size(), first.new_quads + second.new_quads);
+}
+
+TEST(AdaptiveDisplaySampler, TheOutputIsTheSameForOneAndTwoThreads) {
+  const Sphere s1(1), s2(2);
+  pss::DisplayOptions o1, o2;
+  o1.threads = 1, o2.threads = 2;
+  pss::AdaptiveDisplaySampler a(*s1.caster, o1), b(*s2.caster, o2);
+  for (double azimuth : {30.0, 40.0}) {
+    const pss::DisplayFrame fa = a.render(view(azimuth)), fb = b.render(view(azimuth));
+    ASSERT_EQ(fa.rays.size(), fb.rays.size());
+    for (std::size_t i = 0; i < fa.rays.size(); ++i) {
+      EXPECT_EQ(fa.rays[i].x, fb.rays[i].x);
+      EXPECT_EQ(fa.rays[i].y, fb.rays[i].y);
+      EXPECT_EQ(std::memcmp(&fa.rays[i].hit.t, &fb.rays[i].hit.t, sizeof(double)), 0);
+    }
+    ASSERT_EQ(fa.quads.size(), fb.quads.size());
+    for (std::size_t i = 0; i < fa.quads.size(); ++i)
+      for (int k = 0; k < 4; ++k) EXPECT_EQ(fa.quads[i].corner[k], fb.quads[i].corner[k]);
+    ASSERT_EQ(fa.light.size(), fb.light.size());
+    EXPECT_EQ(std::memcmp(fa.light.data(), fb.light.data(), fa.light.size() * sizeof(float)), 0);
+  }
+}
+
+TEST(AdaptiveDisplaySampler, QuadsThatStraddleTheSilhouetteSplitDownToOnePixel) {
+  const Sphere s;
+  const pss::PinholeCamera cam = view(30.0);
+  pss::AdaptiveDisplaySampler sampler(*s.caster);
+  const pss::DisplayFrame f = sampler.render(cam);
+  std::vector<pss::RayHit> ref_hits;
+  perPixel(*s.caster, cam, ref_hits);
+  std::size_t one_pixel = 0, largest = 0;
+  for (const pss::DisplayQuad& q : f.quads) {
+    // No valid quad holds a pixel whose own ray misses.
+    for (int y = q.y0; y <= q.y1; ++y)
+      for (int x = q.x0; x <= q.x1; ++x) ASSERT_TRUE(ref_hits[std::size_t(y) * cam.width + x].hit());
+    const int side = std::max(q.x1 - q.x0, q.y1 - q.y0);
+    one_pixel += side == 1;
+    largest = std::max<std::size_t>(largest, side);
+  }
+  EXPECT_GT(one_pixel, 0u);
+  EXPECT_GE(largest, 8u);  // the sagitta of a 16 px diagonal on this 75 px sphere is 0.85 px > epsilon
+  // Every hit pixel next to a missed one has its own ray: the silhouette was refined to pixels.
+  std::vector<char> cast(ref_hits.size(), 0);
+  for (const pss::DisplayRay& r : f.rays) cast[std::size_t(r.y) * cam.width + r.x] = 1;
+  for (int y = 1; y + 1 < cam.height; ++y)
+    for (int x = 1; x + 1 < cam.width; ++x) {
+      const std::size_t k = std::size_t(y) * cam.width + x;
+      if (ref_hits[k].hit() && (!ref_hits[k - 1].hit() || !ref_hits[k + 1].hit())) EXPECT_TRUE(cast[k]) << x << " " << y;
+    }
+}
+
+TEST(AdaptiveDisplaySampler, QuadsWithACornerNormalFacingAwayAreNotDrawn) {
+  const Sphere s;
+  pss::AdaptiveDisplaySampler sampler(*s.caster);
+  sampler.render(view(30.0));
+  const pss::PinholeCamera back = view(120.0);  // 90 degrees on: part of the queue now faces away
+  std::size_t away = 0;
+  for (const pss::DisplayQuad& q : sampler.queue()) away += pss::facesAway(q, back.eye);
+  ASSERT_GT(away, 0u);
+  const pss::DisplayFrame f = sampler.render(back);
+  for (std::size_t i = 0; i < f.reused_quads; ++i) EXPECT_FALSE(pss::facesAway(f.quads[i], back.eye));
+  std::vector<pss::RayHit> ref_hits;
+  EXPECT_GE(psnrOf(f.light, perPixel(*s.caster, back, ref_hits)), kMinPsnr);
+}
+
+TEST(AdaptiveDisplaySampler, TheQueueKeepsItsSizeLimit) {
+  const Sphere s;
+  pss::DisplayOptions o;
+  o.max_queue = 50;
+  pss::AdaptiveDisplaySampler sampler(*s.caster, o);
+  const pss::DisplayFrame f = sampler.render(view(30.0));
+  EXPECT_GT(f.new_quads, 50u);
+  EXPECT_EQ(sampler.queue().size(), 50u);
+  sampler.clear();
+  EXPECT_TRUE(sampler.queue().empty());
+}
+
+TEST(AdaptiveDisplaySampler, AViewWithoutTheSurfaceIsBackgroundOnly) {
+  const Sphere s;
+  pss::AdaptiveDisplaySampler sampler(*s.caster);
+  pss::PinholeCamera cam = view(30.0, 64);
+  cam.forward = -cam.forward, cam.right = -cam.right;  // looking away
+  const pss::DisplayFrame f = sampler.render(cam);
+  EXPECT_EQ(f.new_quads, 0u);
+  for (float v : f.light) EXPECT_TRUE(std::isnan(v));
+  EXPECT_LT(f.rays.size(), 64u * 64u / 16u);
+}
+
+TEST(AdaptiveDisplaySampler, InvalidOptionsAndImagesThrow) {
+  const Sphere s;
+  pss::DisplayOptions o;
+  o.root_size = 0;
+  pss::test::expectInvalid([&] { pss::AdaptiveDisplaySampler(*s.caster, o); }, "root_size");
+  o = pss::DisplayOptions();
+  o.epsilon_pixels = 0;
+  pss::test::expectInvalid([&] { pss::AdaptiveDisplaySampler(*s.caster, o); }, "epsilon_pixels");
+  o = pss::DisplayOptions();
+  o.max_queue = 0;
+  pss::test::expectInvalid([&] { pss::AdaptiveDisplaySampler(*s.caster, o); }, "max_queue");
+  pss::AdaptiveDisplaySampler sampler(*s.caster);
+  pss::test::expectInvalid([&] { sampler.render(view(0.0, 1)); }, "1 x 1");
+  pss::test::expectInvalid([&] { pss::psnr({1, 2}, {1}); }, "psnr");
+}
+
+}  // namespace
