@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <vector>
@@ -56,16 +57,28 @@ double psnrOf(const std::vector<float>& a, const std::vector<float>& b) {
   return pss::psnr(pss::shadeRgb(a, kBase, kBackground), pss::shadeRgb(b, kBase, kBackground));
 }
 
-// The PSNR bound. A pixel inside a valid quad takes the normal of the drawn patch along its
-// ray. On a sphere the normal of the patch at q is that of the radial projection of q, so it
-// errs by the angle |q - p| sin(a) / R, a the angle between the ray and the normal, and |q - p|
-// is at most the sagitta of the quad's diagonal L over cos(a): L^2 / (8 R cos a). Here the
-// sphere spans about 150 px, a 16 px quad has L / R < 0.31, and quads at a > 60 degrees split
-// (the centre normal test), so the angle is below 0.31^2 / 8 tan(60) = 0.21 rad x ... at
-// most 0.021 rad, a grey error of 255 x 0.85 x 0.85 sin(a) x 0.021 < 3.4 levels, RMS below
-// that: >= 37.5 dB on the disc. Silhouette pixels are their own rays (exact). Shading each
-// quad flat instead errs by up to half its normal spread (~0.15 rad, 25 levels): ~25 dB.
-constexpr double kMinPsnr = 37.5;
+// The PSNR bound, from the validity rules alone. A pixel with its own ray is exact; one inside
+// a valid quad takes the normal interpolated over the quad. The quad's centre normal is within
+// centre_normal_angle (4 degrees) of the interpolation, and the interpolation error of a smooth
+// surface is a bump that peaks at the centre: 16 u (1 - u) v (1 - v) times the peak, whose RMS
+// over the quad is 16 / 30 of it. The grey level 255 b (a + (1 - a) |n . d|) (b <= 0.85, a =
+// 0.15) moves by at most 255 x 0.85 x 0.85 sin(4 deg) = 12.9 levels, so the RMS over the image
+// is at most 12.9 x 16 / 30 x sqrt(f), f the fraction of pixels drawn from quads. Shading each
+// quad flat instead errs by half the normal spread of a 16 px quad on this sphere (~0.1 rad,
+// ~18 levels at the centre and more at the rim): about 25 dB.
+double psnrBound(const pss::DisplayFrame& f) {
+  double quad = 0;
+  for (pss::PixelSource s : f.source) quad += s == pss::PixelSource::Quad || s == pss::PixelSource::Temporary;
+  const double rms = 255.0 * 0.85 * 0.85 * std::sin(4.0 * M_PI / 180.0) * 16.0 / 30.0 * std::sqrt(quad / f.source.size());
+  return 20.0 * std::log10(255.0 / rms);
+}
+constexpr double kMinPsnr = 35.0;  // the goal of issue 15, above the bound on these frames
+// On this sphere the surface itself bounds more tightly: a drawn point q errs from the hit p on
+// its ray by at most about epsilon (half a pixel footprint; the sagitta peaks at the centre,
+// where the rule checks it), and the interpolated normal is near the radial direction of q, so
+// the normal errs by |q - p| / R <= 0.5 / 75 rad (the sphere's radius is ~75 px here): at most
+// 255 x 0.85 x 0.85 x 0.0067 = 1.2 levels, RMS <= 1.2 x 16 / 30 = 0.66: >= 51.7 dB.
+constexpr double kSpherePsnr = 51.7;
 
 TEST(AdaptiveDisplaySampler, FirstViewMatchesPerPixelRayCastingWithFarFewerRays) {
   const Sphere s;
@@ -76,7 +89,11 @@ TEST(AdaptiveDisplaySampler, FirstViewMatchesPerPixelRayCastingWithFarFewerRays)
   const std::vector<float> ref = perPixel(*s.caster, cam, ref_hits);
   const double db = psnrOf(f.light, ref);
   const std::size_t pixels = std::size_t(cam.width) * cam.height;
+  std::printf("first view: %zu rays for %zu pixels, PSNR %.2f dB (bound %.2f dB), %zu quads\n", f.rays.size(), pixels, db,
+              psnrBound(f), f.new_quads);
+  EXPECT_GE(db, psnrBound(f));
   EXPECT_GE(db, kMinPsnr);
+  EXPECT_GE(db, kSpherePsnr);
   EXPECT_LT(f.rays.size() * 4, pixels) << f.rays.size() << " rays for " << pixels << " pixels";
   EXPECT_GT(f.new_quads, 0u);
   EXPECT_EQ(f.reused_quads, 0u);
@@ -105,7 +122,12 @@ TEST(AdaptiveDisplaySampler, ASecondViewReusesTheQueueAndCastsFewerRays) {
   const std::vector<float> ref = perPixel(*s.caster, cam, ref_hits);
   EXPECT_GT(second.reused_quads, first.new_quads / 2);
   EXPECT_LT(second.rays.size() * 2, first.rays.size()) << second.rays.size() << " vs " << first.rays.size();
-  EXPECT_GE(psnrOf(second.light, ref), kMinPsnr);
+  const double db = psnrOf(second.light, ref);
+  std::printf("second view: %zu rays (first %zu), PSNR %.2f dB (bound %.2f dB), %zu reused quads\n", second.rays.size(),
+              first.rays.size(), db, psnrBound(second), second.reused_quads);
+  EXPECT_GE(db, psnrBound(second));
+  EXPECT_GE(db, kMinPsnr);
+  EXPECT_GE(db, kSpherePsnr);
   EXPECT_EQ(sampler.queue().size(), first.new_quads + second.new_quads);
 }
 

@@ -29,12 +29,15 @@ enum class Outcome : std::uint8_t { Valid, Empty, Split, Pixels };
 class FrameRays {
 public:
   FrameRays(int width, int height) : width_(width), index_(static_cast<std::size_t>(width) * height, -1) {}
-  void request(int x, int y) {
+  /** True when the ray was not cast or requested before. */
+  bool request(int x, int y) {
     const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
-    if (index_[k] != -1) return;
+    if (index_[k] != -1) return false;
     index_[k] = -2;
     pending_.push_back(k);
+    return true;
   }
+  std::size_t lone = 0;  ///< rays requested for lone pixels
   /** Casts the pending rays as one batch (RayIntersection's parallel call: thread-count independent). */
   void cast(const PinholeCamera& camera, const RayIntersection& caster) {
     if (pending_.empty()) return;
@@ -103,25 +106,27 @@ void split(const Query& q, std::vector<Query>& out) {
     }
 }
 
-/** Splits partly covered quads on the coverage alone (no rays): fully uncovered ones become
- *  query quads; the uncovered pixels of a partly covered one-pixel quad cast rays alone. */
-void coverageSplit(const Query& q, const UncoveredCount& uncovered, const std::vector<std::uint8_t>& covered, int width,
-                   std::vector<Query>& queries, FrameRays& rays) {
-  const std::int64_t u = uncovered.count(q);
+/** Sorts quads by the test map: a quad with no uncovered pixel is done; one with at least
+ *  query_fraction of its pixels uncovered (a one-pixel quad: whole_pixels) is a query quad; a
+ *  partly covered one-pixel quad casts its uncovered pixels alone; the others split on the
+ *  coverage alone (no rays). */
+void classify(const Query& q, const UncoveredCount& uncovered, const std::vector<std::uint8_t>& covered, int width,
+              const DisplayOptions& o, std::vector<Query>& queries, FrameRays& rays) {
+  const std::int64_t u = uncovered.count(q), n = std::int64_t(q.x1 - q.x0 + 1) * (q.y1 - q.y0 + 1);
   if (u == 0) return;
-  if (u == std::int64_t(q.x1 - q.x0 + 1) * (q.y1 - q.y0 + 1)) {
+  if (u == n || double(u) >= o.query_fraction * double(n) || (q.terminal() && u >= o.whole_pixels)) {
     queries.push_back(q);
     return;
   }
   if (q.terminal()) {
     for (int y = q.y0; y <= q.y1; ++y)
       for (int x = q.x0; x <= q.x1; ++x)
-        if (!covered[static_cast<std::size_t>(y) * width + x]) rays.request(x, y);
+        if (!covered[static_cast<std::size_t>(y) * width + x]) rays.lone += rays.request(x, y);
     return;
   }
   std::vector<Query> children;
   split(q, children);
-  for (const Query& c : children) coverageSplit(c, uncovered, covered, width, queries, rays);
+  for (const Query& c : children) classify(c, uncovered, covered, width, o, queries, rays);
 }
 
 }  // namespace
@@ -140,6 +145,8 @@ AdaptiveDisplaySampler::AdaptiveDisplaySampler(const RayIntersection& caster, co
     throw InvalidInputError(fn + "epsilon_pixels must be positive");
   if (o.max_queue < 1) throw InvalidInputError(fn + "max_queue must be >= 1");
   if (o.gap_size < 0) throw InvalidInputError(fn + "gap_size must be >= 0");
+  if (!(o.query_fraction > 0 && o.query_fraction <= 1)) throw InvalidInputError(fn + "query_fraction must be in (0, 1]");
+  if (o.whole_pixels < 1) throw InvalidInputError(fn + "whole_pixels must be >= 1");
   if (!(o.gap_depth >= 0)) throw InvalidInputError(fn + "gap_depth must be >= 0");
   if (!(o.ambient >= 0 && o.ambient <= 1)) throw InvalidInputError(fn + "ambient must be in [0, 1]");
 }
@@ -271,7 +278,8 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
   const int r = options_.root_size;
   for (int y0 = 0; y0 < h - 1; y0 += r)
     for (int x0 = 0; x0 < w - 1; x0 += r)
-      coverageSplit(Query{x0, y0, std::min(x0 + r, w - 1), std::min(y0 + r, h - 1)}, uncovered, covered, w, level, rays);
+      classify(Query{x0, y0, std::min(x0 + r, w - 1), std::min(y0 + r, h - 1)}, uncovered, covered, w, options_, level,
+               rays);
 
   // Level by level: one batch of rays, then every quad of the level on its own (in parallel).
   std::vector<DisplayQuad> made;
@@ -289,10 +297,13 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
       quad[i].frame = frame_;
     }
     frame.query_quads += level.size();
-    std::vector<Query> next;
+    std::vector<Query> next, children;
     for (std::size_t i = 0; i < level.size(); ++i) {
       if (outcome[i] == Outcome::Valid) made.push_back(quad[i]);
-      if (outcome[i] == Outcome::Split) split(level[i], next);
+      if (outcome[i] != Outcome::Split) continue;
+      children.clear();
+      split(level[i], children);  // the children of a partly covered quad are sorted by the test map again
+      for (const Query& c : children) classify(c, uncovered, covered, w, options_, next, rays);
     }
     level.swap(next);
   }
@@ -334,6 +345,7 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
       frame.light[k] = static_cast<float>(amb + (1.0 - amb) * std::abs(n.dot(d)));
     }
   for (std::size_t k = 0; k < pixels; ++k) frame.temporary_pixels += frame.source[k] == PixelSource::Temporary;
+  frame.lone_rays = rays.lone;
   frame.rays = std::move(rays.rays());
 
   for (const DisplayQuad& q : made) queue_.push_back(q);

@@ -30,7 +30,15 @@ struct DisplayOptions {
   double jump_angle = 30.0;
   double epsilon = 0.0;             ///< object space: the centre hit within this of the patch centre; 0 = epsilon_pixels x the pixel footprint there
   double epsilon_pixels = 0.5;      ///< the automatic epsilon in pixels (> 0)
-  std::size_t max_queue = 1u << 20; ///< size limit of the quad queue; the oldest quads leave first (>= 1)
+  /** A partly covered quad with at least this fraction of its pixels uncovered is queried as
+   *  a whole (its children sorted by the test map again); (0, 1], 1 = only fully uncovered
+   *  quads (on the sphere of pss_bench display, 0.5 casts 13 % more rays per orbit frame). */
+  double query_fraction = 1.0;
+  /** A partly covered one-pixel quad (four pixels) with at least this many uncovered pixels is
+   *  queried as a whole, so that it can become a valid quad and close the gap for later views;
+   *  with fewer, its uncovered pixels cast rays alone and stay uncovered in the next view. */
+  int whole_pixels = 2;
+  std::size_t max_queue = 1u << 18; ///< size limit of the quad queue; the oldest quads leave first (>= 1)
   /** Temporary quads fill uncovered runs of up to this many pixels between two covered
    *  pixels of similar depth (in a row or a column) without rays; 0 = off. */
   int gap_size = 2;
@@ -61,6 +69,7 @@ struct DisplayFrame {
   std::size_t reused_quads = 0;      ///< quads of the queue that passed the culling
   std::size_t new_quads = 0;         ///< valid quads made in this view (now at the back of the queue)
   std::size_t query_quads = 0;       ///< query quads evaluated (all levels)
+  std::size_t lone_rays = 0;         ///< rays of the uncovered pixels of partly covered one-pixel quads (in rays)
   std::size_t temporary_pixels = 0;  ///< pixels filled by temporary quads
   std::vector<float> light;          ///< per pixel (row-major): headlight shading in [0, 1], NaN on background
   std::vector<float> depth;          ///< per pixel: depth along the view direction, +inf on background
@@ -76,8 +85,8 @@ struct DisplayFrame {
  *     valid when all hit, the corner normals agree, no edge jumps in depth, and the centre hit
  *     lies within epsilon of the bilinear patch's centre (normal within centre_normal_angle);
  *     otherwise it splits, down to one pixel (whose four corners are then pixels with rays);
- *     a quad whose rays all miss is empty. Partly covered one-pixel quads cast their uncovered
- *     pixels alone;
+ *     a quad whose rays all miss is empty. A partly covered one-pixel quad is queried whole when
+ *     at least whole_pixels of its four pixels are uncovered, else they cast rays alone;
  *  4. the new valid quads join the back of the queue (the oldest leave beyond max_queue).
  *  Rays go through the given RayIntersection in batches, one per quad-tree level (in
  *  parallel); the output is the same for any thread count. Cost per view: the rays, plus a
