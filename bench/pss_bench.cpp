@@ -16,6 +16,7 @@ int runMesh(int argc, char** argv);
 int runReduction(int argc, char** argv);
 int runFloaters(int argc, char** argv);
 int runFidelity(int argc, char** argv);
+int runDisplay(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
       {"reduction", pss::bench::runReduction},
       {"floaters", pss::bench::runFloaters},
       {"fidelity", pss::bench::runFidelity},
+      {"display", pss::bench::runDisplay},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");
