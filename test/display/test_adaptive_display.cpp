@@ -59,17 +59,17 @@ double psnrOf(const std::vector<float>& a, const std::vector<float>& b) {
 
 // The PSNR bound, from the validity rules alone. A pixel with its own ray is exact; one inside
 // a valid quad takes the normal interpolated over the quad. The quad's centre normal is within
-// centre_normal_angle (4 degrees) of the interpolation, and the interpolation error of a smooth
+// centre_normal_angle (8 degrees) of the interpolation, and the interpolation error of a smooth
 // surface is a bump that peaks at the centre: 16 u (1 - u) v (1 - v) times the peak, whose RMS
 // over the quad is 16 / 30 of it. The grey level 255 b (a + (1 - a) |n . d|) (b <= 0.85, a =
-// 0.15) moves by at most 255 x 0.85 x 0.85 sin(4 deg) = 12.9 levels, so the RMS over the image
-// is at most 12.9 x 16 / 30 x sqrt(f), f the fraction of pixels drawn from quads. Shading each
+// 0.15) moves by at most 255 x 0.85 x 0.85 sin(8 deg) = 25.6 levels, so the RMS over the image
+// is at most 25.6 x 16 / 30 x sqrt(f), f the fraction of pixels drawn from quads. Shading each
 // quad flat instead errs by half the normal spread of a 16 px quad on this sphere (~0.1 rad,
 // ~18 levels at the centre and more at the rim): about 25 dB.
 double psnrBound(const pss::DisplayFrame& f) {
   double quad = 0;
   for (pss::PixelSource s : f.source) quad += s == pss::PixelSource::Quad || s == pss::PixelSource::Temporary;
-  const double rms = 255.0 * 0.85 * 0.85 * std::sin(4.0 * M_PI / 180.0) * 16.0 / 30.0 * std::sqrt(quad / f.source.size());
+  const double rms = 255.0 * 0.85 * 0.85 * std::sin(8.0 * M_PI / 180.0) * 16.0 / 30.0 * std::sqrt(quad / f.source.size());
   return 20.0 * std::log10(255.0 / rms);
 }
 constexpr double kMinPsnr = 35.0;  // the goal of issue 15, above the bound on these frames

@@ -146,6 +146,7 @@ AdaptiveDisplaySampler::AdaptiveDisplaySampler(const RayIntersection& caster, co
   if (o.max_queue < 1) throw InvalidInputError(fn + "max_queue must be >= 1");
   if (o.gap_size < 0) throw InvalidInputError(fn + "gap_size must be >= 0");
   if (!(o.query_fraction > 0 && o.query_fraction <= 1)) throw InvalidInputError(fn + "query_fraction must be in (0, 1]");
+  if (o.near_miss_size < 0) throw InvalidInputError(fn + "near_miss_size must be >= 0");
   if (o.whole_pixels < 1) throw InvalidInputError(fn + "whole_pixels must be >= 1");
   if (!(o.gap_depth >= 0)) throw InvalidInputError(fn + "gap_depth must be >= 0");
   if (!(o.ambient >= 0 && o.ambient <= 1)) throw InvalidInputError(fn + "ambient must be in [0, 1]");
@@ -182,7 +183,15 @@ Outcome evaluate(const Query& q, const FrameRays& rays, const PinholeCamera& cam
   for (int k = 0; k < 4; ++k) hits += rays.at(xs[k], ys[k]).hit();
   const bool terminal = q.terminal();
   const RayHit* centre = terminal ? nullptr : &rays.at(q.xm(), q.ym());
-  if (hits == 0 && (terminal || !centre->hit())) return Outcome::Empty;
+  if (hits == 0 && (terminal || !centre->hit())) {
+    // All rays missed. When one of them passed a sample's bounding volume, the surface may be
+    // near: split down to near_miss_size, so that thin pieces between the rays are not lost.
+    const int side = std::max(q.x1 - q.x0, q.y1 - q.y0);
+    if (terminal || side <= o.near_miss_size) return Outcome::Empty;
+    bool near = centre->segments > 0;
+    for (int k = 0; k < 4; ++k) near = near || rays.at(xs[k], ys[k]).segments > 0;
+    return near ? Outcome::Split : Outcome::Empty;
+  }
   const Outcome fail = terminal ? Outcome::Pixels : Outcome::Split;
   if (hits < 4) return fail;
   for (int k = 0; k < 4; ++k) {

@@ -22,8 +22,8 @@ namespace pss {
 /** \brief Options of AdaptiveDisplaySampler ([recon]: the seed gives the rules, not the numbers). */
 struct DisplayOptions {
   int root_size = 16;               ///< side of the root query quads in pixels (>= 1)
-  double normal_angle = 20.0;       ///< degrees: the corner normals of a valid quad agree pairwise within this
-  double centre_normal_angle = 4.0; ///< degrees: the centre ray's normal within this of the interpolated normal
+  double normal_angle = 40.0;       ///< degrees: the corner normals of a valid quad agree pairwise within this
+  double centre_normal_angle = 8.0; ///< degrees: the centre ray's normal within this of the interpolated normal
   /** Degrees: a depth jump when an edge of the quad leaves a corner's tangent plane by more
    *  than this angle (|n . e| > sin(angle) |e|); relative to the quad's size, and blind to a
    *  smooth slope, which keeps its chords in the tangent planes. */
@@ -38,6 +38,10 @@ struct DisplayOptions {
    *  queried as a whole, so that it can become a valid quad and close the gap for later views;
    *  with fewer, its uncovered pixels cast rays alone and stay uncovered in the next view. */
   int whole_pixels = 2;
+  /** A quad whose rays all miss is empty; but when one of them passed a sample's bounding
+   *  volume (RayHit::segments > 0), a quad larger than this many pixels splits, so that thin
+   *  pieces of surface between the rays are found; 0 = down to one pixel, a large value = off. */
+  int near_miss_size = 8;
   std::size_t max_queue = 1u << 18; ///< size limit of the quad queue; the oldest quads leave first (>= 1)
   /** Temporary quads fill uncovered runs of up to this many pixels between two covered
    *  pixels of similar depth (in a row or a column) without rays; 0 = off. */
