@@ -174,6 +174,8 @@ int runDisplay(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "-whole_pixels")) options.whole_pixels = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "-max_queue")) options.max_queue = std::size_t(std::max(1, std::atoi(argv[++i])));
     else if (!std::strcmp(argv[i], "-near_miss_size")) options.near_miss_size = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "-max_stretch")) options.max_stretch = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "-probe_spacing")) options.probe_spacing = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "-gap")) options.gap_size = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "-normal_angle")) options.normal_angle = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "-centre_normal_angle")) options.centre_normal_angle = std::atof(argv[++i]);

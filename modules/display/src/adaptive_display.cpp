@@ -146,6 +146,8 @@ AdaptiveDisplaySampler::AdaptiveDisplaySampler(const RayIntersection& caster, co
   if (o.max_queue < 1) throw InvalidInputError(fn + "max_queue must be >= 1");
   if (o.gap_size < 0) throw InvalidInputError(fn + "gap_size must be >= 0");
   if (!(o.query_fraction > 0 && o.query_fraction <= 1)) throw InvalidInputError(fn + "query_fraction must be in (0, 1]");
+  if (o.probe_spacing < 0) throw InvalidInputError(fn + "probe_spacing must be >= 0");
+  if (!(o.max_stretch >= 1)) throw InvalidInputError(fn + "max_stretch must be >= 1");
   if (o.near_miss_size < 0) throw InvalidInputError(fn + "near_miss_size must be >= 0");
   if (o.whole_pixels < 1) throw InvalidInputError(fn + "whole_pixels must be >= 1");
   if (!(o.gap_depth >= 0)) throw InvalidInputError(fn + "gap_depth must be >= 0");
@@ -219,6 +221,19 @@ Outcome evaluate(const Query& q, const FrameRays& rays, const PinholeCamera& cam
   return Outcome::Valid;
 }
 
+/** True when \a q covers more than \a limit times the image area it had in the view that made
+ *  it (seen more frontally now: its sampling is too coarse for this view). */
+bool stretched(const DisplayQuad& q, const PinholeCamera& camera, double limit) {
+  Eigen::Vector2d p[4];
+  for (int k = 0; k < 4; ++k) {
+    double depth = 0;
+    if (!projectPoint(camera, q.corner[k], p[k], depth)) return false;  // the rasteriser skips it anyway
+  }
+  double area = 0;
+  for (int k = 0; k < 4; ++k) area += p[k].x() * p[(k + 1) % 4].y() - p[(k + 1) % 4].x() * p[k].y();
+  return 0.5 * std::abs(area) > limit * double(q.x1 - q.x0) * double(q.y1 - q.y0);
+}
+
 /** Temporary quads: an uncovered pixel between two covered pixels of similar depth at most
  *  gap_size apart in its row (else its column) takes their linear interpolation. Reads only
  *  the quads' coverage, so every pixel is independent. */
@@ -255,6 +270,38 @@ void fillGaps(const TestMap& map, const DisplayOptions& o, std::vector<std::uint
     }
 }
 
+/** The seed's remedy for new occluders: one ray at the centre of every probe_spacing cell
+ *  whose centre the old quads cover; where it hits nearer than the test map by more than
+ *  gap_depth of the depth, or misses, the cell is cleared (its quads and temporary quads) and
+ *  sampled again in this view. */
+void probeOccluders(const PinholeCamera& camera, const DisplayOptions& o, const RayIntersection& caster,
+                    FrameRays& rays, TestMap& map, std::vector<std::uint8_t>& temp) {
+  const int w = map.width, h = map.height, s = o.probe_spacing;
+  std::vector<std::pair<int, int>> probes;
+  for (int y0 = 0; y0 < h; y0 += s)
+    for (int x0 = 0; x0 < w; x0 += s) {
+      const int x = std::min(x0 + s / 2, w - 1), y = std::min(y0 + s / 2, h - 1);
+      if (map.quad[static_cast<std::size_t>(y) * w + x] < 0) continue;
+      probes.emplace_back(x, y);
+      rays.request(x, y);
+    }
+  rays.cast(camera, caster);
+  for (const auto& p : probes) {
+    const RayHit& hit = rays.at(p.first, p.second);
+    const double old = map.depth[static_cast<std::size_t>(p.second) * w + p.first];
+    const double now = hit.hit() ? (hit.point - camera.eye).dot(camera.forward) : std::numeric_limits<double>::infinity();
+    if (hit.hit() && now >= old * (1.0 - o.gap_depth)) continue;
+    const int x0 = p.first / s * s, y0 = p.second / s * s;
+    for (int y = y0; y < std::min(h, y0 + s); ++y)
+      for (int x = x0; x < std::min(w, x0 + s); ++x) {
+        const std::size_t k = static_cast<std::size_t>(y) * w + x;
+        map.quad[k] = -1;
+        map.depth[k] = std::numeric_limits<float>::infinity();
+        temp[k] = 0;
+      }
+  }
+}
+
 }  // namespace
 
 DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
@@ -269,20 +316,32 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
 
   // 1. The queue into the test map, culled by the stricter rule and by winding.
   TestMap map(w, h);
-  for (const DisplayQuad& q : queue_) {
+  std::vector<char> stale(queue_.size(), 0);
+  for (std::size_t i = 0; i < queue_.size(); ++i) {
+    const DisplayQuad& q = queue_[i];
     if (facesAway(q, camera.eye)) continue;
+    if (stretched(q, camera, options_.max_stretch)) {
+      stale[i] = 1;
+      continue;
+    }
     if (rasterizeQuad(q, camera, static_cast<std::int32_t>(frame.quads.size()), map) > 0) frame.quads.push_back(q);
   }
   frame.reused_quads = frame.quads.size();
+  std::size_t kept = 0;  // a stretched quad leaves the queue: its region is sampled again in this view
+  for (std::size_t i = 0; i < queue_.size(); ++i)
+    if (!stale[i]) queue_[kept++] = queue_[i];
+  frame.stale_quads = queue_.size() - kept;
+  queue_.resize(kept);
 
   // 2. Temporary quads over small gaps; 3. query quads over what stays uncovered.
   std::vector<std::uint8_t> temp, covered(pixels);
   std::vector<float> temp_depth;
   std::vector<Eigen::Vector3f> temp_normal;
   fillGaps(map, options_, temp, temp_depth, temp_normal, threads);
+  FrameRays rays(w, h);
+  if (options_.probe_spacing > 0) probeOccluders(camera, options_, caster_, rays, map, temp);
   for (std::size_t k = 0; k < pixels; ++k) covered[k] = map.quad[k] >= 0 || temp[k];
   const UncoveredCount uncovered(covered, w, h);
-  FrameRays rays(w, h);
   std::vector<Query> level;
   const int r = options_.root_size;
   for (int y0 = 0; y0 < h - 1; y0 += r)

@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <vector>
 
 namespace pss {
@@ -42,7 +43,17 @@ struct DisplayOptions {
    *  volume (RayHit::segments > 0), a quad larger than this many pixels splits, so that thin
    *  pieces of surface between the rays are found; 0 = down to one pixel, a large value = off. */
   int near_miss_size = 8;
-  std::size_t max_queue = 1u << 18; ///< size limit of the quad queue; the oldest quads leave first (>= 1)
+  std::size_t max_queue = 1u << 18;
+  /** Occluder probes (the seed's remedy for new occluders hidden by old quads): one ray per
+   *  cell of this many pixels whose centre the old quads cover; a nearer hit or a miss there
+   *  clears the cell for new query quads. 0 = off (the default: on the orbits of pss_bench
+   *  display at 256 px, 16 px probes lifted bun0 from 29.3 to 29.7 dB only, math.md 11). */
+  int probe_spacing = 0;
+  /** A queued quad that now covers more than this times the image area it had when made (the
+   *  surface turned towards the eye) leaves the queue, and its region is sampled again (>= 1;
+   *  +inf = off). A view-dependent criterion beyond the seed [recon]; off by default: at 4 it
+   *  lifted milk's orbit from 33.0 to 34.4 dB but cost the sphere 49 % more rays (math.md 11). */
+  double max_stretch = std::numeric_limits<double>::infinity(); ///< size limit of the quad queue; the oldest quads leave first (>= 1)
   /** Temporary quads fill uncovered runs of up to this many pixels between two covered
    *  pixels of similar depth (in a row or a column) without rays; 0 = off. */
   int gap_size = 2;
@@ -72,6 +83,7 @@ struct DisplayFrame {
   std::vector<DisplayQuad> quads;    ///< the valid quads drawn (reused from the queue first, then new ones)
   std::size_t reused_quads = 0;      ///< quads of the queue that passed the culling
   std::size_t new_quads = 0;         ///< valid quads made in this view (now at the back of the queue)
+  std::size_t stale_quads = 0;       ///< queued quads dropped as stretched (max_stretch)
   std::size_t query_quads = 0;       ///< query quads evaluated (all levels)
   std::size_t lone_rays = 0;         ///< rays of the uncovered pixels of partly covered one-pixel quads (in rays)
   std::size_t temporary_pixels = 0;  ///< pixels filled by temporary quads
