@@ -59,7 +59,7 @@ if(PSS_BUILD_VIEWER)
   endif()
   add_executable(pss_viewer pss_viewer.cpp)
   target_include_directories(pss_viewer SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-  target_link_libraries(pss_viewer PRIVATE pss_tools pss::surface pss::io ${PCL_VISUALIZATION_LIBRARIES} ${PCL_IO_LIBRARIES})
+  target_link_libraries(pss_viewer PRIVATE pss_tools pss::surface pss::display pss::io ${PCL_VISUALIZATION_LIBRARIES} ${PCL_IO_LIBRARIES})
   target_compile_options(pss_viewer PRIVATE -Wall -Wextra -Wno-unused-parameter)
   find_package(X11 QUIET)
   if(X11_FOUND)  # checks the display before VTK, which aborts when it cannot open it

@@ -8,6 +8,7 @@
 #include <pss/common/point_types.h>
 #include <pss/io/cloud_io.h>
 #include <pss/io/image_io.h>
+#include <pss/display/adaptive_display.h>
 #include <pss/surface/orient_normals.h>
 #include <pss/surface/pinhole_camera.h>
 #include <pss/surface/point_set_surface.h>
@@ -25,13 +26,17 @@
 #include <pcl/point_types.h>
 #include <pcl/visualization/pcl_visualizer.h>
 
+#include <vtkActor.h>
 #include <vtkActor2D.h>
 #include <vtkCamera.h>
 #include <vtkCellArray.h>
+#include <vtkFloatArray.h>
 #include <vtkImageData.h>
 #include <vtkImageMapper.h>
+#include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
+#include <vtkProperty.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <vtkRendererCollection.h>
@@ -69,16 +74,17 @@ const double kBaseColour[3] = {0.85, 0.82, 0.75};
 // ---------------------------------------------------------------------------------------
 // Layers
 
-enum Layer { Points, Normals, Supports, Curvature, Mesh, Surface, kLayers };
-const char* const kLayerNames[kLayers] = {"points", "normals", "supports", "curvature", "mesh", "surface"};
-const char* const kLayerKeys[kLayers] = {"k", "n", "b", "v", "m", "t"};
+enum Layer { Points, Normals, Supports, Curvature, Mesh, Surface, Quads, kLayers };
+const char* const kLayerNames[kLayers] = {"points", "normals", "supports", "curvature", "mesh", "surface", "quads"};
+const char* const kLayerKeys[kLayers] = {"k", "n", "b", "v", "m", "t", "a"};
 const char* const kLayerText[kLayers] = {
     "the samples (points)",
     "normals (the input's, else PCA normals oriented by Hoppe's MST)",
     "supports: discs of the radii, or the ellipsoids of pss::PointEllipsoid input",
     "the points projected by pss::PSSProjection, coloured by mean curvature",
     "the mesh (-mesh file, else pss::PSSReconstruction on the spot)",
-    "the ray-cast surface from the current camera, as the background ('y' recomputes it)"};
+    "the ray-cast surface from the current camera, as the background ('y' recomputes it)",
+    "adaptive sampling (seed ch. 10): valid quads from the current camera, backface-culled ('y' resamples)"};
 
 struct Settings {
   std::string input;  // the first input (for the out-of-memory message)
@@ -109,7 +115,8 @@ void printHelp() {
   print_info("    y = recompute the ray-cast surface for the current view\n");
   print_info("    h = list the layers and keys (and pcl_viewer's help)\n");
   print_info("  where options are:\n");
-  print_info("    -layers L,...    = layers on at the start: points, normals, supports, curvature, mesh, surface (default: ");
+  print_info("    -layers L,...    = layers on at the start: points, normals, supports, curvature, mesh, surface, quads\n"
+             "                       (default: ");
   print_value("points");
   print_info(")\n    -screenshot F.png = draw once and write the window into F.png, then exit (no interaction)\n");
   print_info("    -camera C        = pcl_viewer's camera (its -cam): a .cam file, or\n"
@@ -151,7 +158,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
         if (item == kLayerNames[l]) found = l;
       if (found < 0)
         throw UsageError("option " + a + ": unknown layer '" + item +
-                         "' (points, normals, supports, curvature, mesh, surface)");
+                         "' (points, normals, supports, curvature, mesh, surface, quads)");
       s.layers[found] = true;
     }
   });
@@ -238,6 +245,7 @@ struct Input {
   std::function<pcl::PolygonMesh()> reconstruct;               // PSSReconstruction of the input
   std::shared_ptr<const pss::PointSetSurface> surface;
   std::unique_ptr<pss::RayIntersection> caster;
+  std::unique_ptr<pss::AdaptiveDisplaySampler> sampler;  // the quads layer, its queue kept across views
 
   Eigen::Vector3d world(const Eigen::Vector3d& p) const { return R * p + t; }
 };
@@ -537,7 +545,104 @@ private:
       viewer_->addPolygonMesh(meshes_[k], name);
       viewer_->setPointCloudRenderingProperties(pcl::visualization::PCL_VISUALIZER_COLOR, kBaseColour[0], kBaseColour[1],
                                                 kBaseColour[2], name);
+    } else if (l == Quads) {
+      viewer_->addModelFromPolyData(sampleQuads(k), name);
+      viewer_->setShapeRenderingProperties(pcl::visualization::PCL_VISUALIZER_COLOR, kBaseColour[0], kBaseColour[1],
+                                           kBaseColour[2], name);
+      auto actors = viewer_->getShapeActorMap();
+      const auto it = actors->find(name);
+      if (it != actors->end())
+        if (vtkActor* actor = vtkActor::SafeDownCast(it->second)) {
+          vtkProperty* p = actor->GetProperty();
+          p->BackfaceCullingOn();
+          p->LightingOn();
+          p->SetInterpolationToGouraud();  // the corner normals, interpolated
+          p->SetAmbient(0.15), p->SetDiffuse(0.85), p->SetSpecular(0.0);
+        }
     }
+  }
+
+  /** The current view of the window as a pinhole camera in the world frame. */
+  pss::PinholeCamera currentCamera() const {
+    vtkCamera* vc = main_->GetActiveCamera();
+    const int* size = viewer_->getRenderWindow()->GetSize();
+    const int w = std::max(2, size[0]), h = std::max(2, size[1]);
+    double pos[3], focal[3], up[3];
+    vc->GetPosition(pos);
+    vc->GetFocalPoint(focal);
+    vc->GetViewUp(up);
+    return pss::PinholeCamera::lookAt(Eigen::Vector3d(pos), Eigen::Vector3d(focal), Eigen::Vector3d(up), w, h,
+                                      vc->GetViewAngle());
+  }
+
+  /** \a world in the stored frame of \a in. */
+  static pss::PinholeCamera storedCamera(const Input& in, const pss::PinholeCamera& world) {
+    pss::PinholeCamera c = world;
+    c.eye = in.R.transpose() * (world.eye - in.t);
+    c.forward = in.R.transpose() * world.forward;
+    c.right = in.R.transpose() * world.right;
+    c.up = in.R.transpose() * world.up;
+    return c;
+  }
+
+  void ensureCaster(Input& in) const {
+    if (in.caster) return;
+    pss::RayIntersectionOptions ro;
+    ro.threads = s_.support.threads;
+    try {
+      in.caster.reset(new pss::RayIntersection(in.surface, ro));
+    } catch (const pcl::PCLException& e) {
+      throw pss::InvalidInputError("'" + in.path + "': " + pss::tools::messageOf(e));
+    }
+  }
+
+  /** The valid quads of adaptive sampling of input \a k from the current camera, as polygons
+   *  with their corner normals (world frame), wound counter-clockwise on screen (VTK's front). */
+  vtkSmartPointer<vtkPolyData> sampleQuads(std::size_t k) {
+    Input& in = *inputs_[k];
+    ensureCaster(in);
+    if (!in.sampler) {
+      pss::DisplayOptions o;
+      o.threads = s_.support.threads;
+      in.sampler.reset(new pss::AdaptiveDisplaySampler(*in.caster, o));
+    }
+    pcl::console::TicToc tt;
+    tt.tic();
+    const pss::PinholeCamera c = storedCamera(in, currentCamera());
+    const pss::DisplayFrame frame = in.sampler->render(c);
+    auto points = vtkSmartPointer<vtkPoints>::New();
+    auto polys = vtkSmartPointer<vtkCellArray>::New();
+    auto normals = vtkSmartPointer<vtkFloatArray>::New();
+    normals->SetNumberOfComponents(3);
+    normals->SetName("Normals");
+    for (const pss::DisplayQuad& q : frame.quads) {
+      vtkIdType ids[4];
+      for (int j = 0; j < 4; ++j) {
+        const int corner = (4 - j) % 4;  // 0, 3, 2, 1: image y runs down, so the footprint order is clockwise on screen
+        const Eigen::Vector3d p = in.world(q.corner[corner]), n = in.R * q.normal[corner];
+        ids[j] = points->InsertNextPoint(p.x(), p.y(), p.z());
+        normals->InsertNextTuple3(n.x(), n.y(), n.z());
+      }
+      polys->InsertNextCell(4, ids);
+    }
+    auto data = vtkSmartPointer<vtkPolyData>::New();
+    data->SetPoints(points);
+    data->SetPolys(polys);
+    data->GetPointData()->SetNormals(normals);
+    print_info("Adaptive sampling of ");
+    print_value("%s", in.path.c_str());
+    print_info(": ");
+    print_value("%zu", frame.quads.size());
+    print_info(" quads (");
+    print_value("%zu", frame.reused_quads);
+    print_info(" reused), ");
+    print_value("%zu", frame.rays.size());
+    print_info(" rays for ");
+    print_value("%d x %d", c.width, c.height);
+    print_info(" pixels, in ");
+    print_value("%g", tt.toc());
+    print_info(" ms\n");
+    return data;
   }
 
   /** The projected points of \a in coloured by their mean curvature, in the world frame. */
@@ -618,34 +723,15 @@ private:
 
   /** Ray-casts every input's surface from the current camera into the background image. */
   void traceSurface() {
-    vtkCamera* vc = main_->GetActiveCamera();
-    const int* size = viewer_->getRenderWindow()->GetSize();
-    const int w = std::max(1, size[0]), h = std::max(1, size[1]);
-    double pos[3], focal[3], up[3];
-    vc->GetPosition(pos);
-    vc->GetFocalPoint(focal);
-    vc->GetViewUp(up);
-    const pss::PinholeCamera world = pss::PinholeCamera::lookAt(Eigen::Vector3d(pos), Eigen::Vector3d(focal),
-                                                                Eigen::Vector3d(up), w, h, vc->GetViewAngle());
+    const pss::PinholeCamera world = currentCamera();
+    const int w = world.width, h = world.height;
     pcl::console::TicToc tt;
     tt.tic();
     const std::size_t pixels = static_cast<std::size_t>(w) * h;
     std::vector<double> depth(pixels, std::numeric_limits<double>::infinity()), light(pixels, 0.0);
     for (const auto& in : inputs_) {
-      if (!in->caster) {
-        pss::RayIntersectionOptions ro;
-        ro.threads = s_.support.threads;
-        try {
-          in->caster.reset(new pss::RayIntersection(in->surface, ro));
-        } catch (const pcl::PCLException& e) {
-          throw pss::InvalidInputError("'" + in->path + "': " + pss::tools::messageOf(e));
-        }
-      }
-      pss::PinholeCamera c = world;  // to the input's stored frame
-      c.eye = in->R.transpose() * (world.eye - in->t);
-      c.forward = in->R.transpose() * world.forward;
-      c.right = in->R.transpose() * world.right;
-      c.up = in->R.transpose() * world.up;
+      ensureCaster(*in);
+      const pss::PinholeCamera c = storedCamera(*in, world);
       pss::RayTracingOptions to;
       to.ambient = 0.15;
       const pss::RayTracer tracer(*in->caster, to);
@@ -684,7 +770,7 @@ private:
     print_info("[%s] layers (key = layer : state):\n", kTool);
     for (int l = 0; l < kLayers; ++l)
       print_info("    %s = %-9s : %-3s  %s\n", kLayerKeys[l], kLayerNames[l], shown_[l] ? "on" : "off", kLayerText[l]);
-    print_info("    y = recompute the ray-cast surface for the current view\n");
+    print_info("    y = recompute the ray-cast surface and the quads for the current view\n");
   }
 
   /** A key press; \a rethrow (scripted keys) passes failures on instead of printing them. */
@@ -697,8 +783,12 @@ private:
         return;
       }
       if (key == "y") {
-        if (!shown_[Surface]) setLayer(Surface, true);
-        else traceSurface();
+        if (shown_[Quads]) {
+          setLayer(Quads, false);
+          setLayer(Quads, true);
+        }
+        if (!shown_[Surface] && !shown_[Quads]) setLayer(Surface, true);
+        else if (shown_[Surface]) traceSurface();
         viewer_->getRenderWindow()->Render();
         return;
       }

@@ -146,6 +146,20 @@ TEST_F(PssViewer, RayCastSurfaceFillsTheSilhouette) {
   EXPECT_GT(s, 2 * p);
 }
 
+TEST_F(PssViewer, QuadsLayerCoversWhatTheRayCastSurfaceCovers) {
+  // The valid quads of pss::AdaptiveDisplaySampler drawn by VTK (backface culling on) cover the
+  // same disc as the per-pixel ray casting of the surface layer, from far fewer rays.
+  const std::string args = "sphere_ellipsoids.pcd -width 120 -height 90 -from 0,0,5 -look_at 0,0,0";
+  const Result surf = run(args + " -screenshot OUT/surface.png -layers surface");
+  ASSERT_EQ(surf.code, 0) << surf.err;
+  const Result quads = run(args + " -screenshot OUT/quads.png -layers quads");
+  ASSERT_EQ(quads.code, 0) << quads.err;
+  EXPECT_NE(quads.out.find("Adaptive sampling of"), std::string::npos) << quads.out;
+  const std::size_t s = countPixels(out_ / "surface.png", notBackground), q = countPixels(out_ / "quads.png", notBackground);
+  EXPECT_GT(s, 1500u);
+  EXPECT_NEAR(double(q), double(s), 0.1 * double(s));
+}
+
 TEST_F(PssViewer, EllipsoidSupportsAreDrawn) {
   const std::string args = "sphere_ellipsoids.pcd -width 120 -height 90";
   const Result pts = run(args + " -screenshot OUT/points.png -layers points -point_size 1");
@@ -179,7 +193,7 @@ TEST_F(PssViewer, KeysToggleLayersLikeTheLayersOption) {
 TEST_F(PssViewer, HelpListsLayersAndKeys) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
-  for (const char* s : {"-screenshot", "-layers", "curvature", "surface", "-up", "-from", "-look_at", "(default: "})
+  for (const char* s : {"-screenshot", "-layers", "curvature", "surface", "quads", "-up", "-from", "-look_at", "(default: "})
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
 }
 
