@@ -158,6 +158,15 @@ SurfaceSamples scanSamples(const std::string& path) {
   return setupSupports(cloud, nullptr, setup, ex);
 }
 
+/** A bundled scan with pss_render's supports, its target (the box centre) and bounding \a radius. */
+DisplayCase scanCase(const std::string& name, const std::string& path, double& radius) {
+  DisplayCase c;
+  c.name = name;
+  c.samples = scanSamples(path);
+  bounds(c.samples.positions, c.target, radius);
+  return c;
+}
+
 }  // namespace
 
 int runDisplay(int argc, char** argv) {
@@ -188,11 +197,8 @@ int runDisplay(int argc, char** argv) {
   if (wanted("milk")) {
     // pss_render's default for this scan (identity VIEWPOINT, sensor origin outside the box):
     // on the line from the box centre towards the sensor at the orbit's distance, up -y.
-    DisplayCase c;
-    c.name = "milk";
-    c.samples = scanSamples(data + "/milk.pcd");
     double radius = 0;
-    bounds(c.samples.positions, c.target, radius);
+    DisplayCase c = scanCase("milk", data + "/milk.pcd", radius);
     const Eigen::Vector3d up(0, -1, 0);
     const PinholeCamera o = PinholeCamera::orbit(c.target, radius, 0, 0, size, size, 30.0, up);
     const double distance = (o.eye - c.target).norm();
@@ -200,11 +206,8 @@ int runDisplay(int argc, char** argv) {
     runCase(c, frames, step, verbose, options);
   }
   if (wanted("bun0")) {
-    DisplayCase c;
-    c.name = "bun0";
-    c.samples = scanSamples(data + "/bun0.pcd");
     double radius = 0;
-    bounds(c.samples.positions, c.target, radius);
+    DisplayCase c = scanCase("bun0", data + "/bun0.pcd", radius);
     c.first = PinholeCamera::orbit(c.target, radius, 30, 20, size, size, 30.0, Eigen::Vector3d::UnitY());
     runCase(c, frames, step, verbose, options);
   }

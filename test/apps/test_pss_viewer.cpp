@@ -132,7 +132,7 @@ TEST_F(PssViewer, CurvatureLayerShowsItsColours) {
   EXPECT_GT(with, 300u);
 }
 
-TEST_F(PssViewer, RayCastSurfaceFillsTheSilhouette) {
+TEST_F(PssViewer, RayCastSurfaceAndQuadsFillTheSilhouette) {
   // The sphere's surface alone, seen from +z: a filled disc, not just the sample dots.
   const std::string args = "sphere_ellipsoids.pcd -width 120 -height 90 -from 0,0,5 -look_at 0,0,0";
   const Result pts = run(args + " -screenshot OUT/points.png -layers points -point_size 1");
@@ -144,19 +144,12 @@ TEST_F(PssViewer, RayCastSurfaceFillsTheSilhouette) {
   // The unit sphere at distance 5 under a 30 degree field of view: radius ~ 0.2 * 90 / 0.536 / 2 px.
   EXPECT_GT(s, 1500u);
   EXPECT_GT(s, 2 * p);
-}
-
-TEST_F(PssViewer, QuadsLayerCoversWhatTheRayCastSurfaceCovers) {
-  // The valid quads of pss::AdaptiveDisplaySampler drawn by VTK (backface culling on) cover the
-  // same disc as the per-pixel ray casting of the surface layer, from far fewer rays.
-  const std::string args = "sphere_ellipsoids.pcd -width 120 -height 90 -from 0,0,5 -look_at 0,0,0";
-  const Result surf = run(args + " -screenshot OUT/surface.png -layers surface");
-  ASSERT_EQ(surf.code, 0) << surf.err;
+  // The quads layer: the valid quads of pss::AdaptiveDisplaySampler drawn by VTK (backface
+  // culling on) cover the same disc, from far fewer rays.
   const Result quads = run(args + " -screenshot OUT/quads.png -layers quads");
   ASSERT_EQ(quads.code, 0) << quads.err;
   EXPECT_NE(quads.out.find("Adaptive sampling of"), std::string::npos) << quads.out;
-  const std::size_t s = countPixels(out_ / "surface.png", notBackground), q = countPixels(out_ / "quads.png", notBackground);
-  EXPECT_GT(s, 1500u);
+  const std::size_t q = countPixels(out_ / "quads.png", notBackground);
   EXPECT_NEAR(double(q), double(s), 0.1 * double(s));
 }
 

@@ -53,6 +53,17 @@ std::vector<float> perPixel(const pss::RayIntersection& caster, const pss::Pinho
   return light;
 }
 
+/** The first view of the sphere from azimuth 30, with the per-pixel rendering of the same frame. */
+struct FirstView {
+  Sphere s;
+  pss::PinholeCamera cam = view(30.0);
+  pss::AdaptiveDisplaySampler sampler{*s.caster};
+  pss::DisplayFrame f;
+  std::vector<pss::RayHit> ref_hits;
+  std::vector<float> ref;
+  FirstView() : f(sampler.render(cam)), ref(perPixel(*s.caster, cam, ref_hits)) {}
+};
+
 double psnrOf(const std::vector<float>& a, const std::vector<float>& b) {
   return pss::psnr(pss::shadeRgb(a, kBase, kBackground), pss::shadeRgb(b, kBase, kBackground));
 }
@@ -64,8 +75,8 @@ double psnrOf(const std::vector<float>& a, const std::vector<float>& b) {
 // over the quad is 16 / 30 of it. The grey level 255 b (a + (1 - a) |n . d|) (b <= 0.85, a =
 // 0.15) moves by at most 255 x 0.85 x 0.85 sin(8 deg) = 25.6 levels, so the RMS over the image
 // is at most 25.6 x 16 / 30 x sqrt(f), f the fraction of pixels drawn from quads. Shading each
-// quad flat instead errs by half the normal spread of a 16 px quad on this sphere (~0.1 rad,
-// ~18 levels at the centre and more at the rim): about 25 dB.
+// quad flat instead (each triangle with its first corner's normal) gave 34.3 dB on the first
+// view: below kMinPsnr and far below kSpherePsnr, so both checks catch it.
 double psnrBound(const pss::DisplayFrame& f) {
   double quad = 0;
   for (pss::PixelSource s : f.source) quad += s == pss::PixelSource::Quad || s == pss::PixelSource::Temporary;
@@ -81,12 +92,11 @@ constexpr double kMinPsnr = 35.0;  // the goal of issue 15, above the bound on t
 constexpr double kSpherePsnr = 51.7;
 
 TEST(AdaptiveDisplaySampler, FirstViewMatchesPerPixelRayCastingWithFarFewerRays) {
-  const Sphere s;
-  const pss::PinholeCamera cam = view(30.0);
-  pss::AdaptiveDisplaySampler sampler(*s.caster);
-  const pss::DisplayFrame f = sampler.render(cam);
-  std::vector<pss::RayHit> ref_hits;
-  const std::vector<float> ref = perPixel(*s.caster, cam, ref_hits);
+  const FirstView v;
+  const pss::PinholeCamera& cam = v.cam;
+  const pss::DisplayFrame& f = v.f;
+  const std::vector<pss::RayHit>& ref_hits = v.ref_hits;
+  const std::vector<float>& ref = v.ref;
   const double db = psnrOf(f.light, ref);
   const std::size_t pixels = std::size_t(cam.width) * cam.height;
   std::printf("first view: %zu rays for %zu pixels, PSNR %.2f dB (bound %.2f dB), %zu quads\n", f.rays.size(), pixels, db,
@@ -97,7 +107,7 @@ TEST(AdaptiveDisplaySampler, FirstViewMatchesPerPixelRayCastingWithFarFewerRays)
   EXPECT_LT(f.rays.size() * 4, pixels) << f.rays.size() << " rays for " << pixels << " pixels";
   EXPECT_GT(f.new_quads, 0u);
   EXPECT_EQ(f.reused_quads, 0u);
-  EXPECT_EQ(sampler.queue().size(), f.new_quads);
+  EXPECT_EQ(v.sampler.queue().size(), f.new_quads);
   // Every ray was cast once, at its own pixel, and agrees with the per-pixel rendering.
   std::vector<int> seen(pixels, 0);
   for (const pss::DisplayRay& r : f.rays) {
@@ -153,12 +163,10 @@ TEST(AdaptiveDisplaySampler, TheOutputIsTheSameForOneAndTwoThreads) {
 }
 
 TEST(AdaptiveDisplaySampler, QuadsThatStraddleTheSilhouetteSplitDownToOnePixel) {
-  const Sphere s;
-  const pss::PinholeCamera cam = view(30.0);
-  pss::AdaptiveDisplaySampler sampler(*s.caster);
-  const pss::DisplayFrame f = sampler.render(cam);
-  std::vector<pss::RayHit> ref_hits;
-  perPixel(*s.caster, cam, ref_hits);
+  const FirstView v;
+  const pss::PinholeCamera& cam = v.cam;
+  const pss::DisplayFrame& f = v.f;
+  const std::vector<pss::RayHit>& ref_hits = v.ref_hits;
   std::size_t one_pixel = 0, largest = 0;
   for (const pss::DisplayQuad& q : f.quads) {
     // No valid quad holds a pixel whose own ray misses.
