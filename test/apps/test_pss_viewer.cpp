@@ -132,7 +132,7 @@ TEST_F(PssViewer, CurvatureLayerShowsItsColours) {
   EXPECT_GT(with, 300u);
 }
 
-TEST_F(PssViewer, RayCastSurfaceFillsTheSilhouette) {
+TEST_F(PssViewer, RayCastSurfaceAndQuadsFillTheSilhouette) {
   // The sphere's surface alone, seen from +z: a filled disc, not just the sample dots.
   const std::string args = "sphere_ellipsoids.pcd -width 120 -height 90 -from 0,0,5 -look_at 0,0,0";
   const Result pts = run(args + " -screenshot OUT/points.png -layers points -point_size 1");
@@ -144,6 +144,13 @@ TEST_F(PssViewer, RayCastSurfaceFillsTheSilhouette) {
   // The unit sphere at distance 5 under a 30 degree field of view: radius ~ 0.2 * 90 / 0.536 / 2 px.
   EXPECT_GT(s, 1500u);
   EXPECT_GT(s, 2 * p);
+  // The quads layer: the valid quads of pss::AdaptiveDisplaySampler drawn by VTK (backface
+  // culling on) cover the same disc, from far fewer rays.
+  const Result quads = run(args + " -screenshot OUT/quads.png -layers quads");
+  ASSERT_EQ(quads.code, 0) << quads.err;
+  EXPECT_NE(quads.out.find("Adaptive sampling of"), std::string::npos) << quads.out;
+  const std::size_t q = countPixels(out_ / "quads.png", notBackground);
+  EXPECT_NEAR(double(q), double(s), 0.1 * double(s));
 }
 
 TEST_F(PssViewer, EllipsoidSupportsAreDrawn) {
@@ -179,7 +186,7 @@ TEST_F(PssViewer, KeysToggleLayersLikeTheLayersOption) {
 TEST_F(PssViewer, HelpListsLayersAndKeys) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
-  for (const char* s : {"-screenshot", "-layers", "curvature", "surface", "-up", "-from", "-look_at", "(default: "})
+  for (const char* s : {"-screenshot", "-layers", "curvature", "surface", "quads", "-up", "-from", "-look_at", "(default: "})
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
 }
 
