@@ -17,6 +17,21 @@ struct NeighborView {
   double global_ir2 = 0.0;                                      ///< Global: 1/h^2
 };
 
+/** The view of a gathered neighbourhood (PointSetSurface::Neighborhood::Arrays) for the loops
+ *  below, with the surface's global 1/h^2. */
+template <typename Arrays>
+NeighborView viewOf(const Arrays& g, double global_ir2) {
+  NeighborView v;
+  v.n = g.size;
+  v.px = g.px, v.py = g.py, v.pz = g.pz;
+  v.nx = g.nx, v.ny = g.ny, v.nz = g.nz;
+  v.rad = g.radius;
+  v.ir2 = g.inv_radius2, v.ir = g.inv_radius;
+  for (int j = 0; j < 9; ++j) v.m[j] = g.inverse_transform[j];
+  v.global_ir2 = global_ir2;
+  return v;
+}
+
 /** The weighted sums of math.md section 2, relative to x (d_i = p_i - x). */
 struct LocalSums {
   double W = 0, count = 0, Hs = 0;

@@ -51,15 +51,7 @@ SurfaceBias PointSetSurface::biasLocal(const Eigen::Vector3d& xl, const SurfaceE
   Eigen::Map<Eigen::Vector3d>(f.e1) = e1;
   Eigen::Map<Eigen::Vector3d>(f.e2) = e2;
   if (!nb.covers(*this, xl)) nb.gather(*this, xl);
-  const Neighborhood::Arrays g = nb.arrays();
-  detail::NeighborView v;
-  v.n = g.size;
-  v.px = g.px, v.py = g.py, v.pz = g.pz;
-  v.nx = g.nx, v.ny = g.ny, v.nz = g.nz;
-  v.rad = g.radius;
-  v.ir2 = g.inv_radius2, v.ir = g.inv_radius;
-  for (int j = 0; j < 9; ++j) v.m[j] = g.inverse_transform[j];
-  v.global_ir2 = global_inv_r2_;
+  const detail::NeighborView v = detail::viewOf(nb.arrays(), global_inv_r2_);
   detail::QuadricSums q;
   accumulators_.quadric(v, xl.x(), xl.y(), xl.z(), f, q);
   if (!(q.W > 0.0)) return b;

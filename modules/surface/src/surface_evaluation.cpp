@@ -92,15 +92,7 @@ void addGradient(detail::GradientFn gradient, NormalMethod method, CovarianceCen
 
 SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Eigen::Vector3d& x, bool grad) const {
   SurfaceEvaluation e;
-  const Neighborhood::Arrays g = nb.arrays();
-  detail::NeighborView v;
-  v.n = g.size;
-  v.px = g.px, v.py = g.py, v.pz = g.pz;
-  v.nx = g.nx, v.ny = g.ny, v.nz = g.nz;
-  v.rad = g.radius;
-  v.ir2 = g.inv_radius2, v.ir = g.inv_radius;
-  for (int j = 0; j < 9; ++j) v.m[j] = g.inverse_transform[j];
-  v.global_ir2 = global_inv_r2_;
+  const detail::NeighborView v = detail::viewOf(nb.arrays(), global_inv_r2_);
   detail::LocalSums a;
   accumulators_.value(v, x.x(), x.y(), x.z(), a);
 
