@@ -26,6 +26,8 @@ constexpr double kTaperStart = 1.2, kTaperEnd = 2.0;
 constexpr double kHigherOrder = 0.06;
 // Without normals: the field's II up to this h kappa, the heights' from kHeightsFrom.
 constexpr double kFieldUntil = 0.4, kHeightsFrom = 0.8;
+// Without normals, below this h kappa of the field the offset needs no pass of its own.
+constexpr double kFastBelow = 0.15;
 
 // sum w u1^i u2^j from QuadricSums::U (i + j in 1..4), W for i = j = 0.
 double moment(const detail::QuadricSums& q, int i, int j) {
@@ -37,11 +39,30 @@ double moment(const detail::QuadricSums& q, int i, int j) {
 
 }  // namespace
 
-SurfaceBias PointSetSurface::biasLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const {
+SurfaceBias PointSetSurface::biasLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb,
+                                       bool full) const {
   SurfaceBias b;
   b.status = e.status;
   if (!e.defined()) return b;
   const Eigen::Vector3d n = e.normal;
+  if (!full && curvature_field_ && !has_normals_ && std::isfinite(e.tangential_moment)) {
+    // The field's II where h kappa is small: a = (kappa.n) m2 / 2 with m2 = tr M from the value
+    // pass, no further pass (the heights' II would not enter below h kappa 0.4, nor the
+    // taper). The full estimate differs only in the last digits there.
+    const Eigen::Vector3d kappa = curvature_field_->at(xl);
+    const double k = kappa.dot(n), hk = std::abs(k) * std::sqrt(6.0 * e.tangential_moment);
+    if (kappa.allFinite() && hk < kFastBelow) {
+      b.from_field = true;
+      b.scale_curvature = hk;
+      b.taper = 1.0;
+      b.raw_offset = 0.5 * k * e.tangential_moment / (1.0 + kHigherOrder * hk * hk);
+      b.offset = b.raw_offset;
+      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - n * n.transpose();
+      b.shape = -k * P;
+      b.moments = 0.5 * e.tangential_moment * P;  // isotropic: the value pass has only tr M
+      return b;
+    }
+  }
   // A tangent frame from n (any one: the results below do not depend on its turn).
   const Eigen::Vector3d t0 = std::abs(n.x()) < 0.6 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   const Eigen::Vector3d e1 = (t0 - n * n.dot(t0)).normalized(), e2 = n.cross(e1);
@@ -176,7 +197,7 @@ SurfaceBias PointSetSurface::bias(const Eigen::Vector3d& x) const {
   Neighborhood& nb = freshNeighborhood();
   const Eigen::Vector3d xl = x - origin_;
   const SurfaceEvaluation e = evaluateLocal(xl, false, nb);
-  return biasLocal(xl, e, nb);
+  return biasLocal(xl, e, nb, true);
 }
 
 double PointSetSurface::correctedValue(const Eigen::Vector3d& x) const {

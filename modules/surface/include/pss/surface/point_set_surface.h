@@ -255,8 +255,11 @@ public:
   /** \throws InvalidInputError on a non-positive tolerance or max_iterations < 1 */
   ProjectionResult projectLocal(const Eigen::Vector3d& xl, const ProjectionOptions& options, Neighborhood& nb) const;
   SurfaceCurvature curvatureLocal(const Eigen::Vector3d& xl, Neighborhood& nb) const;
-  /** Bias at \a xl from its evaluation \a e there (gathered in \a nb); local coordinates. */
-  SurfaceBias biasLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb) const;
+  /** Bias at \a xl from its evaluation \a e there (gathered in \a nb); local coordinates.
+   *  Without \a full, where the field serves (no normals, h kappa < 0.15) the offset comes
+   *  from the value pass alone and SurfaceBias::moments is its isotropic part (tr M / 2). */
+  SurfaceBias biasLocal(const Eigen::Vector3d& xl, const SurfaceEvaluation& e, Neighborhood& nb,
+                        bool full = false) const;
   ///@}
 
 private:
