@@ -12,9 +12,12 @@
 // 36 orbit frames (rays, ratio and PSNR each); display_detail gives the worst orbit frame.
 // For experiments (not for the record): -frames N, -step DEG, -size PX, the DisplayOptions
 // -query_fraction, -whole_pixels, -near_miss_size, -max_queue, -gap, -normal_angle,
-// -centre_normal_angle, -jump_angle, -epsilon_pixels; -v prints every frame, and with it
-// PSS_DISPLAY_DUMP=prefix writes each frame's pixel sources and images (adaptive | per-pixel |
-// 4 x difference) as PPM files.
+// -centre_normal_angle, -jump_angle, -epsilon_pixels, -max_stretch, -probe_spacing,
+// -cull_by_bounds 0|1, -boundary_off_center, -boundary_size; -caster march (both the sampler and the per-pixel image cast by the
+// ray-march reference of pss_render -operator march instead of the fast path);
+// -v prints every frame (its rays by outcome, and its squared error by kind: shade, occluded,
+// nearer, hole, overshoot, own ray), and with it PSS_DISPLAY_DUMP=prefix writes each frame's
+// pixel sources, images (adaptive | per-pixel | 4 x difference) and error kinds as PPM files.
 #include "bench_common.h"
 
 #include <pss/display/adaptive_display.h>
@@ -32,6 +35,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -58,21 +62,32 @@ PinholeCamera turned(const PinholeCamera& first, const Eigen::Vector3d& target, 
   return c;
 }
 
-std::vector<std::uint8_t> perPixelImage(const RayIntersection& caster, const PinholeCamera& camera) {
+std::vector<std::uint8_t> perPixelImage(const RayIntersection& caster, const PinholeCamera& camera,
+                                       std::vector<float>* depth = nullptr) {
   const std::vector<Ray> rays = camera.rays();
   std::vector<RayHit> hits;
   caster.intersect(rays, hits);
+  if (depth) {
+    depth->assign(rays.size(), std::numeric_limits<float>::infinity());
+    for (std::size_t i = 0; i < rays.size(); ++i)
+      if (hits[i].hit()) (*depth)[i] = float((hits[i].point - camera.eye).dot(camera.forward));
+  }
   std::vector<float> light(rays.size(), std::nanf(""));
   for (std::size_t i = 0; i < rays.size(); ++i)
     if (hits[i].hit()) light[i] = float(0.15 + 0.85 * std::abs(hits[i].normal.dot(rays[i].direction)));
   return shadeRgb(light, kBase, kBackground);
 }
 
+bool g_march = false;  // -caster march (experiments): the sampler and the per-pixel image by the ray march
+
 void runCase(const DisplayCase& c, int frames, double step, bool verbose, const DisplayOptions& options) {
   const double t0 = now();
   const PointSetSurface::ConstPtr surface = std::make_shared<const PointSetSurface>(c.samples);
   const RayIntersection caster(surface);
-  AdaptiveDisplaySampler sampler(caster, options);
+  RayIntersectionOptions march_options;
+  march_options.method = RayOperator::Marching;
+  const RayIntersection march_caster(surface, march_options);
+  AdaptiveDisplaySampler sampler(g_march ? march_caster : caster, options);
   const double pixel_rays = double(c.first.width) * c.first.height;
   double sum_rays = 0, sum_ratio = 0, sum_db = 0, worst_ratio = 0, worst_db = 1e300;
   double adaptive_s = 0, pixel_s = 0;
@@ -83,9 +98,48 @@ void runCase(const DisplayCase& c, int frames, double step, bool verbose, const 
     const DisplayFrame frame = sampler.render(cam);
     adaptive_s += now() - a0;
     const double p0 = now();
-    const std::vector<std::uint8_t> ref = perPixelImage(caster, cam);
+    std::vector<float> ref_depth;
+    const std::vector<std::uint8_t> ref = perPixelImage(g_march ? march_caster : caster, cam, &ref_depth);
     pixel_s += now() - p0;
-    const double db = psnr(shadeRgb(frame.light, kBase, kBackground), ref);
+    const std::vector<std::uint8_t> mine_rgb = shadeRgb(frame.light, kBase, kBackground);
+    const double db = psnr(mine_rgb, ref);
+    if (verbose) {  // where the squared error comes from (experiments)
+      const char* names[7] = {"shade", "occluded", "nearer", "hole", "overshoot", "ray", "temporary"};
+      double se[7] = {0, 0, 0, 0, 0, 0, 0};
+      std::size_t cnt[7] = {0, 0, 0, 0, 0, 0, 0};
+      std::vector<std::uint8_t> cats(ref_depth.size(), 255);
+      for (std::size_t k = 0; k < ref_depth.size(); ++k) {
+        double e = 0;
+        for (int ch = 0; ch < 3; ++ch) e += std::pow(double(mine_rgb[3 * k + ch]) - double(ref[3 * k + ch]), 2);
+        if (e == 0) continue;
+        const bool a = std::isfinite(frame.depth[k]), b = std::isfinite(ref_depth[k]);
+        int cat = 0;
+        if (frame.source[k] == PixelSource::Ray) cat = 5;
+        else if (a && !b) cat = 4;
+        else if (!a && b) cat = 3;
+        else if (frame.depth[k] > ref_depth[k] * 1.01f) cat = 1;
+        else if (frame.depth[k] < ref_depth[k] * 0.99f) cat = 2;
+        se[cat] += e, ++cnt[cat];
+        if (frame.source[k] == PixelSource::Temporary) se[6] += e, ++cnt[6];  // of the above, by temporary quads
+        if (e > 300) cats[k] = std::uint8_t(cat);
+      }
+      if (std::getenv("PSS_DISPLAY_DUMP")) {
+        const std::string path = std::string(std::getenv("PSS_DISPLAY_DUMP")) + "_" + std::to_string(f) + ".cat.ppm";
+        if (FILE* out = std::fopen(path.c_str(), "wb")) {
+          std::fprintf(out, "P6 %d %d 255\n", cam.width, cam.height);
+          const unsigned char colours[6][3] = {{255, 255, 0}, {0, 255, 0}, {255, 0, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 255}};
+          for (std::size_t k = 0; k < cats.size(); ++k) {
+            unsigned char g[3] = {0, 0, 0};
+            if (std::isfinite(ref_depth[k])) g[0] = g[1] = g[2] = 60;
+            std::fwrite(cats[k] < 6 ? colours[cats[k]] : g, 1, 3, out);
+          }
+          std::fclose(out);
+        }
+      }
+      std::printf("  frame %d error:", f);
+      for (int i = 0; i < 7; ++i) std::printf(" %s=%zu/%.3g", names[i], cnt[i], se[i] / (3.0 * ref_depth.size()));
+      std::printf("\n");
+    }
     if (verbose && std::getenv("PSS_DISPLAY_DUMP")) {  // the pixel sources as a PPM (experiments)
       const std::string path = std::string(std::getenv("PSS_DISPLAY_DUMP")) + "_" + std::to_string(f) + ".ppm";
       if (FILE* out = std::fopen(path.c_str(), "wb")) {
@@ -120,10 +174,14 @@ void runCase(const DisplayCase& c, int frames, double step, bool verbose, const 
     sum_rays += frame.rays.size(), sum_ratio += ratio, sum_db += db;
     sum_temp += frame.temporary_pixels, sum_reused += frame.reused_quads;
     worst_ratio = std::max(worst_ratio, ratio), worst_db = std::min(worst_db, db);
-    if (verbose)
-      std::printf("  frame %d rays=%zu lone=%zu query_quads=%zu psnr=%.2f reused=%zu new=%zu temporary=%zu queue=%zu\n", f,
-                  frame.rays.size(), frame.lone_rays, frame.query_quads, db,
+    if (verbose) {
+      std::size_t hit_rays = 0, near_misses = 0;  // misses that passed a volume, against clean misses
+      for (const DisplayRay& r : frame.rays) hit_rays += r.hit.hit(), near_misses += !r.hit.hit() && r.hit.segments > 0;
+      std::printf("  frame %d rays=%zu (hit %zu, near miss %zu, miss %zu) lone=%zu query_quads=%zu psnr=%.2f reused=%zu "
+                  "new=%zu temporary=%zu queue=%zu\n", f, frame.rays.size(), hit_rays, near_misses,
+                  frame.rays.size() - hit_rays - near_misses, frame.lone_rays, frame.query_quads, db,
                   frame.reused_quads, frame.new_quads, frame.temporary_pixels, sampler.queue().size());
+    }
   }
   if (frames > 0) {
     std::printf("BENCH display case=%s frame=orbit_mean rays=%.0f pixel_rays=%.0f ratio=%s image_psnr_db=%s\n",
@@ -190,6 +248,10 @@ int runDisplay(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "-centre_normal_angle")) options.centre_normal_angle = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "-jump_angle")) options.jump_angle = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "-epsilon_pixels")) options.epsilon_pixels = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "-cull_by_bounds")) options.cull_by_bounds = std::atoi(argv[++i]) != 0;
+    else if (!std::strcmp(argv[i], "-boundary_off_center")) options.boundary_off_center = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "-boundary_size")) options.boundary_size = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "-caster")) g_march = !std::strcmp(argv[++i], "march");
   }
   for (int i = 1; i < argc; ++i) verbose = verbose || !std::strcmp(argv[i], "-v");
   auto wanted = [&](const std::string& n) { return so.only.empty() || so.only == n; };

@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -212,6 +213,77 @@ TEST(AdaptiveDisplaySampler, TheQueueKeepsItsSizeLimit) {
   EXPECT_EQ(sampler.queue().size(), 50u);
   sampler.clear();
   EXPECT_TRUE(sampler.queue().empty());
+}
+
+// The bounds of the supports (their screen rectangles) make the rays outside them
+// known misses: the same image, the same hits, and no ray cast where every volume is missed.
+TEST(AdaptiveDisplaySampler, RaysOutsideTheBoundsOfTheSupportsAreNotCast) {
+  const Sphere s;
+  // Framed as a sphere of radius 3: the unit sphere (supports to 1.2) fills the middle ninth.
+  const pss::PinholeCamera cam = pss::PinholeCamera::orbit(Eigen::Vector3d::Zero(), 3.0, 30.0, 20.0, 160, 160);
+  pss::DisplayOptions off;
+  off.cull_by_bounds = false;
+  pss::AdaptiveDisplaySampler culled(*s.caster), plain(*s.caster, off);
+  const pss::DisplayFrame a = culled.render(cam), b = plain.render(cam);
+  std::vector<pss::RayHit> ref_hits;
+  const std::vector<float> ref = perPixel(*s.caster, cam, ref_hits);
+  // Rays that meet no volume (misses with no segment) are what the culling drops.
+  std::size_t hits_a = 0, hits_b = 0, clean_a = 0, clean_b = 0;
+  for (const pss::DisplayRay& r : a.rays) {
+    hits_a += r.hit.hit(), clean_a += !r.hit.hit() && r.hit.segments == 0;
+    EXPECT_EQ(r.hit.hit(), ref_hits[std::size_t(r.y) * cam.width + r.x].hit());
+  }
+  for (const pss::DisplayRay& r : b.rays) hits_b += r.hit.hit(), clean_b += !r.hit.hit() && r.hit.segments == 0;
+  std::printf("bounds culling: %zu rays (%zu meeting no volume), %zu (%zu) without\n", a.rays.size(), clean_a,
+              b.rays.size(), clean_b);
+  EXPECT_EQ(hits_a, hits_b);  // only misses were dropped
+  EXPECT_EQ(a.rays.size() + (clean_b - clean_a), b.rays.size());
+  // Most of this view is background: the rays outside the support balls' rectangles go; those
+  // inside that miss the caster's volumes (slab-cut, thinner than the balls) stay (238 of 436
+  // when this was written).
+  EXPECT_GT(clean_b, 100u);
+  EXPECT_LT(clean_a * 10, clean_b * 7) << clean_a << " vs " << clean_b;
+  ASSERT_EQ(a.light.size(), b.light.size());
+  for (std::size_t k = 0; k < a.light.size(); ++k) {
+    EXPECT_EQ(std::isnan(a.light[k]), std::isnan(ref[k])) << k;
+    if (!std::isnan(a.light[k])) EXPECT_EQ(a.light[k], b.light[k]) << k;
+  }
+  // Looking away, every box is behind the eye: no ray at all.
+  pss::PinholeCamera away = view(30.0, 64);
+  away.forward = -away.forward, away.right = -away.right;
+  pss::AdaptiveDisplaySampler fresh(*s.caster);
+  EXPECT_EQ(fresh.render(away).rays.size(), 0u);
+}
+
+// A square patch of the plane z = 0 ends where its off-center value reaches the limit
+// (section 6): quads with a ray near that boundary stay at most boundary_size pixels, so they
+// do not reach past the surface; without the rule larger ones form there.
+TEST(AdaptiveDisplaySampler, QuadsNearTheBoundaryOfABoundedSurfaceStaySmall) {
+  const pss::PointSetSurface::ConstPtr patch =
+      std::make_shared<const pss::PointSetSurface>(pss::test::globalSamples(pss::test::planeGrid(-1, 1, -1, 1, 0.05), 0.15));
+  const pss::RayIntersection caster(patch);
+  const pss::PinholeCamera cam = pss::PinholeCamera::orbit(Eigen::Vector3d::Zero(), 1.3, 30.0, 50.0, 160, 160);
+  const double limit = 0.6 * (1.0 - patch->options().off_center_epsilon);
+  pss::DisplayOptions off;
+  off.boundary_off_center = 1.5;  // above the limit itself: off
+  std::size_t large_boundary[2] = {0, 0}, overshoot[2] = {0, 0};
+  std::vector<pss::RayHit> ref_hits;
+  const std::vector<float> ref = perPixel(caster, cam, ref_hits);
+  for (int rule = 0; rule < 2; ++rule) {
+    pss::AdaptiveDisplaySampler sampler(caster, rule ? pss::DisplayOptions() : off);
+    const pss::DisplayFrame f = sampler.render(cam);
+    for (const pss::DisplayQuad& q : f.quads) {
+      double top = 0;  // the largest off-center value of the quad's corners
+      for (int k = 0; k < 4; ++k) top = std::max(top, patch->evaluate(q.corner[k]).off_center);
+      large_boundary[rule] += top > limit && std::max(q.x1 - q.x0, q.y1 - q.y0) > 2;
+    }
+    for (std::size_t k = 0; k < ref.size(); ++k) overshoot[rule] += !std::isnan(f.light[k]) && std::isnan(ref[k]);
+  }
+  std::printf("quads > 2 px near the boundary: %zu without the rule, %zu with; overshooting pixels %zu, %zu\n",
+              large_boundary[0], large_boundary[1], overshoot[0], overshoot[1]);
+  EXPECT_GT(large_boundary[0], 0u);
+  EXPECT_EQ(large_boundary[1], 0u);
+  EXPECT_LE(overshoot[1], overshoot[0]);
 }
 
 TEST(AdaptiveDisplaySampler, AViewWithoutTheSurfaceIsBackgroundOnly) {

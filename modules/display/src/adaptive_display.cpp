@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 
 namespace pss {
@@ -28,11 +29,20 @@ enum class Outcome : std::uint8_t { Valid, Empty, Split, Pixels };
 /** The rays of one view on the pixel lattice: each pixel's ray is cast at most once. */
 class FrameRays {
 public:
-  FrameRays(int width, int height) : width_(width), index_(static_cast<std::size_t>(width) * height, -1) {}
-  /** True when the ray was not cast or requested before. */
+  /** \a reach: per pixel, whether its ray can meet the surface at all (null: every pixel);
+   *  a ray outside it is a known miss, answered without casting. */
+  FrameRays(int width, int height, const std::vector<std::uint8_t>* reach)
+      : width_(width), index_(static_cast<std::size_t>(width) * height, -1), reach_(reach) {
+    miss_.status = PointStatus::OutOfDomain;
+  }
+  /** True when the ray was not cast or requested before and must be cast. */
   bool request(int x, int y) {
     const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
     if (index_[k] != -1) return false;
+    if (reach_ && !(*reach_)[k]) {
+      index_[k] = kKnownMiss;
+      return false;
+    }
     index_[k] = -2;
     pending_.push_back(k);
     return true;
@@ -56,13 +66,20 @@ public:
     }
     pending_.clear();
   }
-  const RayHit& at(int x, int y) const { return rays_[index_[static_cast<std::size_t>(y) * width_ + x]].hit; }
+  const RayHit& at(int x, int y) const {
+    const std::int32_t i = index_[static_cast<std::size_t>(y) * width_ + x];
+    return i == kKnownMiss ? miss_ : rays_[i].hit;
+  }
+  /** The ray of pixel \a k in rays() (>= 0), or negative: not cast. */
   std::int32_t index(std::size_t k) const { return index_[k]; }
   std::vector<DisplayRay>& rays() { return rays_; }
 
 private:
+  static constexpr std::int32_t kKnownMiss = -3;
   int width_;
   std::vector<std::int32_t> index_;
+  const std::vector<std::uint8_t>* reach_;
+  RayHit miss_;  // a known miss: no hit, no volume passed (segments = 0)
   std::vector<std::size_t> pending_;
   std::vector<DisplayRay> rays_;
 };
@@ -94,6 +111,54 @@ private:
   std::vector<std::int64_t> sum_;
 };
 
+/** The pixels whose rays can meet the surface: the union of the screen rectangles of the
+ *  samples' supports (the cube about each support ball, radius h_k, the largest half-axis
+ *  of an ellipsoid), widened by a pixel. The surface is defined only inside a support, so a
+ *  ray outside them all misses. A cube reaching to or behind the eye's plane covers the image. */
+std::vector<std::uint8_t> reachMask(const PointSetSurface& surface, const PinholeCamera& camera) {
+  const int w = camera.width, h = camera.height;
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(w) * h, 0);
+  std::vector<std::int32_t> runs(static_cast<std::size_t>(w + 1) * h, 0);  // per row: +1 at a start, -1 past an end
+  const PointSetSurface::SampleArrays sa = surface.samples();
+  const Eigen::Vector3d origin = surface.origin();
+  for (std::size_t i = 0; i < surface.size(); ++i) {
+    const Eigen::Vector3d c = origin + sa.position(i);
+    const double r = sa.radius[i];
+    double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+    int behind = 0;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d p = c + Eigen::Vector3d(k & 1 ? r : -r, k & 2 ? r : -r, k & 4 ? r : -r);
+      Eigen::Vector2d px;
+      double depth = 0;
+      if (!projectPoint(camera, p, px, depth)) {
+        ++behind;
+        continue;
+      }
+      x0 = std::min(x0, px.x()), x1 = std::max(x1, px.x()), y0 = std::min(y0, px.y()), y1 = std::max(y1, px.y());
+    }
+    if (behind == 8) continue;  // wholly behind the eye: no ray of the view meets it
+    if (behind > 0) {           // reaching to the eye's plane: it may be anywhere on the image
+      std::fill(mask.begin(), mask.end(), std::uint8_t(1));
+      return mask;
+    }
+    if (x1 < -1.0 || y1 < -1.0 || x0 > w || y0 > h) continue;  // off the image
+    const int ix0 = std::max(0, int(std::floor(x0)) - 1), ix1 = std::min(w - 1, int(std::ceil(x1)) + 1);
+    const int iy0 = std::max(0, int(std::floor(y0)) - 1), iy1 = std::min(h - 1, int(std::ceil(y1)) + 1);
+    for (int y = iy0; y <= iy1; ++y) {
+      ++runs[static_cast<std::size_t>(y) * (w + 1) + ix0];
+      --runs[static_cast<std::size_t>(y) * (w + 1) + ix1 + 1];
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    std::int32_t open = 0;
+    for (int x = 0; x < w; ++x) {
+      open += runs[static_cast<std::size_t>(y) * (w + 1) + x];
+      mask[static_cast<std::size_t>(y) * w + x] = open > 0;
+    }
+  }
+  return mask;
+}
+
 /** The children of \a q: halves along each side longer than one pixel. */
 void split(const Query& q, std::vector<Query>& out) {
   const int xs[3] = {q.x0, q.xm(), q.x1}, ys[3] = {q.y0, q.ym(), q.y1};
@@ -111,9 +176,10 @@ void split(const Query& q, std::vector<Query>& out) {
  *  partly covered one-pixel quad casts its uncovered pixels alone; the others split on the
  *  coverage alone (no rays). */
 void classify(const Query& q, const UncoveredCount& uncovered, const std::vector<std::uint8_t>& covered, int width,
-              const DisplayOptions& o, std::vector<Query>& queries, FrameRays& rays) {
+              const DisplayOptions& o, std::vector<Query>& queries, FrameRays& rays, const UncoveredCount* outside) {
   const std::int64_t u = uncovered.count(q), n = std::int64_t(q.x1 - q.x0 + 1) * (q.y1 - q.y0 + 1);
   if (u == 0) return;
+  if (outside && outside->count(q) == n) return;  // no ray of it can meet the surface: background
   if (u == n || double(u) >= o.query_fraction * double(n) || (q.terminal() && u >= o.whole_pixels)) {
     queries.push_back(q);
     return;
@@ -126,7 +192,7 @@ void classify(const Query& q, const UncoveredCount& uncovered, const std::vector
   }
   std::vector<Query> children;
   split(q, children);
-  for (const Query& c : children) classify(c, uncovered, covered, width, o, queries, rays);
+  for (const Query& c : children) classify(c, uncovered, covered, width, o, queries, rays, outside);
 }
 
 }  // namespace
@@ -149,6 +215,8 @@ AdaptiveDisplaySampler::AdaptiveDisplaySampler(const RayIntersection& caster, co
   if (o.probe_spacing < 0) throw InvalidInputError(fn + "probe_spacing must be >= 0");
   if (!(o.max_stretch >= 1)) throw InvalidInputError(fn + "max_stretch must be >= 1");
   if (o.near_miss_size < 0) throw InvalidInputError(fn + "near_miss_size must be >= 0");
+  if (!(o.boundary_off_center > 0)) throw InvalidInputError(fn + "boundary_off_center must be positive");
+  if (o.boundary_size < 1) throw InvalidInputError(fn + "boundary_size must be >= 1");
   if (o.whole_pixels < 1) throw InvalidInputError(fn + "whole_pixels must be >= 1");
   if (!(o.gap_depth >= 0)) throw InvalidInputError(fn + "gap_depth must be >= 0");
   if (!(o.ambient >= 0 && o.ambient <= 1)) throw InvalidInputError(fn + "ambient must be in [0, 1]");
@@ -177,9 +245,10 @@ Eigen::Vector3d facing(const RayHit& h, const Eigen::Vector3d& d) {
 }
 
 /** One query quad whose rays are cast: Valid (with \a out), Empty, Split or Pixels (a
- *  one-pixel quad that is not valid: its four pixels keep their own rays). */
+ *  one-pixel quad that is not valid: its four pixels keep their own rays). \a limit: the
+ *  off-center value of a hit near the surface's boundary. */
 Outcome evaluate(const Query& q, const FrameRays& rays, const PinholeCamera& camera, const DisplayOptions& o,
-                 DisplayQuad& out) {
+                 double limit, DisplayQuad& out) {
   const int xs[4] = {q.x0, q.x1, q.x1, q.x0}, ys[4] = {q.y0, q.y0, q.y1, q.y1};
   int hits = 0;
   for (int k = 0; k < 4; ++k) hits += rays.at(xs[k], ys[k]).hit();
@@ -202,6 +271,11 @@ Outcome evaluate(const Query& q, const FrameRays& rays, const PinholeCamera& cam
     out.normal[k] = facing(h, h.point - camera.eye);
   }
   if (!smoothQuad(out, o)) return fail;
+  if (std::max(q.x1 - q.x0, q.y1 - q.y0) > o.boundary_size) {  // near the surface's boundary: small quads only
+    bool boundary = !terminal && centre->hit() && centre->off_center > limit;
+    for (int k = 0; k < 4; ++k) boundary = boundary || rays.at(xs[k], ys[k]).off_center > limit;
+    if (boundary) return Outcome::Split;
+  }
   if (!terminal) {
     if (!centre->hit()) return Outcome::Split;
     const double u = double(q.xm() - q.x0) / (q.x1 - q.x0), v = double(q.ym() - q.y0) / (q.y1 - q.y0);
@@ -338,7 +412,12 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
   std::vector<float> temp_depth;
   std::vector<Eigen::Vector3f> temp_normal;
   fillGaps(map, options_, temp, temp_depth, temp_normal, threads);
-  FrameRays rays(w, h);
+  std::vector<std::uint8_t> reach;
+  if (options_.cull_by_bounds) reach = reachMask(caster_.surface(), camera);
+  const bool cull = options_.cull_by_bounds;
+  FrameRays rays(w, h, cull ? &reach : nullptr);
+  std::unique_ptr<UncoveredCount> outside;  // counts of the pixels outside the reach
+  if (cull) outside = std::make_unique<UncoveredCount>(reach, w, h);
   if (options_.probe_spacing > 0) probeOccluders(camera, options_, caster_, rays, map, temp);
   for (std::size_t k = 0; k < pixels; ++k) covered[k] = map.quad[k] >= 0 || temp[k];
   const UncoveredCount uncovered(covered, w, h);
@@ -347,8 +426,12 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
   for (int y0 = 0; y0 < h - 1; y0 += r)
     for (int x0 = 0; x0 < w - 1; x0 += r)
       classify(Query{x0, y0, std::min(x0 + r, w - 1), std::min(y0 + r, h - 1)}, uncovered, covered, w, options_, level,
-               rays);
+               rays, outside.get());
 
+  // The off-center value above which a hit counts as near the boundary (none without the limit).
+  const SurfaceOptions& so = caster_.surface().options();
+  const double boundary = so.off_center_limit ? options_.boundary_off_center * (1.0 - so.off_center_epsilon)
+                                              : std::numeric_limits<double>::infinity();
   // Level by level: one batch of rays, then every quad of the level on its own (in parallel).
   std::vector<DisplayQuad> made;
   while (!level.empty()) {
@@ -361,7 +444,7 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
     std::vector<DisplayQuad> quad(level.size());
 #pragma omp parallel for schedule(dynamic, 64) num_threads(threads)
     for (std::int64_t i = 0; i < static_cast<std::int64_t>(level.size()); ++i) {
-      outcome[i] = evaluate(level[i], rays, camera, options_, quad[i]);
+      outcome[i] = evaluate(level[i], rays, camera, options_, boundary, quad[i]);
       quad[i].frame = frame_;
     }
     frame.query_quads += level.size();
@@ -371,7 +454,7 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
       if (outcome[i] != Outcome::Split) continue;
       children.clear();
       split(level[i], children);  // the children of a partly covered quad are sorted by the test map again
-      for (const Query& c : children) classify(c, uncovered, covered, w, options_, next, rays);
+      for (const Query& c : children) classify(c, uncovered, covered, w, options_, next, rays, outside.get());
     }
     level.swap(next);
   }
@@ -391,6 +474,7 @@ DisplayFrame AdaptiveDisplaySampler::render(const PinholeCamera& camera) {
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const std::size_t k = static_cast<std::size_t>(y) * w + x;
+      if (cull && !reach[k]) continue;  // no surface there: a quad reaching here overshoots
       const Eigen::Vector3d d = camera.ray(x, y).direction;
       Eigen::Vector3d n;
       if (rays.index(k) >= 0) {

@@ -52,6 +52,7 @@ bool RayIntersection::accept(const Eigen::Vector3d& y, double t, const SurfaceEv
   hit.point = surface_->toWorld(y);
   hit.normal = -e.gradient / gn;  // grad f ~ -n near the surface: orient like n(x)
   hit.frame_normal = e.normal;
+  hit.off_center = e.off_center;
   hit.status = PointStatus::Ok;
   return true;
 }

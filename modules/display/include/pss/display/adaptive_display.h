@@ -43,7 +43,20 @@ struct DisplayOptions {
    *  volume (RayHit::segments > 0), a quad larger than this many pixels splits, so that thin
    *  pieces of surface between the rays are found; 0 = down to one pixel, a large value = off. */
   int near_miss_size = 8;
+  /** Near the boundary of a bounded surface (section 6) its valid region can end between the
+   *  rays of a quad: a quad any of whose rays hits with an off-center value ||c'(x)|| above
+   *  boundary_off_center x the limit (1 - eps) is valid only when its sides are at most
+   *  boundary_size pixels, so that it does not reach beyond the surface in later views [recon];
+   *  boundary_off_center >= 1 = off. */
+  double boundary_off_center = 0.6;
+  int boundary_size = 2;  ///< pixels (>= 1)
   std::size_t max_queue = 1u << 18;
+  /** Rays whose pixels lie outside the screen rectangles of every sample's support (the
+   *  surface is defined only inside them) are known misses and are not cast; query quads
+   *  wholly outside are background, and so is every pixel there that an old quad reaches
+   *  (it overshoots the surface). Conservative: the intersector would miss there. A
+   *  view-space culling beyond the seed [recon]. */
+  bool cull_by_bounds = true;
   /** Occluder probes (the seed's remedy for new occluders hidden by old quads): one ray per
    *  cell of this many pixels whose centre the old quads cover; a nearer hit or a miss there
    *  clears the cell for new query quads. 0 = off (the default: on the orbits of pss_bench

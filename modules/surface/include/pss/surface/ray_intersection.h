@@ -129,6 +129,9 @@ struct RayHit {
   /** Exact surface normal grad f / |grad f| (section 5), oriented like n(x). */
   Eigen::Vector3d normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector3d frame_normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< n(x)
+  /** ||c'(x)|| of eq. 8.9 at the hit (section 6): 0 amid the samples, rising to the off-center
+   *  limit 1 - eps at the boundary of a bounded surface; NaN on a miss. */
+  double off_center = std::numeric_limits<double>::quiet_NaN();
   int iterations = 0;  ///< evaluations of f (the one with the gradient included) in the segment that gave the hit; all segments on a miss
   int segments = 0;    ///< candidate segments processed (merged volumes, or runs of grid cells with use_grid)
   PointStatus status = PointStatus::OutOfDomain;
