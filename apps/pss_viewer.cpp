@@ -28,7 +28,9 @@
 
 #include <vtkActor.h>
 #include <vtkActor2D.h>
+#include <vtkCallbackCommand.h>
 #include <vtkCamera.h>
+#include <vtkCommand.h>
 #include <vtkCellArray.h>
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
@@ -83,8 +85,8 @@ const char* const kLayerText[kLayers] = {
     "supports: discs of the radii, or the ellipsoids of pss::PointEllipsoid input",
     "the points projected by pss::PSSProjection, coloured by mean curvature",
     "the mesh (-mesh file, else pss::PSSReconstruction on the spot)",
-    "the ray-cast surface from the current camera, as the background ('y' recomputes it)",
-    "adaptive sampling (seed ch. 10): valid quads from the current camera, backface-culled ('y' resamples)"};
+    "the ray-cast surface from the current camera, as the background (follows the camera)",
+    "adaptive sampling (seed ch. 10): valid quads from the current camera, backface-culled, reused in new views"};
 
 struct Settings {
   std::string input;  // the first input (for the out-of-memory message)
@@ -112,7 +114,8 @@ void printHelp() {
       "  server is still needed: run under xvfb-run -a without a display), and the PNG is written.\n");
   print_info("  Keys (besides pcl_viewer's own: r reset camera, j PNG snapshot, q quit, ...):\n");
   for (int l = 0; l < kLayers; ++l) print_info("    %s = %-9s : %s\n", kLayerKeys[l], kLayerNames[l], kLayerText[l]);
-  print_info("    y = recompute the ray-cast surface for the current view\n");
+  print_info("    y = recompute the ray-cast surface and the quads for the current view (also done\n"
+             "        when a mouse rotation, pan or zoom ends: they follow the camera)\n");
   print_info("    h = list the layers and keys (and pcl_viewer's help)\n");
   print_info("  where options are:\n");
   print_info("    -layers L,...    = layers on at the start: points, normals, supports, curvature, mesh, surface, quads\n"
@@ -379,8 +382,13 @@ public:
     image_actor_->VisibilityOff();
     background_->AddActor2D(image_actor_);
     setInitialCamera();
-    if (!offscreen)
+    if (!offscreen) {
       viewer_->registerKeyboardCallback([this](const pcl::visualization::KeyboardEvent& e) { onKey(e); });
+      auto follow = vtkSmartPointer<vtkCallbackCommand>::New();
+      follow->SetCallback(&Viewer::onInteractionEnd);
+      follow->SetClientData(this);
+      viewer_->getInteractorStyle()->AddObserver(vtkCommand::EndInteractionEvent, follow);
+    }
     for (int l = 0; l < kLayers; ++l)
       if (s.layers[l]) setLayer(static_cast<Layer>(l), true);
     for (const std::string& key : s.keys) {
@@ -766,11 +774,34 @@ private:
     print_info(" hits\n");
   }
 
+  /** Recomputes the view-dependent layers (the ray-cast surface, the quads) that are shown for
+   *  the current camera; the quads reuse the queue of the earlier views. */
+  void recomputeViewLayers() {
+    if (shown_[Quads]) {
+      setLayer(Quads, false);
+      setLayer(Quads, true);
+    }
+    if (shown_[Surface]) traceSurface();
+  }
+
+  /** The end of a mouse interaction (rotate, pan, zoom): the view layers follow the camera. */
+  static void onInteractionEnd(vtkObject*, unsigned long, void* self, void*) {
+    Viewer& v = *static_cast<Viewer*>(self);
+    if (!v.shown_[Surface] && !v.shown_[Quads]) return;
+    try {
+      v.recomputeViewLayers();
+      v.viewer_->getRenderWindow()->Render();
+    } catch (const std::exception& e) {
+      pcl::console::print_error("[%s] %s\n", kTool, e.what());
+    }
+  }
+
   void printKeys() const {
     print_info("[%s] layers (key = layer : state):\n", kTool);
     for (int l = 0; l < kLayers; ++l)
       print_info("    %s = %-9s : %-3s  %s\n", kLayerKeys[l], kLayerNames[l], shown_[l] ? "on" : "off", kLayerText[l]);
-    print_info("    y = recompute the ray-cast surface and the quads for the current view\n");
+    print_info("    y = recompute the ray-cast surface and the quads for the current view (also done when a\n"
+               "        mouse rotation, pan or zoom ends)\n");
   }
 
   /** A key press; \a rethrow (scripted keys) passes failures on instead of printing them. */
@@ -783,12 +814,8 @@ private:
         return;
       }
       if (key == "y") {
-        if (shown_[Quads]) {
-          setLayer(Quads, false);
-          setLayer(Quads, true);
-        }
         if (!shown_[Surface] && !shown_[Quads]) setLayer(Surface, true);
-        else if (shown_[Surface]) traceSurface();
+        else recomputeViewLayers();
         viewer_->getRenderWindow()->Render();
         return;
       }

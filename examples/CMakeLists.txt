@@ -13,7 +13,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 find_package(pss REQUIRED)
-find_package(PCL 1.13 REQUIRED COMPONENTS common io filters)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io filters visualization)
 
 add_executable(scan_cleaning scan_cleaning.cpp)
 target_link_libraries(scan_cleaning PRIVATE pss::surface ${PCL_IO_LIBRARIES} ${PCL_FILTERS_LIBRARIES})
@@ -22,3 +22,8 @@ target_include_directories(scan_cleaning PRIVATE ${PCL_INCLUDE_DIRS})
 add_executable(reduce_scan reduce_scan.cpp)
 target_link_libraries(reduce_scan PRIVATE pss::reduction pss::surface pss::io ${PCL_IO_LIBRARIES})
 target_include_directories(reduce_scan PRIVATE ${PCL_INCLUDE_DIRS})
+
+# The viewer demo is the only example that needs PCL's visualization (and an X server to run).
+add_executable(viewer_demo viewer_demo.cpp)
+target_link_libraries(viewer_demo PRIVATE pss::surface ${PCL_IO_LIBRARIES} ${PCL_VISUALIZATION_LIBRARIES})
+target_include_directories(viewer_demo PRIVATE ${PCL_INCLUDE_DIRS})
