@@ -4,4 +4,5 @@ pss_add_module(cellcomplex
     src/cell_projection.cpp
     src/mesh_complex.cpp
     src/complex_mesh.cpp
+    src/complex_ray.cpp
   DEPS pss::common)

@@ -4,6 +4,7 @@
 #include <pss/cellcomplex/cell_weights.h>
 #include <pss/common/exceptions.h>
 #include "support/expect_invalid.h"
+#include "complex_shapes.h"
 
 #include <gtest/gtest.h>
 
@@ -14,6 +15,10 @@
 
 namespace {
 
+using pss::test::addSegment;
+using pss::test::Cube;
+using pss::test::interiorParams;
+using pss::test::unitSquare;
 using pss::Cell;
 using pss::CellComplex;
 using pss::CellProjection;
@@ -22,23 +27,6 @@ using pss::PointStatus;
 using V3 = Eigen::Vector3d;
 
 const double kPi = 3.14159265358979323846;
-
-/** A curve cell from samples at a + (b - a) t for t in \a ts, bounded by \a bounds. */
-int addSegment(CellComplex& cc, const V3& a, const V3& b, const std::vector<double>& ts, double h,
-               std::vector<int> bounds) {
-  Cell c;
-  c.dim = 1;
-  c.h = h;
-  for (double t : ts) c.samples.emplace_back(V3(a + (b - a) * t));
-  c.boundary = std::move(bounds);
-  return cc.addCell(std::move(c));
-}
-
-std::vector<double> interiorParams(int n) {  // (1..n) / (n + 1)
-  std::vector<double> t;
-  for (int i = 1; i <= n; ++i) t.push_back(double(i) / double(n + 1));
-  return t;
-}
 
 // ---------------------------------------------------------------------------------------
 // omega (9.3)
@@ -289,23 +277,6 @@ TEST(CellComplexFig96, SmoothBlendKeepsInterpolationAndChangesTheCorners) {
 
 // ---------------------------------------------------------------------------------------
 // A unit square patch bounded by 4 straight curves and 4 corner points.
-
-CellComplex unitSquare() {
-  CellComplex cc;
-  const V3 p[4] = {V3(0, 0, 0), V3(1, 0, 0), V3(1, 1, 0), V3(0, 1, 0)};
-  for (const V3& c : p) cc.addPoint(c, 0.25);
-  std::vector<int> curves;
-  for (int k = 0; k < 4; ++k) curves.push_back(addSegment(cc, p[k], p[(k + 1) % 4], interiorParams(9), 0.25, {k, (k + 1) % 4}));
-  Cell f;
-  f.dim = 2;
-  f.h = 0.25;
-  for (int i = 1; i <= 9; ++i)
-    for (int j = 1; j <= 9; ++j) f.samples.emplace_back(V3(0.1 * i, 0.1 * j, 0.0));
-  f.boundary = curves;
-  cc.addCell(std::move(f));
-  cc.build();
-  return cc;
-}
 
 TEST(CellComplexSquare, ReproducesThePlane) {
   // Every sample and every boundary projection has z = 0 exactly, so the centroid does and the
@@ -597,52 +568,6 @@ TEST(CellComplexConstraints, PrescribedNormalsMakeTwoPatchesMeetSmoothly) {
 // ---------------------------------------------------------------------------------------
 // A cube: 8 points, 12 curves, 6 faces.
 
-struct Cube {
-  CellComplex cc;
-  std::vector<int> edge_ids;
-  std::vector<std::pair<int, int>> edge_ends;
-  std::vector<int> face_ids;
-  explicit Cube(int samples_per_edge = 9) {
-    for (int i = 0; i < 8; ++i) cc.addPoint(corner(i), 0.25);
-    // Edges: corner pairs differing in one bit.
-    for (int i = 0; i < 8; ++i)
-      for (int bit = 0; bit < 3; ++bit) {
-        const int j = i | (1 << bit);
-        if (j == i) continue;
-        edge_ends.push_back({i, j});
-        edge_ids.push_back(addSegment(cc, corner(i), corner(j), interiorParams(samples_per_edge), 0.25, {i, j}));
-      }
-    // Faces: axis a fixed at value v; samples on the 9 x 9 interior grid.
-    for (int a = 0; a < 3; ++a)
-      for (int v = 0; v < 2; ++v) {
-        Cell f;
-        f.dim = 2;
-        f.h = 0.25;
-        const int b = (a + 1) % 3, c = (a + 2) % 3;
-        for (int i = 1; i <= 9; ++i)
-          for (int j = 1; j <= 9; ++j) {
-            V3 p;
-            p(a) = v;
-            p(b) = 0.1 * i;
-            p(c) = 0.1 * j;
-            f.samples.emplace_back(p);
-          }
-        for (std::size_t e = 0; e < edge_ends.size(); ++e) {
-          const V3 p = corner(edge_ends[e].first), q = corner(edge_ends[e].second);
-          if (p(a) == v && q(a) == v) f.boundary.push_back(edge_ids[e]);
-        }
-        face_ids.push_back(cc.addCell(std::move(f)));
-      }
-    cc.build();
-  }
-  static V3 corner(int i) { return V3(i & 1, (i >> 1) & 1, (i >> 2) & 1); }
-  int edgeBetween(int i, int j) const {
-    for (std::size_t e = 0; e < edge_ends.size(); ++e)
-      if ((edge_ends[e].first == i && edge_ends[e].second == j) || (edge_ends[e].first == j && edge_ends[e].second == i))
-        return edge_ids[e];
-    return -1;
-  }
-};
 
 TEST(CellComplexCube, NearAnEdgeLandsOnTheEdgeSegment) {
   // The straight edge is reproduced exactly (collinear samples and end points: the covariance

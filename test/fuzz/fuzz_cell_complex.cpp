@@ -13,6 +13,7 @@
 // crash, a sanitizer report, another exception, a hang, a projection with status Ok and a
 // non-finite point, or a mesh (meshCellComplex) with a vertex index out of range is a bug.
 #include <pss/cellcomplex/cell_complex.h>
+#include <pss/cellcomplex/complex_ray.h>
 #include <pss/cellcomplex/complex_mesh.h>
 #include <pss/common/exceptions.h>
 
@@ -99,6 +100,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const Eigen::Vector3d x = s.position + cell.h * off;
     for (const pss::CellProjection& r : {cc.project(s.position), cc.project(x), cc.projectOntoCell(0, x)})
       if (r.status == pss::PointStatus::Ok && !r.point.allFinite()) std::abort();  // the property under test
+    // A ray from x through the sample: a hit is finite, with a unit normal facing the origin
+    // when it has one, on the ray's front side.
+    pss::ComplexRayOptions ro;
+    ro.max_steps = 100;
+    const pss::ComplexRayCaster caster(cc, ro);
+    const pss::ComplexRayHit h = caster.intersect(x, s.position - x + Eigen::Vector3d(1e-3, 0, 0) * cell.h);
+    if (h.hit() && (!h.point.allFinite() || !std::isfinite(h.t) || h.t < -1e-6 * cell.h || h.cell < 0)) std::abort();
+    if (h.hit() && h.normal.allFinite() && std::abs(h.normal.norm() - 1.0) > 1e-6) std::abort();
   }
   // The mesh of the complex: indices in range.
   const pss::ComplexMesh m = pss::meshCellComplex(cc);

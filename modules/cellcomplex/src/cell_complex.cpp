@@ -192,6 +192,15 @@ void CellComplex::build() {
   built_ = true;
 }
 
+void CellComplex::cellBounds(int id, Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+  requireBuilt("cellBounds");
+  if (id < 0 || id >= size())
+    throw InvalidInputError("CellComplex::cellBounds: cell id " + std::to_string(id) + " out of range [0, " +
+                            std::to_string(size()) + ")");
+  lo = box_min_[std::size_t(id)];
+  hi = box_max_[std::size_t(id)];
+}
+
 void CellComplex::requireBuilt(const char* function) const {
   if (!built_) throw InvalidInputError(std::string("CellComplex::") + function + ": the complex is not built (call build() after adding cells)");
 }

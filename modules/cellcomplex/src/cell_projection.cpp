@@ -430,6 +430,19 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
       }
     }
     res.sweeps = sweep;
+    if (sweep == 1 && best >= 0) {
+      // The nearest candidate outside the winner and its closure (the ray's step bound).
+      std::vector<int> closure{best};
+      for (std::size_t k = 0; k < closure.size(); ++k)
+        for (int b : cells_[std::size_t(closure[k])].boundary)
+          if (std::find(closure.begin(), closure.end(), b) == closure.end()) closure.push_back(b);
+      for (int id : active) {
+        const CellEval& e = query.evals[std::size_t(id)];
+        if (!e.done || !e.valid || !e.in_support) continue;
+        if (std::find(closure.begin(), closure.end(), id) != closure.end()) continue;
+        res.other_distance = std::min(res.other_distance, (e.point - y).norm());
+      }
+    }
     if (best < 0) {
       // No candidate: say why, if a cell in reach failed numerically.
       CellProjection none;

@@ -83,7 +83,11 @@ struct CellComplexOptions {
   double local_tolerance = 1e-10;  ///< local fixed point: step below this times the cell's h (> 0)
   int max_sweeps = 30;             ///< cap of the repeated inductive sweep (>= 1)
   double sweep_tolerance = 1e-10;  ///< complex fixed point: step below this times the landed cell's h (> 0)
-  double eigen_gap = 1e-12;        ///< relative eigen-gap (of the trace) below which a frame is degenerate
+  /** Relative eigen-gap (of the trace) below which a frame is degenerate. As the surface's:
+   *  the closed-form 3x3 solver separates a nearly repeated pair only to ~sqrt(eps) of the
+   *  trace, so a smaller threshold takes rounding noise for a frame (a patch weighted by
+   *  collinear points only, next to its boundary curve, got an arbitrary normal at 1e-12). */
+  double eigen_gap = 1e-6;
   int threads = 0;                 ///< OpenMP threads of the batch projection, 0 = all; results do not depend on it
 };
 
@@ -98,6 +102,11 @@ struct CellProjection {
   /** Unit tangent of a 1-cell result, NaN otherwise (sign arbitrary). */
   Eigen::Vector3d tangent = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   int sweeps = 0;  ///< inductive sweeps used
+  /** Distance from the query point to the nearest candidate of the first sweep on a cell
+   *  other than the winning cell and its closure (its boundary cells, recursively); infinity
+   *  when there is none. The rest of the complex is about that far away: the ray
+   *  intersection bounds the steps it takes beyond |P(x) - x| by it [recon]. */
+  double other_distance = std::numeric_limits<double>::infinity();
 };
 
 /** \brief A point-sampled cell complex and its projection operator (seed ch. 9). */
@@ -143,6 +152,10 @@ public:
   /** \brief project() for every column of \a points, in parallel (options().threads);
    *  identical results for any thread count. */
   std::vector<CellProjection> projectPoints(const Eigen::Ref<const Eigen::Matrix3Xd>& points) const;
+
+  /** \brief The axis-aligned box of cell \a id after build(): its samples and its boundary
+   *  cells' boxes, expanded by its h. Every projection onto the cell lies inside it. */
+  void cellBounds(int id, Eigen::Vector3d& lo, Eigen::Vector3d& hi) const;
 
 private:
   struct Query;
