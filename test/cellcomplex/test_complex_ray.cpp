@@ -4,7 +4,9 @@
 // surface within the bias of the projection tests, fixed points of P), misses and bad rays.
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/cellcomplex/complex_ray.h>
+#include <pss/cellcomplex/mesh_complex.h>
 #include <pss/common/exceptions.h>
+#include <pss/io/triangle_mesh_io.h>
 #include "support/expect_invalid.h"
 #include "complex_shapes.h"
 
@@ -13,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <vector>
@@ -359,6 +362,99 @@ TEST(ComplexRayCylinder, HitsTheSideMissesThroughTheOpenEnds) {
   ASSERT_TRUE(in.hit());
   EXPECT_NEAR(in.point.x(), 1.0, bias);
   EXPECT_NEAR(in.normal.x(), -1.0, 1e-3);
+}
+
+// ---------------------------------------------------------------------------------------
+// A real part: the fandisk complex at 30 deg (data/fandisk.off) against its own mesh.
+
+/** The first crossing t > 0 of o + t d with triangle (a, b, c) (Moeller-Trumbore), or +inf. */
+double rayTriangle(const V3& o, const V3& d, const V3& a, const V3& b, const V3& c) {
+  const V3 e1 = b - a, e2 = c - a, p = d.cross(e2);
+  const double det = e1.dot(p);
+  if (std::abs(det) < 1e-300) return std::numeric_limits<double>::infinity();
+  const V3 s = o - a;
+  const double u = s.dot(p) / det;
+  if (u < 0.0 || u > 1.0) return std::numeric_limits<double>::infinity();
+  const V3 q = s.cross(e1);
+  const double v = d.dot(q) / det;
+  if (v < 0.0 || u + v > 1.0) return std::numeric_limits<double>::infinity();
+  const double t = e2.dot(q) / det;
+  return t > 0.0 ? t : std::numeric_limits<double>::infinity();
+}
+
+TEST(ComplexRayFandisk, HitsLieOnTheMesh) {
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
+  CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
+  cc.build();
+  double edge = 0.0;
+  for (Eigen::Index f = 0; f < m.triangles.cols(); ++f)
+    for (int k = 0; k < 3; ++k)
+      edge += (m.vertices.col(m.triangles(k, f)) - m.vertices.col(m.triangles((k + 1) % 3, f))).norm();
+  edge /= 3.0 * double(m.triangles.cols());
+  const V3 lo = m.vertices.rowwise().minCoeff(), hi = m.vertices.rowwise().maxCoeff();
+  const V3 centre = 0.5 * (lo + hi);
+  const double radius = 0.5 * (hi - lo).norm();
+  const ComplexRayCaster caster(cc);
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<int> pick(0, int(m.vertices.cols()) - 1);
+  std::vector<double> dt, angle;
+  int hits = 0, agree = 0, rays = 0;
+  for (int i = 0; i < 120; ++i) {
+    const V3 target = m.vertices.col(pick(rng));
+    const V3 origin = centre + 2.0 * radius * randomUnit(rng);
+    const V3 d = (target - origin).normalized();
+    double tm = std::numeric_limits<double>::infinity();
+    int tri = -1;
+    for (Eigen::Index f = 0; f < m.triangles.cols(); ++f) {
+      const double t = rayTriangle(origin, d, m.vertices.col(m.triangles(0, f)), m.vertices.col(m.triangles(1, f)),
+                                   m.vertices.col(m.triangles(2, f)));
+      if (t < tm) tm = t, tri = int(f);
+    }
+    if (tri < 0) continue;  // through a crack between triangles at the vertex
+    ++rays;
+    const ComplexRayHit h = caster.intersect(origin, d);
+    if (!h.hit() && std::getenv("PSS_DEBUG_RAYS")) {
+      const pss::CellProjection pm = cc.project(origin + tm * d);
+      std::printf("ray %d: no hit (%s, %d steps); mesh t %.5g, cos %.3f, mesh point projects %.3g edges away onto cell %d (%s)\n", i,
+                  toString(h.status), h.steps, tm, std::abs(d.dot((m.vertices.col(m.triangles(1, tri)) - m.vertices.col(m.triangles(0, tri))).cross(m.vertices.col(m.triangles(2, tri)) - m.vertices.col(m.triangles(0, tri))).normalized())),
+                  (pm.point - (origin + tm * d)).norm() / edge, pm.cell, toString(pm.status));
+    }
+    if (!h.hit()) continue;
+    ++hits;
+    ASSERT_TRUE(h.point.allFinite());
+    ASSERT_TRUE(h.normal.allFinite());
+    EXPECT_LT(h.normal.dot(d), 0.0);
+    const V3 a = m.vertices.col(m.triangles(0, tri)), b = m.vertices.col(m.triangles(1, tri)),
+             c = m.vertices.col(m.triangles(2, tri));
+    const V3 n = (b - a).cross(c - a).normalized();
+    const double cosine = std::abs(n.dot(d));
+    // The depth difference across the surface: the offset of the complex from the mesh along
+    // the mesh normal.
+    dt.push_back(std::abs(h.t - tm) * cosine / edge);
+    if (std::abs(h.t - tm) * cosine < edge) ++agree;
+    else if (std::getenv("PSS_DEBUG_RAYS")) {
+      const pss::CellProjection pm = cc.project(origin + tm * d);
+      std::printf("ray %d: t %.5g mesh %.5g (%+.3g edges) cell %d dim %d steps %d cos %.3f; mesh point projects %.3g edges away onto cell %d (%d)\n", i, h.t, tm, (h.t - tm) / edge, h.cell, h.dim, h.steps, cosine,
+                  (pm.point - (origin + tm * d)).norm() / edge, pm.cell, int(pm.status));
+    }
+    angle.push_back(std::acos(std::min(1.0, std::abs(h.normal.dot(n)))) * 180.0 / kPi);
+  }
+  std::sort(dt.begin(), dt.end());
+  std::sort(angle.begin(), angle.end());
+  ASSERT_FALSE(dt.empty());
+  std::printf("fandisk rays: %d of %d hit, %d within one edge length of the mesh; depth offset / edge median %.3g, "
+              "90%% %.3g; normal vs the mesh triangle median %.3g deg, 90%% %.3g deg\n",
+              hits, rays, agree, dt[dt.size() / 2], dt[dt.size() * 9 / 10], angle[angle.size() / 2],
+              angle[angle.size() * 9 / 10]);
+  // The projections of the vertices are within 0.36 edges for 99 % (test_mesh_complex): the hits
+  // should be the same surface, in front, on nearly every ray. PSS_DEBUG_RAYS=1 lists the others.
+  // Measured: 117 of 119 hit, 114 within an edge; the 3 off lie on a patch's spurious sheet in
+  // front of the mesh (a concave patch is not trimmed by its half-spaces, math.md section 10),
+  // the 2 misses pass 2e-4 from a curve between two patches that do not quite close up there.
+  EXPECT_GE(hits, rays * 95 / 100);
+  EXPECT_GE(agree, rays * 95 / 100);
+  EXPECT_LT(dt[dt.size() / 2], 0.05);
+  EXPECT_LT(angle[angle.size() / 2], 5.0);
 }
 
 }  // namespace

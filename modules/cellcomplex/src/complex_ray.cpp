@@ -129,7 +129,7 @@ ComplexRayHit ComplexRayCaster::intersect(const Eigen::Vector3d& origin, const E
   const ComplexRayOptions& o = options_;
   for (const auto& piece : merged) {
     double t = piece.first;
-    double last_step = 0.0;  // the last forward move along the ray
+    double t_free = piece.first;  // [piece.first, t_free] is known to be free of the complex
     int newton = 0;
     while (t <= piece.second) {
       if (hit.steps >= o.max_steps) {
@@ -150,6 +150,10 @@ ComplexRayHit ComplexRayCaster::intersect(const Eigen::Vector3d& origin, const E
       const CellProjection p = cc_.project(y);
       ++hit.steps;
       double step = o.max_step * h_local;
+      // The part of the step known free: all of it where no cell has support (OutOfDomain);
+      // none where a cell in reach failed (NoConvergence, Degenerate: geometry may be there,
+      // and a later plane iteration may come back to it).
+      double free = p.status == PointStatus::OutOfDomain ? step : 0.0;
       if (p.status == PointStatus::Ok) {
         const double h = cc_.cell(p.cell).h;
         const double dist = (p.point - y).norm();
@@ -171,19 +175,17 @@ ComplexRayHit ComplexRayCaster::intersect(const Eigen::Vector3d& origin, const E
           // Plane iteration: the crossing of the tangent plane at P(y). Forwards at most the
           // longest step (as far as sphere tracing may go blind) and not beyond the distance to
           // the rest of the complex (P's other_distance: a wall ahead that is not this patch's
-          // would be passed); backwards only into the last
-          // step (the ray crossed the patch there; a crossing further back is the plane's
-          // extension beyond the patch, where the ray was already seen to pass).
+          // would be passed); backwards only to t_free, the part of the ray the free balls of
+          // sphere tracing have cleared (a crossing further back is the plane's extension
+          // beyond the patch, where the ray was already seen to pass).
           const double dt = p.normal.dot(p.point - y) / cosine;
           ++newton;
           const double next = t + dt;
           const double slack = o.tolerance * h;
           const bool forward = dt >= 0.0 && dt <= std::min(step, p.other_distance);
-          const bool back = dt < 0.0 && -dt <= last_step + slack;
+          const bool back = dt < 0.0 && next >= t_free - slack;
           if (std::isfinite(next) && (forward || back) && next >= piece.first - slack && next <= piece.second + slack) {
-            const double moved = std::clamp(next, piece.first, piece.second);
-            last_step = std::max(0.0, moved - t);
-            t = moved;
+            t = std::clamp(next, piece.first, piece.second);
             continue;
           }
         }
@@ -204,10 +206,11 @@ ComplexRayHit ComplexRayCaster::intersect(const Eigen::Vector3d& origin, const E
           safe = std::max(safe, std::min(bent, o.kappa * p.other_distance));
         }
         step = std::min(step, safe);
+        free = std::min(step, o.kappa * std::min(dist, p.other_distance));
       }
       if (!(t + step > t)) break;  // the step vanished against t (a ray far from its origin)
+      t_free = std::max(t_free, t + free);
       t += step;
-      last_step = step;
     }
   }
   return hit;

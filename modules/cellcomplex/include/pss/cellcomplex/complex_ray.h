@@ -15,7 +15,10 @@
  *  lands on a patch within newton_range x h and the ray meets its tangent plane at
  *  |n^T d| >= min_cosine, the ray parameter moves to the tangent plane's crossing (plane
  *  iteration, as the surface's rays, math.md section 4) when that crossing lies in the
- *  current piece of the ray (the union of the boxes); otherwise sphere tracing goes on. A hit is a y with
+ *  current piece of the ray (the union of the boxes), forwards no further than the longest
+ *  step and CellProjection::other_distance (the rest of the complex), backwards no further
+ *  than the part of the ray that the free balls of sphere tracing have cleared (so a patch
+ *  passed by a long step is found again); otherwise sphere tracing goes on. A hit is a y with
  *  |P(y) - y| < tolerance x h; the reported point is P(y) itself (on the complex).
  *  The normal of a hit on a patch is the patch's normal there; a hit on a curve or a point
  *  takes the normal of the adjacent patch most facing the ray. Normals face the ray's origin. */
