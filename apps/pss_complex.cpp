@@ -1,15 +1,19 @@
-// pss_complex: point-sampled cell complexes (seed ch. 9) from meshes with sharp edges, and
-// projection of point clouds onto them, in the style of the other pss tools.
+// pss_complex: point-sampled cell complexes (seed ch. 9) from meshes with sharp edges,
+// projection of point clouds onto them, their meshes and ray-cast pictures, in the style of
+// the other pss tools.
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/cellcomplex/complex_mesh.h>
+#include <pss/cellcomplex/complex_ray.h>
 #include <pss/cellcomplex/mesh_complex.h>
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/io/cell_complex_io.h>
 #include <pss/io/cloud_io.h>
+#include <pss/io/image_io.h>
 #include <pss/io/mesh_io.h>
 #include <pss/io/triangle_mesh_io.h>
 
+#include "camera_options.h"
 #include "tool_support.h"
 
 #include <pcl/common/io.h>
@@ -22,6 +26,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -37,10 +42,17 @@ namespace {
 
 const char* const kTool = "pss_complex";
 
+// The shading of pss_render: two-sided Lambert under a headlight plus ambient.
+constexpr double kAmbient = 0.15;
+const unsigned char kBackground[3] = {32, 32, 40};
+const double kBaseColour[3] = {0.85, 0.82, 0.75};
+
 struct Settings {
-  std::string command;          // build | project
+  std::string command;          // build | project | mesh | render
   std::string input, query, output;
   pss::MeshComplexOptions mesh;  // -angle -corner_angle -h_factor
+  pss::tools::CameraSettings cam;  // render: -width -height -view -up -from -look_at -azimuth -elevation -fov
+  bool cell_colours = false;       // render: -cells
   int threads = 0;
   bool ascii = false;
   bool verbose = false;
@@ -51,6 +63,7 @@ void printHelp() {
   print_info("Syntax is: %s build mesh.{off,ply} complex.ply [options]\n", kTool);
   print_info("           %s project complex.ply query.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
   print_info("           %s mesh complex.ply output.{ply,vtk,obj} [options]\n", kTool);
+  print_info("           %s render complex.ply output.png [options]\n", kTool);
   print_info(
       "  build: turns a triangle mesh with sharp edges into a point-sampled cell complex (seed\n"
       "  ch. 9, Fig. 9.9): edges whose dihedral angle exceeds -angle, open boundary edges and\n"
@@ -68,7 +81,12 @@ void printHelp() {
       "  mesh: a triangle mesh in which the curves stay mesh polylines shared by the patches\n"
       "  they bound: per patch, a Delaunay triangulation (in the patch's principal plane) of its\n"
       "  samples projected onto it and of its curves' samples, keeping the triangles whose\n"
-      "  centroid projects onto the patch; a patch must be a height field over that plane.\n");
+      "  centroid projects onto the patch; a patch must be a height field over that plane.\n"
+      "  render: ray-casts the complex into an 8-bit RGB PNG, as pss_render does a cloud: the\n"
+      "  frontmost hit over all cells (sphere tracing on the projection, plane iteration on the\n"
+      "  patches), shaded by the patch normal (two-sided Lambert under a headlight, plus ambient),\n"
+      "  background elsewhere; the camera orbits the bounding sphere of the samples, or sits at\n"
+      "  -from. The image is identical for every thread count; it is written atomically.\n");
   print_info("  where options are:\n");
   pss::tools::printOption("    -angle A         = build: dihedral angle in degrees above which an edge is sharp, in (0, 180)",
                           std::to_string(int(d.sharp_angle_deg)));
@@ -77,6 +95,9 @@ void printHelp() {
   char hf[32];
   std::snprintf(hf, sizeof(hf), "%g", d.h_factor);
   pss::tools::printOption("    -h_factor F      = build: support radius of a cell in its mean edge lengths", hf);
+  print_info("    -cells           = render: colour each patch by its cell id (default: one colour)\n");
+  print_info("  render camera:\n");
+  pss::tools::CameraSettings::printHelp();
   pss::tools::printThreadsHelp();
   print_info("    -ascii           = write ascii instead of binary\n");
   pss::tools::printHelpTail();
@@ -99,9 +120,11 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
                [&](const std::string& a, const std::string& v) { s.mesh.corner_angle_deg = parseAngle(a, v, true); });
   parser.value("-h_factor", [&](const std::string& a, const std::string& v) { s.mesh.h_factor = pss::tools::parsePositive(a, v); });
   parser.value("-threads", [&](const std::string& a, const std::string& v) { s.threads = pss::tools::parseIntAtLeast(a, v, 1); });
+  parser.flag("-cells", [&] { s.cell_colours = true; });
+  s.cam.addTo(parser);
   const std::vector<std::string> files = parser.parse(argc, argv, help);
   if (help) return s;
-  if (files.empty()) throw UsageError("expected a command: build, project or mesh");
+  if (files.empty()) throw UsageError("expected a command: build, project, mesh or render");
   s.command = files[0];
   if (s.command == "build") {
     if (files.size() != 3) throw UsageError("build expects an input mesh and an output complex (got " + std::to_string(files.size() - 1) + " files)");
@@ -128,8 +151,14 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     } catch (const pcl::PCLException&) {
       throw UsageError("'" + s.output + "': unknown extension (expected .ply, .vtk or .obj)");
     }
+  } else if (s.command == "render") {
+    if (files.size() != 3) throw UsageError("render expects a complex and an output image (got " + std::to_string(files.size() - 1) + " files)");
+    s.input = files[1];
+    s.output = files[2];
+    if (pss::detail::lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
+    if (pss::detail::lowerExtension(s.output) != ".png") throw UsageError("'" + s.output + "': the output must be a .png file");
   } else {
-    throw UsageError("unknown command '" + s.command + "' (expected build, project or mesh)");
+    throw UsageError("unknown command '" + s.command + "' (expected build, project, mesh or render)");
   }
   if (s.input == s.output || s.query == s.output) throw UsageError("the output must not be an input file");
   return s;
@@ -340,9 +369,131 @@ int runProject(const Settings& s) {
   return 0;
 }
 
+
+/** A distinct colour per cell id (hues spaced by the golden angle, muted). */
+void cellColour(int id, double rgb[3]) {
+  const double h = std::fmod(0.618033988749895 * double(id) + 0.1, 1.0) * 6.0;
+  const int k = int(h);
+  const double f = h - k, lo = 0.35, hi = 0.9;
+  const double up = lo + (hi - lo) * f, down = hi - (hi - lo) * f;
+  const double table[6][3] = {{hi, up, lo}, {down, hi, lo}, {lo, hi, up}, {lo, down, hi}, {up, lo, hi}, {hi, lo, down}};
+  for (int c = 0; c < 3; ++c) rgb[c] = table[k % 6][c];
+}
+
+int runRender(const Settings& s) {
+  pss::tools::checkOutputPath(s.output);
+  const pss::CellComplex cc = loadComplex(s);
+  std::vector<Eigen::Vector3d> positions;
+  for (const pss::Cell& c : cc.cells())
+    for (const pss::CellSample& p : c.samples) positions.push_back(p.position);
+  std::string described;
+  const pss::PinholeCamera camera =
+      s.cam.camera({}, 0, 0, positions, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), described);
+  pss::ComplexRayOptions ro;
+  ro.threads = s.threads;
+  const pss::ComplexRayCaster caster(cc, ro);
+  const int width = camera.width, height = camera.height;
+  const int threads = s.threads > 0 ? s.threads : omp_get_max_threads();
+  print_info("Rendering ");
+  print_value("%d x %d", width, height);
+  print_info(", camera ");
+  print_value("%s", described.c_str());
+  print_info(", threads ");
+  print_value("%d\n", threads);
+
+  // Rows in chunks, so that a long rendering reports progress; every pixel comes from its own
+  // ray alone, so the chunking changes nothing in the image.
+  const std::size_t pixels = std::size_t(width) * std::size_t(height);
+  std::vector<pss::ComplexRayHit> hits(pixels);
+  const int chunk = std::max(1, 4096 / width);
+  const auto start = std::chrono::steady_clock::now();
+  auto last_report = start;
+  TicToc tt;
+  tt.tic();
+  for (int y0 = 0; y0 < height; y0 += chunk) {
+    const int y1 = std::min(height, y0 + chunk);
+    const Eigen::Index n = Eigen::Index(y1 - y0) * width;
+    Eigen::Matrix3Xd origins(3, n), directions(3, n);
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < width; ++x) {
+        const pss::Ray r = camera.ray(x, y);
+        const Eigen::Index k = Eigen::Index(y - y0) * width + x;
+        origins.col(k) = r.origin;
+        directions.col(k) = r.direction;
+      }
+    const std::vector<pss::ComplexRayHit> part = caster.intersectRays(origins, directions);
+    std::copy(part.begin(), part.end(), hits.begin() + std::ptrdiff_t(y0) * width);
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_report > std::chrono::seconds(5) && y1 < height) {
+      std::fprintf(stderr, "[%s] rendered %d of %d rows (%.0f%%) %s ... %.0f s\n", kTool, y1, height,
+                   100.0 * y1 / height, pss::tools::withThreads(threads).c_str(),
+                   std::chrono::duration<double>(now - start).count());
+      last_report = now;
+    }
+  }
+  const double ms = tt.toc();
+
+  pss::io::RgbImage image(width, height);
+  std::size_t n_hits = 0, on_dim[3] = {0, 0, 0}, unconverged = 0;
+  std::vector<int> steps;
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const pss::ComplexRayHit& h = hits[std::size_t(y) * width + x];
+      unsigned char* rgb = image.pixel(x, y);
+      if (h.status == pss::PointStatus::NoConvergence) ++unconverged;
+      if (!h.hit()) {
+        std::copy(kBackground, kBackground + 3, rgb);
+        continue;
+      }
+      ++n_hits;
+      if (h.dim >= 0 && h.dim <= 2) ++on_dim[h.dim];
+      steps.push_back(h.steps);
+      double base[3] = {kBaseColour[0], kBaseColour[1], kBaseColour[2]};
+      if (s.cell_colours && h.patch >= 0) cellColour(h.patch, base);
+      const Eigen::Vector3d d = camera.ray(x, y).direction.normalized();
+      const double lambert = h.normal.allFinite() ? std::abs(h.normal.dot(d)) : 0.0;
+      const double v = kAmbient + (1.0 - kAmbient) * lambert;
+      for (int c = 0; c < 3; ++c)
+        rgb[c] = static_cast<unsigned char>(std::lround(std::clamp(255.0 * base[c] * v, 0.0, 255.0)));
+    }
+  std::sort(steps.begin(), steps.end());
+  print_info("Rendered ");
+  print_value("%zu", pixels);
+  print_info(" pixels in ");
+  print_value("%g", ms);
+  print_info(" ms (");
+  print_value("%.4g", ms > 0 ? double(pixels) / (ms * 1e-3) : 0.0);
+  print_info(" pixels/s): ");
+  print_value("%zu", n_hits);
+  print_info(" hits (");
+  print_value("%zu", on_dim[2]);
+  print_info(" on patches, ");
+  print_value("%zu", on_dim[1]);
+  print_info(" on curves, ");
+  print_value("%zu", on_dim[0]);
+  print_info(" on points)");
+  if (!steps.empty()) {
+    print_info(", median ");
+    print_value("%d", steps[steps.size() / 2]);
+    print_info(" projections per hit");
+  }
+  if (unconverged > 0) {
+    print_info(", ");
+    print_value("%zu", unconverged);
+    print_info(" rays gave up (background)");
+  }
+  print_info("\n");
+  if (n_hits == 0) PCL_WARN("[%s] no ray hit the complex; the image is background only\n", kTool);
+  tt.tic();
+  pss::io::saveRgbPng(s.output, image);
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(width) + " x " + std::to_string(height) + " RGB");
+  return 0;
+}
+
 int runTool(const Settings& s) {
   if (s.command == "build") return runBuild(s);
   if (s.command == "mesh") return runMesh(s);
+  if (s.command == "render") return runRender(s);
   return runProject(s);
 }
 

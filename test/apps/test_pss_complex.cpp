@@ -4,7 +4,9 @@
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/io/cell_complex_io.h>
 #include <pss/io/cloud_io.h>
+#include <pss/io/image_io.h>
 #include <pss/io/triangle_mesh_io.h>
+#include <pss/surface/pinhole_camera.h>
 
 #include <pcl/conversions.h>
 #include <pcl/point_types.h>
@@ -129,6 +131,12 @@ const BadCase kBadCases[] = {
     {"ProjectInvalidComplex", "project bad_complex.ply query.pcd OUT/o.pcd", "bad_complex.ply", 1},
     {"ProjectMissingQuery", "project bad_complex.ply", "project expects a complex, a query cloud and an output cloud", 2},
     {"UnknownOption", "build cube.off OUT/c.ply -frobnicate", "unknown option '-frobnicate'", 2},
+    {"RenderWrongExtension", "render bad_complex.ply OUT/r.jpg", "the output must be a .png file", 2},
+    {"RenderInvalidComplex", "render bad_complex.ply OUT/r.png", "bad_complex.ply", 1},
+    {"RenderMissingComplex", "render nothere.ply OUT/r.png", "nothere.ply", 1},
+    {"RenderMissingOutput", "render bad_complex.ply", "render expects a complex and an output image", 2},
+    {"RenderBadWidth", "render bad_complex.ply OUT/r.png -width 0", "-width", 2},
+    {"RenderBadElevation", "render bad_complex.ply OUT/r.png -elevation 100", "-elevation", 2},
 };
 
 class PssComplexBadInput : public PssComplex, public ::testing::WithParamInterface<BadCase> {};
@@ -145,7 +153,8 @@ INSTANTIATE_TEST_SUITE_P(Table, PssComplexBadInput, ::testing::ValuesIn(kBadCase
 TEST_F(PssComplex, HelpListsTheOptionsWithTheirDefaults) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "mesh complex.ply output.{ply,vtk,obj}", "-angle A",
+  for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "mesh complex.ply output.{ply,vtk,obj}",
+                        "render complex.ply output.png", "-azimuth A", "-width W", "-cells", "-angle A",
                         "(default: 30)", "-corner_angle C", "(default: 60)", "-h_factor F", "(default: 2.5)",
                         "-threads N", "-ascii", "Exit status"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
@@ -204,6 +213,78 @@ TEST_F(PssComplex, MeshesTheCubeWithItsEdges) {
     for (int k = 0; k < 3; ++k) d = std::min({d, std::abs(p(k)), std::abs(p(k) - 1)});
     EXPECT_LT(d, 1e-6);
   }
+}
+
+TEST_F(PssComplex, RendersTheCube) {
+  // The default orbit camera (azimuth 30, elevation 20, fov 30, up +y) around the bounding
+  // sphere of the samples, which include the corners: centre (0.5, 0.5, 0.5), radius sqrt(3)/2.
+  // The cube's faces are exact planes ending at their edges, so the picture is the box's: per
+  // pixel, the first crossing of the ray with [0, 1]^3 and the shade 255 base (0.15 + 0.85
+  // |n . d|) of pss_render's headlight, up to pixels at the silhouette and the edges.
+  ASSERT_EQ(run("build cube.off OUT/c.ply").code, 0);
+  const Result r = run("render OUT/c.ply OUT/r.png -width 64 -height 48");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Rendering 64 x 48, camera orbit"), std::string::npos) << r.out;
+  const pss::io::RgbImage image = pss::io::loadRgbPng((out_ / "r.png").string());
+  ASSERT_EQ(image.width, 64);
+  ASSERT_EQ(image.height, 48);
+  const pss::PinholeCamera cam = pss::PinholeCamera::orbit(Eigen::Vector3d::Constant(0.5), std::sqrt(3.0) / 2.0, 30.0,
+                                                           20.0, 64, 48, 30.0, Eigen::Vector3d::UnitY());
+  const double base[3] = {0.85, 0.82, 0.75};
+  int hits = 0, wrong = 0;
+  int per_face[6] = {0, 0, 0, 0, 0, 0};
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const pss::Ray ray = cam.ray(x, y);
+      const Eigen::Vector3d o = ray.origin, d = ray.direction.normalized();
+      double t0 = -1e300, t1 = 1e300;
+      int axis = -1;
+      for (int k = 0; k < 3; ++k) {
+        double a = (0.0 - o(k)) / d(k), b = (1.0 - o(k)) / d(k);
+        if (a > b) std::swap(a, b);
+        if (a > t0) t0 = a, axis = k;
+        t1 = std::min(t1, b);
+      }
+      const bool hit = t0 <= t1 && t0 > 0.0;
+      const unsigned char* px = image.pixel(x, y);
+      const bool background = px[0] == 32 && px[1] == 32 && px[2] == 40;
+      if (!hit) {
+        wrong += !background;
+        continue;
+      }
+      ++hits;
+      const Eigen::Vector3d p = o + t0 * d;
+      ++per_face[2 * axis + (p(axis) > 0.5 ? 1 : 0)];
+      const double v = 0.15 + 0.85 * std::abs(d(axis));
+      bool ok = !background;
+      for (int c = 0; c < 3; ++c) ok = ok && std::abs(int(px[c]) - int(std::lround(255.0 * base[c] * v))) <= 2;
+      wrong += !ok;
+    }
+  std::printf("cube picture: %d of %d pixels on the box, %d differ from the box's picture\n", hits, 64 * 48, wrong);
+  EXPECT_GT(hits, 64 * 48 / 5);
+  int faces_seen = 0;
+  for (int f : per_face) faces_seen += f > 20;
+  EXPECT_EQ(faces_seen, 3);  // three faces face the camera
+  EXPECT_LE(wrong, 64 * 48 / 50);  // the silhouette and edge pixels at most
+  // Identical for any thread count.
+  ASSERT_EQ(run("render OUT/c.ply OUT/one.png -width 64 -height 48 -threads 1").code, 0);
+  ASSERT_EQ(run("render OUT/c.ply OUT/two.png -width 64 -height 48 -threads 2").code, 0);
+  EXPECT_EQ(pss::test::readFile(out_ / "one.png"), pss::test::readFile(out_ / "two.png"));
+  EXPECT_EQ(pss::test::readFile(out_ / "one.png"), pss::test::readFile(out_ / "r.png"));
+  // -cells colours the three faces apart: three distinct hues.
+  ASSERT_EQ(run("render OUT/c.ply OUT/cells.png -width 64 -height 48 -cells").code, 0);
+  const pss::io::RgbImage cells = pss::io::loadRgbPng((out_ / "cells.png").string());
+  std::map<std::array<int, 3>, int> colours;
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const unsigned char* px = cells.pixel(x, y);
+      // The hue of a pixel: its colour over its largest channel, to 1/8.
+      const int m = std::max({int(px[0]), int(px[1]), int(px[2]), 1});
+      ++colours[{8 * px[0] / m, 8 * px[1] / m, 8 * px[2] / m}];
+    }
+  int big = 0;
+  for (const auto& c : colours) big += c.second > 40;
+  EXPECT_GE(big, 4);  // the background and three faces
 }
 
 TEST_F(PssComplex, BuildsFromAPlyMesh) {
