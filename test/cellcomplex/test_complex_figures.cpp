@@ -1,6 +1,6 @@
 // The figure configurations of seed ch. 9 (issue 14): the icosahedron with and without tangent
-// constraints (Fig. 9.7), a patch bounded by one closed curve (Fig. 9.3: a spherical cap), and
-// a Moebius strip bounded by one closed curve (non-orientable).
+// constraints (Fig. 9.7), a patch bounded by one closed curve (Fig. 9.3: a spherical cap), a
+// Moebius strip bounded by one closed curve (non-orientable), and the cone of Fig. 9.8.
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/common/status.h>
 
@@ -334,4 +334,93 @@ TEST(ComplexFigures, MoebiusStripBoundedByOneClosedCurve) {
               on_strip, worst, bias, carried.dot(first));
 }
 
+// ---------------------------------------------------------------------------------------
+// Fig. 9.8: a cone (tip (0, 0, 1), rim the unit circle at z = 0, half-angle 45 deg) from 8
+// triangular cells around the tip; every curve sampled with one point, every face with three,
+// all on the cone; the cone's normals prescribed on the curve samples and the rim points, none
+// at the tip. Across the generators the surface is then tangent continuous in the limit, against
+// the faceted jump without constraints.
+
+struct Cone {
+  CellComplex cc;
+  std::vector<int> side, face;  // the 8 generator curves, the 8 faces (face k between side k and k + 1)
+  static V3 at(double a, double s) { return V3(s * std::cos(a), s * std::sin(a), 1.0 - s); }  // s = 1: the rim
+  static V3 normal(double a) { return V3(std::cos(a), std::sin(a), 1.0).normalized(); }
+  explicit Cone(bool constrained, double h = 0.9) {
+    const double step = 2 * kPi / 8;
+    const int tip = cc.addPoint(V3(0, 0, 1), h);
+    std::vector<int> rim;
+    for (int i = 0; i < 8; ++i) {
+      Cell p;
+      p.dim = 0;
+      p.h = h;
+      p.samples.emplace_back(at(i * step, 1.0), constrained ? normal(i * step) : V3::Zero());
+      rim.push_back(cc.addCell(p));
+    }
+    const auto curve = [&](const V3& p, const V3& n, std::vector<int> bounds) {
+      Cell c;
+      c.dim = 1;
+      c.h = h;
+      c.samples.emplace_back(p, constrained ? n : V3::Zero());
+      c.boundary = std::move(bounds);
+      return cc.addCell(c);
+    };
+    for (int i = 0; i < 8; ++i) side.push_back(curve(at(i * step, 0.5), normal(i * step), {tip, rim[std::size_t(i)]}));
+    std::vector<int> arc;
+    for (int i = 0; i < 8; ++i)
+      arc.push_back(curve(at((i + 0.5) * step, 1.0), normal((i + 0.5) * step), {rim[std::size_t(i)], rim[std::size_t((i + 1) % 8)]}));
+    for (int i = 0; i < 8; ++i) {
+      Cell f;
+      f.dim = 2;
+      f.h = h;
+      const double m = (i + 0.5) * step;
+      f.samples.emplace_back(at(m, 0.35));
+      f.samples.emplace_back(at(m - 0.25 * step, 0.7));
+      f.samples.emplace_back(at(m + 0.25 * step, 0.7));
+      f.boundary = {side[std::size_t(i)], side[std::size_t((i + 1) % 8)], arc[std::size_t(i)]};
+      face.push_back(cc.addCell(f));
+    }
+    cc.build();
+  }
+};
+
+/** The normal jump across generator i at s (distance from the tip over the rim's, 1 at the
+ *  rim), eps either side of it; NaN when a projection fails. */
+double coneJump(const Cone& cone, int i, double s, double eps) {
+  const double a = i * 2 * kPi / 8;
+  const V3 q = Cone::at(a, s);
+  const V3 across = V3(-std::sin(a), std::cos(a), 0.0);  // tangent to the cone, normal to the generator
+  const CellProjection p0 = cone.cc.projectOntoCell(cone.face[std::size_t((i + 7) % 8)], q - eps * across);
+  const CellProjection p1 = cone.cc.projectOntoCell(cone.face[std::size_t(i)], q + eps * across);
+  if (p0.status != PointStatus::Ok || p1.status != PointStatus::Ok || p0.dim != 2 || p1.dim != 2)
+    return std::numeric_limits<double>::quiet_NaN();
+  return degrees(p0.normal, p1.normal);
+}
+
+TEST(ComplexFigures, ConeIsSmoothAcrossItsGenerators) {
+  // With the normals prescribed, the frames at a generator tend to its normal as it is
+  // approached, but only as 1 / ln(r / h)^2 (the weight omega of the constraint against the
+  // other curve of the face, whose constraint differs by 45 deg): slowest near the tip, where
+  // the faces are narrow (the seed: "the edges are more visible towards the top"). Measured
+  // at 0.001 from the generator: 2.2 deg at s = 0.3, 0.77 at 0.5, 0.48 at 0.7; without
+  // constraints the facets meet at 23-27 deg.
+  const Cone smooth(true), plain(false);
+  double worst_plain = 180.0;
+  for (int i = 0; i < 8; ++i)
+    for (double s : {0.3, 0.5, 0.7}) {
+      const double far = coneJump(smooth, i, s, 0.01), near = coneJump(smooth, i, s, 0.001);
+      ASSERT_TRUE(std::isfinite(far) && std::isfinite(near)) << i << " " << s;
+      EXPECT_LT(near, far) << "the jump shrinks towards the curve: " << i << " " << s;
+      EXPECT_LT(near, s >= 0.5 ? 1.0 : 3.0) << i << " " << s;
+      const double flat = coneJump(plain, i, s, 0.001);
+      ASSERT_TRUE(std::isfinite(flat));
+      worst_plain = std::min(worst_plain, flat);
+      if (i == 0) std::printf("cone, s = %.1f: normal jump %.3f deg at 0.01, %.3f at 0.001 from the generator; %.3f without constraints\n", s, far, near, flat);
+    }
+  EXPECT_GT(worst_plain, 20.0);
+  // The tip has no constraint: the faces still meet in it (a cone point, not a smooth one).
+  const CellProjection t = smooth.cc.project(V3(0.01, 0.02, 1.05));
+  ASSERT_EQ(t.status, PointStatus::Ok);
+  EXPECT_LT((t.point - V3(0, 0, 1)).norm(), 1e-9);
+}
 }  // namespace
