@@ -8,7 +8,8 @@
 // Errors: the distance of the output mesh's vertices to the reference mesh (mean, max); the
 // normal error at the reference vertices within one mean edge length of a sharp edge (not on
 // it): the angle between the reference vertex normal and the normal of the output triangle
-// closest to the vertex, averaged. Then the projection cost per point, onto the complex and
+// closest to the vertex, averaged (reference_edge_normal_deg: the same for the reference mesh
+// itself, the floor of this measure). Then the projection cost per point, onto the complex and
 // onto the plain surface, of the input vertices moved off by 0.2 mean edge lengths (one
 // thread each, the libraries' default tolerances; the plain surface without curvature).
 #include "bench_common.h"
@@ -214,6 +215,11 @@ int runComplex(int argc, char** argv) {
       }
     }
 
+    // The floor of the normal error: the reference mesh against itself (face normals against
+    // the area-weighted vertex normals).
+    Output floor;
+    score(toPoints(c.ref_v), toFaces(c.input_f), ref, edge_vertices, edge_normals, threads, floor);
+
     // The complex.
     Output cx;
     MeshComplexInfo info;
@@ -313,10 +319,11 @@ int runComplex(int argc, char** argv) {
                 fmt(cx.edge_normal_deg).c_str(), fmt(ps.edge_normal_deg).c_str(), fmt(po.edge_normal_deg).c_str());
     std::printf("BENCH complex_detail case=%s vertices=%ld mean_edge=%s edge_vertices=%zu threads=%d complex_s=%s "
                 "pss_s=%s poisson_s=%s complex_max_err=%s pss_max_err=%s poisson_max_err=%s complex_faces=%zu "
-                "pss_faces=%zu poisson_faces=%zu pss_support=%s\n",
+                "pss_faces=%zu poisson_faces=%zu pss_support=%s reference_edge_normal_deg=%s\n",
                 c.name.c_str(), long(c.input_v.cols()), fmt(edge).c_str(), edge_vertices.size(), threads,
                 fmt(cx.seconds).c_str(), fmt(ps.seconds).c_str(), fmt(po.seconds).c_str(), fmt(cx.max_err).c_str(),
-                fmt(ps.max_err).c_str(), fmt(po.max_err).c_str(), cx.faces, ps.faces, po.faces, pss_support.c_str());
+                fmt(ps.max_err).c_str(), fmt(po.max_err).c_str(), cx.faces, ps.faces, po.faces, pss_support.c_str(),
+                fmt(floor.edge_normal_deg).c_str());
 
     // Projection cost per point, one thread each, same query points.
     std::mt19937 rng(3);
