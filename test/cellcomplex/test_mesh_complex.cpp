@@ -428,8 +428,8 @@ TEST(ComplexMesh, FandiskMeshStatistics) {
   // Measured, not a quality claim: the patches of the fandisk are meshed in their principal
   // planes; a patch that is not a height field over that plane loses triangles (holes), and
   // a Delaunay triangle across a concave stretch of a boundary whose centroid still projects
-  // onto the patch overlaps its neighbour. Measured: 6425 vertices, 12657 triangles (the
-  // input: 12946), 167 open edges, 97 edges in more than two triangles, 0.4 s.
+  // onto the patch overlaps its neighbour. Measured: 6426 vertices, 12660 triangles (the
+  // input: 12946), 164 open edges, 97 edges in more than two triangles, 0.2 s.
   const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
   CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
   cc.build();

@@ -163,6 +163,10 @@ void CellComplex::build() {
   std::stable_sort(order_.begin(), order_.end(),
                    [this](int a, int b) { return cells_[std::size_t(a)].dim < cells_[std::size_t(b)].dim; });
   grids_.assign(std::size_t(n), nullptr);
+  has_normals_.assign(std::size_t(n), 0);
+  for (int id = 0; id < n; ++id)
+    for (const auto& smp : cells_[std::size_t(id)].samples)
+      if (smp.normal.squaredNorm() > 0.0) has_normals_[std::size_t(id)] = 1;
   box_min_.assign(std::size_t(n), Eigen::Vector3d::Zero());
   box_max_.assign(std::size_t(n), Eigen::Vector3d::Zero());
   // Dimension order puts every boundary cell before the cells it bounds.

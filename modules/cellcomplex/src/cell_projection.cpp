@@ -11,6 +11,8 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace pss {
 namespace {
@@ -69,6 +71,7 @@ struct CellComplex::Query {
   const CellComplex& self;
   std::vector<CellEval> evals;  // at y0
   Eigen::Vector3d y0;
+  mutable std::vector<std::pair<int, double>> scratch;  // fitCell's weighted samples (not re-entered)
 
   const CellEval& eval(int id);
   CellEval evalCell(int id, const Eigen::Vector3d& y);
@@ -110,11 +113,14 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
   // Centroid (9.2): theta over the own samples, omega over the boundary projections.
   Eigen::Vector3d own_sum = Eigen::Vector3d::Zero();
   double own_w = 0.0;
+  std::vector<std::pair<int, double>>& weighted = scratch;  // the samples that weigh, in grid order
+  weighted.clear();
   grid.forEachInBall(z, [&](int i, double d2) {
     const double w = theta.value(std::sqrt(d2) / h);
     if (w > 0.0) {
       own_sum += w * grid.points()[std::size_t(i)];
       own_w += w;
+      weighted.push_back({i, w});
     }
   });
   fit.omega.assign(terms.size(), 0.0);
@@ -144,13 +150,10 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
   // 9.6) has no frame without them]; a pole's term vanishes in the limit (c -> q_j).
   const Eigen::Vector3d centre = opt.covariance_at_centroid ? fit.c : z;
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  grid.forEachInBall(z, [&](int i, double d2) {
-    const double w = theta.value(std::sqrt(d2) / h);
-    if (w > 0.0) {
-      const Eigen::Vector3d d = grid.points()[std::size_t(i)] - centre;
-      cov.noalias() += w * d * d.transpose();
-    }
-  });
+  for (const auto& iw : weighted) {  // the same samples and weights in the same order as above
+    const Eigen::Vector3d d = grid.points()[std::size_t(iw.first)] - centre;
+    cov.noalias() += iw.second * d * d.transpose();
+  }
   for (std::size_t k = 0; k < terms.size(); ++k) {
     if (fit.omega[k] > 0.0) {
       const Eigen::Vector3d d = terms[k].q - centre;
@@ -200,12 +203,30 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
     cov += extra;
   }
 
-  const SymmetricEigen3 eig = eigenSymmetric3(cov);
-  const double trace = eig.values.sum();
+  // The frame: a patch's normal is the smallest eigenvector of cov, a curve's tangent the
+  // largest, i.e. the smallest of trace I - cov (eigenvalues lambda_0 + lambda_1 <= ... ,
+  // positive semi-definite, the same gap). The Newton solver of the smallest pair is a fifth
+  // of the closed form; it declines a nearly repeated pair, which the closed form then judges.
+  const double trace = cov.trace();
   if (!std::isfinite(trace)) return false;
-  const double gap = cell.dim == 1 ? eig.values(2) - eig.values(1) : eig.values(1) - eig.values(0);
+  double gap = 0.0;
+  bool solved = false;
+  if (trace > 0.0) {
+    double l0 = 0.0, l1 = 0.0;
+    Eigen::Vector3d v;
+    const Eigen::Matrix3d m = cell.dim == 1 ? Eigen::Matrix3d(trace * Eigen::Matrix3d::Identity() - cov) : cov;
+    if (smallestEigenpair(m, l0, l1, v)) {
+      gap = l1 - l0;
+      fit.dir = v;
+      solved = true;
+    }
+  }
+  if (!solved) {
+    const SymmetricEigen3 eig = eigenSymmetric3(cov);
+    gap = cell.dim == 1 ? eig.values(2) - eig.values(1) : eig.values(1) - eig.values(0);
+    fit.dir = cell.dim == 1 ? eig.vectors.col(2) : eig.vectors.col(0);
+  }
   fit.degenerate = !(trace > 0.0) || !(gap > opt.eigen_gap * trace);
-  fit.dir = cell.dim == 1 ? eig.vectors.col(2) : eig.vectors.col(0);
   if (pole_frame.squaredNorm() > 0.0) {
     // At the pole omega is infinite: the prescribed frame is the frame [recon: exact
     // interpolation of the constraint instead of a dominant but finite term].
@@ -310,7 +331,7 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
 
   // Interpolated constraint normal of a curve (passed on to the patches it bounds, 9.3.1):
   // the theta-weighted average of its samples' normals, sign-aligned to the first.
-  if (cell.dim == 1 && opt.use_constraints) {
+  if (cell.dim == 1 && opt.use_constraints && self.has_normals_[std::size_t(id)]) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Vector3d ref = Eigen::Vector3d::Zero();
     const WeightKernel theta(opt.kernel);
@@ -408,6 +429,23 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
   for (int sweep = 1; sweep <= options_.max_sweeps; ++sweep) {
     query.y0 = y;
     for (auto& e : query.evals) e = CellEval();
+    if (sweep > 1 && res.cell >= 0) {
+      // The confirming sweep at P(x): the landed cell's candidate (or, onto one cell, that
+      // cell's) comes back to y within the tolerance, so no candidate is nearer than that;
+      // accept it without evaluating the rest (an exact tie with another cell's candidate is
+      // the only case a full sweep could name another cell, at the same point).
+      const int id = only_cell >= 0 ? only_cell : res.cell;
+      const CellEval& e = query.eval(id);
+      if (e.valid && e.in_support && e.landed == res.cell &&
+          (e.point - y).norm() < options_.sweep_tolerance * cells_[std::size_t(res.cell)].h) {
+        res.point = e.point;
+        res.normal = e.normal;
+        res.tangent = e.tangent;
+        res.sweeps = sweep;
+        res.status = PointStatus::Ok;
+        return res;
+      }
+    }
     // One inductive sweep (9.1): cells in dimension order, boundaries first (memoised).
     int best = -1;
     double best_d = std::numeric_limits<double>::infinity();

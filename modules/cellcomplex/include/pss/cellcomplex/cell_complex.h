@@ -168,6 +168,7 @@ private:
   std::vector<int> order_;                            // cells sorted by dimension, then id
   std::vector<Eigen::Vector3d> box_min_, box_max_;   // per cell, including boundary cells, expanded by h
   std::vector<std::shared_ptr<const detail::CellGrid>> grids_;  // per cell, immutable after build()
+  std::vector<char> has_normals_;                     // per cell: a sample carries a normal constraint
 };
 
 }  // namespace pss
