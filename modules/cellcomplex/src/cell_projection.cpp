@@ -69,8 +69,11 @@ Eigen::Vector3d naturalTangent(const Eigen::Matrix3d& cov) { return eigenSymmetr
 struct CellComplex::Query {
   explicit Query(const CellComplex& cc) : self(cc), evals(cc.cells_.size()) {}
   const CellComplex& self;
-  std::vector<CellEval> evals;  // at y0
+  std::vector<CellEval> evals;  // at y0, valid where stamps[id] == sweep
+  std::vector<int> stamps = std::vector<int>(evals.size(), -1);
+  int sweep = 0;  // the current sweep (1, 2, ...): a new one invalidates all evals at once
   Eigen::Vector3d y0;
+  bool done(int id) const { return stamps[std::size_t(id)] == sweep; }
   mutable std::vector<std::pair<int, double>> scratch;  // fitCell's weighted samples (not re-entered)
 
   const CellEval& eval(int id);
@@ -81,9 +84,10 @@ struct CellComplex::Query {
 
 const CellEval& CellComplex::Query::eval(int id) {
   CellEval& e = evals[std::size_t(id)];
-  if (!e.done) {
+  if (!done(id)) {
     e = evalCell(id, y0);
     e.done = true;
+    stamps[std::size_t(id)] = sweep;
   }
   return e;
 }
@@ -404,7 +408,7 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
     res.status = PointStatus::InvalidInput;
     return res;
   }
-  std::vector<int> active;
+  std::vector<int> closure_cells;  // onto one cell: it and its closure, in dimension order
   if (only_cell >= 0) {
     std::vector<char> in(cells_.size(), 0);
     std::vector<int> stack{only_cell};
@@ -419,16 +423,15 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
         }
     }
     for (int id : order_)
-      if (in[std::size_t(id)]) active.push_back(id);
-  } else {
-    active = order_;
+      if (in[std::size_t(id)]) closure_cells.push_back(id);
   }
+  const std::vector<int>& active = only_cell >= 0 ? closure_cells : order_;
 
   Query query(*this);
   Eigen::Vector3d y = x;
   for (int sweep = 1; sweep <= options_.max_sweeps; ++sweep) {
     query.y0 = y;
-    for (auto& e : query.evals) e = CellEval();
+    query.sweep = sweep;
     if (sweep > 1 && res.cell >= 0) {
       // The confirming sweep at P(x): the landed cell's candidate (or, onto one cell, that
       // cell's) comes back to y within the tolerance, so no candidate is nearer than that;
@@ -476,7 +479,7 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
           if (std::find(closure.begin(), closure.end(), b) == closure.end()) closure.push_back(b);
       for (int id : active) {
         const CellEval& e = query.evals[std::size_t(id)];
-        if (!e.done || !e.valid || !e.in_support) continue;
+        if (!query.done(id) || !e.valid || !e.in_support) continue;
         if (std::find(closure.begin(), closure.end(), id) != closure.end()) continue;
         res.other_distance = std::min(res.other_distance, (e.point - y).norm());
       }
@@ -488,8 +491,8 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
       none.status = PointStatus::OutOfDomain;
       for (int id : active) {
         const CellEval& e = query.evals[std::size_t(id)];
-        if (e.done && e.status == PointStatus::Degenerate) none.status = PointStatus::Degenerate;
-        if (e.done && e.status == PointStatus::NoConvergence && none.status == PointStatus::OutOfDomain)
+        if (query.done(id) && e.status == PointStatus::Degenerate) none.status = PointStatus::Degenerate;
+        if (query.done(id) && e.status == PointStatus::NoConvergence && none.status == PointStatus::OutOfDomain)
           none.status = PointStatus::NoConvergence;
       }
       return none;
