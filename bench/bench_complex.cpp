@@ -139,6 +139,16 @@ struct Output {
   std::size_t vertices = 0, faces = 0;
 };
 
+/** The vertices and triangles (polygons fanned) of a PCL mesh. */
+void meshArrays(const pcl::PolygonMesh& mesh, Points& v, Faces& f) {
+  pcl::PointCloud<pcl::PointXYZ> xyz;
+  pcl::fromPCLPointCloud2(mesh.cloud, xyz);
+  for (const auto& p : xyz) v.push_back(p.getVector3fMap().cast<double>());
+  for (const auto& poly : mesh.polygons)
+    for (std::size_t t = 1; t + 1 < poly.vertices.size(); ++t)
+      f.emplace_back(int(poly.vertices[0]), int(poly.vertices[t]), int(poly.vertices[t + 1]));
+}
+
 /** The errors of an output mesh against the reference (see the file comment). */
 void score(const Points& v, const Faces& f, const MeshDistance& ref, const Points& edge_vertices,
            const Points& edge_normals, int threads, Output& out) {
@@ -278,12 +288,7 @@ int runComplex(int argc, char** argv) {
       }
       Points v;
       Faces f;
-      pcl::PointCloud<pcl::PointXYZ> xyz;
-      pcl::fromPCLPointCloud2(best.cloud, xyz);
-      for (const auto& p : xyz) v.push_back(p.getVector3fMap().cast<double>());
-      for (const auto& poly : best.polygons)
-        for (std::size_t t = 1; t + 1 < poly.vertices.size(); ++t)
-          f.emplace_back(int(poly.vertices[0]), int(poly.vertices[t]), int(poly.vertices[t + 1]));
+      meshArrays(best, v, f);
       score(v, f, ref, edge_vertices, edge_normals, threads, ps);
     }
     {
@@ -303,12 +308,7 @@ int runComplex(int argc, char** argv) {
       }
       Points v;
       Faces f;
-      pcl::PointCloud<pcl::PointXYZ> xyz;
-      pcl::fromPCLPointCloud2(best.cloud, xyz);
-      for (const auto& p : xyz) v.push_back(p.getVector3fMap().cast<double>());
-      for (const auto& poly : best.polygons)
-        for (std::size_t t = 1; t + 1 < poly.vertices.size(); ++t)
-          f.emplace_back(int(poly.vertices[0]), int(poly.vertices[t]), int(poly.vertices[t + 1]));
+      meshArrays(best, v, f);
       score(v, f, ref, edge_vertices, edge_normals, threads, po);
     }
 
