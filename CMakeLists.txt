@@ -53,6 +53,7 @@ add_subdirectory(modules/cellcomplex)
 add_subdirectory(modules/display)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/modules/io/src/cloud_io.cpp)
   add_subdirectory(modules/io)
+  add_subdirectory(modules/tiles)
 endif()
 
 if(PSS_BUILD_APPS)

@@ -1,6 +1,6 @@
 # Command-line tools, PCL-tools style: one small main() per tool.
 # What the tools share: option parsing, help lines, progress, the support/surface option block.
-add_library(pss_tools STATIC tool_support.cpp support_options.cpp drawing.cpp camera_options.cpp)
+add_library(pss_tools STATIC tool_support.cpp support_options.cpp drawing.cpp camera_options.cpp projection_output.cpp)
 target_link_libraries(pss_tools PUBLIC pss::surface pss::io)
 target_compile_options(pss_tools PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
@@ -8,6 +8,19 @@ add_executable(pss_project pss_project.cpp)
 target_link_libraries(pss_project PRIVATE pss_tools pss::surface pss::io)
 target_compile_options(pss_project PRIVATE -Wall -Wextra -Wno-unused-parameter)
 install(TARGETS pss_project RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# pss_tiles (target pss_tiles_tool; pss_tiles is the module library): tiled processing on MPI.
+find_package(MPI COMPONENTS C)
+if(MPI_C_FOUND AND TARGET pss_tiles)
+  add_executable(pss_tiles_tool pss_tiles.cpp)
+  set_target_properties(pss_tiles_tool PROPERTIES OUTPUT_NAME pss_tiles)
+  target_link_libraries(pss_tiles_tool PRIVATE pss_tools pss::tiles pss::io MPI::MPI_C)
+  target_compile_options(pss_tiles_tool PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  target_compile_definitions(pss_tiles_tool PRIVATE OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)  # the C API only
+  install(TARGETS pss_tiles_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+else()
+  message(STATUS "pss_tiles not built (MPI not found: scripts/install_deps.sh installs OpenMPI)")
+endif()
 
 # Target pss_ellipsoids is the module library; the tool's file is still called pss_ellipsoids.
 add_executable(pss_ellipsoids_tool pss_ellipsoids.cpp)

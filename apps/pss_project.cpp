@@ -7,6 +7,7 @@
 #include <pss/common/weight_kernels.h>
 #include <pss/io/cloud_io.h>
 
+#include "projection_output.h"
 #include "support_options.h"
 #include "tool_support.h"
 #include <pss/surface/pss_projection.h>
@@ -28,6 +29,8 @@
 
 using namespace pcl::console;
 using pss::tools::messageOf;
+using pss::tools::outputBlob;
+using pss::tools::checkSpread;
 using pss::tools::parseDouble;
 using pss::tools::parseInt;
 using pss::tools::parseName;
@@ -106,98 +109,6 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   s.output = files[1];
   pss::tools::requireCloudPaths({&s.input, &s.output, &s.query});
   return s;
-}
-
-/** A packed blob without the field \a name. */
-pcl::PCLPointCloud2 withoutField(const pcl::PCLPointCloud2& in, const std::string& name) {
-  pcl::PCLPointCloud2 out = in;
-  out.fields.clear();
-  std::vector<std::pair<std::size_t, std::size_t>> spans;  // offset, size in the input record
-  std::uint32_t step = 0;
-  for (const pcl::PCLPointField& f : in.fields) {
-    if (f.name == name) continue;
-    const std::size_t size = pcl::getFieldSize(f.datatype) * std::max<std::uint32_t>(f.count, 1);
-    pcl::PCLPointField g = f;
-    g.offset = step;
-    out.fields.push_back(g);
-    spans.emplace_back(f.offset, size);
-    step += static_cast<std::uint32_t>(size);
-  }
-  const std::size_t n = static_cast<std::size_t>(in.width) * in.height;
-  out.point_step = step;
-  out.row_step = step * in.width;
-  out.data.assign(n * step, 0);
-  std::uint8_t* dst = out.data.data();
-  for (std::size_t i = 0; i < n; ++i)
-    for (const auto& [offset, size] : spans) {
-      std::memcpy(dst, &in.data[i * in.point_step + offset], size);
-      dst += size;
-    }
-  return out;
-}
-
-/** The output blob: the PointNormal fields, then the principal curvatures, packed. Without
- *  curvature the (all NaN) curvature field is left out. */
-pcl::PCLPointCloud2 outputBlob(const pcl::PointCloud<pcl::PointNormal>& points,
-                               const pcl::PointCloud<pcl::PrincipalCurvatures>& curvatures, bool with_curvature) {
-  pcl::PCLPointCloud2 a;
-  pss::io::toPackedCloud2(points, a);
-  if (!with_curvature) return withoutField(a, "curvature");
-  pcl::PCLPointCloud2 b;
-  pss::io::toPackedCloud2(curvatures, b);
-  // The fields of a, then those of b (pcl::concatenateFields does not keep this order).
-  pcl::PCLPointCloud2 out = a;
-  for (pcl::PCLPointField f : b.fields) {
-    f.offset += a.point_step;
-    out.fields.push_back(f);
-  }
-  out.point_step = a.point_step + b.point_step;
-  out.row_step = out.point_step * out.width;
-  const std::size_t n = static_cast<std::size_t>(a.width) * a.height;
-  out.data.resize(n * out.point_step);
-  for (std::size_t i = 0; i < n; ++i) {
-    std::memcpy(&out.data[i * out.point_step], &a.data[i * a.point_step], a.point_step);
-    std::memcpy(&out.data[i * out.point_step + a.point_step], &b.data[i * b.point_step], b.point_step);
-  }
-  out.is_dense = a.is_dense && b.is_dense;
-  return out;
-}
-
-/** Refuses a cloud whose finite points are all identical or collinear: a point set surface
- *  needs a two-dimensional spread. Checked with a tolerance that suits float coordinates, so
- *  a rounded line is still a line. */
-template <typename PointT>
-void checkSpread(const pcl::PointCloud<PointT>& cloud, std::size_t finite, const std::string& input) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  const PointT* first = nullptr;
-  for (const PointT& p : cloud)
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-      if (!first) first = &p;
-      mean += Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z);
-    }
-  mean /= static_cast<double>(finite);
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const PointT& p : cloud)
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-      const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
-      cov += d * d.transpose();
-    }
-  cov /= static_cast<double>(finite);
-  if (finite > 1 && !(cov.trace() > 0.0))
-    throw pss::InvalidInputError("'" + input + "': all " + std::to_string(finite) + " finite points are identical");
-  // Spread off the main axis, measured directly (the small eigenvalues of a nearly rank-one
-  // matrix are not accurate enough to decide this).
-  const Eigen::Vector3d axis = pss::eigenSymmetric3(cov).vectors.col(2);
-  double off_axis = 0.0;
-  for (const PointT& p : cloud)
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-      const Eigen::Vector3d d = Eigen::Vector3d(p.x - first->x, p.y - first->y, p.z - first->z) - mean;
-      off_axis += (d - d.dot(axis) * axis).squaredNorm();
-    }
-  off_axis /= static_cast<double>(finite);
-  if (finite > 2 && !(off_axis > 1e-10 * cov.trace()))
-    throw pss::InvalidInputError("'" + input + "': the " + std::to_string(finite) +
-                                 " finite points are collinear; a surface needs a two-dimensional spread");
 }
 
 /** Prints what the projection did ("Projected N points in ..."); refuses a run in which every

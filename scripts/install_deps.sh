@@ -14,6 +14,7 @@ packages=(
   xvfb                              # X server in memory: the pss_viewer tests (xvfb-run -a)
   doxygen                           # API reference (the doc target; CI checks it builds without warnings)
   clang-14 libclang-rt-14-dev       # libFuzzer targets (scripts/run_fuzz.sh): clang, libFuzzer + sanitizer runtimes
+  libopenmpi-dev openmpi-bin        # MPI of pss_tiles (tiled processing on a cluster; mpirun)
 )
 
 missing=()

@@ -1,6 +1,7 @@
 pss_add_module(io
   SOURCES
     src/cloud_io.cpp
+    src/cloud_reader.cpp
     src/file_checks.cpp
     src/atomic_file.cpp
     src/image_io.cpp

@@ -40,7 +40,8 @@ Eigen::Vector3d checkedOrigin(const SurfaceSamples& s, const SurfaceOptions& opt
   if (!(options.curvature_step > 0.0))
     throw InvalidInputError("PointSetSurface: curvature_step = " + formatNumber(options.curvature_step) +
                             " must be positive");
-  if (n < 3)
+  const SurfaceFrame& frame = options.frame;
+  if (n < 3 && !frame.enabled)
     throw InvalidInputError("PointSetSurface: need at least 3 samples, got " + std::to_string(n));
   for (std::size_t i = 0; i < n; ++i)
     if (!s.positions[i].allFinite())
@@ -52,6 +53,17 @@ Eigen::Vector3d checkedOrigin(const SurfaceSamples& s, const SurfaceOptions& opt
   for (const auto& p : s.positions) {
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
+  }
+  if (frame.enabled) {
+    // A part of a larger set: the whole set's frame, whose checks were the caller's.
+    if (s.mode == SupportMode::Ellipsoid)
+      throw InvalidInputError("PointSetSurface: a frame (tile) needs global or per-point supports, not ellipsoids");
+    if (!((lo.array() >= frame.lo.array()).all() && (hi.array() <= frame.hi.array()).all()))
+      throw InvalidInputError("PointSetSurface: a sample lies outside the frame's bounding box");
+    if (!(frame.typical_radius > 0.0 && frame.min_radius > 0.0 && frame.min_radius <= frame.typical_radius &&
+          frame.typical_radius <= frame.max_radius && std::isfinite(frame.max_radius)))
+      throw InvalidInputError("PointSetSurface: the frame's radii must satisfy 0 < min <= typical <= max < inf");
+    return 0.5 * (frame.lo + frame.hi);
   }
   const Eigen::Vector3d origin = 0.5 * (lo + hi);
   const double diag = (hi - lo).norm();
@@ -141,7 +153,13 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   std::vector<Eigen::Vector3d> centers(n), extents(n);
   radius_.resize(n);
   storeSupports(s, extents);
-  {
+  if (options.frame.enabled) {
+    typical_radius_ = options.frame.typical_radius;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(radius_[i] >= options.frame.min_radius && radius_[i] <= options.frame.max_radius))
+        throw InvalidInputError("PointSetSurface: the radius of sample " + std::to_string(i) +
+                                " lies outside the frame's radii");
+  } else {
     std::vector<double> tmp(radius_);
     std::nth_element(tmp.begin(), tmp.begin() + n / 2, tmp.end());
     typical_radius_ = tmp[n / 2];
@@ -159,7 +177,16 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
     if (mode_ != SupportMode::Ellipsoid) extents[i] = Eigen::Vector3d::Constant(radius_[i]);
     extents[i].array() += margin_;  // neighbourhoods gathered at c serve every x within margin_ of c
   }
-  index_.build(centers, extents, threads);
+  if (options.frame.enabled) {
+    SupportIndex::Frame f;
+    f.lo = options.frame.lo - origin_;  // = the smallest centre of the whole set (rounding is monotone)
+    f.hi = options.frame.hi - origin_;
+    f.min_extent = options.frame.min_radius + margin_;
+    f.max_extent = options.frame.max_radius + margin_;
+    index_.build(centers, extents, threads, &f);
+  } else {
+    index_.build(centers, extents, threads);
+  }
   // Store the samples in the index's order: a cell is then a contiguous run of memory.
   {
     const std::vector<std::int32_t>& order = index_.order();
@@ -207,7 +234,12 @@ PointSetSurface::PointSetSurface(const SurfaceSamples& s, const SurfaceOptions& 
   accumulators_.quadric = acc.quadric;
   // II of the bias correction comes from the sample normals where there are any; the
   // smoothed field serves spherical supports without them (math.md 2b).
-  if (options.bias_correction && !has_normals_ && mode_ != SupportMode::Ellipsoid) buildCurvatureField();
+  if (options.bias_correction && !has_normals_ && mode_ != SupportMode::Ellipsoid) {
+    if (options.frame.enabled)
+      throw InvalidInputError("PointSetSurface: bias correction without sample normals builds a field from a "
+                              "subsample of the whole set, which a frame (tile) cannot reproduce");
+    buildCurvatureField();
+  }
 }
 
 void PointSetSurface::storeSupports(const SurfaceSamples& s, std::vector<Eigen::Vector3d>& extents) {

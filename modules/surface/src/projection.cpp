@@ -68,6 +68,7 @@ ProjectionResult PointSetSurface::projectImpl(const Eigen::Vector3d& xl, const P
   bool extrapolated = false;
   double damping = 1.0;
   for (int it = 0; it < opt.max_iterations; ++it) {
+    r.reach = std::max(r.reach, (q - xl).cwiseAbs().maxCoeff());
     const SurfaceEvaluation e = evaluateLocal(q, orthogonal, nb);
     ++r.iterations;
     if (!e.defined()) {
@@ -146,11 +147,14 @@ ProjectionResult PointSetSurface::projectImpl(const Eigen::Vector3d& xl, const P
   const bool converged = outcome == 1;
   r.point = q;
   const bool need_grad = opt.compute_normal || opt.compute_curvature;
+  r.reach = std::max(r.reach, (q - xl).cwiseAbs().maxCoeff());
   const SurfaceEvaluation fin = evaluateLocal(q, need_grad, nb);
   if (!fin.defined()) {
     r.status = fin.status;
     return r;
   }
+  // The curvature's central differences evaluate a step of curvature_step x the local scale off q.
+  if (opt.compute_curvature) r.reach += 2.0 * options_.curvature_step * fin.scale;
   r.frame_normal = fin.normal;
   if (need_grad) {
     const double gn = fin.gradient.norm();

@@ -48,7 +48,7 @@ void SupportIndex::Level::rowRange(std::int64_t x0, std::int64_t x1, std::int64_
 }
 
 void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
-                         const std::vector<Eigen::Vector3d>& half_extents, int threads) {
+                         const std::vector<Eigen::Vector3d>& half_extents, int threads, const Frame* frame) {
   threads = detail::threadCount(threads);
   const std::size_t n = centers.size();
   if (n == 0 || half_extents.size() != n)
@@ -69,6 +69,15 @@ void SupportIndex::build(const std::vector<Eigen::Vector3d>& centers,
     emax = std::max(emax, e);
     lo = lo.cwiseMin(centers[i]);
     hi = hi.cwiseMax(centers[i]);
+  }
+  if (frame) {
+    if (!((lo.array() >= frame->lo.array()).all() && (hi.array() <= frame->hi.array()).all() &&
+          emin >= frame->min_extent && emax <= frame->max_extent && frame->min_extent > 0.0))
+      throw InvalidInputError("SupportIndex::build: a centre or extent lies outside the given frame");
+    lo = frame->lo;
+    hi = frame->hi;
+    emin = frame->min_extent;
+    emax = frame->max_extent;
   }
   origin_ = lo;
   // Finest cell: the smallest support, but never so fine that the grid would exceed 2^18

@@ -53,6 +53,22 @@ enum class CovarianceCenter {
 NormalMethod normalMethodFromString(const std::string& name);
 const char* toString(NormalMethod m);
 
+/** \brief The frame of a larger sample set that a surface's samples are part of (a tile and
+ *  its halo, cut from a cloud): the whole set's bounding box and support radii. A surface built
+ *  in it takes its local origin, neighbourhood margin and support-index grid from the whole set
+ *  instead of its own samples, so each of its results that depends only on samples it holds
+ *  equals the whole set's result bit for bit (pss::tiles). Global and per-point supports only;
+ *  not with the bias-correction field (bias correction without sample normals), whose
+ *  subsample is global. */
+struct SurfaceFrame {
+  bool enabled = false;                          ///< false: the samples' own frame (the default)
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();  ///< smallest sample coordinates of the whole set
+  Eigen::Vector3d hi = Eigen::Vector3d::Zero();  ///< largest sample coordinates of the whole set
+  double typical_radius = 0.0;  ///< the whole set's median support radius (PointSetSurface::typicalRadius())
+  double min_radius = 0.0;      ///< the whole set's smallest support radius
+  double max_radius = 0.0;      ///< the whole set's largest support radius
+};
+
 /** \brief Options of the surface definition. */
 struct SurfaceOptions {
   Kernel kernel = Kernel::Poly4;                  ///< weight profile theta
@@ -80,6 +96,10 @@ struct SurfaceOptions {
    *  the thesis's surface. */
   bool bias_correction = false;
   int threads = 0;  ///< OpenMP threads of the construction (the bias-correction field), 0 = all; results do not depend on it
+  /** The frame of a larger set these samples are part of (see SurfaceFrame); off by default.
+   *  With it the checks of the whole set (at least 3 samples, not identical, not collinear)
+   *  are the caller's; samples or radii outside the frame are an InvalidInputError. */
+  SurfaceFrame frame;
 };
 
 /** \brief Everything the surface knows at one point x. */

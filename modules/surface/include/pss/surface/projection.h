@@ -48,6 +48,10 @@ struct ProjectionResult {
   int iterations = 0;  ///< local fits evaluated
   bool used_fallback = false;  ///< the simple operator finished what the chosen one did not
   double bias_shift = 0.0;     ///< signed move along frame_normal by the bias correction (0 when off)
+  /** Largest distance (max-norm, per coordinate) of a point where the surface was evaluated
+   *  from the start x: every sample the result depends on lies within reach + the largest
+   *  support radius + PointSetSurface::neighborhoodMargin() of x (what a tile's halo must hold). */
+  double reach = 0.0;
   PointStatus status = PointStatus::InvalidInput;
   bool ok() const { return status == PointStatus::Ok; }
   double meanCurvature() const { return 0.5 * (k1 + k2); }

@@ -23,10 +23,50 @@
 #include <pcl/surface/processing.h>
 
 #include <atomic>
+#include <limits>
 #include <memory>
 #include <vector>
 
 namespace pss {
+
+namespace detail {
+
+/** \brief One projection result as PSSProjection writes it: the point, exact normal and mean
+ *  curvature in \a o, the principal curvatures in \a pc (NaN where the point failed, and the
+ *  curvature fields NaN without \a compute_curvature). Shared with the tiled projection
+ *  (pss::tiles), whose output must be the same bytes. */
+inline void storeProjection(const ProjectionResult& r, bool compute_curvature, pcl::PointNormal& o,
+                            pcl::PrincipalCurvatures& pc) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  if (!r.ok()) {
+    o.x = o.y = o.z = nan;
+    o.normal_x = o.normal_y = o.normal_z = nan;
+    o.curvature = nan;
+    pc.principal_curvature_x = pc.principal_curvature_y = pc.principal_curvature_z = nan;
+    pc.pc1 = pc.pc2 = nan;
+    return;
+  }
+  o.x = static_cast<float>(r.point.x());
+  o.y = static_cast<float>(r.point.y());
+  o.z = static_cast<float>(r.point.z());
+  o.normal_x = static_cast<float>(r.normal.x());
+  o.normal_y = static_cast<float>(r.normal.y());
+  o.normal_z = static_cast<float>(r.normal.z());
+  if (compute_curvature) {
+    o.curvature = static_cast<float>(r.meanCurvature());
+    pc.principal_curvature_x = static_cast<float>(r.direction1.x());
+    pc.principal_curvature_y = static_cast<float>(r.direction1.y());
+    pc.principal_curvature_z = static_cast<float>(r.direction1.z());
+    pc.pc1 = static_cast<float>(r.k1);
+    pc.pc2 = static_cast<float>(r.k2);
+  } else {
+    o.curvature = nan;
+    pc.principal_curvature_x = pc.principal_curvature_y = pc.principal_curvature_z = nan;
+    pc.pc1 = pc.pc2 = nan;
+  }
+}
+
+}  // namespace detail
 
 /** \brief Options of PSSProjection beyond PCL's standard knobs. Every default is the one
  *  written here; the nested structs keep their own defaults. */

@@ -30,13 +30,28 @@ public:
 
   SupportIndex() = default;
 
+  /** \brief A fixed frame for build(): the bounding box of the centres and the range of the
+   *  half-extents of a larger sample set that the given one is part of (a tile of a cloud).
+   *  Built in the frame of the whole set, a part files every one of its samples in the same
+   *  level and cell as the whole would, in the same relative order, so a query that finds the
+   *  same samples finds them in the same order. Without a frame the set's own is used. */
+  struct Frame {
+    Eigen::Vector3d lo = Eigen::Vector3d::Zero();  ///< smallest centre coordinates of the whole set
+    Eigen::Vector3d hi = Eigen::Vector3d::Zero();  ///< largest centre coordinates of the whole set
+    double min_extent = 0.0;  ///< smallest half-extent (largest coefficient of each box) of the whole set
+    double max_extent = 0.0;  ///< largest half-extent of the whole set
+  };
+
   /** \brief Builds the index.
    *  \param[in] centers      support centres (n)
    *  \param[in] half_extents half-extents of each support's axis-aligned box (n), positive
    *  \param[in] threads      OpenMP threads, 0 = all (the index does not depend on them)
-   *  \throws InvalidInputError on empty or mismatched input or a non-positive/non-finite extent */
+   *  \param[in] frame        null: the frame of these centres and extents; else that of a
+   *                          larger set they are part of (see Frame)
+   *  \throws InvalidInputError on empty or mismatched input, a non-positive/non-finite extent,
+   *  or a centre or extent outside \a frame */
   void build(const std::vector<Eigen::Vector3d>& centers, const std::vector<Eigen::Vector3d>& half_extents,
-             int threads = 0);
+             int threads = 0, const Frame* frame = nullptr);
 
   /** \brief order()[k] is the input index of the k-th stored sample; ranges passed by
    *  forEachRange refer to positions k in this order. */

@@ -76,7 +76,6 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
 
   const int threads = detail::threadCount(options_.threads);
   const ProjectionOptions popt = options_.projection;
-  const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::int64_t count = static_cast<std::int64_t>(m);
   auto queryPoint = [&](std::int64_t j) {
     if (separate) {
@@ -121,32 +120,7 @@ void PSSProjection<PointInT>::performProcessing(PointCloudOut& output) {
     status_[j] = r.status;
     iterations_[j] = r.iterations;
     fallback[j] = r.used_fallback && r.ok();
-    if (!r.ok()) {
-      o.x = o.y = o.z = nan;
-      o.normal_x = o.normal_y = o.normal_z = nan;
-      o.curvature = nan;
-      pc.principal_curvature_x = pc.principal_curvature_y = pc.principal_curvature_z = nan;
-      pc.pc1 = pc.pc2 = nan;
-      continue;
-    }
-    o.x = static_cast<float>(r.point.x());
-    o.y = static_cast<float>(r.point.y());
-    o.z = static_cast<float>(r.point.z());
-    o.normal_x = static_cast<float>(r.normal.x());
-    o.normal_y = static_cast<float>(r.normal.y());
-    o.normal_z = static_cast<float>(r.normal.z());
-    if (popt.compute_curvature) {
-      o.curvature = static_cast<float>(r.meanCurvature());
-      pc.principal_curvature_x = static_cast<float>(r.direction1.x());
-      pc.principal_curvature_y = static_cast<float>(r.direction1.y());
-      pc.principal_curvature_z = static_cast<float>(r.direction1.z());
-      pc.pc1 = static_cast<float>(r.k1);
-      pc.pc2 = static_cast<float>(r.k2);
-    } else {
-      o.curvature = nan;
-      pc.principal_curvature_x = pc.principal_curvature_y = pc.principal_curvature_z = nan;
-      pc.pc1 = pc.pc2 = nan;
-    }
+    detail::storeProjection(r, popt.compute_curvature, o, pc);
   }
   processed_.store(m, std::memory_order_relaxed);
   fallback_ = 0;

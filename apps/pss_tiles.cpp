@@ -1,0 +1,758 @@
+// pss_tiles: tiled, out-of-core processing on MPI (issue 16). Rank 0 reads the input in chunks
+// and cuts it into tiles with halos on disk; every rank takes tiles from a dynamic queue;
+// rank 0 merges the parts in input order. The output equals that of the single-process tool
+// byte for byte (pss::tiles, tile_processing.h); without mpirun it runs as one process.
+#include <pss/common/detail/util.h>
+#include <pss/common/exceptions.h>
+#include <pss/io/cloud_io.h>
+#include <pss/io/cloud_reader.h>
+#include <pss/surface/pss_projection.h>
+#include <pss/tiles/tile_processing.h>
+#include <pss/tiles/tiling.h>
+
+#include "projection_output.h"
+#include "support_options.h"
+#include "tool_support.h"
+
+#include <pcl/common/io.h>
+#include <pcl/console/print.h>
+#include <pcl/console/time.h>
+
+#include <mpi.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+using namespace pcl::console;
+using pss::tools::UsageError;
+
+namespace {
+
+const char* const kTool = "pss_tiles";
+constexpr int kTagRequest = 11, kTagTask = 12;
+constexpr int kStatusCount = 8;
+
+struct Settings {
+  std::string operation, input, output, tmpdir;
+  pss::tools::SurfaceSettings support;
+  pss::ProjectionOptions projection;
+  bool bias_correction = pss::PSSProjectionOptions().bias_correction;
+  bool drop_failed = false;
+  bool ascii = false;
+  bool verbose = false;
+  double tile = 0.0;              // 0: chosen from the data
+  std::size_t tile_points = 1000000;  // target of the automatic tile size
+  std::size_t chunk = 1 << 20;
+  bool keep = false;
+};
+
+void printHelp() {
+  pss::tools::SurfaceHelp help;
+  help.select_scale = false;
+  print_info("Syntax is: [mpirun -np N] %s project input.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
+  print_info(
+      "  Tiled, out-of-core pss_project: rank 0 reads the input in chunks (binary and ascii PCD;\n"
+      "  binary_compressed PCD and PLY are read whole) and cuts it into square columns in x and y\n"
+      "  (tiles) with halos, in a temporary directory; the ranks take tiles from a dynamic queue\n"
+      "  and rank 0 merges the parts in input order. The output is byte for byte that of\n"
+      "  pss_project with the same options, for any tile size and rank count: every halo is\n"
+      "  checked per point against the math (support reach + drift of the projection; the k-th\n"
+      "  neighbour distance for -k) and a tile that needs more is cut again with a wider one.\n"
+      "  Exact (and accepted) here: -radius R or -k K supports, with -no_bias_correction or\n"
+      "  input normals (the bias field without normals is global); radii chosen from the data\n"
+      "  (pss_project's default) and the file's own radius / ellipsoid supports are refused.\n"
+      "  Without mpirun it runs as one process. A failing rank fails the run: no output file.\n");
+  print_info("  where options are pss_project's:\n");
+  pss::tools::printSupportHelp(help);
+  print_info("    -operator OP     = simple | almost | orthogonal (default: ");
+  print_value("%s", toString(pss::ProjectionOptions().method));
+  print_info(")\n");
+  pss::tools::printNormalsHelp(help);
+  pss::tools::printKernelHelp(help);
+  print_info("    -no_bias_correction = points on the plain surface f = 0 (default: corrected; needs normals here)\n");
+  print_info("    -no_curvature    = skip curvature (faster); curvature fields are then not written\n");
+  print_info("    -max_iterations M = iteration limit per point (default: ");
+  print_value("%d", pss::ProjectionOptions().max_iterations);
+  print_info(")\n    -tolerance T     = stop when a step is below T x local support radius (default: ");
+  print_value("%g", pss::ProjectionOptions().tolerance);
+  print_info(")\n");
+  pss::tools::printThreadsHelp();
+  print_info("    -drop_failed     = leave failed (NaN) points out of the output\n");
+  print_info("    -ascii           = write ascii instead of binary\n");
+  print_info("  and the tiling's:\n");
+  print_info("    -tile S          = tile edge in x and y, in the cloud's units (default: about ");
+  print_value("%d", 1000000);
+  print_info(" points per tile)\n");
+  print_info("    -tmpdir D        = directory of the temporary tile directory, shared by all ranks\n"
+             "                       (default: the output's directory); removed at the end\n");
+  print_info("    -chunk N         = points per read of the input (default: ");
+  print_value("%d", 1 << 20);
+  print_info(")\n");
+  pss::tools::printHelpTail();
+}
+
+Settings parseCommandLine(int argc, char** argv, bool& help) {
+  Settings s;
+  pss::tools::OptionParser parser(kTool);
+  s.support.addTo(parser);
+  s.support.select_scale = false;
+  parser.flag("-no_curvature", [&] { s.projection.compute_curvature = false; });
+  parser.flag("-no_bias_correction", [&] { s.bias_correction = false; });
+  parser.flag("-drop_failed", [&] { s.drop_failed = true; });
+  parser.flag("-ascii", [&] { s.ascii = true; });
+  parser.flag("-v", [&] { s.verbose = true; });
+  parser.flag("-keep_tiles", [&] { s.keep = true; });
+  parser.value("-tile", [&](const std::string& a, const std::string& v) { s.tile = pss::tools::parsePositive(a, v); });
+  parser.value("-tmpdir", [&](const std::string&, const std::string& v) { s.tmpdir = v; });
+  parser.value("-chunk", [&](const std::string& a, const std::string& v) {
+    s.chunk = static_cast<std::size_t>(pss::tools::parseIntAtLeast(a, v, 1));
+  });
+  pss::tools::addProjectionOptions(parser, s.projection);
+  std::vector<std::string> files = parser.parse(argc, argv, help);
+  if (help) return s;
+  if (files.empty()) throw UsageError("missing the operation (project)");
+  s.operation = files.front();
+  files.erase(files.begin());
+  if (s.operation != "project")
+    throw UsageError("unknown operation '" + s.operation + "' (this version tiles: project)");
+  parser.requireInputAndOutput(files);
+  s.support.check();
+  s.input = files[0];
+  s.output = files[1];
+  pss::tools::requireCloudPaths({&s.input, &s.output});
+  if (!(s.support.radius > 0.0) && !s.support.k_given)
+    throw UsageError("pass -radius R or -k K: radii chosen from the data (pss_project's default) are not tiled yet");
+  return s;
+}
+
+// --- What rank 0 tells every rank -------------------------------------------------------
+
+/** The plan of a run, broadcast by rank 0 (plain data). */
+struct Plan {
+  int ok = 0;          // 0: rank 0 failed before the tiles (it printed why), with exit code `code`
+  int code = 0;
+  int normals = 0;     // samples carry normals
+  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // the whole cloud's box
+  double x0 = 0, y0 = 0, size = 1;  // the grid
+  int nx = 1, ny = 1;
+  char dir[4096] = {0};  // the temporary directory
+};
+
+/** One round of tasks: phase 1 = k-th distances, 2 = projection; cmd 1 = run, 0 = done, -1 = failed. */
+struct RoundHeader {
+  int cmd = 0;
+  int phase = 0;
+  int tasks = 0;
+  int pad = 0;
+  double typical = 0, min_radius = 0, max_radius = 0;
+};
+
+struct Task {
+  int tile = 0;
+  int pad = 0;
+  double halo = 0.0;
+};
+
+/** What a rank reports on one task. code 0: done, 1: the halo must widen to `needed`, 2: error. */
+struct TaskResult {
+  int task = -1;
+  int code = 0;
+  double needed = 0.0;
+  long long counts[kStatusCount] = {0};  // points by pss::PointStatus
+  long long iterations = 0;
+  long long fallback = 0;
+  char message[480] = {0};
+};
+
+/** Waits for \a request without spinning a core (OpenMPI's blocking calls poll). */
+void waitQuietly(MPI_Request& request) {
+  int done = 0;
+  while (true) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::microseconds(300));
+  }
+}
+
+void bcastQuietly(void* data, int bytes) {
+  MPI_Request r;
+  MPI_Ibcast(data, bytes, MPI_BYTE, 0, MPI_COMM_WORLD, &r);
+  waitQuietly(r);
+}
+
+pss::tiles::TileGrid gridOf(const Plan& p) {
+  pss::tiles::TileGrid g;
+  g.x0 = p.x0, g.y0 = p.y0, g.size = p.size, g.nx = p.nx, g.ny = p.ny;
+  return g;
+}
+
+pss::tiles::CloudSummary summaryOf(const Plan& p) {
+  pss::tiles::CloudSummary s;
+  s.lo = Eigen::Vector3d(p.lo[0], p.lo[1], p.lo[2]);
+  s.hi = Eigen::Vector3d(p.hi[0], p.hi[1], p.hi[2]);
+  return s;
+}
+
+std::string knnPath(const std::string& dir, int tile) { return dir + "/knn_" + std::to_string(tile) + ".bin"; }
+std::string partPath(const std::string& dir, int tile) { return dir + "/part_" + std::to_string(tile) + ".bin"; }
+
+void writeFile(const std::string& path, const void* data, std::size_t bytes) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw pss::IOError("cannot write '" + path + "'");
+  const bool ok = (bytes == 0 || std::fwrite(data, 1, bytes, f) == bytes);
+  if (std::fclose(f) != 0 || !ok) throw pss::IOError("writing '" + path + "' failed (disk full?)");
+}
+
+/** One task of a round, on any rank. */
+TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task) {
+  TaskResult res;
+  try {
+    const pss::tiles::TileGrid grid = gridOf(plan);
+    const pss::tiles::CloudSummary summary = summaryOf(plan);
+    const std::vector<pss::tiles::TilePoint> pts = pss::tiles::readTile(plan.dir, task.tile);
+    if (round.phase == 1) {
+      const pss::tiles::TileKnn r =
+          pss::tiles::kthDistancesOfTile(pts, grid, task.tile, task.halo, s.support.k, summary, s.support.threads);
+      if (r.ambiguous > 0)
+        throw pss::InvalidInputError("tile " + std::to_string(task.tile) + ": " + std::to_string(r.ambiguous) +
+                                     " points have a k-th neighbour tied with another at a different distance "
+                                     "(the single-process search breaks such ties by its own order): not exact");
+      if (r.needed_halo > task.halo) {
+        res.code = 1;
+        res.needed = r.needed_halo;
+        return res;
+      }
+      writeFile(knnPath(plan.dir, task.tile), r.kth.data(), r.kth.size() * sizeof(double));
+      return res;
+    }
+    pss::tiles::TileProjectionSettings ts;
+    ts.surface = s.support.surface;
+    ts.surface.bias_correction = s.bias_correction;
+    ts.surface.threads = s.support.threads;
+    ts.surface.frame.enabled = true;
+    ts.surface.frame.lo = summary.lo;
+    ts.surface.frame.hi = summary.hi;
+    ts.surface.frame.typical_radius = round.typical;
+    ts.surface.frame.min_radius = round.min_radius;
+    ts.surface.frame.max_radius = round.max_radius;
+    ts.projection = s.projection;
+    ts.radius = s.support.radius;
+    ts.normals = plan.normals != 0;
+    const pss::tiles::TileProjection r = pss::tiles::projectTile(pts, grid, task.tile, task.halo, ts, summary);
+    if (r.needed_halo > task.halo) {
+      res.code = 1;
+      res.needed = r.needed_halo;
+      return res;
+    }
+    pcl::PointCloud<pcl::PointNormal> points;
+    pcl::PointCloud<pcl::PrincipalCurvatures> curv;
+    points.resize(r.points.size());
+    curv.resize(r.points.size());
+    for (std::size_t i = 0; i < r.points.size(); ++i) points[i] = r.points[i], curv[i] = r.curvatures[i];
+    const pcl::PCLPointCloud2 blob = pss::tools::outputBlob(points, curv, s.projection.compute_curvature);
+    // The part: per point its status byte, then its record.
+    std::vector<std::uint8_t> part(r.points.size() * (1 + blob.point_step));
+    for (std::size_t i = 0; i < r.points.size(); ++i) {
+      std::uint8_t* dst = &part[i * (1 + blob.point_step)];
+      dst[0] = static_cast<std::uint8_t>(r.status[i]);
+      std::memcpy(dst + 1, &blob.data[i * blob.point_step], blob.point_step);
+      ++res.counts[std::min<int>(kStatusCount - 1, static_cast<int>(r.status[i]))];
+      res.iterations += r.iterations[i];
+      res.fallback += r.fallback[i];
+    }
+    writeFile(partPath(plan.dir, task.tile), part.data(), part.size());
+  } catch (const std::exception& e) {
+    res.code = 2;
+    std::snprintf(res.message, sizeof(res.message), "%s", e.what());
+  }
+  return res;
+}
+
+/** Rank 0: runs the tasks of one round over all ranks (a dynamic queue: each rank asks for
+ *  the next task when it is done with one), rank 0 working on them too. */
+std::vector<TaskResult> runRound(const Settings& s, const Plan& plan, const RoundHeader& round,
+                                 const std::vector<Task>& tasks, int ranks, std::atomic<int>& done) {
+  std::vector<TaskResult> results(tasks.size());
+  std::atomic<int> next{0};
+  std::thread dispatcher;
+  if (ranks > 1) {
+    // Only this thread calls MPI while the round runs (MPI_THREAD_SERIALIZED).
+    dispatcher = std::thread([&] {
+      int active = ranks - 1;
+      while (active > 0) {
+        int flag = 0;
+        MPI_Status st;
+        MPI_Iprobe(MPI_ANY_SOURCE, kTagRequest, MPI_COMM_WORLD, &flag, &st);
+        if (!flag) {
+          std::this_thread::sleep_for(std::chrono::microseconds(300));
+          continue;
+        }
+        TaskResult r;
+        MPI_Recv(&r, sizeof(r), MPI_BYTE, st.MPI_SOURCE, kTagRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        if (r.task >= 0) {
+          results[r.task] = r;
+          ++done;
+        }
+        int t = next.fetch_add(1);
+        if (t >= static_cast<int>(tasks.size())) {
+          t = -1;
+          --active;
+        }
+        MPI_Send(&t, 1, MPI_INT, st.MPI_SOURCE, kTagTask, MPI_COMM_WORLD);
+      }
+    });
+  }
+  for (int t; (t = next.fetch_add(1)) < static_cast<int>(tasks.size());) {
+    results[t] = runTask(s, plan, round, tasks[t]);
+    results[t].task = t;
+    ++done;
+  }
+  if (dispatcher.joinable()) dispatcher.join();
+  return results;
+}
+
+/** Ranks > 0: asks rank 0 for tasks until the round is over. */
+void workRound(const Settings& s, const Plan& plan, const RoundHeader& round, const std::vector<Task>& tasks) {
+  TaskResult r;  // task -1: nothing to report yet
+  while (true) {
+    MPI_Send(&r, sizeof(r), MPI_BYTE, 0, kTagRequest, MPI_COMM_WORLD);
+    int t = -1;
+    MPI_Request req;
+    MPI_Irecv(&t, 1, MPI_INT, 0, kTagTask, MPI_COMM_WORLD, &req);
+    waitQuietly(req);
+    if (t < 0) return;
+    r = runTask(s, plan, round, tasks[t]);
+    r.task = t;
+  }
+}
+
+void raiseFileLimit() {
+  rlimit rl;
+  if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < rl.rlim_max) {
+    rl.rlim_cur = rl.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &rl);
+  }
+}
+
+/** Sequential readers of the per-tile files, one per tile, for the merges in input order. */
+class PartReaders {
+public:
+  PartReaders(int tiles, std::function<std::string(int)> path) : files_(tiles, nullptr), path_(std::move(path)) {}
+  ~PartReaders() {
+    for (std::FILE* f : files_)
+      if (f) std::fclose(f);
+  }
+  void read(int tile, void* dst, std::size_t bytes) {
+    std::FILE*& f = files_[tile];
+    if (!f) {
+      f = std::fopen(path_(tile).c_str(), "rb");
+      if (!f) throw pss::IOError("cannot read '" + path_(tile) + "' (too many open files?)");
+      std::setvbuf(f, nullptr, _IOFBF, 1 << 16);
+    }
+    if (std::fread(dst, 1, bytes, f) != bytes) throw pss::IOError("'" + path_(tile) + "' is truncated");
+  }
+
+private:
+  std::vector<std::FILE*> files_;
+  std::function<std::string(int)> path_;
+};
+
+/** Rank 0: the rounds of one phase, widening halos until every tile is exact. */
+void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::CloudChunkReader& reader,
+              const std::vector<pss::tiles::TileRequest>& first, const pss::tiles::BucketOptions& bucket, int ranks,
+              std::vector<TaskResult>& per_tile) {
+  const pss::tiles::TileGrid grid = gridOf(plan);
+  std::vector<pss::tiles::TileRequest> requests = first;
+  const char* what = round.phase == 1 ? "k-th neighbour distances" : "projection";
+  for (int pass = 0; !requests.empty(); ++pass) {
+    if (pass >= 8) throw pss::InvalidInputError(std::string("the halos of the ") + what + " did not settle in 8 passes");
+    pcl::console::TicToc tt;
+    tt.tic();
+    const pss::tiles::BucketResult b = pss::tiles::bucketPoints(reader, grid, requests, plan.dir, bucket);
+    std::vector<Task> tasks;
+    for (std::size_t r = 0; r < requests.size(); ++r) {
+      if (b.interior[r] == 0) {
+        std::remove(pss::tiles::tilePath(plan.dir, requests[r].tile).c_str());
+        continue;
+      }
+      tasks.push_back({requests[r].tile, 0, requests[r].halo});
+    }
+    std::uint64_t loaded = 0, interior = 0;
+    for (std::size_t r = 0; r < requests.size(); ++r) loaded += b.loaded[r], interior += b.interior[r];
+    print_info("%s: ", what);
+    print_value("%zu", tasks.size());
+    print_info(" tiles, ");
+    print_value("%.3g", interior ? double(loaded) / double(interior) : 0.0);
+    print_info(" points loaded per point owned (tiling %g ms)\n", tt.toc());
+    round.cmd = 1;
+    round.tasks = static_cast<int>(tasks.size());
+    bcastQuietly(&round, sizeof(round));
+    bcastQuietly(tasks.data(), static_cast<int>(tasks.size() * sizeof(Task)));
+    std::atomic<int> done{0};
+    std::vector<TaskResult> results;
+    {
+      const std::size_t n = tasks.size();
+      pss::tools::Heartbeat heartbeat(kTool, [&done, n, what, ranks] {
+        char line[160];
+        std::snprintf(line, sizeof(line), "%s: %d of %zu tiles done on %d rank%s", what, done.load(), n, ranks,
+                      ranks == 1 ? "" : "s");
+        return std::string(line);
+      });
+      results = runRound(s, plan, round, tasks, ranks, done);
+    }
+    requests.clear();
+    for (std::size_t t = 0; t < tasks.size(); ++t) {
+      const TaskResult& r = results[t];
+      if (r.code == 2) throw pss::InvalidInputError(std::string(r.message));
+      if (r.code == 1) {
+        // Not exact with this halo: cut the tile again with the halo its points need.
+        requests.push_back({tasks[t].tile, std::max(r.needed * 1.05, tasks[t].halo * 1.25)});
+        continue;
+      }
+      per_tile[tasks[t].tile] = r;
+      std::remove(pss::tiles::tilePath(plan.dir, tasks[t].tile).c_str());
+    }
+    if (!requests.empty()) {
+      print_info("%s: ", what);
+      print_value("%zu", requests.size());
+      print_info(" tiles need a wider halo (largest ");
+      double m = 0.0;
+      for (const auto& q : requests) m = std::max(m, q.halo);
+      print_value("%g", m);
+      print_info("): cut again\n");
+    }
+  }
+}
+
+/** Where the other ranks wait: 0 for the plan, 1 for a round header. */
+int g_stage = 0;
+
+/** Rank 0's part of the run; returns the exit code. Workers are told to stop on failure. */
+int runRoot(const Settings& s, int ranks) {
+  pss::tools::checkOutputPath(s.output);
+  raiseFileLimit();
+  pcl::console::TicToc total;
+  total.tic();
+  std::unique_ptr<pss::io::CloudChunkReader> reader;
+  {
+    pss::tools::QuietPcl quiet(s.verbose);
+    reader = std::make_unique<pss::io::CloudChunkReader>(s.input);
+  }
+  const pss::io::CloudFields fields = pss::io::describeFields(reader->layout());
+  print_info("Reading input ");
+  print_value("%s ", s.input.c_str());
+  print_info("[");
+  print_value("%llu", static_cast<unsigned long long>(reader->size()));
+  print_info(" points, %s]\n", reader->chunked() ? "in chunks" : "read whole (binary_compressed PCD / PLY)");
+  print_info("Available dimensions: ");
+  print_value("%s\n", fields.list().c_str());
+  if (reader->size() == 0) throw pss::InvalidInputError("input cloud '" + s.input + "' is empty");
+  if (!fields.has_xyz) throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");
+  if (fields.has_radius || fields.has_ellipsoid)
+    throw pss::InvalidInputError("'" + s.input + "' has its own radius or ellipsoid supports, which pss_tiles does not tile yet");
+  const pss::tiles::CloudSummary summary = pss::tiles::summarizeCloud(*reader, s.chunk);
+  if (summary.finite == 0)
+    throw pss::InvalidInputError("'" + s.input + "' has no finite point (all " + std::to_string(summary.points) +
+                                 " points are NaN or Inf)");
+  pss::tools::checkSpreadFromSums(summary.finite, summary.sum, summary.sum_outer, s.input);
+  s.support.checkNormals(fields, s.input);
+  if (s.support.k_given && !(summary.finite > static_cast<std::uint64_t>(s.support.k)))
+    throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(summary.finite) + " finite points; -k " +
+                                 std::to_string(s.support.k) + " needs at least " + std::to_string(s.support.k + 1));
+  if (s.bias_correction && !summary.all_normals)
+    throw pss::InvalidInputError("bias correction without sample normals uses a field of the whole cloud that tiles "
+                                 "cannot reproduce yet: pass -no_bias_correction (or give the input normals)");
+
+  Plan plan;
+  plan.normals = summary.all_normals ? 1 : 0;
+  for (int d = 0; d < 3; ++d) plan.lo[d] = summary.lo(d), plan.hi[d] = summary.hi(d);
+  const Eigen::Vector3d ext = summary.hi - summary.lo;
+  // Typical spacing on a 2.5-d cloud: sqrt(area / points).
+  const double area = std::max(ext.x() * ext.y(), 1e-300);
+  const double spacing = std::sqrt(area / double(summary.finite));
+  double size = s.tile;
+  if (!(size > 0.0)) size = std::max(std::sqrt(area * double(s.tile_points) / double(summary.finite)), 1e-9 + 1e-6 * ext.maxCoeff());
+  const pss::tiles::TileGrid grid = pss::tiles::TileGrid::cover(summary.lo, summary.hi, size);
+  plan.x0 = grid.x0, plan.y0 = grid.y0, plan.size = grid.size, plan.nx = grid.nx, plan.ny = grid.ny;
+  const std::string parent = !s.tmpdir.empty() ? s.tmpdir
+                             : std::filesystem::path(s.output).has_parent_path()
+                                 ? std::filesystem::path(s.output).parent_path().string()
+                                 : std::string(".");
+  pss::tiles::TemporaryDirectory dir(parent);
+  if (s.keep) dir.keep();
+  std::snprintf(plan.dir, sizeof(plan.dir), "%s", dir.path().c_str());
+  plan.ok = 1;
+  bcastQuietly(&plan, sizeof(plan));
+  g_stage = 1;
+  print_info("Tiles: ");
+  print_value("%d x %d", grid.nx, grid.ny);
+  print_info(" of edge ");
+  print_value("%g", grid.size);
+  print_info(", %d rank%s, temporary directory ", ranks, ranks == 1 ? "" : "s");
+  print_value("%s\n", dir.path().c_str());
+
+  pss::tiles::BucketOptions bucket;
+  bucket.chunk = s.chunk;
+  bucket.normals = summary.normal_fields;
+  bucket.owner_path = dir.path() + "/owners.bin";
+  std::vector<TaskResult> per_tile(static_cast<std::size_t>(grid.count()));
+  RoundHeader round;
+  double rmax = s.support.radius, rmin = s.support.radius, typical = s.support.radius;
+  if (s.support.k_given) {
+    // Phase 1: the k-th neighbour distances; halo first guess 2 x the k-th distance of a uniform disc.
+    std::vector<pss::tiles::TileRequest> first;
+    const double guess = 2.0 * spacing * std::sqrt(double(s.support.k) / M_PI);
+    for (int t = 0; t < grid.count(); ++t) first.push_back({t, guess});
+    round.phase = 1;
+    runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile);
+    // The radii in input order (eq. 8.5, pss::perPointRadii: zero distances get the median).
+    const std::string radii_path = dir.path() + "/radii.bin";
+    std::vector<double> kth;
+    kth.reserve(summary.finite);
+    std::vector<std::uint32_t> own(1 << 16);
+    {
+      PartReaders knn(grid.count(), [&](int t) { return knnPath(dir.path(), t); });
+      std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(bucket.owner_path.c_str(), "rb"), &std::fclose);
+      if (!owners) throw pss::IOError("cannot read '" + bucket.owner_path + "'");
+      for (std::uint64_t done = 0; done < summary.points;) {
+        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
+        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
+          throw pss::IOError("'" + bucket.owner_path + "' is truncated");
+        for (std::size_t i = 0; i < m; ++i) {
+          if (own[i] == pss::tiles::kNoTile) continue;
+          double d;
+          knn.read(static_cast<int>(own[i]), &d, sizeof d);
+          kth.push_back(d);
+        }
+        done += m;
+      }
+    }
+    // As pss::setupSupports: h_i = radius_scale x d_i, zero distances the median; the surface's
+    // typical radius is the median of those (PointSetSurface).
+    const std::vector<double> radii = pss::perPointRadii(kth, s.support.k, s.support.support.radius_scale, "pss_tiles");
+    {
+      std::vector<double> tmp(radii);
+      std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+      typical = tmp[tmp.size() / 2];
+      const auto mm = std::minmax_element(radii.begin(), radii.end());
+      rmin = *mm.first;
+      rmax = *mm.second;
+    }
+    {
+      std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(bucket.owner_path.c_str(), "rb"), &std::fclose);
+      std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(radii_path.c_str(), "wb"), &std::fclose);
+      if (!owners || !out) throw pss::IOError("cannot write '" + radii_path + "'");
+      std::vector<double> buf;
+      std::size_t j = 0;
+      for (std::uint64_t done = 0; done < summary.points;) {
+        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
+        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
+          throw pss::IOError("'" + bucket.owner_path + "' is truncated");
+        buf.resize(m);
+        for (std::size_t i = 0; i < m; ++i)
+          buf[i] = own[i] == pss::tiles::kNoTile ? std::numeric_limits<double>::quiet_NaN() : radii[j++];
+        if (std::fwrite(buf.data(), sizeof(double), m, out.get()) != m)
+          throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
+        done += m;
+      }
+      if (std::fflush(out.get()) != 0) throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
+    }
+    for (int t = 0; t < grid.count(); ++t) std::remove(knnPath(dir.path(), t).c_str());
+    bucket.radii_path = radii_path;
+    print_info("Per-point radii ");
+    print_value("%g", s.support.support.radius_scale);
+    print_info(" x distance to neighbour ");
+    print_value("%d", s.support.k);
+    print_info(": median ");
+    print_value("%g", typical);
+    print_info(", range [");
+    print_value("%g", rmin);
+    print_info(", ");
+    print_value("%g", rmax);
+    print_info("]\n");
+  }
+  // Phase 2: the projection, support halos; first guess of the drift: one typical radius.
+  round = RoundHeader();
+  round.phase = 2;
+  round.typical = typical, round.min_radius = rmin, round.max_radius = rmax;
+  bucket.support_halo = true;
+  bucket.radius = s.support.radius;
+  bucket.margin = 0.1 * typical;  // PointSetSurface's neighbourhood margin
+  {
+    std::vector<pss::tiles::TileRequest> first;
+    const double halo = typical;
+    for (int t = 0; t < grid.count(); ++t) first.push_back({t, halo});
+    runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile);
+  }
+  // Merge in input order.
+  long long by_status[kStatusCount] = {0}, iterations = 0, fallback = 0;
+  for (const TaskResult& r : per_tile) {
+    for (int k = 0; k < kStatusCount; ++k) by_status[k] += r.counts[k];
+    iterations += r.iterations;
+    fallback += r.fallback;
+  }
+  const long long nonfinite = static_cast<long long>(summary.points - summary.finite);
+  by_status[static_cast<int>(pss::PointStatus::InvalidInput)] += nonfinite;
+  const long long queries = static_cast<long long>(summary.points);
+  const long long ok = by_status[0];
+  print_info("Projected ");
+  print_value("%lld", queries);
+  print_info(" points in %g ms (", total.toc());
+  print_value("%.3g", queries > 0 ? double(iterations) / double(queries) : 0.0);
+  print_info(" iterations per point): ");
+  print_value("%lld", ok);
+  print_info(" ok, ");
+  print_value("%lld", queries - ok);
+  print_info(" failed (NaN)\n");
+  if (fallback > 0) {
+    print_value("%lld", fallback);
+    print_info(" of the ok points were finished by the simple operator (the chosen one did not converge there)\n");
+  }
+  if (ok == 0) {
+    std::string breakdown;
+    for (int k = 1; k < kStatusCount; ++k)
+      if (by_status[k] > 0)
+        breakdown += (breakdown.empty() ? "" : ", ") + std::to_string(by_status[k]) + " " +
+                     toString(static_cast<pss::PointStatus>(k));
+    const bool domain = by_status[static_cast<int>(pss::PointStatus::OutOfDomain)] == queries;
+    throw pss::InvalidInputError("'" + s.input + "': all " + std::to_string(queries) + " points failed to project (" +
+                                 breakdown + ")" + (domain ? "; the support is too small (raise -radius or -k)" : ""));
+  }
+  // The layout and the record of a point that is not finite.
+  pcl::PointCloud<pcl::PointNormal> nan_point(1, 1);
+  pcl::PointCloud<pcl::PrincipalCurvatures> nan_curv(1, 1);
+  pss::detail::storeProjection(pss::ProjectionResult(), s.projection.compute_curvature, nan_point[0], nan_curv[0]);
+  pcl::PCLPointCloud2 layout = pss::tools::outputBlob(nan_point, nan_curv, s.projection.compute_curvature);
+  const std::vector<std::uint8_t> nan_record = layout.data;
+  const std::size_t step = layout.point_step;
+  const std::uint64_t kept = s.drop_failed ? static_cast<std::uint64_t>(ok) : summary.points;
+  const bool organized = !s.drop_failed && fields.height > 1;
+  layout.width = organized ? fields.width : static_cast<std::uint32_t>(kept);
+  layout.height = organized ? fields.height : 1;
+  layout.row_step = layout.width * layout.point_step;
+  layout.data.clear();
+  auto body = [&](auto&& emit) {
+    PartReaders parts(grid.count(), [&](int t) { return partPath(dir.path(), t); });
+    std::FILE* owners = std::fopen(bucket.owner_path.c_str(), "rb");
+    if (!owners) throw pss::IOError("cannot read '" + bucket.owner_path + "'");
+    std::vector<std::uint32_t> own(1 << 16);
+    std::vector<std::uint8_t> rec(1 + step);
+    try {
+      for (std::uint64_t done = 0; done < summary.points;) {
+        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
+        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners) != m)
+          throw pss::IOError("'" + bucket.owner_path + "' is truncated");
+        for (std::size_t i = 0; i < m; ++i) {
+          if (own[i] == pss::tiles::kNoTile) {
+            if (!s.drop_failed) emit(nan_record.data());
+            continue;
+          }
+          parts.read(static_cast<int>(own[i]), rec.data(), rec.size());
+          if (s.drop_failed && rec[0] != static_cast<std::uint8_t>(pss::PointStatus::Ok)) continue;
+          emit(rec.data() + 1);
+        }
+        done += m;
+      }
+    } catch (...) {
+      std::fclose(owners);
+      throw;
+    }
+    std::fclose(owners);
+  };
+  pcl::console::TicToc tt;
+  tt.tic();
+  pss::io::SaveOptions so;
+  so.binary = !s.ascii;
+  if (so.binary && pss::io::formatFromPath(s.output) == pss::io::CloudFormat::Pcd) {
+    pss::io::saveBinaryPcdStreamed(s.output, layout, so, [&](std::ostream& out) {
+      body([&](const std::uint8_t* r) { out.write(reinterpret_cast<const char*>(r), static_cast<std::streamsize>(step)); });
+    });
+  } else {
+    // ascii or PLY: assembled in memory, written by the same writer as pss_project.
+    pcl::PCLPointCloud2 blob = layout;
+    blob.data.reserve(kept * step);
+    body([&](const std::uint8_t* r) { blob.data.insert(blob.data.end(), r, r + step); });
+    pss::tools::QuietPcl quiet(s.verbose);
+    pss::io::saveCloud(s.output, blob, so);
+  }
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(kept) + " points: " + pcl::getFieldsList(layout));
+  round = RoundHeader();
+  round.cmd = 0;
+  bcastQuietly(&round, sizeof(round));
+  return 0;
+}
+
+/** Ranks > 0: follow rank 0's rounds until it says done or failed. */
+int runWorker(const Settings& s, const Plan& plan) {
+  while (true) {
+    RoundHeader round;
+    bcastQuietly(&round, sizeof(round));
+    if (round.cmd == 0) return 0;
+    if (round.cmd < 0) return 1;
+    std::vector<Task> tasks(static_cast<std::size_t>(round.tasks));
+    bcastQuietly(tasks.data(), static_cast<int>(tasks.size() * sizeof(Task)));
+    workRound(s, plan, round, tasks);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int provided = 0;
+  MPI_Init_thread(&argc, &argv, MPI_THREAD_SERIALIZED, &provided);
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  if (rank != 0) pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+  int code = 0;
+  if (provided < MPI_THREAD_SERIALIZED && ranks > 1) {
+    if (rank == 0) print_error("[%s] error: the MPI library does not provide MPI_THREAD_SERIALIZED\n", kTool);
+    code = 1;
+  } else if (rank == 0) {
+    code = pss::tools::toolMain(kTool, argc, argv, parseCommandLine,
+                                [&](const Settings& s) { return runRoot(s, ranks); }, printHelp);
+    if (code != 0 || g_stage == 0) {
+      // Tell the other ranks, where they wait: for the plan, or for the next round.
+      if (g_stage == 0) {
+        Plan failed;
+        failed.code = code;
+        bcastQuietly(&failed, sizeof(failed));
+      } else {
+        RoundHeader stop;
+        stop.cmd = -1;
+        bcastQuietly(&stop, sizeof(stop));
+      }
+    }
+  } else {
+    Settings s;
+    bool parsed = false;
+    try {
+      bool help = false;
+      s = parseCommandLine(argc, argv, help);
+      parsed = !help;
+    } catch (const std::exception&) {
+      // rank 0 prints the usage error
+    }
+    Plan plan;
+    bcastQuietly(&plan, sizeof(plan));
+    if (!plan.ok)
+      code = plan.code;
+    else
+      code = parsed ? runWorker(s, plan) : 1;
+  }
+  MPI_Finalize();
+  return code;
+}
