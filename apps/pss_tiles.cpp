@@ -20,10 +20,14 @@
 
 #include <mpi.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <csignal>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -42,6 +46,7 @@ using pss::tools::UsageError;
 namespace {
 
 const char* const kTool = "pss_tiles";
+int g_rank = 0;  // this process's rank
 constexpr int kTagRequest = 11, kTagTask = 12;
 constexpr int kStatusCount = 8;
 
@@ -220,6 +225,10 @@ void writeFile(const std::string& path, const void* data, std::size_t bytes) {
 TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task) {
   TaskResult res;
   try {
+    // Fault injection for the tests: a failing rank (an error) and a crashing one (abort).
+    if (const char* f = std::getenv("PSS_TILES_FAIL_TILE"); f && std::atoi(f) == task.tile)
+      throw std::runtime_error("tile " + std::to_string(task.tile) + ": injected failure (PSS_TILES_FAIL_TILE)");
+    if (const char* f = std::getenv("PSS_TILES_ABORT_RANK"); f && std::atoi(f) == g_rank) std::abort();
     const pss::tiles::TileGrid grid = gridOf(plan);
     const pss::tiles::CloudSummary summary = summaryOf(plan);
     const std::vector<pss::tiles::TilePoint> pts = pss::tiles::readTile(plan.dir, task.tile);
@@ -274,6 +283,9 @@ TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round
       res.fallback += r.fallback[i];
     }
     writeFile(partPath(plan.dir, task.tile), part.data(), part.size());
+  } catch (const pcl::PCLException& e) {
+    res.code = 2;
+    std::snprintf(res.message, sizeof(res.message), "%s", pss::tools::messageOf(e).c_str());
   } catch (const std::exception& e) {
     res.code = 2;
     std::snprintf(res.message, sizeof(res.message), "%s", e.what());
@@ -440,6 +452,23 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
 /** Where the other ranks wait: 0 for the plan, 1 for a round header. */
 int g_stage = 0;
 
+/** The temporary directory, for the signal handler: mpirun ends the other ranks with SIGTERM
+ *  when one dies. */
+char g_tmpdir[4096] = {0};
+
+extern "C" void removeTilesAndExit(int sig) {
+  // Only async-signal-safe calls: rm -rf in a child process.
+  if (g_tmpdir[0]) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      execl("/bin/rm", "rm", "-rf", g_tmpdir, static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    if (pid > 0) waitpid(pid, nullptr, 0);
+  }
+  _exit(128 + sig);
+}
+
 /** Rank 0's part of the run; returns the exit code. Workers are told to stop on failure. */
 int runRoot(const Settings& s, int ranks) {
   pss::tools::checkOutputPath(s.output);
@@ -494,6 +523,11 @@ int runRoot(const Settings& s, int ranks) {
   pss::tiles::TemporaryDirectory dir(parent);
   if (s.keep) dir.keep();
   std::snprintf(plan.dir, sizeof(plan.dir), "%s", dir.path().c_str());
+  if (!s.keep) {
+    std::snprintf(g_tmpdir, sizeof(g_tmpdir), "%s", dir.path().c_str());
+    std::signal(SIGTERM, removeTilesAndExit);
+    std::signal(SIGINT, removeTilesAndExit);
+  }
   plan.ok = 1;
   bcastQuietly(&plan, sizeof(plan));
   g_stage = 1;
@@ -689,6 +723,9 @@ int runRoot(const Settings& s, int ranks) {
     pss::io::saveCloud(s.output, blob, so);
   }
   pss::tools::printSaved(s.output, tt.toc(), std::to_string(kept) + " points: " + pcl::getFieldsList(layout));
+  std::signal(SIGTERM, SIG_DFL);
+  std::signal(SIGINT, SIG_DFL);
+  g_tmpdir[0] = '\0';
   round = RoundHeader();
   round.cmd = 0;
   bcastQuietly(&round, sizeof(round));
@@ -715,6 +752,7 @@ int main(int argc, char** argv) {
   MPI_Init_thread(&argc, &argv, MPI_THREAD_SERIALIZED, &provided);
   int rank = 0, ranks = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  g_rank = rank;
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   if (rank != 0) pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
   int code = 0;

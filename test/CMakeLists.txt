@@ -13,7 +13,7 @@ function(pss_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endfunction()
 
-foreach(dir common surface ellipsoids reduction floaters cellcomplex display io apps reliability fuzz consumer)
+foreach(dir common surface ellipsoids reduction floaters cellcomplex display io tiles apps reliability fuzz consumer)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
