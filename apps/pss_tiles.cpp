@@ -182,6 +182,8 @@ struct TaskResult {
   char message[480] = {0};
 };
 
+bool g_mpi = false;  // started by mpirun / srun (else one process without MPI)
+
 /** Waits for \a request without spinning a core (OpenMPI's blocking calls poll). */
 void waitQuietly(MPI_Request& request) {
   int done = 0;
@@ -193,6 +195,7 @@ void waitQuietly(MPI_Request& request) {
 }
 
 void bcastQuietly(void* data, int bytes) {
+  if (!g_mpi) return;
   MPI_Request r;
   MPI_Ibcast(data, bytes, MPI_BYTE, 0, MPI_COMM_WORLD, &r);
   waitQuietly(r);
@@ -747,13 +750,24 @@ int runWorker(const Settings& s, const Plan& plan) {
 
 }  // namespace
 
+/** Whether a launcher started this process as an MPI rank (OpenMPI's mpirun, PMI / PMIx as
+ *  srun and MPICH's hydra set these); otherwise it runs alone and does not initialise MPI. */
+bool launchedByMpi() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
 int main(int argc, char** argv) {
-  int provided = 0;
-  MPI_Init_thread(&argc, &argv, MPI_THREAD_SERIALIZED, &provided);
+  int provided = MPI_THREAD_SERIALIZED;
+  g_mpi = launchedByMpi();
+  if (g_mpi) MPI_Init_thread(&argc, &argv, MPI_THREAD_SERIALIZED, &provided);
   int rank = 0, ranks = 1;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (g_mpi) {
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  }
   g_rank = rank;
-  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   if (rank != 0) pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
   int code = 0;
   if (provided < MPI_THREAD_SERIALIZED && ranks > 1) {
@@ -791,6 +805,6 @@ int main(int argc, char** argv) {
     else
       code = parsed ? runWorker(s, plan) : 1;
   }
-  MPI_Finalize();
+  if (g_mpi) MPI_Finalize();
   return code;
 }

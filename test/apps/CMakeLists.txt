@@ -53,3 +53,11 @@ if(TARGET pss_viewer)
   target_compile_definitions(test_pss_viewer PRIVATE PSS_VIEWER_EXE="$<TARGET_FILE:pss_viewer>")
   add_dependencies(test_pss_viewer pss_viewer)
 endif()
+# pss_tiles against pss_project, on 1 rank and under mpirun (--oversubscribe --allow-run-as-root).
+if(TARGET pss_tiles_tool AND TARGET pss_project AND MPIEXEC_EXECUTABLE)
+  pss_add_test(test_pss_tiles test_pss_tiles.cpp LIBS pss::io)
+  target_compile_definitions(test_pss_tiles PRIVATE PSS_TILES_EXE="$<TARGET_FILE:pss_tiles_tool>"
+                                                    PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>"
+                                                    PSS_MPIRUN_EXE="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(test_pss_tiles pss_tiles_tool pss_project)
+endif()

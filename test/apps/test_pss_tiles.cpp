@@ -1,0 +1,185 @@
+// End-to-end tests of pss_tiles: its output is byte for byte pss_project's for tile sizes
+// from tiny to larger than the cloud and for 1, 2 and 3 ranks (mpirun --oversubscribe
+// --allow-run-as-root), on the bundled LIDAR tile and a synthetic terrain; bad input and a
+// failing or crashing rank fail the run with no output and no tile directory left.
+#include "tool_test_support.h"
+
+#include <pss/io/cloud_io.h>
+
+#include <gtest/gtest.h>
+
+#include <pcl/point_types.h>
+
+#include <cmath>
+#include <random>
+
+namespace {
+
+using pss::test::readFile;
+using pss::test::runTool;
+using pss::test::ToolResult;
+
+const std::string kTiles = PSS_TILES_EXE;
+const std::string kProject = PSS_PROJECT_EXE;
+const std::string kMpirun = PSS_MPIRUN_EXE;
+
+class PssTilesTest : public ::testing::Test {
+protected:
+  static std::filesystem::path dir_;
+  static void SetUpTestSuite() {
+    dir_ = pss::test::makeScratchDir("pss_tiles_tool");
+    // The LIDAR tile as a binary PCD (read in chunks; the bundled file is binary_compressed).
+    pcl::PCLPointCloud2 blob;
+    pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/samp11-utm.pcd", blob);
+    pss::io::saveCloud((dir_ / "samp11.pcd").string(), blob);
+    // A synthetic terrain with a building, organized 70 x 50, with normals and NaN points.
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+    std::normal_distribution<double> noise(0.0, 0.02);
+    pcl::PointCloud<pcl::PointNormal> t(70, 50);
+    for (int j = 0; j < 50; ++j)
+      for (int i = 0; i < 70; ++i) {
+        const double x = i + jitter(rng), y = j + jitter(rng);
+        double z = 2.0 * std::sin(x / 7.0) * std::cos(y / 5.0);
+        Eigen::Vector3d n(-2.0 / 7.0 * std::cos(x / 7.0) * std::cos(y / 5.0),
+                          2.0 / 5.0 * std::sin(x / 7.0) * std::sin(y / 5.0), 1.0);
+        if (x > 20 && x < 35 && y > 15 && y < 30) z = 8.0, n = Eigen::Vector3d(0, 0, 1);
+        n.normalize();
+        pcl::PointNormal& p = t.at(i, j);
+        p.x = static_cast<float>(1000.0 + x);
+        p.y = static_cast<float>(2000.0 + y);
+        p.z = static_cast<float>(z + noise(rng));
+        p.normal_x = static_cast<float>(n.x()), p.normal_y = static_cast<float>(n.y()), p.normal_z = static_cast<float>(n.z());
+        p.curvature = 0.f;
+      }
+    for (int k : {3, 777, 3000}) t[k].x = t[k].y = t[k].z = std::numeric_limits<float>::quiet_NaN();
+    t.is_dense = false;
+    pss::io::saveCloud((dir_ / "terrain.pcd").string(), t, true);
+    pss::io::saveCloud((dir_ / "terrain_ascii.pcd").string(), t, false);
+  }
+  static void TearDownTestSuite() { std::filesystem::remove_all(dir_); }
+
+  /** pss_project's output for \a options on \a input (cached). */
+  std::string reference(const std::string& input, const std::string& options, const std::string& ext = "pcd") {
+    const std::string key = input + "|" + options + "|" + ext;
+    auto it = cache_.find(key);
+    if (it != cache_.end()) return it->second;
+    const std::filesystem::path out = dir_ / ("ref_" + std::to_string(cache_.size()) + "." + ext);
+    const ToolResult r = runTool(kProject, dir_, dir_, PSS_DATA_DIR, "'" + input + "' '" + out.string() + "' " + options);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return cache_[key] = readFile(out);
+  }
+  /** pss_tiles on \a ranks ranks (1: without mpirun); returns the output's bytes. */
+  std::string tiled(const std::string& input, const std::string& options, int ranks, ToolResult* result = nullptr,
+                    const std::string& ext = "pcd", const std::string& env = "") {
+    const std::filesystem::path out = pss::test::freshTestDir(dir_) / ("tiled." + ext);
+    // Ranks bring the parallelism under mpirun: one thread each (the output does not depend on it).
+    const std::string args =
+        "project '" + input + "' '" + out.string() + "' " + options + (ranks > 1 ? " -threads 1" : "");
+    ToolResult r = ranks == 1 ? runTool(kTiles, dir_, out.parent_path(), PSS_DATA_DIR, args, env)
+                              : runTool(kMpirun, dir_, out.parent_path(), PSS_DATA_DIR,
+                                        "--allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " '" +
+                                            kTiles + "' " + args,
+                                        env);
+    if (result) *result = r;
+    // The tile directory is gone, whatever happened.
+    for (const auto& e : std::filesystem::directory_iterator(out.parent_path()))
+      EXPECT_EQ(e.path().filename().string().find(".pss_tiles."), std::string::npos) << e.path();
+    const std::string bytes = readFile(out);
+    std::filesystem::remove_all(out.parent_path());
+    if (!result) EXPECT_EQ(r.code, 0) << r.err;
+    return bytes;
+  }
+  std::map<std::string, std::string> cache_;
+};
+
+std::filesystem::path PssTilesTest::dir_;
+
+TEST_F(PssTilesTest, LidarGlobalRadiusEqualsPssProjectForAnyTileSizeAndRankCount) {
+  const std::string in = (dir_ / "samp11.pcd").string();
+  const std::string opt = "-radius 3 -no_bias_correction";
+  const std::string ref = reference(in, opt);
+  ASSERT_GT(ref.size(), 38010u * 48u);
+  struct Case {
+    double tile;
+    int ranks;
+  };
+  for (const Case c : {Case{5, 1}, Case{25, 1}, Case{1000, 1}, Case{10, 2}, Case{7, 3}, Case{40, 3}}) {
+    const std::string got = tiled(in, opt + " -tile " + std::to_string(c.tile), c.ranks);
+    EXPECT_TRUE(got == ref) << "tile " << c.tile << ", " << c.ranks << " ranks: " << got.size() << " vs " << ref.size()
+                            << " bytes";
+  }
+  // The bundled binary_compressed file itself (read whole, then tiled).
+  EXPECT_TRUE(tiled(std::string(PSS_DATA_DIR) + "/samp11-utm.pcd", opt + " -tile 30", 1) == ref);
+}
+
+TEST_F(PssTilesTest, LidarPerPointRadiiEqualPssProject) {
+  const std::string in = (dir_ / "samp11.pcd").string();
+  const std::string opt = "-k 16 -no_bias_correction -no_curvature -operator simple";
+  const std::string ref = reference(in, opt);
+  EXPECT_TRUE(tiled(in, opt + " -tile 12", 1) == ref);
+  EXPECT_TRUE(tiled(in, opt + " -tile 30", 3) == ref);
+  EXPECT_TRUE(tiled(in, opt + " -tile 500", 2) == ref);
+}
+
+TEST_F(PssTilesTest, SyntheticWithNormalsNaNAndOrganizedEqualsPssProject) {
+  // Normals on every finite point: the bias correction (the default) is exact too.
+  for (const std::string name : {"terrain.pcd", "terrain_ascii.pcd"}) {
+    const std::string in = (dir_ / name).string();
+    for (const std::string opt : {"-radius 2.5", "-k 10 -drop_failed", "-radius 3 -ascii -no_curvature"}) {
+      const std::string ref = reference(in, opt);
+      EXPECT_TRUE(tiled(in, opt + " -tile 3", 1) == ref) << name << " " << opt;
+      EXPECT_TRUE(tiled(in, opt + " -tile 17 -chunk 500", name == "terrain.pcd" ? 2 : 1) == ref) << name << " " << opt;
+    }
+  }
+  // PLY output (assembled in memory, PCL's writer).
+  const std::string in = (dir_ / "terrain.pcd").string();
+  EXPECT_TRUE(tiled(in, "-radius 2.5 -tile 20", 1, nullptr, "ply") == reference(in, "-radius 2.5", "ply"));
+}
+
+TEST_F(PssTilesTest, BadInputFailsWithOneLineAndNoOutput) {
+  const std::string in = (dir_ / "samp11.pcd").string();
+  struct Bad {
+    std::string input, options, expect;
+    int code;
+  };
+  for (const Bad& b : {Bad{in, "-no_bias_correction", "pass -radius R or -k K", 2},
+                       Bad{in, "-radius 3 -no_bias_correction -tile 0", "must be positive", 2},
+                       Bad{(dir_ / "missing.pcd").string(), "-radius 3", "does not exist", 1},
+                       Bad{in, "-radius 3", "pass -no_bias_correction", 1},
+                       Bad{in, "-k 40000 -no_bias_correction", "needs at least 40001", 1},
+                       Bad{in, "-radius 0.01 -no_bias_correction -tile 50", "all 38010 points failed", 1}}) {
+    for (int ranks : {1, 2}) {
+      if (ranks == 2 && b.code == 2 && b.expect != "pass -radius R or -k K") continue;  // mpirun is slow to start
+      if (ranks == 2 && b.code == 1 && b.expect != "pass -no_bias_correction" && b.expect != "all 38010 points failed") continue;
+      ToolResult r;
+      const std::string got = tiled(b.input, b.options, ranks, &r);
+      EXPECT_EQ(r.code, b.code) << b.options << " on " << ranks << " ranks: " << r.err;
+      EXPECT_TRUE(got.empty()) << "no output file";
+      EXPECT_NE(r.err.find("[pss_tiles] error: "), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find(b.expect), std::string::npos) << r.err;
+      if (ranks == 1) EXPECT_EQ(r.errLines().size(), 1u) << r.err;
+    }
+  }
+  // An unknown operation.
+  const ToolResult r = runTool(kTiles, dir_, dir_, PSS_DATA_DIR, "mesh '" + in + "' OUT/x.pcd -radius 3");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown operation 'mesh'"), std::string::npos) << r.err;
+}
+
+TEST_F(PssTilesTest, FailingOrCrashingRankFailsTheRunWithoutOutput) {
+  const std::string in = (dir_ / "samp11.pcd").string();
+  const std::string opt = "-radius 3 -no_bias_correction -tile 10";
+  for (int ranks : {1, 3}) {
+    ToolResult r;
+    EXPECT_TRUE(tiled(in, opt, ranks, &r, "pcd", "PSS_TILES_FAIL_TILE=17").empty());
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("[pss_tiles] error: tile 17: injected failure"), std::string::npos) << r.err;
+  }
+  // A rank that dies (abort) mid-run: mpirun ends the others; no output, no tile directory.
+  ToolResult r;
+  EXPECT_TRUE(tiled(in, opt, 2, &r, "pcd", "PSS_TILES_ABORT_RANK=1").empty());
+  EXPECT_NE(r.code, 0);
+}
+
+}  // namespace
