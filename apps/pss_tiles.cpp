@@ -100,7 +100,7 @@ void printHelp() {
   print_info("  and the tiling's:\n");
   print_info("    -tile S          = tile edge in x and y, in the cloud's units (default: about ");
   print_value("%d", 1000000);
-  print_info(" points per tile)\n");
+  print_info(" points per tile,\n                       at least 8 tiles per rank, at least 20000 points)\n");
   print_info("    -tmpdir D        = directory of the temporary tile directory, shared by all ranks\n"
              "                       (default: the output's directory); removed at the end\n");
   print_info("    -chunk N         = points per read of the input (default: ");
@@ -516,7 +516,10 @@ int runRoot(const Settings& s, int ranks) {
   const double area = std::max(ext.x() * ext.y(), 1e-300);
   const double spacing = std::sqrt(area / double(summary.finite));
   double size = s.tile;
-  if (!(size > 0.0)) size = std::max(std::sqrt(area * double(s.tile_points) / double(summary.finite)), 1e-9 + 1e-6 * ext.maxCoeff());
+  // Default: about a million points a tile, but at least 8 tiles a rank (the queue balances
+  // the load), never below 20 000 points (the halo would dominate).
+  const double tile_target = std::max(2e4, std::min(double(s.tile_points), double(summary.finite) / (8.0 * ranks)));
+  if (!(size > 0.0)) size = std::max(std::sqrt(area * tile_target / double(summary.finite)), 1e-9 + 1e-6 * ext.maxCoeff());
   const pss::tiles::TileGrid grid = pss::tiles::TileGrid::cover(summary.lo, summary.hi, size);
   plan.x0 = grid.x0, plan.y0 = grid.y0, plan.size = grid.size, plan.nx = grid.nx, plan.ny = grid.ny;
   const std::string parent = !s.tmpdir.empty() ? s.tmpdir

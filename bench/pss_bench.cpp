@@ -17,6 +17,7 @@ int runReduction(int argc, char** argv);
 int runFloaters(int argc, char** argv);
 int runFidelity(int argc, char** argv);
 int runDisplay(int argc, char** argv);
+int runTiles(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
       {"floaters", pss::bench::runFloaters},
       {"fidelity", pss::bench::runFidelity},
       {"display", pss::bench::runDisplay},
+      {"tiles", pss::bench::runTiles},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");
