@@ -452,6 +452,132 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
   }
 }
 
+/** Rank 0, after phase 1: the radius of every point in input order into <dir>/radii.bin (NaN
+ *  where not finite), as pss::setupSupports derives them (eq. 8.5: h_i = radius_scale x d_i,
+ *  zero distances the median), and their median (the surface's typical radius), smallest and
+ *  largest. Holds one double per finite point and tile file handles. */
+void mergeRadii(const Settings& s, const std::string& dir, int tiles, const pss::tiles::CloudSummary& summary,
+                const std::string& owner_path, double& typical, double& rmin, double& rmax) {
+  // The radii in input order (eq. 8.5, pss::perPointRadii: zero distances get the median).
+  const std::string radii_path = dir + "/radii.bin";
+  std::vector<double> kth;
+  kth.reserve(summary.finite);
+  std::vector<std::uint32_t> own(1 << 16);
+  {
+    PartReaders knn(tiles, [&](int t) { return knnPath(dir, t); });
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(owner_path.c_str(), "rb"), &std::fclose);
+    if (!owners) throw pss::IOError("cannot read '" + owner_path + "'");
+    for (std::uint64_t done = 0; done < summary.points;) {
+      const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
+      if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
+        throw pss::IOError("'" + owner_path + "' is truncated");
+      for (std::size_t i = 0; i < m; ++i) {
+        if (own[i] == pss::tiles::kNoTile) continue;
+        double d;
+        knn.read(static_cast<int>(own[i]), &d, sizeof d);
+        kth.push_back(d);
+      }
+      done += m;
+    }
+  }
+  // As pss::setupSupports: h_i = radius_scale x d_i, zero distances the median; the surface's
+  // typical radius is the median of those (PointSetSurface).
+  const std::vector<double> radii = pss::perPointRadii(kth, s.support.k, s.support.support.radius_scale, "pss_tiles");
+  {
+    std::vector<double> tmp(radii);
+    std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+    typical = tmp[tmp.size() / 2];
+    const auto mm = std::minmax_element(radii.begin(), radii.end());
+    rmin = *mm.first;
+    rmax = *mm.second;
+  }
+  {
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(owner_path.c_str(), "rb"), &std::fclose);
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(radii_path.c_str(), "wb"), &std::fclose);
+    if (!owners || !out) throw pss::IOError("cannot write '" + radii_path + "'");
+    std::vector<double> buf;
+    std::size_t j = 0;
+    for (std::uint64_t done = 0; done < summary.points;) {
+      const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
+      if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
+        throw pss::IOError("'" + owner_path + "' is truncated");
+      buf.resize(m);
+      for (std::size_t i = 0; i < m; ++i)
+        buf[i] = own[i] == pss::tiles::kNoTile ? std::numeric_limits<double>::quiet_NaN() : radii[j++];
+      if (std::fwrite(buf.data(), sizeof(double), m, out.get()) != m)
+        throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
+      done += m;
+    }
+    if (std::fflush(out.get()) != 0) throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
+  }
+  for (int t = 0; t < tiles; ++t) std::remove(knnPath(dir, t).c_str());
+}
+
+/** Rank 0, after phase 2: the parts merged in input order (NaN records for points that are not
+ *  finite, failed ones left out with -drop_failed) into the output, atomically: a binary PCD
+ *  streamed, ascii or PLY assembled in memory and written by pss_project's writer. */
+void writeOutput(const Settings& s, const std::string& dir, int tiles, const pss::tiles::CloudSummary& summary,
+                 const pss::io::CloudFields& fields, const std::string& owner_path, std::uint64_t ok) {
+  // The layout and the record of a point that is not finite.
+  pcl::PointCloud<pcl::PointNormal> nan_point(1, 1);
+  pcl::PointCloud<pcl::PrincipalCurvatures> nan_curv(1, 1);
+  pss::detail::storeProjection(pss::ProjectionResult(), s.projection.compute_curvature, nan_point[0], nan_curv[0]);
+  pcl::PCLPointCloud2 layout = pss::tools::outputBlob(nan_point, nan_curv, s.projection.compute_curvature);
+  const std::vector<std::uint8_t> nan_record = layout.data;
+  const std::size_t step = layout.point_step;
+  const std::uint64_t kept = s.drop_failed ? ok : summary.points;
+  const bool organized = !s.drop_failed && fields.height > 1;
+  layout.width = organized ? fields.width : static_cast<std::uint32_t>(kept);
+  layout.height = organized ? fields.height : 1;
+  layout.row_step = layout.width * layout.point_step;
+  layout.data.clear();
+  auto body = [&](auto&& emit) {
+    PartReaders parts(tiles, [&](int t) { return partPath(dir, t); });
+    std::FILE* owners = std::fopen(owner_path.c_str(), "rb");
+    if (!owners) throw pss::IOError("cannot read '" + owner_path + "'");
+    std::vector<std::uint32_t> own(1 << 16);
+    std::vector<std::uint8_t> rec(1 + step);
+    try {
+      for (std::uint64_t done = 0; done < summary.points;) {
+        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
+        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners) != m)
+          throw pss::IOError("'" + owner_path + "' is truncated");
+        for (std::size_t i = 0; i < m; ++i) {
+          if (own[i] == pss::tiles::kNoTile) {
+            if (!s.drop_failed) emit(nan_record.data());
+            continue;
+          }
+          parts.read(static_cast<int>(own[i]), rec.data(), rec.size());
+          if (s.drop_failed && rec[0] != static_cast<std::uint8_t>(pss::PointStatus::Ok)) continue;
+          emit(rec.data() + 1);
+        }
+        done += m;
+      }
+    } catch (...) {
+      std::fclose(owners);
+      throw;
+    }
+    std::fclose(owners);
+  };
+  pcl::console::TicToc tt;
+  tt.tic();
+  pss::io::SaveOptions so;
+  so.binary = !s.ascii;
+  if (so.binary && pss::io::formatFromPath(s.output) == pss::io::CloudFormat::Pcd) {
+    pss::io::saveBinaryPcdStreamed(s.output, layout, so, [&](std::ostream& out) {
+      body([&](const std::uint8_t* r) { out.write(reinterpret_cast<const char*>(r), static_cast<std::streamsize>(step)); });
+    });
+  } else {
+    // ascii or PLY: assembled in memory, written by the same writer as pss_project.
+    pcl::PCLPointCloud2 blob = layout;
+    blob.data.reserve(kept * step);
+    body([&](const std::uint8_t* r) { blob.data.insert(blob.data.end(), r, r + step); });
+    pss::tools::QuietPcl quiet(s.verbose);
+    pss::io::saveCloud(s.output, blob, so);
+  }
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(kept) + " points: " + pcl::getFieldsList(layout));
+}
+
 /** Where the other ranks wait: 0 for the plan, 1 for a round header. */
 int g_stage = 0;
 
@@ -558,60 +684,8 @@ int runRoot(const Settings& s, int ranks) {
     for (int t = 0; t < grid.count(); ++t) first.push_back({t, guess});
     round.phase = 1;
     runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile);
-    // The radii in input order (eq. 8.5, pss::perPointRadii: zero distances get the median).
-    const std::string radii_path = dir.path() + "/radii.bin";
-    std::vector<double> kth;
-    kth.reserve(summary.finite);
-    std::vector<std::uint32_t> own(1 << 16);
-    {
-      PartReaders knn(grid.count(), [&](int t) { return knnPath(dir.path(), t); });
-      std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(bucket.owner_path.c_str(), "rb"), &std::fclose);
-      if (!owners) throw pss::IOError("cannot read '" + bucket.owner_path + "'");
-      for (std::uint64_t done = 0; done < summary.points;) {
-        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
-        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
-          throw pss::IOError("'" + bucket.owner_path + "' is truncated");
-        for (std::size_t i = 0; i < m; ++i) {
-          if (own[i] == pss::tiles::kNoTile) continue;
-          double d;
-          knn.read(static_cast<int>(own[i]), &d, sizeof d);
-          kth.push_back(d);
-        }
-        done += m;
-      }
-    }
-    // As pss::setupSupports: h_i = radius_scale x d_i, zero distances the median; the surface's
-    // typical radius is the median of those (PointSetSurface).
-    const std::vector<double> radii = pss::perPointRadii(kth, s.support.k, s.support.support.radius_scale, "pss_tiles");
-    {
-      std::vector<double> tmp(radii);
-      std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
-      typical = tmp[tmp.size() / 2];
-      const auto mm = std::minmax_element(radii.begin(), radii.end());
-      rmin = *mm.first;
-      rmax = *mm.second;
-    }
-    {
-      std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(bucket.owner_path.c_str(), "rb"), &std::fclose);
-      std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(radii_path.c_str(), "wb"), &std::fclose);
-      if (!owners || !out) throw pss::IOError("cannot write '" + radii_path + "'");
-      std::vector<double> buf;
-      std::size_t j = 0;
-      for (std::uint64_t done = 0; done < summary.points;) {
-        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
-        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
-          throw pss::IOError("'" + bucket.owner_path + "' is truncated");
-        buf.resize(m);
-        for (std::size_t i = 0; i < m; ++i)
-          buf[i] = own[i] == pss::tiles::kNoTile ? std::numeric_limits<double>::quiet_NaN() : radii[j++];
-        if (std::fwrite(buf.data(), sizeof(double), m, out.get()) != m)
-          throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
-        done += m;
-      }
-      if (std::fflush(out.get()) != 0) throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
-    }
-    for (int t = 0; t < grid.count(); ++t) std::remove(knnPath(dir.path(), t).c_str());
-    bucket.radii_path = radii_path;
+    mergeRadii(s, dir.path(), grid.count(), summary, bucket.owner_path, typical, rmin, rmax);
+    bucket.radii_path = dir.path() + "/radii.bin";
     print_info("Per-point radii ");
     print_value("%g", s.support.support.radius_scale);
     print_info(" x distance to neighbour ");
@@ -671,64 +745,7 @@ int runRoot(const Settings& s, int ranks) {
     throw pss::InvalidInputError("'" + s.input + "': all " + std::to_string(queries) + " points failed to project (" +
                                  breakdown + ")" + (domain ? "; the support is too small (raise -radius or -k)" : ""));
   }
-  // The layout and the record of a point that is not finite.
-  pcl::PointCloud<pcl::PointNormal> nan_point(1, 1);
-  pcl::PointCloud<pcl::PrincipalCurvatures> nan_curv(1, 1);
-  pss::detail::storeProjection(pss::ProjectionResult(), s.projection.compute_curvature, nan_point[0], nan_curv[0]);
-  pcl::PCLPointCloud2 layout = pss::tools::outputBlob(nan_point, nan_curv, s.projection.compute_curvature);
-  const std::vector<std::uint8_t> nan_record = layout.data;
-  const std::size_t step = layout.point_step;
-  const std::uint64_t kept = s.drop_failed ? static_cast<std::uint64_t>(ok) : summary.points;
-  const bool organized = !s.drop_failed && fields.height > 1;
-  layout.width = organized ? fields.width : static_cast<std::uint32_t>(kept);
-  layout.height = organized ? fields.height : 1;
-  layout.row_step = layout.width * layout.point_step;
-  layout.data.clear();
-  auto body = [&](auto&& emit) {
-    PartReaders parts(grid.count(), [&](int t) { return partPath(dir.path(), t); });
-    std::FILE* owners = std::fopen(bucket.owner_path.c_str(), "rb");
-    if (!owners) throw pss::IOError("cannot read '" + bucket.owner_path + "'");
-    std::vector<std::uint32_t> own(1 << 16);
-    std::vector<std::uint8_t> rec(1 + step);
-    try {
-      for (std::uint64_t done = 0; done < summary.points;) {
-        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
-        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners) != m)
-          throw pss::IOError("'" + bucket.owner_path + "' is truncated");
-        for (std::size_t i = 0; i < m; ++i) {
-          if (own[i] == pss::tiles::kNoTile) {
-            if (!s.drop_failed) emit(nan_record.data());
-            continue;
-          }
-          parts.read(static_cast<int>(own[i]), rec.data(), rec.size());
-          if (s.drop_failed && rec[0] != static_cast<std::uint8_t>(pss::PointStatus::Ok)) continue;
-          emit(rec.data() + 1);
-        }
-        done += m;
-      }
-    } catch (...) {
-      std::fclose(owners);
-      throw;
-    }
-    std::fclose(owners);
-  };
-  pcl::console::TicToc tt;
-  tt.tic();
-  pss::io::SaveOptions so;
-  so.binary = !s.ascii;
-  if (so.binary && pss::io::formatFromPath(s.output) == pss::io::CloudFormat::Pcd) {
-    pss::io::saveBinaryPcdStreamed(s.output, layout, so, [&](std::ostream& out) {
-      body([&](const std::uint8_t* r) { out.write(reinterpret_cast<const char*>(r), static_cast<std::streamsize>(step)); });
-    });
-  } else {
-    // ascii or PLY: assembled in memory, written by the same writer as pss_project.
-    pcl::PCLPointCloud2 blob = layout;
-    blob.data.reserve(kept * step);
-    body([&](const std::uint8_t* r) { blob.data.insert(blob.data.end(), r, r + step); });
-    pss::tools::QuietPcl quiet(s.verbose);
-    pss::io::saveCloud(s.output, blob, so);
-  }
-  pss::tools::printSaved(s.output, tt.toc(), std::to_string(kept) + " points: " + pcl::getFieldsList(layout));
+  writeOutput(s, dir.path(), grid.count(), summary, fields, bucket.owner_path, static_cast<std::uint64_t>(ok));
   std::signal(SIGTERM, SIG_DFL);
   std::signal(SIGINT, SIG_DFL);
   g_tmpdir[0] = '\0';
