@@ -106,6 +106,7 @@ void printHelp() {
   print_info("    -chunk N         = points per read of the input (default: ");
   print_value("%d", 1 << 20);
   print_info(")\n");
+  print_info("    -keep_tiles      = keep the temporary directory and its tile files (for debugging)\n");
   pss::tools::printHelpTail();
 }
 
