@@ -18,6 +18,7 @@ int runFloaters(int argc, char** argv);
 int runFidelity(int argc, char** argv);
 int runDisplay(int argc, char** argv);
 int runComplex(int argc, char** argv);
+int runTiles(int argc, char** argv);
 }  // namespace bench
 }  // namespace pss
 
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
       {"fidelity", pss::bench::runFidelity},
       {"display", pss::bench::runDisplay},
       {"complex", pss::bench::runComplex},
+      {"tiles", pss::bench::runTiles},
   };
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::printf("Usage: pss_bench <suite> [-quick]\n  suites:");
