@@ -76,11 +76,15 @@ protected:
     // Ranks bring the parallelism under mpirun: one thread each (the output does not depend on it).
     const std::string args =
         "project '" + input + "' '" + out.string() + "' " + options + (ranks > 1 ? " -threads 1" : "");
+    // Under mpirun, OpenMPI loads and unloads its plugins (dlopen), and LeakSanitizer reports
+    // their allocations at exit against unknown or unrelated modules, so the sanitizer pass
+    // checks leaks only in the runs without mpirun (ASAN_OPTIONS is ignored elsewhere).
+    const std::string mpi_env = env + " ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\"";
     ToolResult r = ranks == 1 ? runTool(kTiles, dir_, out.parent_path(), PSS_DATA_DIR, args, env)
                               : runTool(kMpirun, dir_, out.parent_path(), PSS_DATA_DIR,
                                         "--allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " '" +
                                             kTiles + "' " + args,
-                                        env);
+                                        mpi_env);
     if (result) *result = r;
     // The tile directory is gone, whatever happened.
     for (const auto& e : std::filesystem::directory_iterator(out.parent_path()))
