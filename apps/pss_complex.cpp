@@ -164,6 +164,16 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   return s;
 }
 
+/** Prints "P on patches, C on curves, Q on points" for counts by cell dimension (0, 1, 2). */
+void printByDimension(const std::size_t count[3]) {
+  print_value("%zu", count[2]);
+  print_info(" on patches, ");
+  print_value("%zu", count[1]);
+  print_info(" on curves, ");
+  print_value("%zu", count[0]);
+  print_info(" on points");
+}
+
 int countDim(const pss::CellComplex& cc, int dim) {
   int n = 0;
   for (const pss::Cell& c : cc.cells()) n += c.dim == dim;
@@ -343,12 +353,8 @@ int runProject(const Settings& s) {
   print_info(" points in ");
   print_value("%g", ms);
   print_info(" ms: ");
-  print_value("%zu", by_dim[2]);
-  print_info(" on patches, ");
-  print_value("%zu", by_dim[1]);
-  print_info(" on curves, ");
-  print_value("%zu", by_dim[0]);
-  print_info(" on points, ");
+  printByDimension(by_dim);
+  print_info(", ");
   print_value("%zu", failed);
   print_info(" failed (NaN)\n");
   if (failed == r.size())
@@ -466,12 +472,8 @@ int runRender(const Settings& s) {
   print_info(" pixels/s): ");
   print_value("%zu", n_hits);
   print_info(" hits (");
-  print_value("%zu", on_dim[2]);
-  print_info(" on patches, ");
-  print_value("%zu", on_dim[1]);
-  print_info(" on curves, ");
-  print_value("%zu", on_dim[0]);
-  print_info(" on points)");
+  printByDimension(on_dim);
+  print_info(")");
   if (!steps.empty()) {
     print_info(", median ");
     print_value("%d", steps[steps.size() / 2]);
