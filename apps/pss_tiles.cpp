@@ -18,6 +18,7 @@
 #include <pcl/console/print.h>
 #include <pcl/console/time.h>
 
+#include <malloc.h>
 #include <mpi.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -184,6 +185,12 @@ struct TaskResult {
 };
 
 bool g_mpi = false;  // started by mpirun / srun (else one process without MPI)
+
+/** Rank 0's wall time by stage (seconds), printed at the end of a run. */
+struct StageTimes {
+  double summary = 0, tiling = 0, tasks = 0, radii = 0, output = 0;
+};
+StageTimes g_times;
 
 /** Waits for \a request without spinning a core (OpenMPI's blocking calls poll). */
 void waitQuietly(MPI_Request& request) {
@@ -412,7 +419,9 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
     print_value("%zu", tasks.size());
     print_info(" tiles, ");
     print_value("%.3g", interior ? double(loaded) / double(interior) : 0.0);
-    print_info(" points loaded per point owned (tiling %g ms)\n", tt.toc());
+    const double tiling_ms = tt.toc();
+    g_times.tiling += tiling_ms / 1000.0;
+    print_info(" points loaded per point owned (tiling %g ms)\n", tiling_ms);
     round.cmd = 1;
     round.tasks = static_cast<int>(tasks.size());
     bcastQuietly(&round, sizeof(round));
@@ -427,7 +436,10 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
                       ranks == 1 ? "" : "s");
         return std::string(line);
       });
+      pcl::console::TicToc tasks_time;
+      tasks_time.tic();
       results = runRound(s, plan, round, tasks, ranks, done);
+      g_times.tasks += tasks_time.toc() / 1000.0;
     }
     requests.clear();
     for (std::size_t t = 0; t < tasks.size(); ++t) {
@@ -576,7 +588,9 @@ void writeOutput(const Settings& s, const std::string& dir, int tiles, const pss
     pss::tools::QuietPcl quiet(s.verbose);
     pss::io::saveCloud(s.output, blob, so);
   }
-  pss::tools::printSaved(s.output, tt.toc(), std::to_string(kept) + " points: " + pcl::getFieldsList(layout));
+  const double output_ms = tt.toc();
+  g_times.output += output_ms / 1000.0;
+  pss::tools::printSaved(s.output, output_ms, std::to_string(kept) + " points: " + pcl::getFieldsList(layout));
 }
 
 /** Where the other ranks wait: 0 for the plan, 1 for a round header. */
@@ -622,7 +636,10 @@ int runRoot(const Settings& s, int ranks) {
   if (!fields.has_xyz) throw pss::InvalidInputError("'" + s.input + "' has no x y z fields (it has: " + fields.list() + ")");
   if (fields.has_radius || fields.has_ellipsoid)
     throw pss::InvalidInputError("'" + s.input + "' has its own radius or ellipsoid supports, which pss_tiles does not tile yet");
+  pcl::console::TicToc summary_time;
+  summary_time.tic();
   const pss::tiles::CloudSummary summary = pss::tiles::summarizeCloud(*reader, s.chunk);
+  g_times.summary = summary_time.toc() / 1000.0;
   if (summary.finite == 0)
     throw pss::InvalidInputError("'" + s.input + "' has no finite point (all " + std::to_string(summary.points) +
                                  " points are NaN or Inf)");
@@ -685,7 +702,10 @@ int runRoot(const Settings& s, int ranks) {
     for (int t = 0; t < grid.count(); ++t) first.push_back({t, guess});
     round.phase = 1;
     runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile);
+    pcl::console::TicToc radii_time;
+    radii_time.tic();
     mergeRadii(s, dir.path(), grid.count(), summary, bucket.owner_path, typical, rmin, rmax);
+    g_times.radii = radii_time.toc() / 1000.0;
     bucket.radii_path = dir.path() + "/radii.bin";
     print_info("Per-point radii ");
     print_value("%g", s.support.support.radius_scale);
@@ -747,6 +767,23 @@ int runRoot(const Settings& s, int ranks) {
                                  breakdown + ")" + (domain ? "; the support is too small (raise -radius or -k)" : ""));
   }
   writeOutput(s, dir.path(), grid.count(), summary, fields, bucket.owner_path, static_cast<std::uint64_t>(ok));
+  print_info("Time by stage: summary ");
+  print_value("%.2f", g_times.summary);
+  print_info(" s, tiling ");
+  print_value("%.2f", g_times.tiling);
+  print_info(" s, tiles ");
+  print_value("%.2f", g_times.tasks);
+  print_info(" s on %d rank%s", ranks, ranks == 1 ? "" : "s");
+  if (s.support.k_given) {
+    print_info(", radii ");
+    print_value("%.2f", g_times.radii);
+    print_info(" s");
+  }
+  print_info(", output ");
+  print_value("%.2f", g_times.output);
+  print_info(" s; total ");
+  print_value("%.2f", total.toc() / 1000.0);
+  print_info(" s\n");
   std::signal(SIGTERM, SIG_DFL);
   std::signal(SIGINT, SIG_DFL);
   g_tmpdir[0] = '\0';
@@ -780,6 +817,12 @@ bool launchedByMpi() {
 }
 
 int main(int argc, char** argv) {
+  // Keep the heap between tiles: every tile allocates and frees its surface (a few hundred MB),
+  // and glibc would return it to the system and fault it in again on the next tile (mmap above
+  // 32 MB, trimming on free): that cost a quarter of a worker's time per tile. The peak stays
+  // what one tile needs.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   int provided = MPI_THREAD_SERIALIZED;
   g_mpi = launchedByMpi();
   if (g_mpi) MPI_Init_thread(&argc, &argv, MPI_THREAD_SERIALIZED, &provided);

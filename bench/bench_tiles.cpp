@@ -182,6 +182,22 @@ int runTiles(int argc, char** argv) {
                 n, ranks, fmt(r.seconds).c_str(), fmt(r.code == 0 ? double(n) / r.seconds : 0.0).c_str(),
                 fmt(r.peak_mb).c_str(), fmt(untiled).c_str(), identical ? 1 : 0);
     std::fflush(stdout);
+    {
+      // Where rank 0's time went (pss_tiles's last summary line).
+      std::ifstream log(dir / ("tiled_" + std::to_string(ranks) + ".log"));
+      for (std::string line; std::getline(log, line);)
+        if (line.find("Time by stage") != std::string::npos) {
+          std::string plain;  // without the colour codes of the console under mpirun
+          for (std::size_t i = 0; i < line.size(); ++i) {
+            if (line[i] == '\x1b') {
+              while (i < line.size() && line[i] != 'm') ++i;
+              continue;
+            }
+            plain += line[i];
+          }
+          std::fprintf(stderr, "[tiles] %d rank%s: %s\n", ranks, ranks == 1 ? "" : "s", plain.c_str());
+        }
+    }
     if (r.code != 0) std::fprintf(stderr, "[tiles] pss_tiles on %d ranks failed (exit %d): see %s\n", ranks, r.code,
                                   (dir / ("tiled_" + std::to_string(ranks) + ".log")).string().c_str());
     fs::remove(out);

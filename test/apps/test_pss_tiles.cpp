@@ -2,6 +2,7 @@
 // from tiny to larger than the cloud and for 1, 2 and 3 ranks (mpirun --oversubscribe
 // --allow-run-as-root), on the bundled LIDAR tile and a synthetic terrain; bad input and a
 // failing or crashing rank fail the run with no output and no tile directory left.
+#include "support/sanitized.h"
 #include "tool_test_support.h"
 
 #include <pss/io/cloud_io.h>
@@ -108,7 +109,9 @@ TEST_F(PssTilesTest, LidarGlobalRadiusEqualsPssProjectForAnyTileSizeAndRankCount
     double tile;
     int ranks;
   };
-  for (const Case c : {Case{5, 1}, Case{25, 1}, Case{1000, 1}, Case{10, 2}, Case{7, 3}, Case{40, 3}}) {
+  std::vector<Case> cases = {Case{5, 1}, Case{25, 1}, Case{1000, 1}, Case{10, 2}, Case{7, 3}, Case{40, 3}};
+  if (pss::test::kSanitized) cases = {Case{5, 1}, Case{7, 3}};  // the corners (sanitized.h)
+  for (const Case c : cases) {
     const std::string got = tiled(in, opt + " -tile " + std::to_string(c.tile), c.ranks);
     EXPECT_TRUE(got == ref) << "tile " << c.tile << ", " << c.ranks << " ranks: " << got.size() << " vs " << ref.size()
                             << " bytes";
@@ -123,7 +126,7 @@ TEST_F(PssTilesTest, LidarPerPointRadiiEqualPssProject) {
   const std::string ref = reference(in, opt);
   EXPECT_TRUE(tiled(in, opt + " -tile 12", 1) == ref);
   EXPECT_TRUE(tiled(in, opt + " -tile 30", 3) == ref);
-  EXPECT_TRUE(tiled(in, opt + " -tile 500", 2) == ref);
+  if (!pss::test::kSanitized) EXPECT_TRUE(tiled(in, opt + " -tile 500", 2) == ref);
 }
 
 TEST_F(PssTilesTest, SyntheticWithNormalsNaNAndOrganizedEqualsPssProject) {
@@ -132,7 +135,8 @@ TEST_F(PssTilesTest, SyntheticWithNormalsNaNAndOrganizedEqualsPssProject) {
     const std::string in = (dir_ / name).string();
     for (const std::string opt : {"-radius 2.5", "-k 10 -drop_failed", "-radius 3 -ascii -no_curvature"}) {
       const std::string ref = reference(in, opt);
-      EXPECT_TRUE(tiled(in, opt + " -tile 3", 1) == ref) << name << " " << opt;
+      // Under the sanitizers (sanitized.h) the tiny tiles run with the first options only.
+      if (!pss::test::kSanitized || opt == "-radius 2.5") EXPECT_TRUE(tiled(in, opt + " -tile 3", 1) == ref) << name << " " << opt;
       EXPECT_TRUE(tiled(in, opt + " -tile 17 -chunk 500", name == "terrain.pcd" ? 2 : 1) == ref) << name << " " << opt;
     }
   }
