@@ -155,10 +155,17 @@ struct Plan {
   double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // the whole cloud's box
   double x0 = 0, y0 = 0, size = 1;  // the grid
   int nx = 1, ny = 1;
+  /** Input ranges cut and merged in parallel, one per rank (binary PCD under mpirun), else 1:
+   *  rank 0 reads and writes everything. */
+  int pieces = 1;
+  int pad = 0;
+  unsigned long long points = 0;  // points in the input
   char dir[4096] = {0};  // the temporary directory
 };
 
-/** One round of tasks: phase 1 = k-th distances, 2 = projection; cmd 1 = run, 0 = done, -1 = failed. */
+/** One round: cmd 1 = run the tasks of a phase (1 = k-th distances, 2 = projection), 2 = cut
+ *  the tiles of a phase (each rank its piece of the input), 3 = write the output's records
+ *  (each rank its piece), 0 = done, -1 = failed. */
 struct RoundHeader {
   int cmd = 0;
   int phase = 0;
@@ -186,6 +193,24 @@ struct TaskResult {
 
 bool g_mpi = false;  // started by mpirun / srun (else one process without MPI)
 
+/** What a rank reports on its piece of a parallel step (cmd 2 or 3). code 0: done, 2: error. */
+struct StepReport {
+  int code = 0;
+  int pad = 0;
+  unsigned long long count = 0;  // cmd 3: records written
+  char message[480] = {0};
+};
+
+/** What the ranks need to cut their pieces of the tiles (cmd 2), after the requests. */
+struct BucketHeader {
+  int support_halo = 0;
+  int radii = 0;    // read <dir>/radii.bin
+  int normals = 0;
+  int requests = 0;
+  double radius = 0.0, margin = 0.0;
+  unsigned long long chunk = 1 << 20;
+};
+
 /** Rank 0's wall time by stage (seconds), printed at the end of a run. */
 struct StageTimes {
   double summary = 0, tiling = 0, tasks = 0, radii = 0, output = 0;
@@ -209,6 +234,23 @@ void bcastQuietly(void* data, int bytes) {
   waitQuietly(r);
 }
 
+/** Gathers \a bytes at \a mine from every rank into \a all on rank 0 (rank order). */
+void gatherQuietly(const void* mine, int bytes, void* all) {
+  if (!g_mpi) {
+    std::memcpy(all, mine, static_cast<std::size_t>(bytes));
+    return;
+  }
+  MPI_Request r;
+  MPI_Igather(mine, bytes, MPI_BYTE, all, bytes, MPI_BYTE, 0, MPI_COMM_WORLD, &r);
+  waitQuietly(r);
+}
+
+/** The input points [begin, end) of piece \a p of \a pieces: consecutive ranges in input order. */
+void pieceRange(std::uint64_t points, int pieces, int p, std::uint64_t& begin, std::uint64_t& end) {
+  begin = points / pieces * p + std::min<std::uint64_t>(p, points % pieces);
+  end = begin + points / pieces + (static_cast<std::uint64_t>(p) < points % pieces ? 1 : 0);
+}
+
 pss::tiles::TileGrid gridOf(const Plan& p) {
   pss::tiles::TileGrid g;
   g.x0 = p.x0, g.y0 = p.y0, g.size = p.size, g.nx = p.nx, g.ny = p.ny;
@@ -224,6 +266,11 @@ pss::tiles::CloudSummary summaryOf(const Plan& p) {
 
 std::string knnPath(const std::string& dir, int tile) { return dir + "/knn_" + std::to_string(tile) + ".bin"; }
 std::string partPath(const std::string& dir, int tile) { return dir + "/part_" + std::to_string(tile) + ".bin"; }
+std::string ownerPath(const std::string& dir, int piece) { return dir + "/owners." + std::to_string(piece) + ".bin"; }
+std::string slicePath(const std::string& dir, int piece) { return dir + "/slice." + std::to_string(piece) + ".bin"; }
+void removeTile(const Plan& plan, int tile) {
+  for (int p = 0; p < plan.pieces; ++p) std::remove(pss::tiles::tilePath(plan.dir, tile, p).c_str());
+}
 
 void writeFile(const std::string& path, const void* data, std::size_t bytes) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
@@ -242,7 +289,7 @@ TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round
     if (const char* f = std::getenv("PSS_TILES_ABORT_RANK"); f && std::atoi(f) == g_rank) std::abort();
     const pss::tiles::TileGrid grid = gridOf(plan);
     const pss::tiles::CloudSummary summary = summaryOf(plan);
-    const std::vector<pss::tiles::TilePoint> pts = pss::tiles::readTile(plan.dir, task.tile);
+    const std::vector<pss::tiles::TilePoint> pts = pss::tiles::readTile(plan.dir, task.tile, plan.pieces);
     if (round.phase == 1) {
       const pss::tiles::TileKnn r =
           pss::tiles::kthDistancesOfTile(pts, grid, task.tile, task.halo, s.support.k, summary, s.support.threads);
@@ -370,10 +417,12 @@ void raiseFileLimit() {
   }
 }
 
-/** Sequential readers of the per-tile files, one per tile, for the merges in input order. */
+/** Sequential readers of the per-tile files, one per tile, for the merges in input order;
+ *  with \a start, tile t's file is read from its byte start[t] on. */
 class PartReaders {
 public:
-  PartReaders(int tiles, std::function<std::string(int)> path) : files_(tiles, nullptr), path_(std::move(path)) {}
+  PartReaders(int tiles, std::function<std::string(int)> path, std::vector<std::uint64_t> start = {})
+      : files_(tiles, nullptr), path_(std::move(path)), start_(std::move(start)) {}
   ~PartReaders() {
     for (std::FILE* f : files_)
       if (f) std::fclose(f);
@@ -384,6 +433,8 @@ public:
       f = std::fopen(path_(tile).c_str(), "rb");
       if (!f) throw pss::IOError("cannot read '" + path_(tile) + "' (too many open files?)");
       std::setvbuf(f, nullptr, _IOFBF, 1 << 16);
+      if (!start_.empty() && start_[tile] > 0 && fseeko(f, static_cast<off_t>(start_[tile]), SEEK_SET) != 0)
+        throw pss::IOError("'" + path_(tile) + "' is truncated");
     }
     if (std::fread(dst, 1, bytes, f) != bytes) throw pss::IOError("'" + path_(tile) + "' is truncated");
   }
@@ -391,27 +442,156 @@ public:
 private:
   std::vector<std::FILE*> files_;
   std::function<std::string(int)> path_;
+  std::vector<std::uint64_t> start_;
 };
+
+/** The owners of every input point in input order: the owner files of the pieces one after
+ *  the other. */
+class OwnerReader {
+public:
+  OwnerReader(const std::string& dir, int pieces) : dir_(dir), pieces_(pieces) {}
+  /** The next \a n owners. */
+  void read(std::uint32_t* dst, std::size_t n) {
+    while (n > 0) {
+      if (!file_) {
+        if (next_ >= pieces_) throw pss::IOError("'" + ownerPath(dir_, pieces_ - 1) + "' is truncated");
+        file_.reset(std::fopen(ownerPath(dir_, next_).c_str(), "rb"));
+        if (!file_) throw pss::IOError("cannot read '" + ownerPath(dir_, next_) + "'");
+        ++next_;
+      }
+      const std::size_t got = std::fread(dst, sizeof(std::uint32_t), n, file_.get());
+      dst += got;
+      n -= got;
+      if (n > 0) file_.reset();
+    }
+  }
+
+private:
+  std::string dir_;
+  int pieces_;
+  int next_ = 0;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_{nullptr, &std::fclose};
+};
+
+/** One rank's piece of a cut (cmd 2): the input range of piece \a piece into its piece files
+ *  and its owner file; \a counts gets the points owned and loaded per request. Errors are
+ *  reported, not thrown, so that every rank reaches the gather. */
+StepReport bucketPiece(const Plan& plan, pss::io::CloudChunkReader& reader,
+                       const std::vector<pss::tiles::TileRequest>& requests, pss::tiles::BucketOptions options,
+                       int piece, std::vector<unsigned long long>& counts) {
+  StepReport rep;
+  counts.assign(2 * requests.size(), 0);
+  try {
+    pieceRange(plan.points, plan.pieces, piece, options.begin, options.end);
+    options.piece = piece;
+    options.owner_path = ownerPath(plan.dir, piece);
+    const pss::tiles::BucketResult b = pss::tiles::bucketPoints(reader, gridOf(plan), requests, plan.dir, options);
+    for (std::size_t r = 0; r < requests.size(); ++r) counts[r] = b.interior[r], counts[requests.size() + r] = b.loaded[r];
+  } catch (const std::exception& e) {
+    rep.code = 2;
+    std::snprintf(rep.message, sizeof(rep.message), "%s", e.what());
+  }
+  return rep;
+}
+
+/** The options of a cut that every rank needs. */
+BucketHeader headerOf(const pss::tiles::BucketOptions& b, std::size_t requests) {
+  BucketHeader h;
+  h.support_halo = b.support_halo ? 1 : 0;
+  h.radii = b.radii_path.empty() ? 0 : 1;
+  h.normals = b.normals ? 1 : 0;
+  h.requests = static_cast<int>(requests);
+  h.radius = b.radius;
+  h.margin = b.margin;
+  h.chunk = b.chunk;
+  return h;
+}
+
+pss::tiles::BucketOptions optionsOf(const BucketHeader& h, const Plan& plan) {
+  pss::tiles::BucketOptions b;
+  b.support_halo = h.support_halo != 0;
+  b.radii_path = h.radii ? std::string(plan.dir) + "/radii.bin" : std::string();
+  b.normals = h.normals != 0;
+  b.radius = h.radius;
+  b.margin = h.margin;
+  b.chunk = static_cast<std::size_t>(h.chunk);
+  return b;
+}
+
+/** Rank 0: a cut of the requested tiles over all pieces (each rank cuts its own; one piece:
+ *  rank 0 alone). Adds the points each piece owns of each tile to \a piece_interior (pieces x
+ *  tiles, set on the first cut of every tile: ownership does not depend on the halo). */
+pss::tiles::BucketResult bucketAll(const Plan& plan, pss::io::CloudChunkReader& reader,
+                                   const std::vector<pss::tiles::TileRequest>& requests,
+                                   const pss::tiles::BucketOptions& options, std::vector<std::uint64_t>& piece_interior) {
+  const std::size_t n = requests.size();
+  const int tiles = plan.nx * plan.ny;
+  std::vector<unsigned long long> mine;
+  std::vector<StepReport> reports(static_cast<std::size_t>(plan.pieces));
+  std::vector<unsigned long long> counts(static_cast<std::size_t>(plan.pieces) * 2 * n);
+  if (plan.pieces > 1) {
+    RoundHeader round;
+    round.cmd = 2;
+    round.tasks = static_cast<int>(n);
+    bcastQuietly(&round, sizeof(round));
+    BucketHeader h = headerOf(options, n);
+    bcastQuietly(&h, sizeof(h));
+    std::vector<pss::tiles::TileRequest> copy(requests);
+    bcastQuietly(copy.data(), static_cast<int>(n * sizeof(pss::tiles::TileRequest)));
+  }
+  const StepReport own = bucketPiece(plan, reader, requests, options, 0, mine);
+  if (plan.pieces > 1) {
+    gatherQuietly(&own, sizeof(own), reports.data());
+    gatherQuietly(mine.data(), static_cast<int>(mine.size() * sizeof(unsigned long long)), counts.data());
+  } else {
+    reports[0] = own;
+    std::copy(mine.begin(), mine.end(), counts.begin());
+  }
+  for (const StepReport& r : reports)
+    if (r.code != 0) throw pss::IOError(r.message);
+  pss::tiles::BucketResult result;
+  result.interior.assign(n, 0);
+  result.loaded.assign(n, 0);
+  piece_interior.resize(static_cast<std::size_t>(plan.pieces) * tiles, 0);
+  for (int p = 0; p < plan.pieces; ++p)
+    for (std::size_t r = 0; r < n; ++r) {
+      const unsigned long long owned = counts[p * 2 * n + r], loaded = counts[p * 2 * n + n + r];
+      result.interior[r] += owned;
+      result.loaded[r] += loaded;
+      piece_interior[static_cast<std::size_t>(p) * tiles + requests[r].tile] = owned;
+    }
+  return result;
+}
 
 /** Rank 0: the rounds of one phase, widening halos until every tile is exact. */
 void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::CloudChunkReader& reader,
               const std::vector<pss::tiles::TileRequest>& first, const pss::tiles::BucketOptions& bucket, int ranks,
-              std::vector<TaskResult>& per_tile) {
-  const pss::tiles::TileGrid grid = gridOf(plan);
+              std::vector<TaskResult>& per_tile, std::vector<std::uint64_t>& piece_interior) {
   std::vector<pss::tiles::TileRequest> requests = first;
   const char* what = round.phase == 1 ? "k-th neighbour distances" : "projection";
   for (int pass = 0; !requests.empty(); ++pass) {
     if (pass >= 8) throw pss::InvalidInputError(std::string("the halos of the ") + what + " did not settle in 8 passes");
     pcl::console::TicToc tt;
     tt.tic();
-    const pss::tiles::BucketResult b = pss::tiles::bucketPoints(reader, grid, requests, plan.dir, bucket);
+    const pss::tiles::BucketResult b = bucketAll(plan, reader, requests, bucket, piece_interior);
     std::vector<Task> tasks;
+    std::vector<std::uint64_t> task_points;
     for (std::size_t r = 0; r < requests.size(); ++r) {
       if (b.interior[r] == 0) {
-        std::remove(pss::tiles::tilePath(plan.dir, requests[r].tile).c_str());
+        removeTile(plan, requests[r].tile);
         continue;
       }
       tasks.push_back({requests[r].tile, 0, requests[r].halo});
+      task_points.push_back(b.loaded[r]);
+    }
+    {
+      // The largest tiles first (the queue then ends on small ones: less idle time at the end).
+      std::vector<std::size_t> order(tasks.size());
+      for (std::size_t t = 0; t < order.size(); ++t) order[t] = t;
+      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t c) { return task_points[a] > task_points[c]; });
+      std::vector<Task> sorted;
+      for (std::size_t t : order) sorted.push_back(tasks[t]);
+      tasks.swap(sorted);
     }
     std::uint64_t loaded = 0, interior = 0;
     for (std::size_t r = 0; r < requests.size(); ++r) loaded += b.loaded[r], interior += b.interior[r];
@@ -451,7 +631,7 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
         continue;
       }
       per_tile[tasks[t].tile] = r;
-      std::remove(pss::tiles::tilePath(plan.dir, tasks[t].tile).c_str());
+      removeTile(plan, tasks[t].tile);
     }
     if (!requests.empty()) {
       print_info("%s: ", what);
@@ -469,8 +649,8 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
  *  where not finite), as pss::setupSupports derives them (eq. 8.5: h_i = radius_scale x d_i,
  *  zero distances the median), and their median (the surface's typical radius), smallest and
  *  largest. Holds one double per finite point and tile file handles. */
-void mergeRadii(const Settings& s, const std::string& dir, int tiles, const pss::tiles::CloudSummary& summary,
-                const std::string& owner_path, double& typical, double& rmin, double& rmax) {
+void mergeRadii(const Settings& s, const std::string& dir, int tiles, int pieces, const pss::tiles::CloudSummary& summary,
+                double& typical, double& rmin, double& rmax) {
   // The radii in input order (eq. 8.5, pss::perPointRadii: zero distances get the median).
   const std::string radii_path = dir + "/radii.bin";
   std::vector<double> kth;
@@ -478,12 +658,10 @@ void mergeRadii(const Settings& s, const std::string& dir, int tiles, const pss:
   std::vector<std::uint32_t> own(1 << 16);
   {
     PartReaders knn(tiles, [&](int t) { return knnPath(dir, t); });
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(owner_path.c_str(), "rb"), &std::fclose);
-    if (!owners) throw pss::IOError("cannot read '" + owner_path + "'");
+    OwnerReader owners(dir, pieces);
     for (std::uint64_t done = 0; done < summary.points;) {
       const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
-      if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
-        throw pss::IOError("'" + owner_path + "' is truncated");
+      owners.read(own.data(), m);
       for (std::size_t i = 0; i < m; ++i) {
         if (own[i] == pss::tiles::kNoTile) continue;
         double d;
@@ -505,15 +683,14 @@ void mergeRadii(const Settings& s, const std::string& dir, int tiles, const pss:
     rmax = *mm.second;
   }
   {
-    std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(owner_path.c_str(), "rb"), &std::fclose);
+    OwnerReader owners(dir, pieces);
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(radii_path.c_str(), "wb"), &std::fclose);
-    if (!owners || !out) throw pss::IOError("cannot write '" + radii_path + "'");
+    if (!out) throw pss::IOError("cannot write '" + radii_path + "'");
     std::vector<double> buf;
     std::size_t j = 0;
     for (std::uint64_t done = 0; done < summary.points;) {
       const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
-      if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
-        throw pss::IOError("'" + owner_path + "' is truncated");
+      owners.read(own.data(), m);
       buf.resize(m);
       for (std::size_t i = 0; i < m; ++i)
         buf[i] = own[i] == pss::tiles::kNoTile ? std::numeric_limits<double>::quiet_NaN() : radii[j++];
@@ -526,67 +703,179 @@ void mergeRadii(const Settings& s, const std::string& dir, int tiles, const pss:
   for (int t = 0; t < tiles; ++t) std::remove(knnPath(dir, t).c_str());
 }
 
-/** Rank 0, after phase 2: the parts merged in input order (NaN records for points that are not
- *  finite, failed ones left out with -drop_failed) into the output, atomically: a binary PCD
- *  streamed, ascii or PLY assembled in memory and written by pss_project's writer. */
-void writeOutput(const Settings& s, const std::string& dir, int tiles, const pss::tiles::CloudSummary& summary,
-                 const pss::io::CloudFields& fields, const std::string& owner_path, std::uint64_t ok) {
-  // The layout and the record of a point that is not finite.
+/** The output's layout (no data) and the record of a point that is not finite; the same on
+ *  every rank. */
+struct OutputRecord {
+  pcl::PCLPointCloud2 layout;
+  std::vector<std::uint8_t> nan_record;
+  std::size_t step = 0;
+};
+
+OutputRecord outputRecord(const Settings& s) {
+  OutputRecord o;
   pcl::PointCloud<pcl::PointNormal> nan_point(1, 1);
   pcl::PointCloud<pcl::PrincipalCurvatures> nan_curv(1, 1);
   pss::detail::storeProjection(pss::ProjectionResult(), s.projection.compute_curvature, nan_point[0], nan_curv[0]);
-  pcl::PCLPointCloud2 layout = pss::tools::outputBlob(nan_point, nan_curv, s.projection.compute_curvature);
-  const std::vector<std::uint8_t> nan_record = layout.data;
-  const std::size_t step = layout.point_step;
-  const std::uint64_t kept = s.drop_failed ? ok : summary.points;
+  o.layout = pss::tools::outputBlob(nan_point, nan_curv, s.projection.compute_curvature);
+  o.nan_record = o.layout.data;
+  o.step = o.layout.point_step;
+  o.layout.data.clear();
+  return o;
+}
+
+/** The output records of piece \a piece's input range in input order, through \a emit
+ *  (emit(records, count), in blocks; NaN
+ *  records for points that are not finite, failed ones left out with -drop_failed): its owner
+ *  file and, per tile, the part from the records of the earlier pieces on
+ *  (\a piece_interior, pieces x tiles). Returns the records emitted. */
+template <typename Emit>
+std::uint64_t emitPiece(const Settings& s, const Plan& plan, const std::vector<std::uint64_t>& piece_interior, int piece,
+                        const OutputRecord& o, Emit&& emit) {
+  const int tiles = plan.nx * plan.ny;
+  std::vector<std::uint64_t> start(static_cast<std::size_t>(tiles), 0);
+  for (int p = 0; p < piece; ++p)
+    for (int t = 0; t < tiles; ++t) start[t] += piece_interior[static_cast<std::size_t>(p) * tiles + t] * (1 + o.step);
+  std::uint64_t begin = 0, end = 0;
+  pieceRange(plan.points, plan.pieces, piece, begin, end);
+  const std::string dir = plan.dir;
+  PartReaders parts(tiles, [&](int t) { return partPath(dir, t); }, std::move(start));
+  const std::string owner_path = ownerPath(dir, piece);
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> owners(std::fopen(owner_path.c_str(), "rb"), &std::fclose);
+  if (!owners) throw pss::IOError("cannot read '" + owner_path + "'");
+  std::vector<std::uint32_t> own(1 << 16);
+  std::vector<std::uint8_t> rec(1 + o.step);
+  std::uint64_t emitted = 0;
+  // Records are handed on in blocks of up to 2^16.
+  std::vector<std::uint8_t> block;
+  block.reserve((std::size_t(1) << 16) * o.step);
+  auto put = [&](const std::uint8_t* r) {
+    block.insert(block.end(), r, r + o.step);
+    ++emitted;
+    if (block.size() == block.capacity()) {
+      emit(block.data(), block.size() / o.step);
+      block.clear();
+    }
+  };
+  for (std::uint64_t done = begin; done < end;) {
+    const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), end - done));
+    if (std::fread(own.data(), sizeof(std::uint32_t), m, owners.get()) != m)
+      throw pss::IOError("'" + owner_path + "' is truncated");
+    for (std::size_t i = 0; i < m; ++i) {
+      if (own[i] == pss::tiles::kNoTile) {
+        if (!s.drop_failed) put(o.nan_record.data());
+        continue;
+      }
+      parts.read(static_cast<int>(own[i]), rec.data(), rec.size());
+      if (s.drop_failed && rec[0] != static_cast<std::uint8_t>(pss::PointStatus::Ok)) continue;
+      put(rec.data() + 1);
+    }
+    done += m;
+  }
+  if (!block.empty()) emit(block.data(), block.size() / o.step);
+  return emitted;
+}
+
+/** A worker's piece of the output (cmd 3) into its slice file. Errors are reported. */
+StepReport writeSlice(const Settings& s, const Plan& plan, const std::vector<std::uint64_t>& piece_interior, int piece) {
+  StepReport rep;
+  try {
+    const OutputRecord o = outputRecord(s);
+    const std::string path = slicePath(plan.dir, piece);
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "wb"), &std::fclose);
+    if (!f) throw pss::IOError("cannot write '" + path + "'");
+    std::setvbuf(f.get(), nullptr, _IOFBF, 1 << 20);
+    bool ok = true;
+    rep.count = emitPiece(s, plan, piece_interior, piece, o, [&](const std::uint8_t* r, std::size_t n) {
+      ok = ok && std::fwrite(r, o.step, n, f.get()) == n;
+    });
+    if (!ok || std::fflush(f.get()) != 0) throw pss::IOError("writing '" + path + "' failed (disk full?)");
+  } catch (const std::exception& e) {
+    rep.code = 2;
+    std::snprintf(rep.message, sizeof(rep.message), "%s", e.what());
+  }
+  return rep;
+}
+
+/** Rank 0, after phase 2: the parts merged in input order into the output, atomically: a
+ *  binary PCD streamed, ascii or PLY assembled in memory and written by pss_project's writer.
+ *  With several pieces, the other ranks write the records of their pieces into slice files
+ *  meanwhile, and rank 0 appends them after its own. */
+void writeOutput(const Settings& s, const Plan& plan, const pss::io::CloudFields& fields,
+                 const std::vector<std::uint64_t>& piece_interior, std::uint64_t ok) {
+  const OutputRecord o = outputRecord(s);
+  const std::size_t step = o.step;
+  pcl::PCLPointCloud2 layout = o.layout;
+  const std::uint64_t kept = s.drop_failed ? ok : plan.points;
   const bool organized = !s.drop_failed && fields.height > 1;
   layout.width = organized ? fields.width : static_cast<std::uint32_t>(kept);
   layout.height = organized ? fields.height : 1;
   layout.row_step = layout.width * layout.point_step;
-  layout.data.clear();
+  if (plan.pieces > 1) {
+    RoundHeader round;
+    round.cmd = 3;
+    round.tasks = static_cast<int>(piece_interior.size());
+    bcastQuietly(&round, sizeof(round));
+    std::vector<std::uint64_t> copy(piece_interior);
+    bcastQuietly(copy.data(), static_cast<int>(copy.size() * sizeof(std::uint64_t)));
+  }
+  // Rank 0's piece first, then the others' slices once every rank has reported (rank 0 reaches
+  // the gather also when its own piece failed).
+  bool gathered = plan.pieces == 1;
   auto body = [&](auto&& emit) {
-    PartReaders parts(tiles, [&](int t) { return partPath(dir, t); });
-    std::FILE* owners = std::fopen(owner_path.c_str(), "rb");
-    if (!owners) throw pss::IOError("cannot read '" + owner_path + "'");
-    std::vector<std::uint32_t> own(1 << 16);
-    std::vector<std::uint8_t> rec(1 + step);
+    std::exception_ptr failure;
     try {
-      for (std::uint64_t done = 0; done < summary.points;) {
-        const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
-        if (std::fread(own.data(), sizeof(std::uint32_t), m, owners) != m)
-          throw pss::IOError("'" + owner_path + "' is truncated");
-        for (std::size_t i = 0; i < m; ++i) {
-          if (own[i] == pss::tiles::kNoTile) {
-            if (!s.drop_failed) emit(nan_record.data());
-            continue;
-          }
-          parts.read(static_cast<int>(own[i]), rec.data(), rec.size());
-          if (s.drop_failed && rec[0] != static_cast<std::uint8_t>(pss::PointStatus::Ok)) continue;
-          emit(rec.data() + 1);
-        }
-        done += m;
-      }
+      emitPiece(s, plan, piece_interior, 0, o, emit);
     } catch (...) {
-      std::fclose(owners);
-      throw;
+      failure = std::current_exception();
     }
-    std::fclose(owners);
+    if (!gathered) {
+      gathered = true;
+      StepReport none;
+      std::vector<StepReport> reports(static_cast<std::size_t>(plan.pieces));
+      gatherQuietly(&none, sizeof(none), reports.data());
+      if (failure) std::rethrow_exception(failure);
+      for (int p = 1; p < plan.pieces; ++p)
+        if (reports[p].code != 0) throw pss::IOError(reports[p].message);
+      std::vector<std::uint8_t> buf((1 << 16) * step);
+      for (int p = 1; p < plan.pieces; ++p) {
+        const std::string path = slicePath(plan.dir, p);
+        std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+        if (!f) throw pss::IOError("cannot read '" + path + "'");
+        std::uint64_t got = 0;
+        for (std::size_t m; (m = std::fread(buf.data(), step, 1 << 16, f.get())) > 0; got += m) emit(buf.data(), m);
+        if (got != reports[p].count) throw pss::IOError("'" + path + "' is truncated");
+        f.reset();
+        std::remove(path.c_str());
+      }
+    }
+    if (failure) std::rethrow_exception(failure);
   };
   pcl::console::TicToc tt;
   tt.tic();
   pss::io::SaveOptions so;
   so.binary = !s.ascii;
-  if (so.binary && pss::io::formatFromPath(s.output) == pss::io::CloudFormat::Pcd) {
-    pss::io::saveBinaryPcdStreamed(s.output, layout, so, [&](std::ostream& out) {
-      body([&](const std::uint8_t* r) { out.write(reinterpret_cast<const char*>(r), static_cast<std::streamsize>(step)); });
-    });
-  } else {
-    // ascii or PLY: assembled in memory, written by the same writer as pss_project.
-    pcl::PCLPointCloud2 blob = layout;
-    blob.data.reserve(kept * step);
-    body([&](const std::uint8_t* r) { blob.data.insert(blob.data.end(), r, r + step); });
-    pss::tools::QuietPcl quiet(s.verbose);
-    pss::io::saveCloud(s.output, blob, so);
+  try {
+    if (so.binary && pss::io::formatFromPath(s.output) == pss::io::CloudFormat::Pcd) {
+      pss::io::saveBinaryPcdStreamed(s.output, layout, so, [&](std::ostream& out) {
+        body([&](const std::uint8_t* r, std::size_t n) {
+          out.write(reinterpret_cast<const char*>(r), static_cast<std::streamsize>(n * step));
+        });
+      });
+    } else {
+      // ascii or PLY: assembled in memory, written by the same writer as pss_project.
+      pcl::PCLPointCloud2 blob = layout;
+      blob.data.reserve(kept * step);
+      body([&](const std::uint8_t* r, std::size_t n) { blob.data.insert(blob.data.end(), r, r + n * step); });
+      pss::tools::QuietPcl quiet(s.verbose);
+      pss::io::saveCloud(s.output, blob, so);
+    }
+  } catch (...) {
+    if (!gathered) {  // the writer failed before the body ran: the workers still report
+      StepReport none;
+      std::vector<StepReport> reports(static_cast<std::size_t>(plan.pieces));
+      gatherQuietly(&none, sizeof(none), reports.data());
+    }
+    throw;
   }
   const double output_ms = tt.toc();
   g_times.output += output_ms / 1000.0;
@@ -666,6 +955,12 @@ int runRoot(const Settings& s, int ranks) {
   if (!(size > 0.0)) size = std::max(std::sqrt(area * tile_target / double(summary.finite)), 1e-9 + 1e-6 * ext.maxCoeff());
   const pss::tiles::TileGrid grid = pss::tiles::TileGrid::cover(summary.lo, summary.hi, size);
   plan.x0 = grid.x0, plan.y0 = grid.y0, plan.size = grid.size, plan.nx = grid.nx, plan.ny = grid.ny;
+  plan.points = summary.points;
+  // Under mpirun, every rank cuts and writes its own range of a binary PCD (seekable, read in
+  // chunks); other inputs are read by rank 0 alone.
+  plan.pieces = ranks > 1 && reader->chunked() && reader->seekable() && double(grid.count()) * ranks < double(1 << 24)
+                    ? ranks
+                    : 1;
   const std::string parent = !s.tmpdir.empty() ? s.tmpdir
                              : std::filesystem::path(s.output).has_parent_path()
                                  ? std::filesystem::path(s.output).parent_path().string()
@@ -685,14 +980,16 @@ int runRoot(const Settings& s, int ranks) {
   print_value("%d x %d", grid.nx, grid.ny);
   print_info(" of edge ");
   print_value("%g", grid.size);
-  print_info(", %d rank%s, temporary directory ", ranks, ranks == 1 ? "" : "s");
+  print_info(", %d rank%s", ranks, ranks == 1 ? "" : "s");
+  if (plan.pieces > 1) print_info(" (each cuts and writes its range of the input)");
+  print_info(", temporary directory ");
   print_value("%s\n", dir.path().c_str());
 
   pss::tiles::BucketOptions bucket;
   bucket.chunk = s.chunk;
   bucket.normals = summary.normal_fields;
-  bucket.owner_path = dir.path() + "/owners.bin";
   std::vector<TaskResult> per_tile(static_cast<std::size_t>(grid.count()));
+  std::vector<std::uint64_t> piece_interior;  // points owned, pieces x tiles
   RoundHeader round;
   double rmax = s.support.radius, rmin = s.support.radius, typical = s.support.radius;
   if (s.support.k_given) {
@@ -701,10 +998,10 @@ int runRoot(const Settings& s, int ranks) {
     const double guess = 2.0 * spacing * std::sqrt(double(s.support.k) / M_PI);
     for (int t = 0; t < grid.count(); ++t) first.push_back({t, guess});
     round.phase = 1;
-    runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile);
+    runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile, piece_interior);
     pcl::console::TicToc radii_time;
     radii_time.tic();
-    mergeRadii(s, dir.path(), grid.count(), summary, bucket.owner_path, typical, rmin, rmax);
+    mergeRadii(s, dir.path(), grid.count(), plan.pieces, summary, typical, rmin, rmax);
     g_times.radii = radii_time.toc() / 1000.0;
     bucket.radii_path = dir.path() + "/radii.bin";
     print_info("Per-point radii ");
@@ -730,7 +1027,7 @@ int runRoot(const Settings& s, int ranks) {
     std::vector<pss::tiles::TileRequest> first;
     const double halo = typical;
     for (int t = 0; t < grid.count(); ++t) first.push_back({t, halo});
-    runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile);
+    runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile, piece_interior);
   }
   // Merge in input order.
   long long by_status[kStatusCount] = {0}, iterations = 0, fallback = 0;
@@ -766,7 +1063,7 @@ int runRoot(const Settings& s, int ranks) {
     throw pss::InvalidInputError("'" + s.input + "': all " + std::to_string(queries) + " points failed to project (" +
                                  breakdown + ")" + (domain ? "; the support is too small (raise -radius or -k)" : ""));
   }
-  writeOutput(s, dir.path(), grid.count(), summary, fields, bucket.owner_path, static_cast<std::uint64_t>(ok));
+  writeOutput(s, plan, fields, piece_interior, static_cast<std::uint64_t>(ok));
   print_info("Time by stage: summary ");
   print_value("%.2f", g_times.summary);
   print_info(" s, tiling ");
@@ -795,11 +1092,43 @@ int runRoot(const Settings& s, int ranks) {
 
 /** Ranks > 0: follow rank 0's rounds until it says done or failed. */
 int runWorker(const Settings& s, const Plan& plan) {
+  std::unique_ptr<pss::io::CloudChunkReader> reader;
   while (true) {
     RoundHeader round;
     bcastQuietly(&round, sizeof(round));
     if (round.cmd == 0) return 0;
     if (round.cmd < 0) return 1;
+    if (round.cmd == 2) {
+      // This rank's piece of a cut.
+      BucketHeader h;
+      bcastQuietly(&h, sizeof(h));
+      std::vector<pss::tiles::TileRequest> requests(static_cast<std::size_t>(h.requests));
+      bcastQuietly(requests.data(), static_cast<int>(requests.size() * sizeof(pss::tiles::TileRequest)));
+      StepReport rep;
+      std::vector<unsigned long long> counts(2 * requests.size(), 0);
+      try {
+        if (!reader) {
+          pss::tools::QuietPcl quiet(s.verbose);
+          reader = std::make_unique<pss::io::CloudChunkReader>(s.input);
+        }
+        rep = bucketPiece(plan, *reader, requests, optionsOf(h, plan), g_rank, counts);
+      } catch (const std::exception& e) {
+        rep.code = 2;
+        std::snprintf(rep.message, sizeof(rep.message), "%s", e.what());
+      }
+      counts.resize(2 * requests.size(), 0);
+      gatherQuietly(&rep, sizeof(rep), nullptr);
+      gatherQuietly(counts.data(), static_cast<int>(counts.size() * sizeof(unsigned long long)), nullptr);
+      continue;
+    }
+    if (round.cmd == 3) {
+      // This rank's piece of the output.
+      std::vector<std::uint64_t> piece_interior(static_cast<std::size_t>(round.tasks));
+      bcastQuietly(piece_interior.data(), static_cast<int>(piece_interior.size() * sizeof(std::uint64_t)));
+      const StepReport rep = writeSlice(s, plan, piece_interior, g_rank);
+      gatherQuietly(&rep, sizeof(rep), nullptr);
+      continue;
+    }
     std::vector<Task> tasks(static_cast<std::size_t>(round.tasks));
     bcastQuietly(tasks.data(), static_cast<int>(tasks.size() * sizeof(Task)));
     workRound(s, plan, round, tasks);

@@ -216,6 +216,73 @@ TEST_F(TilesTest, BucketingOwnsEveryPointOnceAndLoadsItsHalo) {
   EXPECT_THROW(pss::tiles::TileGrid::cover(summary.lo, summary.hi, 1e-6), pss::InvalidInputError);
 }
 
+TEST_F(TilesTest, PiecesOfConsecutiveRangesMakeTheSameTiles) {
+  // pss_tiles under mpirun: every rank cuts its own range of the input into piece files; the
+  // pieces of a tile, read in order, are the tile of one pass, byte for byte.
+  const pcl::PointCloud<pcl::PointXYZ> cloud = terrain();
+  pss::io::saveCloud(path("t.pcd"), cloud, true);
+  pss::io::CloudChunkReader reader(path("t.pcd"));
+  ASSERT_TRUE(reader.seekable());
+  const pss::tiles::CloudSummary summary = pss::tiles::summarizeCloud(reader, 1000);
+  const pss::tiles::TileGrid grid = pss::tiles::TileGrid::cover(summary.lo, summary.hi, 13.0);
+  std::vector<pss::tiles::TileRequest> req;
+  for (int t = 0; t < grid.count(); ++t) req.push_back({t, 1.5 + 0.5 * (t % 3)});
+  pss::tiles::BucketOptions whole;
+  whole.chunk = 333;
+  whole.owner_path = path("owners.bin");
+  const pss::tiles::BucketResult all = pss::tiles::bucketPoints(reader, grid, req, dir_.string(), whole);
+  // Three ranges, one of them empty, cut out of order (as ranks finish in any order).
+  const std::uint64_t cuts[4] = {0, 1234, 1234, cloud.size()};
+  std::vector<std::uint64_t> interior(req.size(), 0), loaded(req.size(), 0);
+  for (int piece : {2, 0, 1}) {
+    pss::tiles::BucketOptions o = whole;
+    o.begin = cuts[piece];
+    o.end = piece == 2 ? ~std::uint64_t(0) : cuts[piece + 1];
+    o.piece = piece;
+    o.owner_path = path("owners." + std::to_string(piece) + ".bin");
+    const pss::tiles::BucketResult b = pss::tiles::bucketPoints(reader, grid, req, dir_.string(), o);
+    for (std::size_t r = 0; r < req.size(); ++r) interior[r] += b.interior[r], loaded[r] += b.loaded[r];
+  }
+  EXPECT_EQ(interior, all.interior);
+  EXPECT_EQ(loaded, all.loaded);
+  auto bytes = [](const std::string& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(bytes(path("owners.0.bin")) + bytes(path("owners.1.bin")) + bytes(path("owners.2.bin")),
+            bytes(path("owners.bin")));
+  EXPECT_EQ(bytes(path("owners.1.bin")).size(), 0u);
+  for (int t = 0; t < grid.count(); ++t) {
+    const std::vector<TilePoint> one = pss::tiles::readTile(dir_.string(), t);
+    const std::vector<TilePoint> pieces = pss::tiles::readTile(dir_.string(), t, 3);
+    ASSERT_EQ(one.size(), pieces.size()) << "tile " << t;
+    EXPECT_EQ(std::memcmp(one.data(), pieces.data(), one.size() * sizeof(TilePoint)), 0) << "tile " << t;
+  }
+  EXPECT_THROW(pss::tiles::readTile(dir_.string(), 0, 4), pss::IOError);  // no piece 3
+}
+
+TEST_F(TilesTest, ChunkedReaderSeeksInBinaryFilesOnly) {
+  const pcl::PointCloud<pcl::PointXYZ> cloud = terrain();
+  pss::io::saveCloud(path("bin.pcd"), cloud, true);
+  pss::io::saveCloud(path("asc.pcd"), cloud, false);
+  const std::vector<std::uint8_t> all = chunkedData(path("bin.pcd"), 1 << 20);
+  pss::io::CloudChunkReader reader(path("bin.pcd"));
+  const std::size_t step = reader.layout().point_step;
+  pcl::PCLPointCloud2 c;
+  for (std::uint64_t at : {std::uint64_t(2999), std::uint64_t(7), std::uint64_t(0)}) {
+    reader.seek(at);
+    EXPECT_EQ(reader.position(), at);
+    ASSERT_TRUE(reader.read(100, c));
+    EXPECT_EQ(std::memcmp(c.data.data(), all.data() + at * step, c.data.size()), 0) << at;
+  }
+  reader.seek(reader.size());
+  EXPECT_FALSE(reader.read(100, c));
+  EXPECT_THROW(reader.seek(reader.size() + 1), pss::InvalidInputError);
+  pss::io::CloudChunkReader ascii(path("asc.pcd"));
+  EXPECT_FALSE(ascii.seekable());
+  EXPECT_THROW(ascii.seek(10), pss::InvalidInputError);
+}
+
 TEST_F(TilesTest, TemporaryDirectoryIsRemovedAlsoOnFailure) {
   std::string p;
   try {

@@ -110,6 +110,19 @@ void CloudChunkReader::rewind() {
   in_.seekg(data_start_);
 }
 
+void CloudChunkReader::seek(std::uint64_t point) {
+  const std::string fn = "pss::io::CloudChunkReader::seek";
+  if (!seekable()) throw InvalidInputError(fn + ": " + detail::quoted(path_) + " is ascii: it can only be read in order");
+  if (point > total_)
+    throw InvalidInputError(fn + ": point " + std::to_string(point) + " is beyond the " + std::to_string(total_) +
+                            " points of " + detail::quoted(path_));
+  position_ = point;
+  if (!chunked_) return;
+  in_.clear();
+  in_.seekg(data_start_ + static_cast<std::streamoff>(point * layout_.point_step));
+  if (!in_) throw IOError(fn + ": " + detail::quoted(path_) + ": cannot seek to point " + std::to_string(point));
+}
+
 void CloudChunkReader::parseAsciiLine(const std::string& line, std::uint8_t* record) {
   std::istringstream tokens(line);
   std::string t;

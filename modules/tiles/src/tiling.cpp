@@ -149,7 +149,9 @@ CloudSummary summarizeCloud(pss::io::CloudChunkReader& reader, std::size_t chunk
   return s;
 }
 
-std::string tilePath(const std::string& dir, int tile) { return dir + "/tile_" + std::to_string(tile) + ".bin"; }
+std::string tilePath(const std::string& dir, int tile, int piece) {
+  return dir + "/tile_" + std::to_string(tile) + (piece >= 0 ? "." + std::to_string(piece) : std::string()) + ".bin";
+}
 
 BucketResult bucketPoints(pss::io::CloudChunkReader& reader, const TileGrid& grid,
                           const std::vector<TileRequest>& requests, const std::string& dir,
@@ -167,7 +169,7 @@ BucketResult bucketPoints(pss::io::CloudChunkReader& reader, const TileGrid& gri
       throw InvalidInputError(fn + ": bad or repeated tile request " + std::to_string(q.tile));
     slot[q.tile] = static_cast<int>(r);
     max_halo = std::max(max_halo, q.halo);
-    writers[r].path = tilePath(dir, q.tile);
+    writers[r].path = tilePath(dir, q.tile, options.piece);
     std::FILE* f = std::fopen(writers[r].path.c_str(), "wb");  // truncate
     if (!f || std::fclose(f) != 0) throw IOError(fn + ": cannot create '" + writers[r].path + "'");
     writers[r].buffer.reserve(2048);
@@ -181,7 +183,15 @@ BucketResult bucketPoints(pss::io::CloudChunkReader& reader, const TileGrid& gri
     owners.reset(std::fopen(options.owner_path.c_str(), "wb"));
     if (!owners) throw IOError(fn + ": cannot write '" + options.owner_path + "'");
   }
-  reader.rewind();
+  const std::uint64_t begin = options.begin, end = std::min<std::uint64_t>(options.end, reader.size());
+  if (begin > end) throw InvalidInputError(fn + ": range begins at " + std::to_string(begin) + ", after its end");
+  if (begin > 0) {
+    reader.seek(begin);
+    if (radii && std::fseek(radii.get(), static_cast<long>(begin * sizeof(double)), SEEK_SET) != 0)
+      throw IOError(fn + ": '" + options.radii_path + "' is shorter than the input");
+  } else {
+    reader.rewind();
+  }
   pcl::PCLPointCloud2 blob;
   pcl::PointCloud<pcl::PointNormal> pts;
   std::vector<double> r;
@@ -190,7 +200,8 @@ BucketResult bucketPoints(pss::io::CloudChunkReader& reader, const TileGrid& gri
   const int reach = static_cast<int>(std::min<double>(std::max(grid.nx, grid.ny), std::ceil(max_halo / grid.size) + 1));
   while (true) {
     const std::uint64_t base = reader.position();
-    if (!reader.read(options.chunk, blob)) break;
+    if (base >= end) break;
+    if (!reader.read(static_cast<std::size_t>(std::min<std::uint64_t>(options.chunk, end - base)), blob)) break;
     chunkPoints(blob, options.normals, "input", pts);
     if (radii) {
       r.resize(pts.size());
@@ -240,17 +251,30 @@ BucketResult bucketPoints(pss::io::CloudChunkReader& reader, const TileGrid& gri
   return result;
 }
 
-std::vector<TilePoint> readTile(const std::string& dir, int tile) {
-  const std::string path = tilePath(dir, tile);
-  std::error_code ec;
-  const auto bytes = fs::file_size(path, ec);
-  if (ec || bytes % sizeof(TilePoint) != 0) throw IOError("pss::tiles::readTile: cannot read '" + path + "'");
-  std::vector<TilePoint> pts(bytes / sizeof(TilePoint));
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw IOError("pss::tiles::readTile: cannot read '" + path + "'");
-  const std::size_t got = pts.empty() ? 0 : std::fread(pts.data(), sizeof(TilePoint), pts.size(), f);
-  std::fclose(f);
-  if (got != pts.size()) throw IOError("pss::tiles::readTile: '" + path + "' is truncated");
+std::vector<TilePoint> readTile(const std::string& dir, int tile, int pieces) {
+  std::vector<std::string> paths;
+  if (pieces <= 0) paths.push_back(tilePath(dir, tile));
+  for (int p = 0; p < pieces; ++p) paths.push_back(tilePath(dir, tile, p));
+  std::vector<std::uintmax_t> sizes;
+  std::uintmax_t total = 0;
+  for (const std::string& path : paths) {
+    std::error_code ec;
+    const auto bytes = fs::file_size(path, ec);
+    if (ec || bytes % sizeof(TilePoint) != 0) throw IOError("pss::tiles::readTile: cannot read '" + path + "'");
+    sizes.push_back(bytes / sizeof(TilePoint));
+    total += sizes.back();
+  }
+  std::vector<TilePoint> pts(static_cast<std::size_t>(total));
+  std::size_t at = 0;
+  for (std::size_t k = 0; k < paths.size(); ++k) {
+    if (sizes[k] == 0) continue;
+    std::FILE* f = std::fopen(paths[k].c_str(), "rb");
+    if (!f) throw IOError("pss::tiles::readTile: cannot read '" + paths[k] + "'");
+    const std::size_t got = std::fread(pts.data() + at, sizeof(TilePoint), static_cast<std::size_t>(sizes[k]), f);
+    std::fclose(f);
+    if (got != sizes[k]) throw IOError("pss::tiles::readTile: '" + paths[k] + "' is truncated");
+    at += got;
+  }
   return pts;
 }
 

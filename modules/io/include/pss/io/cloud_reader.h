@@ -62,6 +62,14 @@ public:
   /** \brief Starts again at the first point. */
   void rewind();
 
+  /** \brief Whether seek() can start anywhere without reading what lies before: binary PCD
+   *  (fixed-size records) and the files read whole; not ascii PCD. */
+  bool seekable() const { return !chunked_ || !ascii_; }
+  /** \brief Continues at point \a point (0 <= point <= size()); the next read() starts there.
+   *  \throws InvalidInputError when the file is not seekable() or \a point is beyond size()
+   *  \throws IOError when the file cannot seek there */
+  void seek(std::uint64_t point);
+
 private:
   void parseAsciiLine(const std::string& line, std::uint8_t* record);
 

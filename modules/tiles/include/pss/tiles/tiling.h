@@ -113,6 +113,15 @@ struct BucketOptions {
   bool support_halo = false;
   double radius = 0.0;  ///< with support_halo: > 0 one global radius, else each point's (radii_path)
   double margin = 0.0;  ///< with support_halo: PointSetSurface::neighborhoodMargin() of the whole cloud
+  /** The input points [begin, end) only (end is clamped to the input's size): one range of a
+   *  tiling cut over several processes, each writing its own piece files. A begin above 0
+   *  needs a seekable() reader. radii_path is read and owner_path written for this range
+   *  only. */
+  std::uint64_t begin = 0;
+  std::uint64_t end = ~std::uint64_t(0);  ///< see begin
+  /** -1: the tile files are tilePath(dir, tile); >= 0: the piece files tilePath(dir, tile,
+   *  piece), which readTile(dir, tile, pieces) puts together in piece order. */
+  int piece = -1;
 };
 
 /** \brief What bucketPoints wrote. */
@@ -121,8 +130,9 @@ struct BucketResult {
   std::vector<std::uint64_t> loaded;    ///< per request: points written (interior and halo)
 };
 
-/** \brief The file of tile \a tile in \a dir. */
-std::string tilePath(const std::string& dir, int tile);
+/** \brief The file of tile \a tile in \a dir; with \a piece >= 0, the file of its piece
+ *  \a piece (BucketOptions::piece). */
+std::string tilePath(const std::string& dir, int tile, int piece = -1);
 
 /** \brief One pass over \a reader (rewound first): writes, for every request, the tile file
  *  tilePath(dir, tile) with the finite points its halo loads, in input order, marking those
@@ -132,9 +142,11 @@ BucketResult bucketPoints(pss::io::CloudChunkReader& reader, const TileGrid& gri
                           const std::vector<TileRequest>& requests, const std::string& dir,
                           const BucketOptions& options);
 
-/** \brief The points of a tile file, in input order.
+/** \brief The points of a tile file, in input order; with \a pieces > 0, those of its piece
+ *  files 0 .. pieces - 1 one after the other (for pieces cut from consecutive input ranges,
+ *  also in input order).
  *  \throws IOError when it cannot be read */
-std::vector<TilePoint> readTile(const std::string& dir, int tile);
+std::vector<TilePoint> readTile(const std::string& dir, int tile, int pieces = 0);
 
 /** \brief A new directory (a unique name in \a parent) removed with its contents when this
  *  object is destroyed, also when an exception unwinds. */
