@@ -20,6 +20,7 @@
 
 #include <malloc.h>
 #include <mpi.h>
+#include <fcntl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -61,7 +62,7 @@ struct Settings {
   bool verbose = false;
   double tile = 0.0;              // 0: chosen from the data
   std::size_t tile_points = 1000000;  // target of the automatic tile size
-  std::size_t chunk = 1 << 20;
+  std::size_t chunk = 1 << 16;  // points per read: a chunk and its conversions stay in the caches
   bool keep = false;
 };
 
@@ -105,7 +106,7 @@ void printHelp() {
   print_info("    -tmpdir D        = directory of the temporary tile directory, shared by all ranks\n"
              "                       (default: the output's directory); removed at the end\n");
   print_info("    -chunk N         = points per read of the input (default: ");
-  print_value("%d", 1 << 20);
+  print_value("%d", 1 << 16);
   print_info(")\n");
   print_info("    -keep_tiles      = keep the temporary directory and its tile files (for debugging)\n");
   pss::tools::printHelpTail();
@@ -208,7 +209,7 @@ struct BucketHeader {
   int normals = 0;
   int requests = 0;
   double radius = 0.0, margin = 0.0;
-  unsigned long long chunk = 1 << 20;
+  unsigned long long chunk = 1 << 16;
 };
 
 /** Rank 0's wall time by stage (seconds), printed at the end of a run. */
@@ -237,7 +238,7 @@ void bcastQuietly(void* data, int bytes) {
 /** Gathers \a bytes at \a mine from every rank into \a all on rank 0 (rank order). */
 void gatherQuietly(const void* mine, int bytes, void* all) {
   if (!g_mpi) {
-    std::memcpy(all, mine, static_cast<std::size_t>(bytes));
+    if (all && bytes > 0) std::memcpy(all, mine, static_cast<std::size_t>(bytes));
     return;
   }
   MPI_Request r;
@@ -436,7 +437,8 @@ public:
       if (!start_.empty() && start_[tile] > 0 && fseeko(f, static_cast<off_t>(start_[tile]), SEEK_SET) != 0)
         throw pss::IOError("'" + path_(tile) + "' is truncated");
     }
-    if (std::fread(dst, 1, bytes, f) != bytes) throw pss::IOError("'" + path_(tile) + "' is truncated");
+    // Unlocked reads: the per-record locking of fread was most of the merge's time.
+    if (fread_unlocked(dst, 1, bytes, f) != bytes) throw pss::IOError("'" + path_(tile) + "' is truncated");
   }
 
 private:
@@ -775,11 +777,40 @@ std::uint64_t emitPiece(const Settings& s, const Plan& plan, const std::vector<s
   return emitted;
 }
 
-/** A worker's piece of the output (cmd 3) into its slice file. Errors are reported. */
-StepReport writeSlice(const Settings& s, const Plan& plan, const std::vector<std::uint64_t>& piece_interior, int piece) {
+/** Where the ranks write their pieces of the output (cmd 3): slice files (mode 0), or in place
+ *  in the output's temporary file from its point data's offset on (mode 1: a binary PCD
+ *  without -drop_failed, whose records have known places). */
+struct OutputTarget {
+  int mode = 0;
+  int pad = 0;
+  unsigned long long offset = 0;
+  char path[4096] = {0};
+};
+
+/** A worker's piece of the output (cmd 3). Errors are reported. */
+StepReport writeSlice(const Settings& s, const Plan& plan, const std::vector<std::uint64_t>& piece_interior, int piece,
+                      const OutputTarget& target) {
   StepReport rep;
   try {
     const OutputRecord o = outputRecord(s);
+    if (target.mode == 1) {
+      std::uint64_t begin = 0, end = 0;
+      pieceRange(plan.points, plan.pieces, piece, begin, end);
+      const int fd = ::open(target.path, O_WRONLY);
+      if (fd < 0) throw pss::IOError(std::string("cannot write '") + target.path + "'");
+      off_t at = static_cast<off_t>(target.offset + begin * o.step);
+      bool ok = true;
+      rep.count = emitPiece(s, plan, piece_interior, piece, o, [&](const std::uint8_t* r, std::size_t n) {
+        const std::size_t bytes = n * o.step;
+        for (std::size_t done = 0; ok && done < bytes;) {
+          const ssize_t w = ::pwrite(fd, r + done, bytes - done, at);
+          if (w <= 0) ok = false;
+          else done += static_cast<std::size_t>(w), at += w;
+        }
+      });
+      if (::close(fd) != 0 || !ok) throw pss::IOError(std::string("writing '") + target.path + "' failed (disk full?)");
+      return rep;
+    }
     const std::string path = slicePath(plan.dir, piece);
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "wb"), &std::fclose);
     if (!f) throw pss::IOError("cannot write '" + path + "'");
@@ -796,10 +827,22 @@ StepReport writeSlice(const Settings& s, const Plan& plan, const std::vector<std
   return rep;
 }
 
+/** Rank 0: tells the other ranks to write their pieces of the output to \a target. */
+void startPieces(const Plan& plan, const std::vector<std::uint64_t>& piece_interior, OutputTarget target) {
+  RoundHeader round;
+  round.cmd = 3;
+  round.tasks = static_cast<int>(piece_interior.size());
+  bcastQuietly(&round, sizeof(round));
+  bcastQuietly(&target, sizeof(target));
+  std::vector<std::uint64_t> copy(piece_interior);
+  bcastQuietly(copy.data(), static_cast<int>(copy.size() * sizeof(std::uint64_t)));
+}
+
 /** Rank 0, after phase 2: the parts merged in input order into the output, atomically: a
  *  binary PCD streamed, ascii or PLY assembled in memory and written by pss_project's writer.
- *  With several pieces, the other ranks write the records of their pieces into slice files
- *  meanwhile, and rank 0 appends them after its own. */
+ *  With several pieces, the other ranks write the records of their pieces meanwhile: in place
+ *  into the binary PCD's temporary file (without -drop_failed), else into slice files that
+ *  rank 0 appends after its own. */
 void writeOutput(const Settings& s, const Plan& plan, const pss::io::CloudFields& fields,
                  const std::vector<std::uint64_t>& piece_interior, std::uint64_t ok) {
   const OutputRecord o = outputRecord(s);
@@ -810,17 +853,24 @@ void writeOutput(const Settings& s, const Plan& plan, const pss::io::CloudFields
   layout.width = organized ? fields.width : static_cast<std::uint32_t>(kept);
   layout.height = organized ? fields.height : 1;
   layout.row_step = layout.width * layout.point_step;
-  if (plan.pieces > 1) {
-    RoundHeader round;
-    round.cmd = 3;
-    round.tasks = static_cast<int>(piece_interior.size());
-    bcastQuietly(&round, sizeof(round));
-    std::vector<std::uint64_t> copy(piece_interior);
-    bcastQuietly(copy.data(), static_cast<int>(copy.size() * sizeof(std::uint64_t)));
+  pss::io::SaveOptions so;
+  so.binary = !s.ascii;
+  const bool streamed = so.binary && pss::io::formatFromPath(s.output) == pss::io::CloudFormat::Pcd;
+  const bool in_place = plan.pieces > 1 && streamed && !s.drop_failed;
+  bool started = false;
+  if (plan.pieces > 1 && !in_place) {
+    startPieces(plan, piece_interior, OutputTarget());
+    started = true;
   }
-  // Rank 0's piece first, then the others' slices once every rank has reported (rank 0 reaches
-  // the gather also when its own piece failed).
+  // Rank 0's piece first, then (once every rank has reported; rank 0 reaches the gather also
+  // when its own piece failed) the others' slices.
   bool gathered = plan.pieces == 1;
+  auto gather = [&](std::vector<StepReport>& reports) {
+    gathered = true;
+    StepReport none;
+    reports.resize(static_cast<std::size_t>(plan.pieces));
+    gatherQuietly(&none, sizeof(none), reports.data());
+  };
   auto body = [&](auto&& emit) {
     std::exception_ptr failure;
     try {
@@ -829,13 +879,12 @@ void writeOutput(const Settings& s, const Plan& plan, const pss::io::CloudFields
       failure = std::current_exception();
     }
     if (!gathered) {
-      gathered = true;
-      StepReport none;
-      std::vector<StepReport> reports(static_cast<std::size_t>(plan.pieces));
-      gatherQuietly(&none, sizeof(none), reports.data());
+      std::vector<StepReport> reports;
+      gather(reports);
       if (failure) std::rethrow_exception(failure);
       for (int p = 1; p < plan.pieces; ++p)
         if (reports[p].code != 0) throw pss::IOError(reports[p].message);
+      if (in_place) return;
       std::vector<std::uint8_t> buf((1 << 16) * step);
       for (int p = 1; p < plan.pieces; ++p) {
         const std::string path = slicePath(plan.dir, p);
@@ -852,14 +901,25 @@ void writeOutput(const Settings& s, const Plan& plan, const pss::io::CloudFields
   };
   pcl::console::TicToc tt;
   tt.tic();
-  pss::io::SaveOptions so;
-  so.binary = !s.ascii;
   try {
-    if (so.binary && pss::io::formatFromPath(s.output) == pss::io::CloudFormat::Pcd) {
-      pss::io::saveBinaryPcdStreamed(s.output, layout, so, [&](std::ostream& out) {
+    if (streamed) {
+      pss::io::saveBinaryPcdStreamed(s.output, layout, so, [&](std::ostream& out, const std::string& temporary) {
+        const std::streamoff data = out.tellp();
+        if (in_place) {
+          OutputTarget target;
+          target.mode = 1;
+          target.offset = static_cast<unsigned long long>(data);
+          if (temporary.size() >= sizeof(target.path)) throw pss::IOError("the output path is too long");
+          std::snprintf(target.path, sizeof(target.path), "%s", temporary.c_str());
+          out.flush();
+          startPieces(plan, piece_interior, target);
+          started = true;
+        }
         body([&](const std::uint8_t* r, std::size_t n) {
           out.write(reinterpret_cast<const char*>(r), static_cast<std::streamsize>(n * step));
         });
+        // The other ranks wrote the rest in place: the stream continues after the point data.
+        if (in_place) out.seekp(data + static_cast<std::streamoff>(plan.points * step));
       });
     } else {
       // ascii or PLY: assembled in memory, written by the same writer as pss_project.
@@ -870,10 +930,9 @@ void writeOutput(const Settings& s, const Plan& plan, const pss::io::CloudFields
       pss::io::saveCloud(s.output, blob, so);
     }
   } catch (...) {
-    if (!gathered) {  // the writer failed before the body ran: the workers still report
-      StepReport none;
-      std::vector<StepReport> reports(static_cast<std::size_t>(plan.pieces));
-      gatherQuietly(&none, sizeof(none), reports.data());
+    if (started && !gathered) {  // the writer failed before the gather: the workers still report
+      std::vector<StepReport> reports;
+      gather(reports);
     }
     throw;
   }
@@ -1093,6 +1152,14 @@ int runRoot(const Settings& s, int ranks) {
 /** Ranks > 0: follow rank 0's rounds until it says done or failed. */
 int runWorker(const Settings& s, const Plan& plan) {
   std::unique_ptr<pss::io::CloudChunkReader> reader;
+  if (plan.pieces > 1) {
+    // Opened now, while rank 0 prepares the first cut (an error is reported at that cut).
+    try {
+      pss::tools::QuietPcl quiet(s.verbose);
+      reader = std::make_unique<pss::io::CloudChunkReader>(s.input);
+    } catch (const std::exception&) {
+    }
+  }
   while (true) {
     RoundHeader round;
     bcastQuietly(&round, sizeof(round));
@@ -1123,9 +1190,11 @@ int runWorker(const Settings& s, const Plan& plan) {
     }
     if (round.cmd == 3) {
       // This rank's piece of the output.
+      OutputTarget target;
+      bcastQuietly(&target, sizeof(target));
       std::vector<std::uint64_t> piece_interior(static_cast<std::size_t>(round.tasks));
       bcastQuietly(piece_interior.data(), static_cast<int>(piece_interior.size() * sizeof(std::uint64_t)));
-      const StepReport rep = writeSlice(s, plan, piece_interior, g_rank);
+      const StepReport rep = writeSlice(s, plan, piece_interior, g_rank, target);
       gatherQuietly(&rep, sizeof(rep), nullptr);
       continue;
     }

@@ -194,6 +194,11 @@ bool CloudChunkReader::read(std::size_t max_points, pcl::PCLPointCloud2& chunk) 
 
 void saveBinaryPcdStreamed(const std::string& path, const pcl::PCLPointCloud2& layout, const SaveOptions& options,
                            const std::function<void(std::ostream& out)>& body) {
+  saveBinaryPcdStreamed(path, layout, options, [&](std::ostream& out, const std::string&) { body(out); });
+}
+
+void saveBinaryPcdStreamed(const std::string& path, const pcl::PCLPointCloud2& layout, const SaveOptions& options,
+                           const std::function<void(std::ostream& out, const std::string& temporary)>& body) {
   const std::string fn = "pss::io::saveBinaryPcdStreamed";
   if (formatFromPath(path) != CloudFormat::Pcd)
     throw InvalidInputError(fn + ": " + detail::quoted(path) + " is not a .pcd path");
@@ -210,7 +215,7 @@ void saveBinaryPcdStreamed(const std::string& path, const pcl::PCLPointCloud2& l
     const std::string h = header.str();
     out.write(h.data(), static_cast<std::streamsize>(h.size()));
     const std::streamoff start = out.tellp();
-    body(out);
+    body(out, tmp);
     out.flush();
     const std::streamoff written = out.tellp() - start;
     if (!out) return "writing the point data failed (disk full?)";

@@ -96,5 +96,12 @@ private:
 void saveBinaryPcdStreamed(const std::string& path, const pcl::PCLPointCloud2& layout, const SaveOptions& options,
                            const std::function<void(std::ostream& out)>& body);
 
+/** \brief saveBinaryPcdStreamed whose \a body also gets the temporary file's path: other
+ *  processes may then write parts of the point data in place (at out.tellp() at the call plus
+ *  their records' offsets) while \a body writes the rest, and \a body seeks \a out to the end
+ *  of the point data when they are done. The byte count is checked at that position. */
+void saveBinaryPcdStreamed(const std::string& path, const pcl::PCLPointCloud2& layout, const SaveOptions& options,
+                           const std::function<void(std::ostream& out, const std::string& temporary)>& body);
+
 }  // namespace io
 }  // namespace pss

@@ -8,7 +8,7 @@
  *
  *  \code
  *  pss::io::CloudChunkReader reader("scan.pcd");
- *  const pss::tiles::CloudSummary summary = pss::tiles::summarizeCloud(reader, 1 << 20);
+ *  const pss::tiles::CloudSummary summary = pss::tiles::summarizeCloud(reader, 1 << 16);
  *  const pss::tiles::TileGrid grid = pss::tiles::TileGrid::cover(summary.lo, summary.hi, 50.0);
  *  pss::tiles::TemporaryDirectory dir("out_dir");               // removed again when destroyed
  *  std::vector<pss::tiles::TileRequest> all;                    // every tile, halo 3 m
@@ -98,7 +98,7 @@ struct TileRequest {
 
 /** \brief How bucketPoints reads and writes. */
 struct BucketOptions {
-  std::size_t chunk = 1 << 20;  ///< points per read
+  std::size_t chunk = 1 << 16;  ///< points per read (a chunk and its conversions stay in the caches)
   bool normals = false;         ///< store the input's normals (else NaN)
   /** When not empty: a file of one double per input point (in input order), stored as each
    *  point's TilePoint::radius. */
