@@ -647,55 +647,93 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
   }
 }
 
+/** Runs \a visit over the doubles of \a path (a file of doubles) in blocks. */
+void streamDoubles(const std::string& path, const std::function<void(const double*, std::size_t)>& visit) {
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw pss::IOError("cannot read '" + path + "'");
+  std::vector<double> buf(1 << 16);
+  for (std::size_t m; (m = std::fread(buf.data(), sizeof(double), buf.size(), f.get())) > 0;) visit(buf.data(), m);
+}
+
+/** The element at \a rank (0-based) of the finite values of the file of doubles \a path, as
+ *  std::nth_element would put it there, without holding the values: a radix selection on the
+ *  bits of the doubles (non-negative: their bit patterns sort as the values), 16 bits a pass
+ *  over the file, until at most 2^20 candidates are left (then selected in memory). */
+double selectFinite(const std::string& path, std::uint64_t rank) {
+  std::uint64_t prefix = 0;  // the bits above `shift` decided so far
+  int shift = 64;
+  std::uint64_t below = 0;  // finite values under the prefix's range
+  while (shift > 0) {
+    const int next = shift - 16;
+    const std::uint64_t mask = shift == 64 ? 0 : ~std::uint64_t(0) << shift;
+    std::vector<std::uint64_t> count(1 << 16, 0);
+    streamDoubles(path, [&](const double* v, std::size_t m) {
+      for (std::size_t i = 0; i < m; ++i) {
+        if (!std::isfinite(v[i])) continue;
+        std::uint64_t bits;
+        std::memcpy(&bits, &v[i], sizeof bits);
+        if ((bits & mask) == prefix) ++count[(bits >> next) & 0xffff];
+      }
+    });
+    std::uint64_t digit = 0, acc = below;
+    while (acc + count[digit] <= rank) acc += count[digit++];
+    prefix |= digit << next;
+    below = acc;
+    shift = next;
+    if (count[digit] <= (1u << 20) || shift == 0) break;
+  }
+  // The candidates with this prefix, selected in memory.
+  const std::uint64_t mask = shift == 0 ? ~std::uint64_t(0) : ~std::uint64_t(0) << shift;
+  std::vector<double> cand;
+  streamDoubles(path, [&](const double* v, std::size_t m) {
+    for (std::size_t i = 0; i < m; ++i) {
+      if (!std::isfinite(v[i])) continue;
+      std::uint64_t bits;
+      std::memcpy(&bits, &v[i], sizeof bits);
+      if ((bits & mask) == prefix) cand.push_back(v[i]);
+    }
+  });
+  const std::size_t k = static_cast<std::size_t>(rank - below);
+  if (k >= cand.size()) throw pss::IOError("'" + path + "' changed while it was read");
+  std::nth_element(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(k), cand.end());
+  return cand[k];
+}
+
 /** Rank 0, after phase 1: the radius of every point in input order into <dir>/radii.bin (NaN
  *  where not finite), as pss::setupSupports derives them (eq. 8.5: h_i = radius_scale x d_i,
- *  zero distances the median), and their median (the surface's typical radius), smallest and
- *  largest. Holds one double per finite point and tile file handles. */
+ *  zero distances the median, pss::perPointRadii), and their median (the surface's typical
+ *  radius), smallest and largest. Out of core: passes over the tile files and radii.bin, and
+ *  the medians by selectFinite (a few MB, whatever the input's size). */
 void mergeRadii(const Settings& s, const std::string& dir, int tiles, int pieces, const pss::tiles::CloudSummary& summary,
                 double& typical, double& rmin, double& rmax) {
-  // The radii in input order (eq. 8.5, pss::perPointRadii: zero distances get the median).
   const std::string radii_path = dir + "/radii.bin";
-  std::vector<double> kth;
-  kth.reserve(summary.finite);
+  const double scale = s.support.support.radius_scale;
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::uint32_t> own(1 << 16);
+  std::uint64_t finite = 0, owned = 0;
   {
+    // h_i = radius_scale x d_i in input order (NaN: no owner; an owned non-finite one: inf).
     PartReaders knn(tiles, [&](int t) { return knnPath(dir, t); });
-    OwnerReader owners(dir, pieces);
-    for (std::uint64_t done = 0; done < summary.points;) {
-      const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
-      owners.read(own.data(), m);
-      for (std::size_t i = 0; i < m; ++i) {
-        if (own[i] == pss::tiles::kNoTile) continue;
-        double d;
-        knn.read(static_cast<int>(own[i]), &d, sizeof d);
-        kth.push_back(d);
-      }
-      done += m;
-    }
-  }
-  // As pss::setupSupports: h_i = radius_scale x d_i, zero distances the median; the surface's
-  // typical radius is the median of those (PointSetSurface).
-  const std::vector<double> radii = pss::perPointRadii(kth, s.support.k, s.support.support.radius_scale, "pss_tiles");
-  {
-    std::vector<double> tmp(radii);
-    std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
-    typical = tmp[tmp.size() / 2];
-    const auto mm = std::minmax_element(radii.begin(), radii.end());
-    rmin = *mm.first;
-    rmax = *mm.second;
-  }
-  {
     OwnerReader owners(dir, pieces);
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(radii_path.c_str(), "wb"), &std::fclose);
     if (!out) throw pss::IOError("cannot write '" + radii_path + "'");
     std::vector<double> buf;
-    std::size_t j = 0;
     for (std::uint64_t done = 0; done < summary.points;) {
       const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(own.size(), summary.points - done));
       owners.read(own.data(), m);
       buf.resize(m);
-      for (std::size_t i = 0; i < m; ++i)
-        buf[i] = own[i] == pss::tiles::kNoTile ? std::numeric_limits<double>::quiet_NaN() : radii[j++];
+      for (std::size_t i = 0; i < m; ++i) {
+        if (own[i] == pss::tiles::kNoTile) {
+          buf[i] = nan;
+          continue;
+        }
+        double d;
+        knn.read(static_cast<int>(own[i]), &d, sizeof d);
+        const double r = scale * d;
+        buf[i] = std::isfinite(r) ? r : inf;
+        ++owned;
+        if (std::isfinite(r)) ++finite;
+      }
       if (std::fwrite(buf.data(), sizeof(double), m, out.get()) != m)
         throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
       done += m;
@@ -703,6 +741,38 @@ void mergeRadii(const Settings& s, const std::string& dir, int tiles, int pieces
     if (std::fflush(out.get()) != 0) throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
   }
   for (int t = 0; t < tiles; ++t) std::remove(knnPath(dir, t).c_str());
+  // Duplicated points give d_k = 0: they get the median radius of the finite ones.
+  const double med = finite > 0 ? selectFinite(radii_path, finite / 2) : 0.0;
+  if (!(med > 0.0))
+    throw pss::InvalidInputError("pss_tiles: more than half of the points coincide with their k = " +
+                                 std::to_string(s.support.k) + " nearest neighbours");
+  rmin = inf, rmax = -inf;
+  {
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(radii_path.c_str(), "r+b"), &std::fclose);
+    if (!f) throw pss::IOError("cannot write '" + radii_path + "'");
+    std::vector<double> buf(1 << 16);
+    for (long at = 0;;) {
+      if (std::fseek(f.get(), at, SEEK_SET) != 0) throw pss::IOError("'" + radii_path + "' is truncated");
+      const std::size_t m = std::fread(buf.data(), sizeof(double), buf.size(), f.get());
+      if (m == 0) break;
+      bool changed = false;
+      for (std::size_t i = 0; i < m; ++i) {
+        double& r = buf[i];
+        if (std::isnan(r)) continue;  // no owner
+        if (!(r > 0.0) || !std::isfinite(r)) r = med, changed = true;
+        rmin = std::min(rmin, r);
+        rmax = std::max(rmax, r);
+      }
+      if (changed) {
+        if (std::fseek(f.get(), at, SEEK_SET) != 0 || std::fwrite(buf.data(), sizeof(double), m, f.get()) != m)
+          throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
+      }
+      at += static_cast<long>(m * sizeof(double));
+    }
+    if (std::fflush(f.get()) != 0) throw pss::IOError("writing '" + radii_path + "' failed (disk full?)");
+  }
+  // The surface's typical radius: the median of all the radii (PointSetSurface).
+  typical = selectFinite(radii_path, owned / 2);
 }
 
 /** The output's layout (no data) and the record of a point that is not finite; the same on
