@@ -368,7 +368,7 @@ std::vector<TaskResult> runRound(const Settings& s, const Plan& plan, const Roun
         MPI_Status st;
         MPI_Iprobe(MPI_ANY_SOURCE, kTagRequest, MPI_COMM_WORLD, &flag, &st);
         if (!flag) {
-          std::this_thread::sleep_for(std::chrono::microseconds(300));
+          std::this_thread::sleep_for(std::chrono::milliseconds(2));
           continue;
         }
         TaskResult r;
