@@ -1332,10 +1332,22 @@ int main(int argc, char** argv) {
     }
     Plan plan;
     bcastQuietly(&plan, sizeof(plan));
-    if (!plan.ok)
+    if (!plan.ok) {
       code = plan.code;
-    else
-      code = parsed ? runWorker(s, plan) : 1;
+    } else if (!parsed) {
+      code = 1;
+    } else {
+      // When rank 0 itself dies, mpirun ends the others with SIGTERM: they remove the tiles.
+      if (!s.keep) {
+        std::snprintf(g_tmpdir, sizeof(g_tmpdir), "%s", plan.dir);
+        std::signal(SIGTERM, removeTilesAndExit);
+        std::signal(SIGINT, removeTilesAndExit);
+      }
+      code = runWorker(s, plan);
+      std::signal(SIGTERM, SIG_DFL);
+      std::signal(SIGINT, SIG_DFL);
+      g_tmpdir[0] = '\0';
+    }
   }
   if (g_mpi) MPI_Finalize();
   return code;

@@ -184,10 +184,13 @@ TEST_F(PssTilesTest, FailingOrCrashingRankFailsTheRunWithoutOutput) {
     EXPECT_NE(r.code, 0);
     EXPECT_NE(r.err.find("[pss_tiles] error: tile 17: injected failure"), std::string::npos) << r.err;
   }
-  // A rank that dies (abort) mid-run: mpirun ends the others; no output, no tile directory.
-  ToolResult r;
-  EXPECT_TRUE(tiled(in, opt, 2, &r, "pcd", "PSS_TILES_ABORT_RANK=1").empty());
-  EXPECT_NE(r.code, 0);
+  // A rank that dies (abort) mid-run, a worker or rank 0 itself: mpirun ends the others; no
+  // output, no tile directory (the survivors remove it).
+  for (const char* env : {"PSS_TILES_ABORT_RANK=1", "PSS_TILES_ABORT_RANK=0"}) {
+    ToolResult r;
+    EXPECT_TRUE(tiled(in, opt, 2, &r, "pcd", env).empty()) << env;
+    EXPECT_NE(r.code, 0) << env;
+  }
 }
 
 }  // namespace
