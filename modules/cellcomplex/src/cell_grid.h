@@ -33,11 +33,25 @@ public:
       }
     }
     starts_.push_back(int(keyed.size()));
+    for (int a = 0; a < 3; ++a) {
+      lo_[a] = kMax;
+      hi_[a] = -1;
+    }
+    for (const std::uint64_t k : keys_)
+      for (int a = 0; a < 3; ++a) {
+        const long v = long((k >> (21 * a)) & kMask);
+        lo_[a] = std::min(lo_[a], v);
+        hi_[a] = std::max(hi_[a], v);
+      }
   }
 
   const std::vector<Eigen::Vector3d>& points() const { return points_; }
 
-  /** Calls f(index, squared distance) for every sample with |y - p| < h. */
+  /** Calls f(index, squared distance) for every sample with |y - p| < h, in a fixed order:
+   *  grid cells by (z, y, x) around y's cell, indices ascending within a cell. Grid cells
+   *  that cannot hold such a sample (outside the occupied range, or farther than h from y
+   *  by a margin that covers the rounding of the keys) are not visited; they would add
+   *  nothing, so the calls and their order are those of a visit of all 27 cells. */
   template <typename F>
   void forEachInBall(const Eigen::Vector3d& y, F&& f) const {
     const double h2 = h_ * h_;
@@ -46,19 +60,37 @@ public:
     // Grid coordinates count from the samples' minimum corner (21 bits per axis; build()
     // rejects cells wider than that); queries far outside the grid have no samples near them.
     long c[3];
+    double near[3][3];  // per axis and offset -1, 0, +1: squared distance to that slab, in grid units
     for (int a = 0; a < 3; ++a) {
       const double v = std::floor(g(a));
       if (v < -2.0 || v > double(kMax)) return;
       c[a] = long(v);
+      if (c[a] + 1 < lo_[a] || c[a] - 1 > hi_[a]) return;  // no occupied cell in reach
+      const double fr = g(a) - v;
+      near[a][0] = fr * fr;
+      near[a][1] = 0.0;
+      near[a][2] = (1.0 - fr) * (1.0 - fr);
     }
-    for (long dz = -1; dz <= 1; ++dz)
-      for (long dy = -1; dy <= 1; ++dy)
-        for (long dx = -1; dx <= 1; ++dx) {
-          const long ix = c[0] + dx, iy = c[1] + dy, iz = c[2] + dz;
-          if (ix < 0 || iy < 0 || iz < 0 || ix > kMax || iy > kMax || iz > kMax) continue;
-          const std::uint64_t k = pack(ix, iy, iz);
-          const auto it = std::lower_bound(keys_.begin(), keys_.end(), k);
-          if (it == keys_.end() || *it != k) continue;
+    constexpr double kReach = 1.0 + 1e-6;  // > 1: a sample keyed into a cell by rounding is never missed
+    std::vector<std::uint64_t>::const_iterator from = keys_.begin();
+    for (long dz = -1; dz <= 1; ++dz) {
+      const long iz = c[2] + dz;
+      if (iz < lo_[2] || iz > hi_[2]) continue;
+      const double nz = near[2][dz + 1];
+      if (nz > kReach) continue;
+      for (long dy = -1; dy <= 1; ++dy) {
+        const long iy = c[1] + dy;
+        if (iy < lo_[1] || iy > hi_[1]) continue;
+        const double nzy = nz + near[1][dy + 1];
+        if (nzy > kReach) continue;
+        // The row's cells ix - 1 .. ix + 1 are consecutive keys: one search per row.
+        const long x0 = std::max(c[0] - 1, lo_[0]), x1 = std::min(c[0] + 1, hi_[0]);
+        if (x0 > x1) continue;
+        from = std::lower_bound(from, keys_.end(), pack(x0, iy, iz));
+        const std::uint64_t last = pack(x1, iy, iz);
+        for (auto it = from; it != keys_.end() && *it <= last; ++it) {
+          const long ix = long(*it & kMask);
+          if (nzy + near[0][ix - c[0] + 1] > kReach) continue;
           const std::size_t slot = std::size_t(it - keys_.begin());
           for (int s = starts_[slot]; s < starts_[slot + 1]; ++s) {
             const int i = index_[s];
@@ -66,9 +98,12 @@ public:
             if (d2 < h2) f(i, d2);
           }
         }
+      }
+    }
   }
 
   static constexpr long kMax = (1L << 21) - 1;  ///< grid cells per axis
+  static constexpr std::uint64_t kMask = std::uint64_t(kMax);
 
 private:
   Eigen::Vector3d coordD(const Eigen::Vector3d& p) const { return (p - origin_) * inv_; }
@@ -89,6 +124,7 @@ private:
   std::vector<std::uint64_t> keys_;
   std::vector<int> starts_;
   std::vector<int> index_;
+  long lo_[3], hi_[3];  // range of the occupied grid coordinates per axis (empty: lo > hi)
 };
 
 }  // namespace detail
