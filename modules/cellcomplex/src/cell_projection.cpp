@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <utility>
@@ -43,7 +44,7 @@ struct CellEval {
 struct BoundaryTerm {
   int id;
   Eigen::Vector3d q;
-  CellEval eval;
+  const CellEval* eval;  // the memoised evaluation at the sweep point, or one in Workspace::pool
 };
 
 /** The weighted fit of one cell at the iterate z: centroid (9.2) and frame (9.7). */
@@ -58,6 +59,30 @@ struct Fit {
   bool degenerate = false;
 };
 
+/** The reusable storage of the queries of one thread. Every evaluation level (cell
+ *  dimension) has its own scratch: a d-cell's evaluation calls only (d-1)-cells', so none is
+ *  re-entered. The stamps count sweeps over all queries of the thread, so memoised
+ *  evaluations of an earlier query (of any complex) are never taken for current ones. */
+struct Workspace {
+  std::vector<CellEval> evals;         // per cell, at the sweep point, valid where stamps[id] == stamp
+  std::vector<std::uint64_t> stamps;   // per cell
+  std::uint64_t counter = 0;           // the last stamp handed out
+  std::vector<BoundaryTerm> terms[3];  // per dimension: the boundary terms of the last gather
+  std::vector<CellEval> pool[3];       // per dimension: the boundary evaluations at an iterate
+  Fit fits[3];                         // per dimension
+  std::vector<int> weighted[3];        // per dimension: the boundary terms that weigh
+  std::vector<std::pair<int, double>> samples;  // fitCell's weighted samples
+};
+
+Workspace& threadWorkspace(std::size_t cells) {
+  static thread_local Workspace ws;
+  if (ws.evals.size() != cells) {
+    ws.evals.assign(cells, CellEval());
+    ws.stamps.assign(cells, 0);  // below every stamp still to come
+  }
+  return ws;
+}
+
 /** The natural tangent T(x) of a curve (before constraints, seed 9.3.2): the largest
  *  eigenvector of its covariance. */
 Eigen::Vector3d naturalTangent(const Eigen::Matrix3d& cov) { return eigenSymmetric3(cov).vectors.col(2); }
@@ -67,14 +92,17 @@ Eigen::Vector3d naturalTangent(const Eigen::Matrix3d& cov) { return eigenSymmetr
 /** The work of one query: the cell evaluations at the sweep point y0, memoised (boundary
  *  cells are shared), and fresh evaluations at the iterates of the local operators. */
 struct CellComplex::Query {
-  explicit Query(const CellComplex& cc) : self(cc), evals(cc.cells_.size()) {}
+  explicit Query(const CellComplex& cc) : self(cc), ws(threadWorkspace(cc.cells_.size())), evals(ws.evals) {}
   const CellComplex& self;
-  std::vector<CellEval> evals;  // at y0, valid where stamps[id] == sweep
-  std::vector<int> stamps = std::vector<int>(evals.size(), -1);
-  int sweep = 0;  // the current sweep (1, 2, ...): a new one invalidates all evals at once
+  Workspace& ws;
+  std::vector<CellEval>& evals;  // at y0, valid where done(id)
+  std::uint64_t stamp = 0;       // the current sweep's: a new sweep invalidates all evals at once
   Eigen::Vector3d y0;
-  bool done(int id) const { return stamps[std::size_t(id)] == sweep; }
-  mutable std::vector<std::pair<int, double>> scratch;  // fitCell's weighted samples (not re-entered)
+  bool done(int id) const { return ws.stamps[std::size_t(id)] == stamp; }
+  void newSweep(const Eigen::Vector3d& y) {
+    y0 = y;
+    stamp = ++ws.counter;
+  }
 
   const CellEval& eval(int id);
   CellEval evalCell(int id, const Eigen::Vector3d& y);
@@ -87,7 +115,7 @@ const CellEval& CellComplex::Query::eval(int id) {
   if (!done(id)) {
     e = evalCell(id, y0);
     e.done = true;
-    stamps[std::size_t(id)] = sweep;
+    ws.stamps[std::size_t(id)] = stamp;
   }
   return e;
 }
@@ -95,15 +123,25 @@ const CellEval& CellComplex::Query::eval(int id) {
 void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms) {
   terms.clear();
   const bool at_sweep_point = (z.array() == y0.array()).all();
-  for (int b : self.cells_[std::size_t(id)].boundary) {
+  const Cell& cell = self.cells_[std::size_t(id)];
+  std::vector<CellEval>& pool = ws.pool[std::size_t(cell.dim)];
+  pool.clear();
+  pool.reserve(cell.boundary.size());  // no reallocation below: the terms point into it
+  for (int b : cell.boundary) {
     // Outside a curve's box no sample and no end point weighs at z: it has no projection
     // there, so skipping it changes nothing (0-cells are constant and always taken).
     if (self.cells_[std::size_t(b)].dim > 0 && !at_sweep_point &&
         ((z.array() < self.box_min_[std::size_t(b)].array()).any() ||
          (z.array() > self.box_max_[std::size_t(b)].array()).any()))
       continue;
-    CellEval be = at_sweep_point ? eval(b) : evalCell(b, z);
-    if (be.valid) terms.push_back({b, be.reference, be});
+    if (at_sweep_point) {
+      const CellEval& be = eval(b);
+      if (be.valid) terms.push_back({b, be.reference, &be});
+    } else {
+      pool.push_back(evalCell(b, z));
+      if (pool.back().valid) terms.push_back({b, pool.back().reference, &pool.back()});
+      else pool.pop_back();
+    }
   }
 }
 
@@ -117,7 +155,7 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
   // Centroid (9.2): theta over the own samples, omega over the boundary projections.
   Eigen::Vector3d own_sum = Eigen::Vector3d::Zero();
   double own_w = 0.0;
-  std::vector<std::pair<int, double>>& weighted = scratch;  // the samples that weigh, in grid order
+  std::vector<std::pair<int, double>>& weighted = ws.samples;  // the samples that weigh, in grid order
   weighted.clear();
   grid.forEachInBall(z, [&](int i, double d2) {
     const double w = theta.value(std::sqrt(d2) / h);
@@ -177,7 +215,7 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
       const bool is_pole = int(k) == fit.pole;
       const double w = fit.omega[k] * h * h;
       if (!is_pole && !(w > 0.0)) continue;
-      const CellEval& b = terms[k].eval;
+      const CellEval& b = *terms[k].eval;
       if (cell.dim == 1) {
         Eigen::Vector3d t = Eigen::Vector3d::Zero();
         if (b.constraint_tangent.squaredNorm() > 0.0) {
@@ -265,9 +303,8 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
   // the boundary projections included: q_j(z) is recomputed at every iterate, so that the
   // fixed point z* has P_M(z*) = z* (a point of the cell), not only of the geometry frozen at
   // q_j(y) [recon].
-  std::vector<BoundaryTerm> terms;
-  terms.reserve(cell.boundary.size());
-  Fit fit;
+  std::vector<BoundaryTerm>& terms = ws.terms[std::size_t(cell.dim)];
+  Fit& fit = ws.fits[std::size_t(cell.dim)];
   Eigen::Vector3d z = y;
   Eigen::Vector3d q = kNaN3;
   bool converged = false;
@@ -304,7 +341,7 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
     return best;
   };
   const auto landOnBoundary = [&](int k) {
-    const CellEval& b = terms[std::size_t(k)].eval;
+    const CellEval& b = *terms[std::size_t(k)].eval;
     out.valid = true;
     out.point = b.point;
     out.reference = b.point;
@@ -313,7 +350,8 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
     out.tangent = b.tangent;
     out.status = PointStatus::Ok;
   };
-  std::vector<int> weighted;
+  std::vector<int>& weighted = ws.weighted[std::size_t(cell.dim)];
+  weighted.clear();
   for (std::size_t k = 0; k < terms.size(); ++k)
     if (fit.omega[k] > 0.0 || int(k) == fit.pole) weighted.push_back(int(k));
 
@@ -360,7 +398,7 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
     if (cell.dim == 1) {
       b = fit.dir;
     } else {
-      const Eigen::Vector3d& tj = t.eval.fit_tangent;
+      const Eigen::Vector3d& tj = t.eval->fit_tangent;
       if (!tj.allFinite()) continue;
       b = tj.cross(fit.dir);
       const double bn = b.norm();
@@ -430,8 +468,7 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
   Query query(*this);
   Eigen::Vector3d y = x;
   for (int sweep = 1; sweep <= options_.max_sweeps; ++sweep) {
-    query.y0 = y;
-    query.sweep = sweep;
+    query.newSweep(y);
     if (sweep > 1 && res.cell >= 0) {
       // The confirming sweep at P(x): the landed cell's candidate (or, onto one cell, that
       // cell's) comes back to y within the tolerance, so no candidate is nearer than that;
