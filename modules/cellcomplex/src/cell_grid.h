@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 namespace pss {
@@ -47,7 +48,8 @@ public:
 
   const std::vector<Eigen::Vector3d>& points() const { return points_; }
 
-  /** Calls f(index, squared distance) for every sample with |y - p| < h, in a fixed order:
+  /** Calls f(index, squared distance) for every sample with |y - p| < h, in a fixed order
+   *  (a callback returning bool stops the visit by returning true):
    *  grid cells by (z, y, x) around y's cell, indices ascending within a cell. Grid cells
    *  that cannot hold such a sample (outside the occupied range, or farther than h from y
    *  by a margin that covers the rounding of the keys) are not visited; they would add
@@ -95,11 +97,24 @@ public:
           for (int s = starts_[slot]; s < starts_[slot + 1]; ++s) {
             const int i = index_[s];
             const double d2 = (points_[i] - y).squaredNorm();
-            if (d2 < h2) f(i, d2);
+            if (d2 < h2) {
+              if constexpr (std::is_same_v<decltype(f(i, d2)), bool>) {
+                if (f(i, d2)) return;  // the caller has seen enough
+              } else {
+                f(i, d2);
+              }
+            }
           }
         }
       }
     }
+  }
+
+  /** Whether some sample lies within h of y. */
+  bool anyInBall(const Eigen::Vector3d& y) const {
+    bool any = false;
+    forEachInBall(y, [&any](int, double) { return any = true; });
+    return any;
   }
 
   static constexpr long kMax = (1L << 21) - 1;  ///< grid cells per axis

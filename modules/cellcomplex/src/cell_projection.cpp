@@ -30,6 +30,7 @@ struct CellEval {
   bool valid = false;       // a finite projection P_M(y) exists
   bool in_support = false;  // y lies in the cell's support (own samples or boundary projections weigh)
   Eigen::Vector3d point = kNaN3;      // the candidate P_M(y) (eq. 9.4)
+  Eigen::Vector3d local = kNaN3;      // a 1-cell's converged Q^inf(y) before 9.4: where its iteration starts at a nearby point
   Eigen::Vector3d reference = kNaN3;  // q passed to the cells this one bounds: P_M(y), or S_M(y) of eq. 9.6
   int landed = -1;  // the cell P_M(y) lies on (this cell, or one of its boundary cells after 9.4)
   Eigen::Vector3d normal = kNaN3;   // frame of the landed cell: normal of a 2-cell
@@ -71,6 +72,7 @@ struct Workspace {
   std::vector<CellEval> pool[3];       // per dimension: the boundary evaluations at an iterate
   Fit fits[3];                         // per dimension
   std::vector<int> weighted[3];        // per dimension: the boundary terms that weigh
+  std::vector<std::pair<int, Eigen::Vector3d>> warm[3];  // per dimension: the boundary's Q^inf at the previous iterate
   std::vector<std::pair<int, double>> samples;  // fitCell's weighted samples
 };
 
@@ -105,8 +107,9 @@ struct CellComplex::Query {
   }
 
   const CellEval& eval(int id);
-  CellEval evalCell(int id, const Eigen::Vector3d& y);
-  void gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms);
+  CellEval evalCell(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm = nullptr);
+  void gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms, bool warm = false);
+  bool inSupport(int id, const Eigen::Vector3d& y, const std::vector<BoundaryTerm>& terms) const;
   bool fitCell(int id, const Eigen::Vector3d& z, const std::vector<BoundaryTerm>& terms, Fit& fit) const;
 };
 
@@ -120,10 +123,18 @@ const CellEval& CellComplex::Query::eval(int id) {
   return e;
 }
 
-void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms) {
-  terms.clear();
+void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms, bool warm) {
   const bool at_sweep_point = (z.array() == y0.array()).all();
   const Cell& cell = self.cells_[std::size_t(id)];
+  // The boundary curves' projections at the previous iterate of this cell (the terms of the
+  // last gather) start their iterations here [recon: the iterates of the local operator move
+  // less and less, and so do the curve projections that follow them].
+  std::vector<std::pair<int, Eigen::Vector3d>>& starts = ws.warm[std::size_t(cell.dim)];
+  starts.clear();
+  if (warm && cell.dim == 2)
+    for (const BoundaryTerm& t : terms)
+      if (t.eval->local.allFinite()) starts.emplace_back(t.id, t.eval->local);
+  terms.clear();
   std::vector<CellEval>& pool = ws.pool[std::size_t(cell.dim)];
   pool.clear();
   pool.reserve(cell.boundary.size());  // no reallocation below: the terms point into it
@@ -138,7 +149,10 @@ void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<Bo
       const CellEval& be = eval(b);
       if (be.valid) terms.push_back({b, be.reference, &be});
     } else {
-      pool.push_back(evalCell(b, z));
+      const Eigen::Vector3d* start = nullptr;
+      for (const auto& st : starts)
+        if (st.first == b) start = &st.second;
+      pool.push_back(evalCell(b, z, start));
       if (pool.back().valid) terms.push_back({b, pool.back().reference, &pool.back()});
       else pool.pop_back();
     }
@@ -278,7 +292,14 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
   return true;
 }
 
-CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
+bool CellComplex::Query::inSupport(int id, const Eigen::Vector3d& y, const std::vector<BoundaryTerm>& terms) const {
+  const Cell& cell = self.cells_[std::size_t(id)];
+  for (const BoundaryTerm& t : terms)
+    if ((y - t.q).norm() < cell.h) return true;  // omega > 0, or the pole
+  return self.grids_[std::size_t(id)]->anyInBall(y);
+}
+
+CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm) {
   const Cell& cell = self.cells_[std::size_t(id)];
   const CellComplexOptions& opt = self.options_;
   CellEval out;
@@ -306,10 +327,21 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
   std::vector<BoundaryTerm>& terms = ws.terms[std::size_t(cell.dim)];
   Fit& fit = ws.fits[std::size_t(cell.dim)];
   Eigen::Vector3d z = y;
+  if (warm) {
+    // Started at a nearby fixed point: whether y is in the support is decided at y itself, as
+    // the first fit would (some sample or boundary projection within h).
+    gather(id, y, terms);
+    if (!inSupport(id, y, terms)) {
+      out.status = PointStatus::OutOfDomain;
+      return out;
+    }
+    out.in_support = true;
+    z = *warm;
+  }
   Eigen::Vector3d q = kNaN3;
   bool converged = false;
   for (int it = 0; it < opt.max_local_iterations; ++it) {
-    gather(id, z, terms);
+    gather(id, z, terms, it > 0);
     if (!fitCell(id, z, terms, fit)) {
       out.status = PointStatus::OutOfDomain;  // no weight at y (not in support) or the iterate left it
       return out;
@@ -370,6 +402,8 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y) {
     out.status = q.allFinite() ? PointStatus::NoConvergence : PointStatus::Degenerate;
     return out;
   }
+
+  if (cell.dim == 1) out.local = q;
 
   // Interpolated constraint normal of a curve (passed on to the patches it bounds, 9.3.1):
   // the theta-weighted average of its samples' normals, sign-aligned to the first.
