@@ -426,10 +426,11 @@ namespace {
 
 TEST(ComplexMesh, FandiskMeshStatistics) {
   // Measured, not a quality claim: the patches of the fandisk are meshed in their principal
-  // planes; a patch that is not a height field over that plane loses triangles (holes), and
-  // a Delaunay triangle across a concave stretch of a boundary whose centroid still projects
-  // onto the patch overlaps its neighbour. Measured: 6426 vertices, 12660 triangles (the
-  // input: 12946), 164 open edges, 97 edges in more than two triangles, 0.2 s.
+  // planes or normal to their mean normals, the one whose normals turn by more than 90 degrees
+  // in its meshless parametrisation; a Delaunay triangle across a concave stretch of a boundary
+  // whose centroid still projects onto the patch overlaps its neighbour. Measured: 6429
+  // vertices, 12966 triangles (the input: 12946), 84 open edges, 137 edges in more than two
+  // triangles, 0.14 s (all in principal planes: 12660 triangles, 164 open edges, 97 over-used).
   const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
   CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
   cc.build();

@@ -3,11 +3,16 @@
 #include <pss/common/exceptions.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <map>
+#include <utility>
 #include <vector>
 
 namespace pss {
@@ -85,6 +90,126 @@ std::vector<std::array<int, 3>> delaunay(std::vector<Eigen::Vector2d> pts) {
   return out;
 }
 
+/** \a ids (vertex ids) ordered greedily by nearest neighbour, starting nearest to \a from. */
+std::vector<int> orderAlong(std::vector<int> ids, const std::vector<Eigen::Vector3d>& verts, Eigen::Vector3d from) {
+  std::vector<int> out;
+  out.reserve(ids.size());
+  while (!ids.empty()) {
+    std::size_t best = 0;
+    double bd = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < ids.size(); ++k) {
+      const double d = (verts[std::size_t(ids[k])] - from).squaredNorm();
+      if (d < bd) {
+        bd = d;
+        best = k;
+      }
+    }
+    out.push_back(ids[best]);
+    from = verts[std::size_t(ids[best])];
+    ids.erase(ids.begin() + long(best));
+  }
+  return out;
+}
+
+/** The boundary of patch \a patch as one closed loop of mesh vertices: its curves chained at
+ *  their shared end points, each curve's vertices in order along it. Empty when the boundary
+ *  is not a single loop (holes, a dangling curve, no boundary). */
+std::vector<int> boundaryLoop(const CellComplex& cc, const Cell& patch, const std::vector<Eigen::Vector3d>& verts,
+                              const std::function<const std::vector<int>&(int)>& cellVertices) {
+  std::vector<int> loop;
+  if (patch.boundary.empty()) return loop;
+  if (patch.boundary.size() == 1) {
+    const Cell& c = cc.cell(patch.boundary[0]);
+    if (!c.boundary.empty()) return loop;  // one open curve cannot close a loop
+    const std::vector<int>& v = cellVertices(patch.boundary[0]);
+    if (v.empty()) return loop;
+    return orderAlong(v, verts, verts[std::size_t(v[0])]);
+  }
+  std::vector<char> used(patch.boundary.size(), 0);
+  for (int b : patch.boundary)
+    if (cc.cell(b).boundary.size() != 2) return loop;  // a closed curve among others: more than one loop
+  const int start = cc.cell(patch.boundary[0]).boundary[0];
+  int at = start;
+  for (std::size_t n = 0; n < patch.boundary.size(); ++n) {
+    std::size_t k = 0;
+    while (k < patch.boundary.size() &&
+           (used[k] || (cc.cell(patch.boundary[k]).boundary[0] != at && cc.cell(patch.boundary[k]).boundary[1] != at)))
+      ++k;
+    if (k == patch.boundary.size()) return {};
+    used[k] = 1;
+    const Cell& c = cc.cell(patch.boundary[k]);
+    const int next = c.boundary[0] == at ? c.boundary[1] : c.boundary[0];
+    const std::vector<int>& pv = cellVertices(at);
+    if (pv.size() != 1) return {};
+    loop.push_back(pv[0]);
+    for (int v : orderAlong(cellVertices(patch.boundary[k]), verts, verts[std::size_t(pv[0])])) loop.push_back(v);
+    at = next;
+  }
+  if (at != start) return {};
+  return loop;
+}
+
+/** Meshless shape-preserving parametrisation [Floater and Reimers 2001, recon]: the loop's
+ *  vertices on the unit circle by chord length, every other vertex the weighted mean of its
+ *  nearest neighbours (8, made symmetric; weights 1 / distance), a sparse symmetric positive
+ *  definite system. \a pts: the patch's vertices, the first \a n_loop of them the loop in
+ *  order. False when the system is singular (a group of vertices not connected to the loop). */
+bool floaterParameters(const std::vector<Eigen::Vector3d>& pts, std::size_t n_loop, std::vector<Eigen::Vector2d>& uv) {
+  const std::size_t n = pts.size();
+  uv.assign(n, Eigen::Vector2d::Zero());
+  double total = 0.0;
+  std::vector<double> arc(n_loop, 0.0);
+  for (std::size_t k = 0; k < n_loop; ++k) {
+    arc[k] = total;
+    total += (pts[(k + 1) % n_loop] - pts[k]).norm();
+  }
+  if (!(total > 0.0)) return false;
+  const double kTwoPi = 6.283185307179586;
+  for (std::size_t k = 0; k < n_loop; ++k) uv[k] = Eigen::Vector2d(std::cos(kTwoPi * arc[k] / total), std::sin(kTwoPi * arc[k] / total));
+  const std::size_t m = n - n_loop;
+  if (m == 0) return true;
+  // Nearest neighbours by brute force (a patch has at most a few thousand vertices).
+  const int kNeighbours = 8;
+  std::vector<std::vector<std::pair<int, double>>> adj(n);
+  std::vector<std::pair<double, int>> cand;
+  for (std::size_t i = 0; i < n; ++i) {
+    cand.clear();
+    for (std::size_t j = 0; j < n; ++j)
+      if (j != i) cand.emplace_back((pts[j] - pts[i]).squaredNorm(), int(j));
+    const std::size_t k = std::min<std::size_t>(kNeighbours, cand.size());
+    std::partial_sort(cand.begin(), cand.begin() + long(k), cand.end());
+    for (std::size_t a = 0; a < k; ++a) {
+      const double w = 1.0 / std::max(std::sqrt(cand[a].first), 1e-300);
+      adj[i].emplace_back(cand[a].second, w);
+      adj[std::size_t(cand[a].second)].emplace_back(int(i), w);
+    }
+  }
+  std::vector<Eigen::Triplet<double>> trip;
+  Eigen::MatrixX2d rhs = Eigen::MatrixX2d::Zero(long(m), 2);
+  for (std::size_t i = n_loop; i < n; ++i) {
+    std::sort(adj[i].begin(), adj[i].end());
+    double diag = 0.0;
+    for (std::size_t a = 0; a < adj[i].size(); ++a) {
+      if (a > 0 && adj[i][a].first == adj[i][a - 1].first) continue;  // both ways: once
+      const int j = adj[i][a].first;
+      const double w = adj[i][a].second;
+      diag += w;
+      if (std::size_t(j) < n_loop) rhs.row(long(i - n_loop)) += w * uv[std::size_t(j)].transpose();
+      else trip.emplace_back(long(i - n_loop), long(std::size_t(j) - n_loop), -w);
+    }
+    trip.emplace_back(long(i - n_loop), long(i - n_loop), diag);
+  }
+  const Eigen::Index size = Eigen::Index(m);
+  Eigen::SparseMatrix<double> lap(size, size);
+  lap.setFromTriplets(trip.begin(), trip.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(lap);
+  if (solver.info() != Eigen::Success) return false;
+  const Eigen::MatrixX2d x = solver.solve(rhs);
+  if (solver.info() != Eigen::Success || !x.allFinite()) return false;
+  for (std::size_t i = 0; i < m; ++i) uv[n_loop + i] = x.row(long(i)).transpose();
+  return true;
+}
+
 }  // namespace
 
 ComplexMesh meshCellComplex(const CellComplex& cc) {
@@ -124,6 +249,7 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
     std::sort(ids.begin(), ids.end());
     ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
     const std::size_t n_boundary = ids.size();
+    std::vector<Eigen::Vector3d> normals;  // of the interior vertices
     for (const CellSample& s : patch.samples) {
       const CellProjection r = cc.projectOntoCell(id, s.position);
       if (r.status != PointStatus::Ok || r.cell != id) continue;
@@ -134,6 +260,7 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
       ids.push_back(int(verts.size()));
       verts.push_back(r.point);
       vcell.push_back(id);
+      normals.push_back(r.normal);
     }
     if (ids.size() < 3) continue;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -142,12 +269,57 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
     for (int v : ids) cov += (verts[std::size_t(v)] - mean) * (verts[std::size_t(v)] - mean).transpose();
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-    const Eigen::Vector3d u = es.eigenvectors().col(2), w = es.eigenvectors().col(1);
-    std::vector<Eigen::Vector2d> uv;
-    for (int v : ids) {
-      const Eigen::Vector3d d = verts[std::size_t(v)] - mean;
-      uv.emplace_back(d.dot(u), d.dot(w));
+    // The plane to triangulate in: the principal plane of the vertices, or the plane normal
+    // to the mean of the interior normals (signs aligned, twice) if that makes the patch
+    // steeper nowhere; its steepest interior normal decides whether the patch is a height
+    // field over it.
+    Eigen::Vector3d u = es.eigenvectors().col(2), w = es.eigenvectors().col(1);
+    const auto steepest = [&normals](const Eigen::Vector3d& a) {
+      double c = 1.0;
+      for (const Eigen::Vector3d& n : normals) c = std::min(c, std::abs(n.dot(a)));
+      return c;
+    };
+    Eigen::Vector3d axis = es.eigenvectors().col(0);
+    double min_cos = steepest(axis);
+    Eigen::Vector3d a = axis;
+    for (int round = 0; round < 2 && !normals.empty(); ++round) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (const Eigen::Vector3d& n : normals) sum += n.dot(a) < 0.0 ? Eigen::Vector3d(-n) : n;
+      if (!(sum.norm() > 0.0)) break;
+      a = sum.normalized();
+      const double c = steepest(a);
+      if (c > min_cos) {
+        min_cos = c;
+        axis = a;
+        u = axis.unitOrthogonal();
+        w = axis.cross(u);
+      }
     }
+    std::vector<Eigen::Vector2d> uv;
+    // Steeper than 70 degrees somewhere: projected, the steep part folds or crowds, and the
+    // Delaunay triangles there span the patch (measured on the fandisk: a patch whose
+    // normals turn by more than 90 degrees lost 13% of its triangles and stood up the rest
+    // near its curves). Such a patch with one boundary loop is triangulated in its meshless
+    // parametrisation instead [recon].
+    const double kHeightFieldCos = 0.34202014332566871;  // cos 70 deg
+    if (min_cos < kHeightFieldCos) {
+      const std::vector<int> loop = boundaryLoop(cc, patch, verts, boundaryVertices);
+      std::vector<int> sorted_loop = loop;
+      std::sort(sorted_loop.begin(), sorted_loop.end());
+      if (loop.size() >= 3 && sorted_loop == std::vector<int>(ids.begin(), ids.begin() + long(n_boundary))) {
+        std::vector<int> order = loop;
+        order.insert(order.end(), ids.begin() + long(n_boundary), ids.end());
+        std::vector<Eigen::Vector3d> pts;
+        for (int v : order) pts.push_back(verts[std::size_t(v)]);
+        if (floaterParameters(pts, loop.size(), uv)) ids = order;
+        else uv.clear();
+      }
+    }
+    if (uv.empty())
+      for (int v : ids) {
+        const Eigen::Vector3d d = verts[std::size_t(v)] - mean;
+        uv.emplace_back(d.dot(u), d.dot(w));
+      }
     for (const auto& t : delaunay(uv)) {
       const Eigen::Vector3d a = verts[std::size_t(ids[std::size_t(t[0])])], b = verts[std::size_t(ids[std::size_t(t[1])])],
                             c = verts[std::size_t(ids[std::size_t(t[2])])];
