@@ -454,3 +454,81 @@ TEST(ComplexMesh, FandiskMeshStatistics) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) {
+  // 270 degrees of the unit cylinder, z in [0, 1] (36 x 8 quads): its normals turn by 270
+  // degrees, so it is a height field over no plane; its open boundary makes 4 corners, 4
+  // curves and 1 patch, one loop. Meshed in its meshless parametrisation it must stay a
+  // surface: every edge in at most two triangles, the open edges on the curves, the area and
+  // the normals the cylinder's up to the chords and the bias of the projection.
+  const int segments = 36, rows = 8;
+  const double span = 1.5 * kPi;
+  Mesh m;
+  for (int r = 0; r < rows; ++r)
+    for (int i = 0; i < segments; ++i) {
+      const auto at = [&](int ii, int rr) {
+        const double t = span * ii / segments;
+        return m.vertex(V3(std::cos(t), std::sin(t), double(rr) / rows));
+      };
+      const int a = at(i, r), b = at(i + 1, r), c = at(i + 1, r + 1), d = at(i, r + 1);
+      m.t.emplace_back(a, b, c);
+      m.t.emplace_back(a, c, d);
+    }
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), pss::MeshComplexOptions(), &info);
+  ASSERT_EQ(info.points, 4);
+  ASSERT_EQ(info.curves, 4);
+  ASSERT_EQ(info.patches, 1);
+  cc.build();
+  const pss::ComplexMesh out = pss::meshCellComplex(cc);
+  ASSERT_GT(out.triangles.cols(), Eigen::Index(0.9 * double(m.t.size())));
+  std::map<std::pair<int, int>, int> uses;
+  double area = 0.0, worst_normal = 0.0, mean_normal = 0.0, worst_radius = 0.0;
+  for (Eigen::Index t = 0; t < out.triangles.cols(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.triangles(k, t), b = out.triangles((k + 1) % 3, t);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+    const V3 a = out.vertices.col(out.triangles(0, t)), b = out.vertices.col(out.triangles(1, t)),
+             c = out.vertices.col(out.triangles(2, t));
+    const V3 n = (b - a).cross(c - a);
+    area += 0.5 * n.norm();
+    const V3 g = (a + b + c) / 3.0;
+    const V3 radial = V3(g.x(), g.y(), 0.0).normalized();
+    const double ang = std::acos(std::min(1.0, std::abs(n.normalized().dot(radial)))) * 180.0 / kPi;
+    mean_normal += 0.5 * n.norm() * ang;
+    worst_normal = std::max(worst_normal, ang);
+  }
+  mean_normal /= area;
+  for (Eigen::Index i = 0; i < out.vertices.cols(); ++i)
+    worst_radius = std::max(worst_radius, std::abs(out.vertices.col(i).head<2>().norm() - 1.0));
+  int over = 0, open_inside = 0;
+  for (const auto& e : uses) {
+    over += e.second > 2;
+    // An open edge must run along the boundary: both its vertices on curves or corners.
+    if (e.second == 1 && (cc.cell(out.vertex_cell[std::size_t(e.first.first)]).dim == 2 ||
+                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
+      ++open_inside;
+  }
+  std::printf("wrapped patch: %ld triangles (input %zu), area %.4f (cylinder %.4f), worst radial offset %.4f, "
+              "normal error mean %.2f deg, worst %.2f deg, %d over-used edges, %d open edges off the boundary\n",
+              long(out.triangles.cols()), m.t.size(), area, span, worst_radius, mean_normal, worst_normal, over,
+              open_inside);
+  EXPECT_EQ(over, 0);
+  EXPECT_EQ(open_inside, 0);
+  // The projection's bias pulls the vertices inside by at most 0.01 (checked below). Chords
+  // of 7.5 degrees: a face normal is within 3.75 degrees of the radial direction at its
+  // centroid on the exact cylinder, and the bias tilts a face of a row (0.125) by at most
+  // atan(0.006 / 0.125) = 2.8 degrees more where the curve's and the patch's offsets differ;
+  // the area is 1 - (7.5 deg)^2 / 24 = 0.9993 of the cylinder's, 1% less for the radius.
+  // Without the flips on the surface the parametrisation's shear gave triangles across two
+  // segments: normals off by 4.4 degrees on average, 8.8 at worst.
+  EXPECT_LT(mean_normal, 2.0);
+  EXPECT_LT(worst_normal, 3.75 + 2.8);
+  EXPECT_NEAR(area, span, 0.011 * span);
+  EXPECT_LT(worst_radius, 0.01);
+}
+
+}  // namespace

@@ -210,6 +210,57 @@ bool floaterParameters(const std::vector<Eigen::Vector3d>& pts, std::size_t n_lo
   return true;
 }
 
+/** Edge flips towards the Delaunay criterion measured on the surface (the angles of the 3-D
+ *  triangles): an interior edge whose two opposite angles sum to more than pi is flipped when
+ *  its quadrilateral is strictly convex in \a uv, so the triangulation stays an embedding of
+ *  the parametrisation. Undoes the shear of a distorting parametrisation. \a tris index \a p
+ *  and \a uv. */
+void flipTowardsSurfaceDelaunay(std::vector<std::array<int, 3>>& tris, const std::vector<Eigen::Vector3d>& p,
+                                const std::vector<Eigen::Vector2d>& uv) {
+  const auto angleAt = [&](int apex, int a, int b) {
+    const Eigen::Vector3d u = p[std::size_t(a)] - p[std::size_t(apex)], v = p[std::size_t(b)] - p[std::size_t(apex)];
+    return std::atan2(u.cross(v).norm(), u.dot(v));
+  };
+  const auto cross2 = [&](int o, int a, int b) {
+    const Eigen::Vector2d u = uv[std::size_t(a)] - uv[std::size_t(o)], v = uv[std::size_t(b)] - uv[std::size_t(o)];
+    return u.x() * v.y() - u.y() * v.x();
+  };
+  const std::size_t max_flips = 20 * tris.size() + 100;  // the Delaunay flip sequence is finite; a guard
+  std::size_t flips = 0;
+  bool changed = true;
+  while (changed && flips < max_flips) {
+    changed = false;
+    std::map<std::pair<int, int>, std::vector<std::pair<int, int>>> edge_tris;  // edge -> (triangle, corner opposite)
+    for (std::size_t t = 0; t < tris.size(); ++t)
+      for (int k = 0; k < 3; ++k) {
+        const int a = tris[t][std::size_t(k)], b = tris[t][std::size_t((k + 1) % 3)];
+        edge_tris[{std::min(a, b), std::max(a, b)}].emplace_back(int(t), (k + 2) % 3);
+      }
+    std::vector<char> touched(tris.size(), 0);
+    for (const auto& e : edge_tris) {
+      if (e.second.size() != 2) continue;
+      const int t0 = e.second[0].first, t1 = e.second[1].first;
+      if (touched[std::size_t(t0)] || touched[std::size_t(t1)]) continue;
+      const int a = e.first.first, b = e.first.second;
+      const int c = tris[std::size_t(t0)][std::size_t(e.second[0].second)];
+      const int d = tris[std::size_t(t1)][std::size_t(e.second[1].second)];
+      if (c == d) continue;
+      if (angleAt(c, a, b) + angleAt(d, a, b) <= 3.14159265358979323846 + 1e-9) continue;
+      // Convex in uv: c and d on opposite sides of a-b, a and b on opposite sides of c-d.
+      if (!(cross2(c, d, a) * cross2(c, d, b) < 0.0) || !(cross2(a, b, c) * cross2(a, b, d) < 0.0)) continue;
+      // New triangles (c, d, a) and (d, c, b), counter-clockwise in uv like the old ones.
+      std::array<int, 3> n0{c, d, a}, n1{d, c, b};
+      if (cross2(n0[0], n0[1], n0[2]) < 0.0) std::swap(n0[1], n0[2]);
+      if (cross2(n1[0], n1[1], n1[2]) < 0.0) std::swap(n1[1], n1[2]);
+      tris[std::size_t(t0)] = n0;
+      tris[std::size_t(t1)] = n1;
+      touched[std::size_t(t0)] = touched[std::size_t(t1)] = 1;
+      changed = true;
+      ++flips;
+    }
+  }
+}
+
 }  // namespace
 
 ComplexMesh meshCellComplex(const CellComplex& cc) {
@@ -302,6 +353,7 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
     // near its curves). Such a patch with one boundary loop is triangulated in its meshless
     // parametrisation instead [recon].
     const double kHeightFieldCos = 0.34202014332566871;  // cos 70 deg
+    bool parametrised = false;
     if (min_cos < kHeightFieldCos) {
       const std::vector<int> loop = boundaryLoop(cc, patch, verts, boundaryVertices);
       std::vector<int> sorted_loop = loop;
@@ -311,8 +363,12 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
         order.insert(order.end(), ids.begin() + long(n_boundary), ids.end());
         std::vector<Eigen::Vector3d> pts;
         for (int v : order) pts.push_back(verts[std::size_t(v)]);
-        if (floaterParameters(pts, loop.size(), uv)) ids = order;
-        else uv.clear();
+        if (floaterParameters(pts, loop.size(), uv)) {
+          ids = order;
+          parametrised = true;
+        } else {
+          uv.clear();
+        }
       }
     }
     if (uv.empty())
@@ -320,6 +376,7 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
         const Eigen::Vector3d d = verts[std::size_t(v)] - mean;
         uv.emplace_back(d.dot(u), d.dot(w));
       }
+    std::vector<std::array<int, 3>> kept;  // indices into ids and uv
     for (const auto& t : delaunay(uv)) {
       const Eigen::Vector3d a = verts[std::size_t(ids[std::size_t(t[0])])], b = verts[std::size_t(ids[std::size_t(t[1])])],
                             c = verts[std::size_t(ids[std::size_t(t[2])])];
@@ -327,6 +384,16 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
       if (!(longest < 2.0 * patch.h)) continue;
       const CellProjection r = cc.projectOntoCell(id, (a + b + c) / 3.0);
       if (r.status != PointStatus::Ok || r.cell != id) continue;
+      kept.push_back(t);
+    }
+    if (parametrised) {
+      // The parametrisation shears (a loop on a circle): Delaunay there is not Delaunay on
+      // the patch, whose triangles then span two rows of samples.
+      std::vector<Eigen::Vector3d> pts;
+      for (int v : ids) pts.push_back(verts[std::size_t(v)]);
+      flipTowardsSurfaceDelaunay(kept, pts, uv);
+    }
+    for (const auto& t : kept) {
       tris.push_back({ids[std::size_t(t[0])], ids[std::size_t(t[1])], ids[std::size_t(t[2])]});
       tcell.push_back(id);
     }
