@@ -425,12 +425,13 @@ TEST(ComplexMesh, CubeMeshIsClosedOnTheCubeWithItsEdges) {
 namespace {
 
 TEST(ComplexMesh, FandiskMeshStatistics) {
-  // Measured, not a quality claim: the patches of the fandisk are meshed in their principal
-  // planes or normal to their mean normals, the one whose normals turn by more than 90 degrees
-  // in its meshless parametrisation; a Delaunay triangle across a concave stretch of a boundary
-  // whose centroid still projects onto the patch overlaps its neighbour. Measured: 6429
-  // vertices, 12966 triangles (the input: 12946), 84 open edges, 137 edges in more than two
-  // triangles, 0.14 s (all in principal planes: 12660 triangles, 164 open edges, 97 over-used).
+  // The patches of the fandisk are meshed in their principal planes or normal to their mean
+  // normals, the one whose normals turn by more than 90 degrees in its meshless parametrisation,
+  // and the planar triangulations are trimmed by the boundary loops (Delaunay triangles across
+  // concave stretches of a boundary overlapped the neighbours). Measured: 6429 vertices, 12853
+  // triangles (the input: 12946), 3 open edges (inside one patch), no edge in more than two
+  // triangles, 0.14 s (all in principal planes and untrimmed: 12660 triangles, 164 open edges,
+  // 97 over-used).
   const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
   CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
   cc.build();
@@ -450,7 +451,9 @@ TEST(ComplexMesh, FandiskMeshStatistics) {
   }
   std::printf("fandisk complex mesh: %ld vertices, %ld triangles in %.0f ms; %d open edges, %d edges in > 2 triangles\n",
               long(out.vertices.cols()), long(out.triangles.cols()), ms, open, over);
-  EXPECT_GT(out.triangles.cols(), m.triangles.cols() / 2);
+  EXPECT_GT(out.triangles.cols(), m.triangles.cols() * 95 / 100);
+  EXPECT_EQ(over, 0);
+  EXPECT_LT(open, 10);
 }
 
 }  // namespace
@@ -529,6 +532,63 @@ TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) {
   EXPECT_LT(worst_normal, 3.75 + 2.8);
   EXPECT_NEAR(area, span, 0.011 * span);
   EXPECT_LT(worst_radius, 0.01);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(ComplexMesh, ConcaveBoundaryIsNotBridged) {
+  // A flat L: [0, 1]^2 without the quadrant [0.5, 1]^2 (12 x 12 quads less 6 x 6). Its open
+  // boundary makes 6 corners and 6 curves around 1 patch, concave at (0.5, 0.5). A planar
+  // Delaunay triangulation covers the convex hull; the triangles across the notch near the
+  // concave corner have centroids that still project onto the patch (the half-spaces of a
+  // concave corner do not cut them off), so only the boundary loop trims them. The mesh must
+  // be the L exactly: area 0.75, every edge in at most two triangles, open edges only on the
+  // curves, every triangle's centroid in the L.
+  const int n = 12;
+  Mesh m;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      if (i >= n / 2 && j >= n / 2) continue;
+      const auto at = [&](int a, int b) { return m.vertex(V3(double(a) / n, double(b) / n, 0.0)); };
+      m.t.emplace_back(at(i, j), at(i + 1, j), at(i + 1, j + 1));
+      m.t.emplace_back(at(i, j), at(i + 1, j + 1), at(i, j + 1));
+    }
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), pss::MeshComplexOptions(), &info);
+  ASSERT_EQ(info.points, 6);
+  ASSERT_EQ(info.curves, 6);
+  ASSERT_EQ(info.patches, 1);
+  cc.build();
+  const pss::ComplexMesh out = pss::meshCellComplex(cc);
+  std::map<std::pair<int, int>, int> uses;
+  double area = 0.0;
+  int outside = 0;
+  for (Eigen::Index t = 0; t < out.triangles.cols(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.triangles(k, t), b = out.triangles((k + 1) % 3, t);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+    const V3 a = out.vertices.col(out.triangles(0, t)), b = out.vertices.col(out.triangles(1, t)),
+             c = out.vertices.col(out.triangles(2, t));
+    area += 0.5 * (b - a).cross(c - a).norm();
+    const V3 g = (a + b + c) / 3.0;
+    outside += g.x() > 0.5 && g.y() > 0.5;
+  }
+  int over = 0, open_inside = 0;
+  for (const auto& e : uses) {
+    over += e.second > 2;
+    if (e.second == 1 && (cc.cell(out.vertex_cell[std::size_t(e.first.first)]).dim == 2 ||
+                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
+      ++open_inside;
+  }
+  std::printf("L patch: %ld triangles, area %.12f, %d in the notch, %d over-used edges, %d open edges off the boundary\n",
+              long(out.triangles.cols()), area, outside, over, open_inside);
+  EXPECT_EQ(outside, 0);
+  EXPECT_EQ(over, 0);
+  EXPECT_EQ(open_inside, 0);
+  EXPECT_NEAR(area, 0.75, 1e-9);  // planar, straight curves: exact
 }
 
 }  // namespace

@@ -111,42 +111,63 @@ std::vector<int> orderAlong(std::vector<int> ids, const std::vector<Eigen::Vecto
   return out;
 }
 
-/** The boundary of patch \a patch as one closed loop of mesh vertices: its curves chained at
- *  their shared end points, each curve's vertices in order along it. Empty when the boundary
- *  is not a single loop (holes, a dangling curve, no boundary). */
-std::vector<int> boundaryLoop(const CellComplex& cc, const Cell& patch, const std::vector<Eigen::Vector3d>& verts,
-                              const std::function<const std::vector<int>&(int)>& cellVertices) {
-  std::vector<int> loop;
-  if (patch.boundary.empty()) return loop;
-  if (patch.boundary.size() == 1) {
-    const Cell& c = cc.cell(patch.boundary[0]);
-    if (!c.boundary.empty()) return loop;  // one open curve cannot close a loop
-    const std::vector<int>& v = cellVertices(patch.boundary[0]);
-    if (v.empty()) return loop;
-    return orderAlong(v, verts, verts[std::size_t(v[0])]);
+/** The boundary of patch \a patch as closed loops of mesh vertices: each closed curve, and the
+ *  open curves chained at their shared end points, each curve's vertices in order along it.
+ *  Empty when the open curves do not close up into loops (a dangling curve) or there is no
+ *  boundary. */
+std::vector<std::vector<int>> boundaryLoops(const CellComplex& cc, const Cell& patch,
+                                            const std::vector<Eigen::Vector3d>& verts,
+                                            const std::function<const std::vector<int>&(int)>& cellVertices) {
+  std::vector<std::vector<int>> loops;
+  std::vector<int> open;
+  for (int b : patch.boundary) {
+    const Cell& c = cc.cell(b);
+    if (c.boundary.empty()) {
+      const std::vector<int>& v = cellVertices(b);
+      if (v.size() < 3) return {};
+      loops.push_back(orderAlong(v, verts, verts[std::size_t(v[0])]));
+    } else if (c.boundary.size() == 2) {
+      open.push_back(b);
+    } else {
+      return {};
+    }
   }
-  std::vector<char> used(patch.boundary.size(), 0);
-  for (int b : patch.boundary)
-    if (cc.cell(b).boundary.size() != 2) return loop;  // a closed curve among others: more than one loop
-  const int start = cc.cell(patch.boundary[0]).boundary[0];
-  int at = start;
-  for (std::size_t n = 0; n < patch.boundary.size(); ++n) {
-    std::size_t k = 0;
-    while (k < patch.boundary.size() &&
-           (used[k] || (cc.cell(patch.boundary[k]).boundary[0] != at && cc.cell(patch.boundary[k]).boundary[1] != at)))
-      ++k;
-    if (k == patch.boundary.size()) return {};
-    used[k] = 1;
-    const Cell& c = cc.cell(patch.boundary[k]);
-    const int next = c.boundary[0] == at ? c.boundary[1] : c.boundary[0];
-    const std::vector<int>& pv = cellVertices(at);
-    if (pv.size() != 1) return {};
-    loop.push_back(pv[0]);
-    for (int v : orderAlong(cellVertices(patch.boundary[k]), verts, verts[std::size_t(pv[0])])) loop.push_back(v);
-    at = next;
+  std::vector<char> used(open.size(), 0);
+  for (std::size_t first = 0; first < open.size(); ++first) {
+    if (used[first]) continue;
+    std::vector<int> loop;
+    const int start = cc.cell(open[first]).boundary[0];
+    int at = start;
+    do {
+      std::size_t k = 0;
+      while (k < open.size() &&
+             (used[k] || (cc.cell(open[k]).boundary[0] != at && cc.cell(open[k]).boundary[1] != at)))
+        ++k;
+      if (k == open.size()) return {};
+      used[k] = 1;
+      const Cell& c = cc.cell(open[k]);
+      const std::vector<int>& pv = cellVertices(at);
+      if (pv.size() != 1) return {};
+      loop.push_back(pv[0]);
+      for (int v : orderAlong(cellVertices(open[k]), verts, verts[std::size_t(pv[0])])) loop.push_back(v);
+      at = c.boundary[0] == at ? c.boundary[1] : c.boundary[0];
+    } while (at != start);
+    loops.push_back(std::move(loop));
   }
-  if (at != start) return {};
-  return loop;
+  return loops;
+}
+
+/** Even-odd test of \a x against the closed polygons \a loops (indices into \a uv). */
+bool insideLoops(const Eigen::Vector2d& x, const std::vector<std::vector<int>>& loops, const std::vector<Eigen::Vector2d>& uv) {
+  bool inside = false;
+  for (const auto& loop : loops)
+    for (std::size_t k = 0, n = loop.size(); k < n; ++k) {
+      const Eigen::Vector2d& a = uv[std::size_t(loop[k])];
+      const Eigen::Vector2d& b = uv[std::size_t(loop[(k + 1) % n])];
+      if ((a.y() > x.y()) != (b.y() > x.y()) && x.x() < a.x() + (x.y() - a.y()) * (b.x() - a.x()) / (b.y() - a.y()))
+        inside = !inside;
+    }
+  return inside;
 }
 
 /** Meshless shape-preserving parametrisation [Floater and Reimers 2001, recon]: the loop's
@@ -354,11 +375,16 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
     // parametrisation instead [recon].
     const double kHeightFieldCos = 0.34202014332566871;  // cos 70 deg
     bool parametrised = false;
-    if (min_cos < kHeightFieldCos) {
-      const std::vector<int> loop = boundaryLoop(cc, patch, verts, boundaryVertices);
-      std::vector<int> sorted_loop = loop;
-      std::sort(sorted_loop.begin(), sorted_loop.end());
-      if (loop.size() >= 3 && sorted_loop == std::vector<int>(ids.begin(), ids.begin() + long(n_boundary))) {
+    std::vector<std::vector<int>> loops = boundaryLoops(cc, patch, verts, boundaryVertices);
+    {
+      std::vector<int> all;  // the loops must hold the boundary vertices, each once
+      for (const auto& l : loops) all.insert(all.end(), l.begin(), l.end());
+      std::sort(all.begin(), all.end());
+      if (all != std::vector<int>(ids.begin(), ids.begin() + long(n_boundary))) loops.clear();
+    }
+    if (min_cos < kHeightFieldCos && loops.size() == 1) {
+      const std::vector<int>& loop = loops[0];
+      {
         std::vector<int> order = loop;
         order.insert(order.end(), ids.begin() + long(n_boundary), ids.end());
         std::vector<Eigen::Vector3d> pts;
@@ -376,12 +402,27 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
         const Eigen::Vector3d d = verts[std::size_t(v)] - mean;
         uv.emplace_back(d.dot(u), d.dot(w));
       }
+    // The loops in uv positions (indices into ids), for the planar triangulations: a Delaunay
+    // triangle outside them (across a concave stretch of the boundary) is not on the patch,
+    // even where its centroid projects onto it.
+    std::vector<std::vector<int>> loops_uv;
+    if (!parametrised && !loops.empty()) {
+      std::map<int, int> slot;
+      for (std::size_t k = 0; k < ids.size(); ++k) slot[ids[k]] = int(k);
+      for (const auto& l : loops) {
+        loops_uv.emplace_back();
+        for (int v : l) loops_uv.back().push_back(slot[v]);
+      }
+    }
     std::vector<std::array<int, 3>> kept;  // indices into ids and uv
     for (const auto& t : delaunay(uv)) {
       const Eigen::Vector3d a = verts[std::size_t(ids[std::size_t(t[0])])], b = verts[std::size_t(ids[std::size_t(t[1])])],
                             c = verts[std::size_t(ids[std::size_t(t[2])])];
       const double longest = std::max({(a - b).norm(), (b - c).norm(), (c - a).norm()});
       if (!(longest < 2.0 * patch.h)) continue;
+      if (!loops_uv.empty() &&
+          !insideLoops((uv[std::size_t(t[0])] + uv[std::size_t(t[1])] + uv[std::size_t(t[2])]) / 3.0, loops_uv, uv))
+        continue;
       const CellProjection r = cc.projectOntoCell(id, (a + b + c) / 3.0);
       if (r.status != PointStatus::Ok || r.cell != id) continue;
       kept.push_back(t);

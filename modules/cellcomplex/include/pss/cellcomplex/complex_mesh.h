@@ -8,16 +8,18 @@
  *  projected onto the patch (landing on it, not within 0.2 h of a boundary vertex) are interior
  *  vertices. They are triangulated by a 2-D Delaunay triangulation in a plane: the principal
  *  plane of the vertices, or the plane normal to the mean of the interior normals when that one
- *  is less steep. A patch steeper than 70 degrees over the better of the two (somewhere an
- *  interior normal more than 70 degrees from its axis) and bounded by one loop of curves is
- *  triangulated instead in a meshless parametrisation [Floater and Reimers 2001]: the loop on the
- *  unit circle by chord length, every interior vertex the distance-weighted mean of its 8 nearest
- *  neighbours (a patch whose normals turn by more than 90 degrees, as one of the fandisk's). A
- *  triangle is kept when its centroid projects onto the patch itself (not onto its boundary) and
- *  its longest edge is below 2 h. So a patch must be a height field over one of those planes or a
- *  disc, and convex or with its concave corners sampled densely (a planar Delaunay triangle
- *  across a concave stretch of the boundary whose centroid still projects onto the patch overlaps
- *  the neighbour). Triangles are oriented consistently within a patch, not across patches. */
+ *  is less steep. A triangle is kept when its longest edge is below 2 h, its centroid projects
+ *  onto the patch itself (not onto its boundary) and, when the boundary curves close up into
+ *  loops (chained at their end points), its centroid lies inside them in that plane (even-odd): a
+ *  Delaunay triangle across a concave stretch of the boundary is not on the patch even where its
+ *  centroid projects onto it. A patch steeper than 70 degrees over the better plane (somewhere an
+ *  interior normal more than 70 degrees from its axis) and bounded by one loop is triangulated
+ *  instead in a meshless parametrisation [Floater and Reimers 2001]: the loop on the unit circle
+ *  by chord length, every interior vertex the distance-weighted mean of its 8 nearest neighbours
+ *  (a patch whose normals turn by more than 90 degrees, as one of the fandisk's), then edges
+ *  flipped towards the Delaunay criterion measured on the surface. So a patch must be a height
+ *  field over one of those planes or a disc. Triangles are oriented consistently within a patch,
+ *  not across patches. */
 #include <pss/cellcomplex/cell_complex.h>
 
 #include <Eigen/Core>
