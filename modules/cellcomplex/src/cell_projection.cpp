@@ -340,6 +340,8 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Ei
   }
   Eigen::Vector3d q = kNaN3;
   bool converged = false;
+  Eigen::Vector3d prev_step = Eigen::Vector3d::Zero();
+  bool extrapolated = false;
   for (int it = 0; it < opt.max_local_iterations; ++it) {
     gather(id, z, terms, it > 0);
     if (!fitCell(id, z, terms, fit)) {
@@ -351,12 +353,35 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Ei
     if (cell.dim == 1) q = fit.c + fit.dir * fit.dir.dot(y - fit.c);
     else q = y - fit.dir * fit.dir.dot(y - fit.c);
     if (!q.allFinite()) break;
-    const double step = (q - z).norm();
+    const Eigen::Vector3d sv = q - z;
+    const double step = sv.norm();
     z = q;
     if (step < opt.local_tolerance * h) {
       converged = true;
       break;
     }
+    // Where a coarsely sampled patch moves its plane nearly as fast as the iterate, the
+    // iteration converges linearly with a rate near one, or oscillates about the fixed point
+    // (the fandisk's largest patch: steps alternating in direction, each 0.945 of the last,
+    // over 100 iterations). When two successive steps are (anti-)parallel and shrink by rho,
+    // the rest is a geometric series of ratio r = +-rho: jump by its sum, r / (1 - r) times
+    // the last step (Aitken), as the surface's projection does; the fixed point is the same,
+    // the iteration goes on to confirm it. Only after 8 iterations, so that the usual few
+    // are untouched; never twice in a row.
+    const double pn = prev_step.norm();
+    if (it >= 8 && !extrapolated && pn > 0.0) {
+      const double rho = step / pn;
+      const double cosine = sv.dot(prev_step) / (step * pn);
+      if (rho > 0.3 && rho < 0.99 && std::abs(cosine) > 0.95) {
+        const double r = cosine > 0.0 ? rho : -rho;
+        z += sv * std::min(r / (1.0 - r), 100.0);
+        extrapolated = true;
+        prev_step.setZero();
+        continue;
+      }
+    }
+    extrapolated = false;
+    prev_step = sv;
   }
 
   // Nearest weighted boundary projection to y, for the degenerate fallback.
