@@ -428,7 +428,7 @@ TEST(ComplexMesh, FandiskMeshStatistics) {
   // The patches of the fandisk are meshed in their principal planes or normal to their mean
   // normals, the one whose normals turn by more than 90 degrees in its meshless parametrisation,
   // and the planar triangulations are trimmed by the boundary loops (Delaunay triangles across
-  // concave stretches of a boundary overlapped the neighbours). Measured: 6429 vertices, 12853
+  // concave stretches of a boundary overlapped the neighbours). Measured: 6449 vertices, 12893
   // triangles (the input: 12946), 3 open edges (inside one patch), no edge in more than two
   // triangles, 0.14 s (all in principal planes and untrimmed: 12660 triangles, 164 open edges,
   // 97 over-used).
