@@ -189,7 +189,7 @@ bool floaterParameters(const std::vector<Eigen::Vector3d>& pts, std::size_t n_lo
   for (std::size_t k = 0; k < n_loop; ++k) uv[k] = Eigen::Vector2d(std::cos(kTwoPi * arc[k] / total), std::sin(kTwoPi * arc[k] / total));
   const std::size_t m = n - n_loop;
   if (m == 0) return true;
-  // Nearest neighbours by brute force (a patch has at most a few thousand vertices).
+  // Nearest neighbours by brute force (the caller bounds the vertex count).
   const int kNeighbours = 8;
   std::vector<std::vector<std::pair<int, double>>> adj(n);
   std::vector<std::pair<double, int>> cand;
@@ -382,7 +382,9 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
       std::sort(all.begin(), all.end());
       if (all != std::vector<int>(ids.begin(), ids.begin() + long(n_boundary))) loops.clear();
     }
-    if (min_cos < kHeightFieldCos && loops.size() == 1) {
+    // The parametrisation's neighbour search is quadratic: up to 20 000 vertices (0.4 s).
+    const std::size_t kMaxParametrised = 20000;
+    if (min_cos < kHeightFieldCos && loops.size() == 1 && ids.size() <= kMaxParametrised) {
       const std::vector<int>& loop = loops[0];
       {
         std::vector<int> order = loop;
