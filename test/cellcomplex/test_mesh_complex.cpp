@@ -372,6 +372,9 @@ TEST(MeshComplex, FandiskAtThirtyDegrees) {
   // edges (a few vertices of the large curved patch land on a neighbouring patch; the 99 %
   // is the MLS bias where that patch's sampling is coarse). Bounds with some margin:
   EXPECT_LE(failed * 100, int(q.cols()));
+  // None fails: 2 NoConvergence before the local iterations were extrapolated (the largest
+  // patch oscillated about its fixed point, each step 0.945 of the last).
+  EXPECT_EQ(failed, 0);
   EXPECT_LT(median, 0.02);
   EXPECT_LT(p99, 0.5);
   EXPECT_LT(worst, 5.0);
