@@ -595,3 +595,46 @@ TEST(ComplexMesh, ConcaveBoundaryIsNotBridged) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(MeshComplex, FandiskProjectionsDependOnTheQueryAlone) {
+  // The projection reuses per-thread storage across queries (memoised evaluations, boundary
+  // curves started at their previous fixed points within one query): a result must not
+  // depend on the queries before it nor on the thread count. 600 points 0.2 edge lengths off
+  // the fandisk: in a batch on 1 and on 2 threads, and one by one in reverse order, bit for bit.
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
+  CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Matrix3Xd q(3, 600);
+  for (Eigen::Index i = 0; i < q.cols(); ++i)
+    q.col(i) = m.vertices.col(i * 10) + 0.2 * 0.0207 * V3(g(rng), g(rng), g(rng)).normalized();
+  pss::CellComplexOptions o;
+  o.threads = 1;
+  cc.setOptions(o);
+  cc.build();
+  const std::vector<CellProjection> one = cc.projectPoints(q);
+  o.threads = 2;
+  cc.setOptions(o);
+  cc.build();
+  const std::vector<CellProjection> two = cc.projectPoints(q);
+  std::vector<CellProjection> reverse(std::size_t(q.cols()));
+  for (Eigen::Index i = q.cols() - 1; i >= 0; --i) reverse[std::size_t(i)] = cc.project(q.col(i));
+  int ok = 0, differ = 0;
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    ok += one[i].status == PointStatus::Ok;
+    for (const CellProjection* r : {&two[i], static_cast<const CellProjection*>(&reverse[i])}) {
+      const bool same = r->status == one[i].status && r->cell == one[i].cell && r->sweeps == one[i].sweeps &&
+                        (r->point.array() == one[i].point.array()).all() &&
+                        ((r->normal.array() == one[i].normal.array()) ||
+                         (r->normal.array().isNaN() && one[i].normal.array().isNaN()))
+                            .all();
+      differ += !same;
+    }
+  }
+  EXPECT_EQ(ok, int(one.size()));
+  EXPECT_EQ(differ, 0);
+}
+
+}  // namespace

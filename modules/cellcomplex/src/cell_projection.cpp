@@ -30,7 +30,7 @@ struct CellEval {
   bool valid = false;       // a finite projection P_M(y) exists
   bool in_support = false;  // y lies in the cell's support (own samples or boundary projections weigh)
   Eigen::Vector3d point = kNaN3;      // the candidate P_M(y) (eq. 9.4)
-  Eigen::Vector3d local = kNaN3;      // a 1-cell's converged Q^inf(y) before 9.4: where its iteration starts at a nearby point
+  Eigen::Vector3d local = kNaN3;      // a 1-cell's Q^inf(y) before 9.4 (a start nearby)
   Eigen::Vector3d reference = kNaN3;  // q passed to the cells this one bounds: P_M(y), or S_M(y) of eq. 9.6
   int landed = -1;  // the cell P_M(y) lies on (this cell, or one of its boundary cells after 9.4)
   Eigen::Vector3d normal = kNaN3;   // frame of the landed cell: normal of a 2-cell
