@@ -518,10 +518,10 @@ TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) {
                           cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
       ++open_inside;
   }
-  std::printf("wrapped patch: %ld triangles (input %zu), area %.4f (cylinder %.4f), worst radial offset %.4f, "
-              "normal error mean %.2f deg, worst %.2f deg, %d over-used edges, %d open edges off the boundary\n",
-              long(out.triangles.cols()), m.t.size(), area, span, worst_radius, mean_normal, worst_normal, over,
-              open_inside);
+  std::printf(
+      "wrapped patch: %ld triangles (input %zu), area %.4f (cylinder %.4f), worst radial offset %.4f, "
+      "normal error mean %.2f deg, worst %.2f deg, %d over-used edges, %d open edges off the boundary\n",
+      long(out.triangles.cols()), m.t.size(), area, span, worst_radius, mean_normal, worst_normal, over, open_inside);
   EXPECT_EQ(over, 0);
   EXPECT_EQ(open_inside, 0);
   // The projection's bias pulls the vertices inside by at most 0.01 (checked below). Chords
@@ -586,8 +586,9 @@ TEST(ComplexMesh, ConcaveBoundaryIsNotBridged) {
                           cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
       ++open_inside;
   }
-  std::printf("L patch: %ld triangles, area %.12f, %d in the notch, %d over-used edges, %d open edges off the boundary\n",
-              long(out.triangles.cols()), area, outside, over, open_inside);
+  std::printf(
+      "L patch: %ld triangles, area %.12f, %d in the notch, %d over-used edges, %d open edges off the boundary\n",
+      long(out.triangles.cols()), area, outside, over, open_inside);
   EXPECT_EQ(outside, 0);
   EXPECT_EQ(over, 0);
   EXPECT_EQ(open_inside, 0);
@@ -625,11 +626,11 @@ TEST(MeshComplex, FandiskProjectionsDependOnTheQueryAlone) {
   for (std::size_t i = 0; i < one.size(); ++i) {
     ok += one[i].status == PointStatus::Ok;
     for (const CellProjection* r : {&two[i], static_cast<const CellProjection*>(&reverse[i])}) {
-      const bool same = r->status == one[i].status && r->cell == one[i].cell && r->sweeps == one[i].sweeps &&
-                        (r->point.array() == one[i].point.array()).all() &&
-                        ((r->normal.array() == one[i].normal.array()) ||
-                         (r->normal.array().isNaN() && one[i].normal.array().isNaN()))
-                            .all();
+      const bool same =
+          r->status == one[i].status && r->cell == one[i].cell && r->sweeps == one[i].sweeps &&
+          (r->point.array() == one[i].point.array()).all() &&
+          ((r->normal.array() == one[i].normal.array()) || (r->normal.array().isNaN() && one[i].normal.array().isNaN()))
+              .all();
       differ += !same;
     }
   }

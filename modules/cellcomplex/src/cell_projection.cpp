@@ -73,7 +73,7 @@ struct Workspace {
   Fit fits[3];                         // per dimension
   std::vector<int> weighted[3];        // per dimension: the boundary terms that weigh
   std::vector<std::pair<int, Eigen::Vector3d>> warm[3];  // per dimension: the boundary's Q^inf at the previous iterate
-  std::vector<std::pair<int, double>> samples;  // fitCell's weighted samples
+  std::vector<std::pair<int, double>> samples;           // fitCell's weighted samples
 };
 
 Workspace& threadWorkspace(std::size_t cells) {
@@ -153,8 +153,10 @@ void CellComplex::Query::gather(int id, const Eigen::Vector3d& z, std::vector<Bo
       for (const auto& st : starts)
         if (st.first == b) start = &st.second;
       pool.push_back(evalCell(b, z, start));
-      if (pool.back().valid) terms.push_back({b, pool.back().reference, &pool.back()});
-      else pool.pop_back();
+      if (pool.back().valid)
+        terms.push_back({b, pool.back().reference, &pool.back()});
+      else
+        pool.pop_back();
     }
   }
 }

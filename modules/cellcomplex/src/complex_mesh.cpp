@@ -140,8 +140,7 @@ std::vector<std::vector<int>> boundaryLoops(const CellComplex& cc, const Cell& p
     int at = start;
     do {
       std::size_t k = 0;
-      while (k < open.size() &&
-             (used[k] || (cc.cell(open[k]).boundary[0] != at && cc.cell(open[k]).boundary[1] != at)))
+      while (k < open.size() && (used[k] || (cc.cell(open[k]).boundary[0] != at && cc.cell(open[k]).boundary[1] != at)))
         ++k;
       if (k == open.size()) return {};
       used[k] = 1;
@@ -158,7 +157,8 @@ std::vector<std::vector<int>> boundaryLoops(const CellComplex& cc, const Cell& p
 }
 
 /** Even-odd test of \a x against the closed polygons \a loops (indices into \a uv). */
-bool insideLoops(const Eigen::Vector2d& x, const std::vector<std::vector<int>>& loops, const std::vector<Eigen::Vector2d>& uv) {
+bool insideLoops(const Eigen::Vector2d& x, const std::vector<std::vector<int>>& loops,
+                 const std::vector<Eigen::Vector2d>& uv) {
   bool inside = false;
   for (const auto& loop : loops)
     for (std::size_t k = 0, n = loop.size(); k < n; ++k) {
@@ -186,7 +186,8 @@ bool floaterParameters(const std::vector<Eigen::Vector3d>& pts, std::size_t n_lo
   }
   if (!(total > 0.0)) return false;
   const double kTwoPi = 6.283185307179586;
-  for (std::size_t k = 0; k < n_loop; ++k) uv[k] = Eigen::Vector2d(std::cos(kTwoPi * arc[k] / total), std::sin(kTwoPi * arc[k] / total));
+  for (std::size_t k = 0; k < n_loop; ++k)
+    uv[k] = Eigen::Vector2d(std::cos(kTwoPi * arc[k] / total), std::sin(kTwoPi * arc[k] / total));
   const std::size_t m = n - n_loop;
   if (m == 0) return true;
   // Nearest neighbours by brute force (the caller bounds the vertex count).
@@ -215,8 +216,10 @@ bool floaterParameters(const std::vector<Eigen::Vector3d>& pts, std::size_t n_lo
       const int j = adj[i][a].first;
       const double w = adj[i][a].second;
       diag += w;
-      if (std::size_t(j) < n_loop) rhs.row(long(i - n_loop)) += w * uv[std::size_t(j)].transpose();
-      else trip.emplace_back(long(i - n_loop), long(std::size_t(j) - n_loop), -w);
+      if (std::size_t(j) < n_loop)
+        rhs.row(long(i - n_loop)) += w * uv[std::size_t(j)].transpose();
+      else
+        trip.emplace_back(long(i - n_loop), long(std::size_t(j) - n_loop), -w);
     }
     trip.emplace_back(long(i - n_loop), long(i - n_loop), diag);
   }
