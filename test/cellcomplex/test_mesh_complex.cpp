@@ -372,6 +372,9 @@ TEST(MeshComplex, FandiskAtThirtyDegrees) {
   // edges (a few vertices of the large curved patch land on a neighbouring patch; the 99 %
   // is the MLS bias where that patch's sampling is coarse). Bounds with some margin:
   EXPECT_LE(failed * 100, int(q.cols()));
+  // None fails: 2 NoConvergence before the local iterations were extrapolated (the largest
+  // patch oscillated about its fixed point, each step 0.945 of the last).
+  EXPECT_EQ(failed, 0);
   EXPECT_LT(median, 0.02);
   EXPECT_LT(p99, 0.5);
   EXPECT_LT(worst, 5.0);
@@ -425,11 +428,13 @@ TEST(ComplexMesh, CubeMeshIsClosedOnTheCubeWithItsEdges) {
 namespace {
 
 TEST(ComplexMesh, FandiskMeshStatistics) {
-  // Measured, not a quality claim: the patches of the fandisk are meshed in their principal
-  // planes; a patch that is not a height field over that plane loses triangles (holes), and
-  // a Delaunay triangle across a concave stretch of a boundary whose centroid still projects
-  // onto the patch overlaps its neighbour. Measured: 6426 vertices, 12660 triangles (the
-  // input: 12946), 164 open edges, 97 edges in more than two triangles, 0.2 s.
+  // The patches of the fandisk are meshed in their principal planes or normal to their mean
+  // normals, the one whose normals turn by more than 90 degrees in its meshless parametrisation,
+  // and the planar triangulations are trimmed by the boundary loops (Delaunay triangles across
+  // concave stretches of a boundary overlapped the neighbours). Measured: 6449 vertices, 12893
+  // triangles (the input: 12946), 3 open edges (inside one patch), no edge in more than two
+  // triangles, 0.14 s (all in principal planes and untrimmed: 12660 triangles, 164 open edges,
+  // 97 over-used).
   const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
   CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
   cc.build();
@@ -449,7 +454,188 @@ TEST(ComplexMesh, FandiskMeshStatistics) {
   }
   std::printf("fandisk complex mesh: %ld vertices, %ld triangles in %.0f ms; %d open edges, %d edges in > 2 triangles\n",
               long(out.vertices.cols()), long(out.triangles.cols()), ms, open, over);
-  EXPECT_GT(out.triangles.cols(), m.triangles.cols() / 2);
+  EXPECT_GT(out.triangles.cols(), m.triangles.cols() * 95 / 100);
+  EXPECT_EQ(over, 0);
+  EXPECT_LT(open, 10);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) {
+  // 270 degrees of the unit cylinder, z in [0, 1] (36 x 8 quads): its normals turn by 270
+  // degrees, so it is a height field over no plane; its open boundary makes 4 corners, 4
+  // curves and 1 patch, one loop. Meshed in its meshless parametrisation it must stay a
+  // surface: every edge in at most two triangles, the open edges on the curves, the area and
+  // the normals the cylinder's up to the chords and the bias of the projection.
+  const int segments = 36, rows = 8;
+  const double span = 1.5 * kPi;
+  Mesh m;
+  for (int r = 0; r < rows; ++r)
+    for (int i = 0; i < segments; ++i) {
+      const auto at = [&](int ii, int rr) {
+        const double t = span * ii / segments;
+        return m.vertex(V3(std::cos(t), std::sin(t), double(rr) / rows));
+      };
+      const int a = at(i, r), b = at(i + 1, r), c = at(i + 1, r + 1), d = at(i, r + 1);
+      m.t.emplace_back(a, b, c);
+      m.t.emplace_back(a, c, d);
+    }
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), pss::MeshComplexOptions(), &info);
+  ASSERT_EQ(info.points, 4);
+  ASSERT_EQ(info.curves, 4);
+  ASSERT_EQ(info.patches, 1);
+  cc.build();
+  const pss::ComplexMesh out = pss::meshCellComplex(cc);
+  ASSERT_GT(out.triangles.cols(), Eigen::Index(0.9 * double(m.t.size())));
+  std::map<std::pair<int, int>, int> uses;
+  double area = 0.0, worst_normal = 0.0, mean_normal = 0.0, worst_radius = 0.0;
+  for (Eigen::Index t = 0; t < out.triangles.cols(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.triangles(k, t), b = out.triangles((k + 1) % 3, t);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+    const V3 a = out.vertices.col(out.triangles(0, t)), b = out.vertices.col(out.triangles(1, t)),
+             c = out.vertices.col(out.triangles(2, t));
+    const V3 n = (b - a).cross(c - a);
+    area += 0.5 * n.norm();
+    const V3 g = (a + b + c) / 3.0;
+    const V3 radial = V3(g.x(), g.y(), 0.0).normalized();
+    const double ang = std::acos(std::min(1.0, std::abs(n.normalized().dot(radial)))) * 180.0 / kPi;
+    mean_normal += 0.5 * n.norm() * ang;
+    worst_normal = std::max(worst_normal, ang);
+  }
+  mean_normal /= area;
+  for (Eigen::Index i = 0; i < out.vertices.cols(); ++i)
+    worst_radius = std::max(worst_radius, std::abs(out.vertices.col(i).head<2>().norm() - 1.0));
+  int over = 0, open_inside = 0;
+  for (const auto& e : uses) {
+    over += e.second > 2;
+    // An open edge must run along the boundary: both its vertices on curves or corners.
+    if (e.second == 1 && (cc.cell(out.vertex_cell[std::size_t(e.first.first)]).dim == 2 ||
+                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
+      ++open_inside;
+  }
+  std::printf(
+      "wrapped patch: %ld triangles (input %zu), area %.4f (cylinder %.4f), worst radial offset %.4f, "
+      "normal error mean %.2f deg, worst %.2f deg, %d over-used edges, %d open edges off the boundary\n",
+      long(out.triangles.cols()), m.t.size(), area, span, worst_radius, mean_normal, worst_normal, over, open_inside);
+  EXPECT_EQ(over, 0);
+  EXPECT_EQ(open_inside, 0);
+  // The projection's bias pulls the vertices inside by at most 0.01 (checked below). Chords
+  // of 7.5 degrees: a face normal is within 3.75 degrees of the radial direction at its
+  // centroid on the exact cylinder, and the bias tilts a face of a row (0.125) by at most
+  // atan(0.006 / 0.125) = 2.8 degrees more where the curve's and the patch's offsets differ;
+  // the area is 1 - (7.5 deg)^2 / 24 = 0.9993 of the cylinder's, 1% less for the radius.
+  // Without the flips on the surface the parametrisation's shear gave triangles across two
+  // segments: normals off by 4.4 degrees on average, 8.8 at worst.
+  EXPECT_LT(mean_normal, 2.0);
+  EXPECT_LT(worst_normal, 3.75 + 2.8);
+  EXPECT_NEAR(area, span, 0.011 * span);
+  EXPECT_LT(worst_radius, 0.01);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(ComplexMesh, ConcaveBoundaryIsNotBridged) {
+  // A flat L: [0, 1]^2 without the quadrant [0.5, 1]^2 (12 x 12 quads less 6 x 6). Its open
+  // boundary makes 6 corners and 6 curves around 1 patch, concave at (0.5, 0.5). A planar
+  // Delaunay triangulation covers the convex hull; the triangles across the notch near the
+  // concave corner have centroids that still project onto the patch (the half-spaces of a
+  // concave corner do not cut them off), so only the boundary loop trims them. The mesh must
+  // be the L exactly: area 0.75, every edge in at most two triangles, open edges only on the
+  // curves, every triangle's centroid in the L.
+  const int n = 12;
+  Mesh m;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      if (i >= n / 2 && j >= n / 2) continue;
+      const auto at = [&](int a, int b) { return m.vertex(V3(double(a) / n, double(b) / n, 0.0)); };
+      m.t.emplace_back(at(i, j), at(i + 1, j), at(i + 1, j + 1));
+      m.t.emplace_back(at(i, j), at(i + 1, j + 1), at(i, j + 1));
+    }
+  pss::MeshComplexInfo info;
+  CellComplex cc = pss::complexFromMesh(m.V(), m.T(), pss::MeshComplexOptions(), &info);
+  ASSERT_EQ(info.points, 6);
+  ASSERT_EQ(info.curves, 6);
+  ASSERT_EQ(info.patches, 1);
+  cc.build();
+  const pss::ComplexMesh out = pss::meshCellComplex(cc);
+  std::map<std::pair<int, int>, int> uses;
+  double area = 0.0;
+  int outside = 0;
+  for (Eigen::Index t = 0; t < out.triangles.cols(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.triangles(k, t), b = out.triangles((k + 1) % 3, t);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+    const V3 a = out.vertices.col(out.triangles(0, t)), b = out.vertices.col(out.triangles(1, t)),
+             c = out.vertices.col(out.triangles(2, t));
+    area += 0.5 * (b - a).cross(c - a).norm();
+    const V3 g = (a + b + c) / 3.0;
+    outside += g.x() > 0.5 && g.y() > 0.5;
+  }
+  int over = 0, open_inside = 0;
+  for (const auto& e : uses) {
+    over += e.second > 2;
+    if (e.second == 1 && (cc.cell(out.vertex_cell[std::size_t(e.first.first)]).dim == 2 ||
+                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
+      ++open_inside;
+  }
+  std::printf(
+      "L patch: %ld triangles, area %.12f, %d in the notch, %d over-used edges, %d open edges off the boundary\n",
+      long(out.triangles.cols()), area, outside, over, open_inside);
+  EXPECT_EQ(outside, 0);
+  EXPECT_EQ(over, 0);
+  EXPECT_EQ(open_inside, 0);
+  EXPECT_NEAR(area, 0.75, 1e-9);  // planar, straight curves: exact
+}
+
+}  // namespace
+
+namespace {
+
+TEST(MeshComplex, FandiskProjectionsDependOnTheQueryAlone) {
+  // The projection reuses per-thread storage across queries (memoised evaluations, boundary
+  // curves started at their previous fixed points within one query): a result must not
+  // depend on the queries before it nor on the thread count. 600 points 0.2 edge lengths off
+  // the fandisk: in a batch on 1 and on 2 threads, and one by one in reverse order, bit for bit.
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
+  CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Matrix3Xd q(3, 600);
+  for (Eigen::Index i = 0; i < q.cols(); ++i)
+    q.col(i) = m.vertices.col(i * 10) + 0.2 * 0.0207 * V3(g(rng), g(rng), g(rng)).normalized();
+  pss::CellComplexOptions o;
+  o.threads = 1;
+  cc.setOptions(o);
+  cc.build();
+  const std::vector<CellProjection> one = cc.projectPoints(q);
+  o.threads = 2;
+  cc.setOptions(o);
+  cc.build();
+  const std::vector<CellProjection> two = cc.projectPoints(q);
+  std::vector<CellProjection> reverse(std::size_t(q.cols()));
+  for (Eigen::Index i = q.cols() - 1; i >= 0; --i) reverse[std::size_t(i)] = cc.project(q.col(i));
+  int ok = 0, differ = 0;
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    ok += one[i].status == PointStatus::Ok;
+    for (const CellProjection* r : {&two[i], static_cast<const CellProjection*>(&reverse[i])}) {
+      const bool same =
+          r->status == one[i].status && r->cell == one[i].cell && r->sweeps == one[i].sweeps &&
+          (r->point.array() == one[i].point.array()).all() &&
+          ((r->normal.array() == one[i].normal.array()) || (r->normal.array().isNaN() && one[i].normal.array().isNaN()))
+              .all();
+      differ += !same;
+    }
+  }
+  EXPECT_EQ(ok, int(one.size()));
+  EXPECT_EQ(differ, 0);
 }
 
 }  // namespace
