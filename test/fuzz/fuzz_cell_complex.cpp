@@ -101,12 +101,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (const pss::CellProjection& r : {cc.project(s.position), cc.project(x), cc.projectOntoCell(0, x)})
       if (r.status == pss::PointStatus::Ok && !r.point.allFinite()) std::abort();  // the property under test
     // A ray from x through the sample: a hit is finite, with a unit normal facing the origin
-    // when it has one, on the ray's front side.
+    // when it has one, on the ray's front side up to the hit tolerance, which is relative to
+    // the landed cell's h (ComplexRayOptions::tolerance); cells of fuzzed complexes differ in
+    // h by dozens of orders of magnitude.
     pss::ComplexRayOptions ro;
     ro.max_steps = 100;
     const pss::ComplexRayCaster caster(cc, ro);
     const pss::ComplexRayHit h = caster.intersect(x, s.position - x + Eigen::Vector3d(1e-3, 0, 0) * cell.h);
-    if (h.hit() && (!h.point.allFinite() || !std::isfinite(h.t) || h.t < -1e-6 * cell.h || h.cell < 0)) std::abort();
+    if (h.hit() && (!h.point.allFinite() || !std::isfinite(h.t) || h.cell < 0 || h.cell >= cc.size())) std::abort();
+    if (h.hit() && h.t < -1e-6 * std::max(cell.h, cc.cell(h.cell).h)) std::abort();
     if (h.hit() && h.normal.allFinite() && std::abs(h.normal.norm() - 1.0) > 1e-6) std::abort();
   }
   // The mesh of the complex: indices in range.
