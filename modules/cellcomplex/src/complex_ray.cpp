@@ -165,8 +165,14 @@ ComplexRayHit ComplexRayCaster::intersect(const Eigen::Vector3d& origin, const E
           hit.dim = p.dim;
           if (p.dim == 2) hit.normal = p.normal;
           patchNormal(p.point, d, hit);
-          if (hit.normal.allFinite()) {
+          // A unit normal or none: at coordinates near the float range's end (fuzzed complexes,
+          // 1e-23 here) the frame's normal can come out of unit length.
+          const double nn = hit.normal.norm();
+          if (hit.normal.allFinite() && nn > 0.0 && std::isfinite(nn)) {
+            hit.normal /= nn;
             if (hit.normal.dot(d) > 0.0) hit.normal = -hit.normal;
+          } else {
+            hit.normal = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
           }
           return hit;
         }
