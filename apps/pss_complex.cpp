@@ -5,6 +5,7 @@
 #include <pss/cellcomplex/complex_mesh.h>
 #include <pss/cellcomplex/complex_ray.h>
 #include <pss/cellcomplex/mesh_complex.h>
+#include <pss/cellcomplex/trim.h>
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
 #include <pss/io/cell_complex_io.h>
@@ -48,8 +49,10 @@ const unsigned char kBackground[3] = {32, 32, 40};
 const double kBaseColour[3] = {0.85, 0.82, 0.75};
 
 struct Settings {
-  std::string command;          // build | project | mesh | render
-  std::string input, query, output;
+  std::string command;          // build | project | mesh | render | trim
+  std::string input, query, output;  // trim: the curve is the query
+  pss::TrimOptions trim;             // trim: -keep -spacing -trim_h_factor -hint
+  int patch = -1;                    // trim: -patch (-1: the patch the curve's first point lands on)
   pss::MeshComplexOptions mesh;  // -angle -corner_angle -h_factor
   pss::tools::CameraSettings cam;  // render: -width -height -view -up -from -look_at -azimuth -elevation -fov
   bool cell_colours = false;       // render: -cells
@@ -64,6 +67,7 @@ void printHelp() {
   print_info("           %s project complex.ply query.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
   print_info("           %s mesh complex.ply output.{ply,vtk,obj} [options]\n", kTool);
   print_info("           %s render complex.ply output.png [options]\n", kTool);
+  print_info("           %s trim complex.ply curve.{pcd,ply} output.ply [options]\n", kTool);
   print_info(
       "  build: turns a triangle mesh with sharp edges into a point-sampled cell complex (seed\n"
       "  ch. 9, Fig. 9.9): edges whose dihedral angle exceeds -angle, open boundary edges and\n"
@@ -86,7 +90,15 @@ void printHelp() {
       "  frontmost hit over all cells (sphere tracing on the projection, plane iteration on the\n"
       "  patches), shaded by the patch normal (two-sided Lambert under a headlight, plus ambient),\n"
       "  background elsewhere; the camera orbits the bounding sphere of the samples, or sits at\n"
-      "  -from. The image is identical for every thread count; it is written atomically.\n");
+      "  -from. The image is identical for every thread count; it is written atomically.\n"
+      "  trim: trims a patch by a closed curve drawn on it (seed Fig. 9.10): the curve's points,\n"
+      "  in order (the last joins the first; they need not lie on the surface), are resampled\n"
+      "  at -spacing and projected onto the patch, and become a closed curve cell carrying the\n"
+      "  patch's normal as a constraint; the patch's samples are split by it. -keep inside keeps\n"
+      "  the part enclosed by the curve (the side away from the patch's other boundaries, or on\n"
+      "  a closed surface the smaller side, or the side of -hint), outside cuts a hole, both\n"
+      "  keeps both as two patches joined along the curve. Cells that only bounded the patch are\n"
+      "  removed with -keep inside. Writes the new complex atomically.\n");
   print_info("  where options are:\n");
   pss::tools::printOption("    -angle A         = build: dihedral angle in degrees above which an edge is sharp, in (0, 180)",
                           std::to_string(int(d.sharp_angle_deg)));
@@ -96,6 +108,12 @@ void printHelp() {
   std::snprintf(hf, sizeof(hf), "%g", d.h_factor);
   pss::tools::printOption("    -h_factor F      = build: support radius of a cell in its mean edge lengths", hf);
   print_info("    -cells           = render: colour each patch by its cell id (default: one colour)\n");
+  print_info("    -patch N         = trim: the patch to trim (default: the patch the curve's first point projects onto)\n");
+  pss::tools::printOption("    -keep K          = trim: inside, outside or both", "inside");
+  print_info("    -spacing S       = trim: spacing of the curve's samples (default: the patch's median sample spacing)\n");
+  std::snprintf(hf, sizeof(hf), "%g", pss::TrimOptions().h_factor);
+  pss::tools::printOption("    -trim_h_factor F = trim: the curve's support radius in spacings (at least the patch's)", hf);
+  print_info("    -hint x,y,z      = trim: the inside is the side of the patch sample nearest to this point\n");
   print_info("  render camera:\n");
   pss::tools::CameraSettings::printHelp();
   pss::tools::printThreadsHelp();
@@ -121,10 +139,23 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.value("-h_factor", [&](const std::string& a, const std::string& v) { s.mesh.h_factor = pss::tools::parsePositive(a, v); });
   parser.value("-threads", [&](const std::string& a, const std::string& v) { s.threads = pss::tools::parseIntAtLeast(a, v, 1); });
   parser.flag("-cells", [&] { s.cell_colours = true; });
+  parser.value("-patch", [&](const std::string& a, const std::string& v) { s.patch = pss::tools::parseIntAtLeast(a, v, 0); });
+  parser.value("-keep", [&](const std::string& a, const std::string& v) {
+    if (v == "inside") s.trim.keep = pss::TrimKeep::Inside;
+    else if (v == "outside") s.trim.keep = pss::TrimKeep::Outside;
+    else if (v == "both") s.trim.keep = pss::TrimKeep::Both;
+    else throw UsageError("option " + a + ": '" + v + "' is not inside, outside or both");
+  });
+  parser.value("-spacing", [&](const std::string& a, const std::string& v) { s.trim.spacing = pss::tools::parsePositive(a, v); });
+  parser.value("-trim_h_factor", [&](const std::string& a, const std::string& v) { s.trim.h_factor = pss::tools::parsePositive(a, v); });
+  parser.value("-hint", [&](const std::string& a, const std::string& v) {
+    const std::vector<double> x = pss::tools::parseNumbers(a, v, 3, 3);
+    s.trim.inside_hint = Eigen::Vector3d(x[0], x[1], x[2]);
+  });
   s.cam.addTo(parser);
   const std::vector<std::string> files = parser.parse(argc, argv, help);
   if (help) return s;
-  if (files.empty()) throw UsageError("expected a command: build, project, mesh or render");
+  if (files.empty()) throw UsageError("expected a command: build, project, mesh, render or trim");
   s.command = files[0];
   if (s.command == "build") {
     if (files.size() != 3) throw UsageError("build expects an input mesh and an output complex (got " + std::to_string(files.size() - 1) + " files)");
@@ -157,8 +188,17 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     s.output = files[2];
     if (pss::detail::lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
     if (pss::detail::lowerExtension(s.output) != ".png") throw UsageError("'" + s.output + "': the output must be a .png file");
+  } else if (s.command == "trim") {
+    if (files.size() != 4)
+      throw UsageError("trim expects a complex, a curve cloud and an output complex (got " + std::to_string(files.size() - 1) + " files)");
+    s.input = files[1];
+    s.query = files[2];
+    s.output = files[3];
+    if (pss::detail::lowerExtension(s.input) != ".ply") throw UsageError("'" + s.input + "': the complex must be a .ply");
+    if (pss::detail::lowerExtension(s.output) != ".ply") throw UsageError("'" + s.output + "': the complex is written as .ply");
+    pss::tools::requireCloudPaths({&s.query});
   } else {
-    throw UsageError("unknown command '" + s.command + "' (expected build, project, mesh or render)");
+    throw UsageError("unknown command '" + s.command + "' (expected build, project, mesh, render or trim)");
   }
   if (s.input == s.output || s.query == s.output) throw UsageError("the output must not be an input file");
   return s;
@@ -492,7 +532,71 @@ int runRender(const Settings& s) {
   return 0;
 }
 
+int runTrim(const Settings& s) {
+  pss::tools::checkOutputPath(s.output);
+  const pss::CellComplex cc = loadComplex(s);
+  pcl::PCLPointCloud2 blob;
+  pss::tools::loadInput(s.query, s.verbose, blob, "curve");
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  pss::io::fromCloud2(blob, cloud, s.query);
+  Eigen::Matrix3Xd curve(3, Eigen::Index(cloud.size()));
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    curve.col(Eigen::Index(i)) = cloud[i].getVector3fMap().cast<double>();
+    if (!curve.col(Eigen::Index(i)).allFinite())
+      throw pss::InvalidInputError("'" + s.query + "': the curve's point " + std::to_string(i) + " is not finite");
+  }
+  int patch = s.patch;
+  if (patch < 0) {
+    if (curve.cols() == 0) throw pss::InvalidInputError("'" + s.query + "': the curve has no points");
+    const pss::CellProjection p = cc.project(curve.col(0));
+    if (p.status != pss::PointStatus::Ok || p.dim != 2)
+      throw pss::InvalidInputError("'" + s.query + "': the curve's first point does not project onto a patch of '" + s.input +
+                                   "' (" + (p.status == pss::PointStatus::Ok ? "it lands on a " + std::string(p.dim == 1 ? "curve" : "point")
+                                                                              : std::string(pss::toString(p.status))) +
+                                   "); name the patch with -patch");
+    patch = p.cell;
+  } else if (patch >= cc.size()) {
+    throw UsageError("option -patch: " + std::to_string(patch) + " is not a cell of '" + s.input + "' (it has " +
+                     std::to_string(cc.size()) + ")");
+  }
+  pss::TrimInfo info;
+  pss::CellComplex out;
+  const double ms = pss::tools::runTimed(kTool, [] { return std::string("trimming the patch "); }, s.input,
+                                         [&] { out = pss::trimPatch(cc, patch, curve, s.trim, &info); });
+  print_info("Trimmed patch ");
+  print_value("%d", patch);
+  print_info(" in ");
+  print_value("%g", ms);
+  print_info(" ms: curve ");
+  print_value("%d", info.curve);
+  print_info(" of ");
+  print_value("%d", info.curve_samples);
+  print_info(" samples (spacing ");
+  print_value("%g", info.spacing);
+  print_info("); ");
+  print_value("%d", info.inside_samples);
+  print_info(" patch samples inside, ");
+  print_value("%d", info.outside_samples);
+  print_info(" outside, ");
+  print_value("%d", info.dropped_samples);
+  print_info(" on the curve (dropped); n0 = ");
+  print_value("%d", countDim(out, 0));
+  print_info(", n1 = ");
+  print_value("%d", countDim(out, 1));
+  print_info(", n2 = ");
+  print_value("%d", countDim(out, 2));
+  print_info("\n");
+  pss::io::SaveCellComplexOptions so;
+  so.binary = !s.ascii;
+  TicToc tt;
+  tt.tic();
+  pss::io::saveCellComplex(s.output, out, so);
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(out.size()) + " cells");
+  return 0;
+}
+
 int runTool(const Settings& s) {
+  if (s.command == "trim") return runTrim(s);
   if (s.command == "build") return runBuild(s);
   if (s.command == "mesh") return runMesh(s);
   if (s.command == "render") return runRender(s);

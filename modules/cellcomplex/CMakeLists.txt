@@ -5,4 +5,5 @@ pss_add_module(cellcomplex
     src/mesh_complex.cpp
     src/complex_mesh.cpp
     src/complex_ray.cpp
+    src/trim.cpp
   DEPS pss::common)

@@ -2,6 +2,7 @@
 // (8 / 12 / 6 cells), project a cloud onto it (points on the cube, a cell field, NaN for the
 // failures), the help, and bad inputs: one error line, a non-zero exit code and no output.
 #include <pss/cellcomplex/cell_complex.h>
+#include <pss/cellcomplex/mesh_complex.h>
 #include <pss/io/cell_complex_io.h>
 #include <pss/io/cloud_io.h>
 #include <pss/io/image_io.h>
@@ -95,6 +96,25 @@ protected:
     // Query: near a face middle, near an edge, near a corner, far away, NaN.
     put("query.pcd", header(5) + "0.5 0.45 1.03\n1.02 0.5 1.02\n1.03 1.03 1.03\n9 9 9\nnan nan nan\n");
     put("far.pcd", header(2) + "9 9 9\n-9 5 5\n");
+    // The cube of 8 x 8 quads per face, as a complex, and closed curves drawn 0.02 above its top
+    // face: a circle of radius 0.3 about the face's middle, one of 0.45 that starts on the face
+    // and leaves it.
+    put("cube8.off", cubeOff(8));
+    {
+      const pss::io::TriangleMesh m = pss::io::loadTriangleMesh((dir_ / "cube8.off").string());
+      pss::io::saveCellComplex((dir_ / "cube8.ply").string(), pss::complexFromMesh(m.vertices, m.triangles));
+    }
+    const auto circle = [](double r, double cx) {
+      std::ostringstream o;
+      o << header(60);
+      for (int i = 0; i < 60; ++i) {
+        const double a = 2 * 3.14159265358979323846 * i / 60;
+        o << cx + r * std::cos(a) << ' ' << 0.5 + r * std::sin(a) << " 1.02\n";
+      }
+      return o.str();
+    };
+    put("circle.pcd", circle(0.3, 0.5));
+    put("wide.pcd", circle(0.45, 0.3));
     put("bad_complex.ply", "ply\nformat ascii 1.0\ncomment psc_version 1\nelement vertex 1\nproperty float x\n"
                            "property float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
                            "property int cell\nelement cell 1\nproperty uchar dim\nproperty uchar closed\n"
@@ -137,6 +157,14 @@ const BadCase kBadCases[] = {
     {"RenderMissingOutput", "render bad_complex.ply", "render expects a complex and an output image", 2},
     {"RenderBadWidth", "render bad_complex.ply OUT/r.png -width 0", "-width", 2},
     {"RenderBadElevation", "render bad_complex.ply OUT/r.png -elevation 100", "-elevation", 2},
+    {"TrimMissingCurve", "trim cube8.ply", "trim expects a complex, a curve cloud and an output complex", 2},
+    {"TrimBadKeep", "trim cube8.ply circle.pcd OUT/t.ply -keep sideways", "option -keep: 'sideways' is not inside, outside or both", 2},
+    {"TrimWrongExtension", "trim cube8.ply circle.pcd OUT/t.pcd", "the complex is written as .ply", 2},
+    {"TrimPatchOutOfRange", "trim cube8.ply circle.pcd OUT/t.ply -patch 99", "option -patch: 99 is not a cell", 1},
+    {"TrimNotAPatch", "trim cube8.ply circle.pcd OUT/t.ply -patch 0", "is a 0-cell, not a patch", 1},
+    {"TrimCurveLeavesThePatch", "trim cube8.ply wide.pcd OUT/t.ply", "(the curve leaves it or touches its boundary", 1},
+    {"TrimCurveOffTheComplex", "trim cube8.ply far.pcd OUT/t.ply", "the curve's first point does not project onto a patch", 1},
+    {"TrimMissingComplex", "trim nothere.ply circle.pcd OUT/t.ply", "nothere.ply", 1},
 };
 
 class PssComplexBadInput : public PssComplex, public ::testing::WithParamInterface<BadCase> {};
@@ -154,7 +182,8 @@ TEST_F(PssComplex, HelpListsTheOptionsWithTheirDefaults) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
   for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "mesh complex.ply output.{ply,vtk,obj}",
-                        "render complex.ply output.png", "-azimuth A", "-width W", "-cells", "-angle A",
+                        "render complex.ply output.png", "trim complex.ply curve.{pcd,ply} output.ply", "-keep K",
+                        "(default: inside)", "-patch N", "-hint x,y,z", "-spacing S", "-trim_h_factor F", "-azimuth A", "-width W", "-cells", "-angle A",
                         "(default: 30)", "-corner_angle C", "(default: 60)", "-h_factor F", "(default: 2.5)",
                         "-threads N", "-ascii", "Exit status"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
@@ -300,6 +329,47 @@ TEST_F(PssComplex, AllPointsFailingIsAnErrorWithoutOutput) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("all 2 points failed"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out_ / "p.pcd"));
+}
+
+TEST_F(PssComplex, TrimsTheCubesTopFaceByACircle) {
+  const std::string before = pss::test::readFile(dir_ / "cube8.ply");
+  Result r = run("trim cube8.ply circle.pcd OUT/hole.ply -keep outside");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(pss::test::readFile(dir_ / "cube8.ply"), before);
+  EXPECT_NE(r.out.find("n0 = 8, n1 = 13, n2 = 6"), std::string::npos) << r.out;
+  const pss::CellComplex cube = pss::io::loadCellComplex((dir_ / "cube8.ply").string());
+  pss::CellComplex hole = pss::io::loadCellComplex((out_ / "hole.ply").string());
+  ASSERT_EQ(hole.size(), cube.size() + 1);
+  const pss::Cell& curve = hole.cell(hole.size() - 1);
+  EXPECT_EQ(curve.dim, 1);
+  EXPECT_TRUE(curve.closed);
+  for (const pss::CellSample& s : curve.samples) {  // the circle, on the top face (float file)
+    EXPECT_NEAR(s.position.z(), 1.0, 1e-6);
+    EXPECT_NEAR(std::hypot(s.position.x() - 0.5, s.position.y() - 0.5), 0.3, 1e-3);
+  }
+  hole.build();
+  // Half way from the middle to the circle: on the curve; beyond it, the face.
+  const pss::CellProjection in = hole.project(Eigen::Vector3d(0.65, 0.5, 1.02));
+  ASSERT_EQ(in.status, pss::PointStatus::Ok);
+  EXPECT_EQ(in.cell, hole.size() - 1);
+  const pss::CellProjection out = hole.project(Eigen::Vector3d(0.9, 0.5, 1.02));
+  ASSERT_EQ(out.status, pss::PointStatus::Ok);
+  EXPECT_EQ(hole.cell(out.cell).dim, 2);
+  EXPECT_NEAR(out.point.z(), 1.0, 1e-6);
+
+  // Inside and both, with the patch named.
+  r = run("trim cube8.ply circle.pcd OUT/disc.ply -keep inside -ascii");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(pss::io::loadCellComplex((out_ / "disc.ply").string()).size(), cube.size() + 1);  // the edges bound other faces
+  const pss::CellProjection on_top = cube.size() > 0 ? [&] {
+    pss::CellComplex c = cube;
+    c.build();
+    return c.project(Eigen::Vector3d(0.5, 0.5, 1.02));
+  }() : pss::CellProjection();
+  ASSERT_EQ(on_top.dim, 2);
+  r = run("trim cube8.ply circle.pcd OUT/both.ply -keep both -patch " + std::to_string(on_top.cell));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("n0 = 8, n1 = 13, n2 = 7"), std::string::npos) << r.out;
 }
 
 }  // namespace

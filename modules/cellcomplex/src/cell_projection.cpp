@@ -468,9 +468,18 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Ei
     }
     double side = b.dot(fit.c - t.q);
     if (std::abs(side) <= 1e-14 * h && fit.own_weight > 0.0) side = b.dot(fit.own_centroid - t.q);
-    if (std::abs(side) <= 1e-14 * h) continue;
-    if (side < 0.0) b = -b;
-    const double hj = b.dot(q - t.q);  // (9.5)
+    double hj;
+    if (std::abs(side) <= 1e-14 * h) {
+      // The centroid is q_j itself: no own sample and no other boundary term weighs, so the
+      // frame comes from q_j's constraint alone and the cell has no geometry of its own here.
+      // Only q_j is on it (a trimmed patch beyond its trimming curve extended as the tangent
+      // plane of the curve's normal constraint otherwise).
+      if (fit.own_weight > 0.0 || weighted.size() > 1 || (q - t.q).norm() <= opt.local_tolerance * h) continue;
+      hj = -(q - t.q).norm();
+    } else {
+      if (side < 0.0) b = -b;
+      hj = b.dot(q - t.q);  // (9.5)
+    }
     if (hj < 0.0) {
       const double d = (y - t.q).norm();
       if (d < fail_dist) {
