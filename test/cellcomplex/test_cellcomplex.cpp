@@ -410,6 +410,56 @@ TEST(CellComplexSquare, LargeCellUsesTheGrid) {
 // ---------------------------------------------------------------------------------------
 // A cylinder side patch bounded by two closed circles (no 0-cells).
 
+// An L-shaped plane patch, [0, 1]^2 without the notch [0.5, 1]^2, bounded by 6 straight
+// curves; the corner (0.5, 0.5) is reflex. Next to it, a query in the notch has the projections
+// of both notch curves among its boundary terms; each lies beyond the other's line, so a
+// centroid that includes them (c_M of eq. 9.2) can sit on the notch side of a curve, and the
+// half-space (9.4) signed by it let the patch go on into the notch. Signed by the patch's own
+// samples, the notch stays empty and the L stays whole.
+TEST(CellComplexReflexCorner, TheNotchOfAnLStaysEmpty) {
+  const double h = 0.15;
+  CellComplex cc;
+  const V3 c[6] = {V3(0, 0, 0), V3(1, 0, 0), V3(1, 0.5, 0), V3(0.5, 0.5, 0), V3(0.5, 1, 0), V3(0, 1, 0)};
+  for (const V3& p : c) cc.addPoint(p, h);
+  std::vector<int> curves;
+  for (int k = 0; k < 6; ++k) {
+    const int n = int(std::lround((c[(k + 1) % 6] - c[k]).norm() / 0.05)) - 1;
+    curves.push_back(addSegment(cc, c[k], c[(k + 1) % 6], interiorParams(n), h, {k, (k + 1) % 6}));
+  }
+  Cell f;
+  f.dim = 2;
+  f.h = h;
+  for (int i = 1; i < 20; ++i)
+    for (int j = 1; j < 20; ++j) {
+      const double x = 0.05 * i, y = 0.05 * j;
+      if (x >= 0.5 - 1e-9 && y >= 0.5 - 1e-9) continue;  // the notch and its two edges
+      f.samples.emplace_back(V3(x, y, 0));
+    }
+  f.boundary = curves;
+  const int patch = cc.addCell(f);
+  cc.build();
+  int in_notch = 0, on_l = 0;
+  for (int i = -8; i <= 8; ++i)
+    for (int j = -8; j <= 8; ++j) {
+      const V3 x(0.5 + 0.01 * i + 0.003, 0.5 + 0.01 * j + 0.002, 0.01);
+      const CellProjection p = cc.project(x);
+      ASSERT_EQ(p.status, PointStatus::Ok) << x.transpose();
+      EXPECT_NEAR(p.point.z(), 0.0, 1e-9);
+      const bool notch = x.x() > 0.5 && x.y() > 0.5;
+      if (notch) {
+        ++in_notch;
+        EXPECT_NE(p.cell, patch) << "the patch reaches into the notch at " << x.transpose();
+        EXPECT_TRUE(p.point.x() <= 0.5 + 1e-9 || p.point.y() <= 0.5 + 1e-9) << p.point.transpose();
+      } else if (std::min(std::abs(x.x() - 0.5), std::abs(x.y() - 0.5)) > 0.005) {
+        ++on_l;
+        EXPECT_EQ(p.cell, patch) << "a hole in the L at " << x.transpose();
+        EXPECT_NEAR((p.point - V3(x.x(), x.y(), 0)).norm(), 0.0, 1e-9);
+      }
+    }
+  EXPECT_GT(in_notch, 50);
+  EXPECT_GT(on_l, 150);
+}
+
 TEST(CellComplexCylinder, ProjectionsLieOnTheCylinderWithinTheBias) {
   const double R = 1.0, hc = 0.3, hs = 0.3;
   const int n_around = 64;

@@ -396,11 +396,19 @@ TEST(ComplexRayFandisk, HitsLieOnTheMesh) {
   const double radius = 0.5 * (hi - lo).norm();
   const ComplexRayCaster caster(cc);
   std::mt19937 rng(17);
-  std::uniform_int_distribution<int> pick(0, int(m.vertices.cols()) - 1);
+  // Rays aimed at a random point inside a random triangle (barycentric coordinates at least
+  // 0.05): a ray aimed at a vertex passes exactly through it, and the mesh's own ray test then
+  // finds no triangle there and hits one behind by rounding.
+  std::uniform_int_distribution<int> pick(0, int(m.triangles.cols()) - 1);
+  std::uniform_real_distribution<double> unit(0.05, 0.95);
   std::vector<double> dt, angle;
   int hits = 0, agree = 0, rays = 0;
-  for (int i = 0; i < 120; ++i) {
-    const V3 target = m.vertices.col(pick(rng));
+  for (int i = 0; i < 400; ++i) {
+    const int f0 = pick(rng);
+    double u = unit(rng), v = unit(rng);
+    if (u + v > 0.95) u = 0.95 - u * 0.9, v = 0.95 - v * 0.9;
+    const V3 target = (1.0 - u - v) * m.vertices.col(m.triangles(0, f0)) + u * m.vertices.col(m.triangles(1, f0)) +
+                      v * m.vertices.col(m.triangles(2, f0));
     const V3 origin = centre + 2.0 * radius * randomUnit(rng);
     const V3 d = (target - origin).normalized();
     double tm = std::numeric_limits<double>::infinity();
@@ -436,6 +444,8 @@ TEST(ComplexRayFandisk, HitsLieOnTheMesh) {
       const pss::CellProjection pm = cc.project(origin + tm * d);
       std::printf("ray %d: t %.5g mesh %.5g (%+.3g edges) cell %d dim %d steps %d cos %.3f; mesh point projects %.3g edges away onto cell %d (%d)\n", i, h.t, tm, (h.t - tm) / edge, h.cell, h.dim, h.steps, cosine,
                   (pm.point - (origin + tm * d)).norm() / edge, pm.cell, int(pm.status));
+      const V3 mp = origin + tm * d;
+      std::printf("   hit %.6f %.6f %.6f mesh point %.17g %.17g %.17g -> %.6f %.6f %.6f\n", h.point.x(), h.point.y(), h.point.z(), mp.x(), mp.y(), mp.z(), pm.point.x(), pm.point.y(), pm.point.z());
     }
     angle.push_back(std::acos(std::min(1.0, std::abs(h.normal.dot(n)))) * 180.0 / kPi);
   }
@@ -448,11 +458,12 @@ TEST(ComplexRayFandisk, HitsLieOnTheMesh) {
               angle[angle.size() * 9 / 10]);
   // The projections of the vertices are within 0.36 edges for 99 % (test_mesh_complex): the hits
   // should be the same surface, in front, on nearly every ray. PSS_DEBUG_RAYS=1 lists the others.
-  // Measured: 117 of 119 hit, 114 within an edge; the 3 off lie on a patch's spurious sheet in
-  // front of the mesh (a concave patch is not trimmed by its half-spaces, math.md section 10),
-  // the 2 misses pass 2e-4 from a curve between two patches that do not quite close up there.
-  EXPECT_GE(hits, rays * 95 / 100);
-  EXPECT_GE(agree, rays * 95 / 100);
+  // Measured: 395 of 398 hit, all 395 within an edge; two of the misses graze the surface (the
+  // cosine to the mesh normal 0.13 and 0.03), one passes the most curved patch. Before the
+  // corners' sides and the reflex union (cell_complex.h), and with rays aimed at vertices:
+  // 117 of 119, 114 within an edge.
+  EXPECT_GE(hits, rays * 98 / 100);
+  EXPECT_GE(agree, hits * 99 / 100);
   EXPECT_LT(dt[dt.size() / 2], 0.05);
   EXPECT_LT(angle[angle.size() / 2], 5.0);
 }

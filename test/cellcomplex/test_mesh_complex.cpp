@@ -3,6 +3,7 @@
 #include <pss/cellcomplex/mesh_complex.h>
 #include <pss/common/exceptions.h>
 #include <pss/io/triangle_mesh_io.h>
+#include <pss/surface/distance.h>
 
 #include <gtest/gtest.h>
 
@@ -636,6 +637,84 @@ TEST(MeshComplex, FandiskProjectionsDependOnTheQueryAlone) {
   }
   EXPECT_EQ(ok, int(one.size()));
   EXPECT_EQ(differ, 0);
+}
+
+// The fandisk has convex and reflex corners. Next to them the half-space restriction (9.4)
+// decides where a patch ends: points within a support radius of every corner, in all
+// directions, must project onto the complex where the mesh is (a patch reaching beyond its
+// curves is a sheet in space), and points on the mesh must stay on it (a patch cut short is a
+// hole). Before the corners' sides and the reflex union (cell_complex.h), 615 of these corner
+// queries landed more than half an edge off the mesh, and 12 mesh points on another cell.
+TEST(MeshComplex, FandiskCornersNeitherReachOutNorLeaveHoles) {
+  const pss::io::TriangleMesh m = pss::io::loadTriangleMesh(std::string(PSS_DATA_DIR) + "/fandisk.off");
+  pss::MeshComplexInfo info;
+  pss::CellComplex cc = pss::complexFromMesh(m.vertices, m.triangles, pss::MeshComplexOptions(), &info);
+  cc.build();
+  double edge = 0.0;
+  for (Eigen::Index f = 0; f < m.triangles.cols(); ++f)
+    for (int k = 0; k < 3; ++k) edge += (m.vertices.col(m.triangles(k, f)) - m.vertices.col(m.triangles((k + 1) % 3, f))).norm();
+  edge /= 3.0 * double(m.triangles.cols());
+  const double pi = 3.14159265358979323846;
+  std::vector<Eigen::Vector3d> corner_queries;
+  for (int p = 0; p < cc.size(); ++p) {
+    if (cc.cell(p).dim != 2) continue;
+    std::map<int, int> ends;
+    for (int c : cc.cell(p).boundary)
+      for (int v : cc.cell(c).boundary) ++ends[v];
+    for (const auto& e : ends) {
+      if (e.second != 2) continue;
+      const Eigen::Vector3d v = cc.cell(e.first).samples.front().position;
+      for (double r : {0.3, 0.6, 0.9})
+        for (int a = 0; a < 16; ++a)
+          for (int b = 0; b < 8; ++b) {
+            const double th = 2 * pi * a / 16, ph = pi * (b + 0.5) / 8;
+            corner_queries.push_back(v + r * cc.cell(p).h * Eigen::Vector3d(std::sin(ph) * std::cos(th), std::sin(ph) * std::sin(th), std::cos(ph)));
+          }
+    }
+  }
+  Eigen::Matrix3Xd q(3, Eigen::Index(corner_queries.size()));
+  for (std::size_t i = 0; i < corner_queries.size(); ++i) q.col(Eigen::Index(i)) = corner_queries[i];
+  const std::vector<pss::CellProjection> r = cc.projectPoints(q);
+  Eigen::Matrix3Xd landed(3, q.cols());
+  for (Eigen::Index i = 0; i < q.cols(); ++i)
+    landed.col(i) = r[std::size_t(i)].status == pss::PointStatus::Ok ? r[std::size_t(i)].point : Eigen::Vector3d(q.col(i));
+  const std::vector<double> off = pss::distance::cloudToMesh(m.vertices, m.triangles, landed);
+  int ok = 0, astray = 0;
+  for (Eigen::Index i = 0; i < q.cols(); ++i) {
+    if (r[std::size_t(i)].status != pss::PointStatus::Ok) continue;
+    ++ok;
+    astray += off[std::size_t(i)] > 0.5 * edge;
+  }
+  // Points on the mesh (three per triangle, inside it): they must land on the complex within
+  // half an edge (the surface's own bias on the fandisk's most curved patch reaches about 0.6
+  // edges: the points that move that far but stay on their patch are not holes).
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.05, 0.95);
+  Eigen::Matrix3Xd on(3, 3 * m.triangles.cols());
+  std::vector<int> patch_of;
+  for (Eigen::Index f = 0; f < m.triangles.cols(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      double a = u(rng), b = u(rng);
+      if (a + b > 1.0) a = 1.0 - a, b = 1.0 - b;
+      on.col(3 * f + k) = (1 - a - b) * m.vertices.col(m.triangles(0, f)) + a * m.vertices.col(m.triangles(1, f)) + b * m.vertices.col(m.triangles(2, f));
+      patch_of.push_back(info.face_cell[std::size_t(f)]);
+    }
+  const std::vector<pss::CellProjection> s = cc.projectPoints(on);
+  int holes = 0, failed = 0;
+  for (Eigen::Index i = 0; i < on.cols(); ++i) {
+    if (s[std::size_t(i)].status != pss::PointStatus::Ok) {
+      ++failed;
+      continue;
+    }
+    holes += (s[std::size_t(i)].point - on.col(i)).norm() > 0.5 * edge && s[std::size_t(i)].cell != patch_of[std::size_t(i)];
+  }
+  std::printf("fandisk corners: %d of %zu queries within 0.9 h of a corner project, %d more than half an edge off the mesh; "
+              "%ld points on the mesh: %d fail, %d land on another cell more than half an edge away\n",
+              ok, corner_queries.size(), astray, long(on.cols()), failed, holes);
+  // Measured: 0 of 24576, and 0 of 38838 with 1 failure (before: 615 and 12).
+  EXPECT_LE(astray, ok / 1000);
+  EXPECT_LE(holes, int(on.cols() / 5000));
+  EXPECT_LE(failed, int(on.cols() / 5000));
 }
 
 }  // namespace

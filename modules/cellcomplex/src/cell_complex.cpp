@@ -4,6 +4,7 @@
 #include "pss/cellcomplex/cell_weights.h"
 #include "pss/common/detail/util.h"
 #include "pss/common/exceptions.h"
+#include "pss/common/symmetric_eigen.h"
 
 #include <algorithm>
 #include <cmath>
@@ -193,7 +194,76 @@ void CellComplex::build() {
     box_max_[std::size_t(id)] = hi.array() + c.h;
     grids_[std::size_t(id)] = std::make_shared<const detail::CellGrid>(pts, c.h);
   }
+  corners_.assign(std::size_t(n), {});
+  for (int id = 0; id < n; ++id)
+    if (cells_[std::size_t(id)].dim == 2) findCorners(id);
   built_ = true;
+}
+
+void CellComplex::findCorners(int patch) {
+  // The corners of a patch: points that end exactly two of its boundary curves. At each, the
+  // patch's plane (the covariance of its own samples within h), each curve's direction away
+  // from the point (towards its nearest sample), and the patch's side of it: the side where the
+  // patch's samples alongside that curve lie. A corner whose patch angle exceeds 180 degrees
+  // (the other curve leaves on the far side) is reflex: there the patch is the union of the
+  // two half-spaces, not their intersection (used by the half-space restriction, 9.4).
+  const Cell& cell = cells_[std::size_t(patch)];
+  std::vector<std::pair<int, int>> ends;  // (point, curve)
+  for (int c : cell.boundary)
+    for (int v : cells_[std::size_t(c)].boundary) ends.emplace_back(v, c);
+  std::sort(ends.begin(), ends.end());
+  const detail::CellGrid& grid = *grids_[std::size_t(patch)];
+  for (std::size_t i = 0; i < ends.size();) {
+    std::size_t j = i;
+    while (j < ends.size() && ends[j].first == ends[i].first) ++j;
+    if (j - i == 2 && ends[i].second != ends[i + 1].second) {
+      PatchCorner pc;
+      pc.point = ends[i].first;
+      pc.curve[0] = ends[i].second;
+      pc.curve[1] = ends[i + 1].second;
+      const Eigen::Vector3d v = cells_[std::size_t(pc.point)].samples.front().position;
+      std::vector<Eigen::Vector3d> near;
+      grid.forEachInBall(v, [&](int k, double) { near.push_back(grid.points()[std::size_t(k)] - v); });
+      bool ok = near.size() >= 3;
+      Eigen::Vector3d dir[2];
+      for (int a = 0; a < 2 && ok; ++a) {
+        double best = std::numeric_limits<double>::infinity();
+        for (const CellSample& s : cells_[std::size_t(pc.curve[a])].samples) {
+          const double d2 = (s.position - v).squaredNorm();
+          if (d2 < best) {
+            best = d2;
+            dir[a] = s.position - v;
+          }
+        }
+        ok = dir[a].norm() > 0.0;
+        if (!ok) break;
+        dir[a].normalize();
+        // The side: from the curve to the centroid of the samples alongside it (beyond the
+        // point in the curve's direction), normal to the curve. No plane is fitted at the
+        // point: on a strongly curved patch it was too rough for the side.
+        Eigen::Vector3d m = Eigen::Vector3d::Zero();
+        int count = 0;
+        for (const auto& d : near)
+          if (d.dot(dir[a]) > 0.0) m += d, ++count;
+        if (count > 0) m /= double(count);
+        m -= dir[a] * dir[a].dot(m);
+        ok = count > 0 && m.norm() > 1e-9 * cell.h;
+        if (ok) pc.side[a] = m.normalized();
+      }
+      if (ok) {
+        // Reflex: each curve leaves on the far side of the other, and a third or more of the
+        // patch's samples near the point lie outside the intersection of the two half-spaces
+        // (the fandisk's notches: a half to two thirds; none at its convex corners).
+        const double r0 = pc.side[0].dot(dir[1]), r1 = pc.side[1].dot(dir[0]);
+        std::size_t outside = 0;
+        for (const auto& d : near)
+          if (pc.side[0].dot(d) < -1e-3 * cell.h || pc.side[1].dot(d) < -1e-3 * cell.h) ++outside;
+        pc.reflex = r0 < 0.0 && r1 < 0.0 && 3 * outside >= near.size();
+        corners_[std::size_t(patch)].push_back(pc);
+      }
+    }
+    i = j;
+  }
 }
 
 void CellComplex::cellBounds(int id, Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {

@@ -74,6 +74,8 @@ struct Workspace {
   std::vector<int> weighted[3];        // per dimension: the boundary terms that weigh
   std::vector<std::pair<int, Eigen::Vector3d>> warm[3];  // per dimension: the boundary's Q^inf at the previous iterate
   std::vector<std::pair<int, double>> samples;           // fitCell's weighted samples
+  std::vector<double> hj;                                // the half-space distances (9.5) of a patch's terms
+  std::vector<int> hj_corner;                            // per term: the corner whose side signed it, or -1
 };
 
 Workspace& threadWorkspace(std::size_t cells) {
@@ -108,6 +110,7 @@ struct CellComplex::Query {
 
   const CellEval& eval(int id);
   CellEval evalCell(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm = nullptr);
+  CellEval evalCellFrom(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm);
   void gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms, bool warm = false);
   bool inSupport(int id, const Eigen::Vector3d& y, const std::vector<BoundaryTerm>& terms) const;
   bool fitCell(int id, const Eigen::Vector3d& z, const std::vector<BoundaryTerm>& terms, Fit& fit) const;
@@ -302,6 +305,16 @@ bool CellComplex::Query::inSupport(int id, const Eigen::Vector3d& y, const std::
 }
 
 CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm) {
+  if (!warm) return evalCellFrom(id, y, nullptr);
+  // A warm start that fails where y is in the cell's support (the start, a curve's unrestricted
+  // Q^inf beyond its end point, can lie out of the samples' reach) is retried from y, so that a
+  // boundary term never drops out because of where its start came from.
+  CellEval e = evalCellFrom(id, y, warm);
+  if (e.valid || !e.in_support) return e;
+  return evalCellFrom(id, y, nullptr);
+}
+
+CellEval CellComplex::Query::evalCellFrom(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm) {
   const Cell& cell = self.cells_[std::size_t(id)];
   const CellComplexOptions& opt = self.options_;
   CellEval out;
@@ -351,6 +364,12 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Ei
       return out;
     }
     if (it == 0) out.in_support = true;
+    // Only boundary projections weigh: the boundary is the geometry (below). Iterating on with
+    // the frame of boundary points alone went astray: a fandisk curve, queried past its end
+    // point, took a frame from its end point alone, stepped back onto its samples, and cycled
+    // between the two, so the face it bounds lost that term every other step and never
+    // converged either (a ray passed through the face there).
+    if (fit.own_weight == 0.0) break;
     if (fit.degenerate) break;
     if (cell.dim == 1) q = fit.c + fit.dir * fit.dir.dot(y - fit.c);
     else q = y - fit.dir * fit.dir.dot(y - fit.c);
@@ -414,15 +433,20 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Ei
   for (std::size_t k = 0; k < terms.size(); ++k)
     if (fit.omega[k] > 0.0 || int(k) == fit.pole) weighted.push_back(int(k));
 
+  if (!weighted.empty() && fit.own_weight == 0.0) {
+    // Only boundary projections weigh: none of the cell's own samples is in reach, so the cell
+    // has no geometry of its own here and the nearest boundary projection is the candidate
+    // [recon]. The centroid and frame of boundary points alone (collinear points along a
+    // curve, a frame from their constraints) would extend the cell as a plane through its
+    // boundary on either side of it, and the half-space (9.4) would take its side from a
+    // centroid of boundary points: on the fandisk a flat face reached on past its top edge,
+    // and a trimmed patch went on as the curve's tangent plane beyond the trimming curve.
+    landOnBoundary(nearestBoundary(weighted));
+    if (cell.dim == 1) out.fit_tangent = kNaN3;
+    return out;
+  }
   if (fit.degenerate) {
-    // Only boundary projections weigh, or too few points for a frame: the geometry here is
-    // the boundary itself [recon].
-    if (!weighted.empty() && fit.own_weight == 0.0) {
-      landOnBoundary(nearestBoundary(weighted));
-      if (cell.dim == 1) out.fit_tangent = kNaN3;
-    } else {
-      out.status = PointStatus::Degenerate;
-    }
+    out.status = PointStatus::Degenerate;  // too few points for a frame
     return out;
   }
   if (!converged || !q.allFinite()) {
@@ -450,9 +474,11 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Ei
 
   // Half-space restriction (9.4, 9.5): b_j tangent to the cell and normal to the boundary
   // frame at q_j, signed so that the centroid lies on its positive side.
-  int fail = -1;
-  double fail_dist = std::numeric_limits<double>::infinity();
-  double fail_hj = 0.0;
+  const std::vector<PatchCorner>& corners = self.corners_[std::size_t(id)];
+  std::vector<double>& hjs = ws.hj;
+  std::vector<int>& hj_corner = ws.hj_corner;
+  hjs.assign(terms.size(), std::numeric_limits<double>::infinity());  // infinity: no restriction
+  hj_corner.assign(terms.size(), -1);
   for (int k : weighted) {
     const BoundaryTerm& t = terms[std::size_t(k)];
     Eigen::Vector3d b;
@@ -466,22 +492,56 @@ CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Ei
       if (!(bn > 1e-12)) continue;
       b /= bn;
     }
-    double side = b.dot(fit.c - t.q);
-    if (std::abs(side) <= 1e-14 * h && fit.own_weight > 0.0) side = b.dot(fit.own_centroid - t.q);
-    double hj;
-    if (std::abs(side) <= 1e-14 * h) {
-      // The centroid is q_j itself: no own sample and no other boundary term weighs, so the
-      // frame comes from q_j's constraint alone and the cell has no geometry of its own here.
-      // Only q_j is on it (a trimmed patch beyond its trimming curve extended as the tangent
-      // plane of the curve's normal constraint otherwise).
-      if (fit.own_weight > 0.0 || weighted.size() > 1 || (q - t.q).norm() <= opt.local_tolerance * h) continue;
-      hj = -(q - t.q).norm();
-    } else {
-      if (side < 0.0) b = -b;
-      hj = b.dot(q - t.q);  // (9.5)
+    // Within h of a corner of the patch, the patch's side of the curve is the one found at the
+    // corner (build(): the side of the samples alongside the curve there) [recon]. Elsewhere it is
+    // the side of the cell's own samples' centroid [recon; the seed signs b_j by c_M, which also
+    // holds the other boundary projections: next to a reflex corner those of the other curve
+    // lie beyond this one's line and turned b_j round, so a fandisk face went on into the notch
+    // between its two curves]. The same as c_M's with one boundary term.
+    int corner = -1;
+    double corner_d = h;
+    for (std::size_t c = 0; c < corners.size(); ++c) {
+      const PatchCorner& pc = corners[c];
+      const int a = pc.curve[0] == t.id ? 0 : pc.curve[1] == t.id ? 1 : -1;
+      if (a < 0) continue;
+      const double d = (t.q - self.cells_[std::size_t(pc.point)].samples.front().position).norm();
+      if (d < corner_d && std::abs(b.dot(pc.side[a])) > 0.1) {
+        corner_d = d;
+        corner = int(c);
+      }
     }
+    double side;
+    if (corner >= 0) {
+      const PatchCorner& pc = corners[std::size_t(corner)];
+      side = b.dot(pc.side[pc.curve[0] == t.id ? 0 : 1]);
+    } else {
+      side = b.dot(fit.own_centroid - t.q);
+      if (std::abs(side) <= 1e-14 * h) side = b.dot(fit.c - t.q);
+      if (std::abs(side) <= 1e-14 * h) continue;
+    }
+    if (side < 0.0) b = -b;
+    hjs[std::size_t(k)] = b.dot(q - t.q);  // (9.5)
+    hj_corner[std::size_t(k)] = corner;
+  }
+  // At a reflex corner the patch is the union of its two curves' half-spaces: inside either
+  // one is inside (the seed's cells are intersections of half-spaces, so a non-smooth junction
+  // had to be convex, seed 9.2.2).
+  for (int k : weighted) {
+    const int c = hj_corner[std::size_t(k)];
+    if (c < 0 || !corners[std::size_t(c)].reflex || !(hjs[std::size_t(k)] < 0.0)) continue;
+    const int other = corners[std::size_t(c)].curve[0] == terms[std::size_t(k)].id ? corners[std::size_t(c)].curve[1]
+                                                                                  : corners[std::size_t(c)].curve[0];
+    for (int m : weighted)
+      if (terms[std::size_t(m)].id == other && hjs[std::size_t(m)] >= 0.0)
+        hjs[std::size_t(k)] = std::numeric_limits<double>::infinity();
+  }
+  int fail = -1;
+  double fail_dist = std::numeric_limits<double>::infinity();
+  double fail_hj = 0.0;
+  for (int k : weighted) {
+    const double hj = hjs[std::size_t(k)];
     if (hj < 0.0) {
-      const double d = (y - t.q).norm();
+      const double d = (y - terms[std::size_t(k)].q).norm();
       if (d < fail_dist) {
         fail_dist = d;
         fail = k;

@@ -13,7 +13,11 @@
  *    operator to its fixed point Q^inf(y) (curve: the line through c along the largest
  *    eigenvector; patch: the plane through c normal to the smallest);
  *  - the result is restricted to the half-spaces of the boundary (9.4, 9.5) or blended
- *    towards it (9.6).
+ *    towards it (9.6). [recon] b_j points to the side of the cell's own samples (the seed:
+ *    of c_M); within h of a corner of a patch (a point ending two of its curves) to the side
+ *    found there at build(), and at a reflex corner the patch is the union of the two
+ *    half-spaces, so a notch stays empty and the patch around it whole; where none of the
+ *    cell's own samples is in reach, its candidate is the nearest boundary projection.
  *  The complex's projection picks the nearest candidate among the cells whose support holds
  *  y and repeats the sweep at the result until it stops moving.
  *
@@ -169,6 +173,17 @@ private:
   std::vector<Eigen::Vector3d> box_min_, box_max_;   // per cell, including boundary cells, expanded by h
   std::vector<std::shared_ptr<const detail::CellGrid>> grids_;  // per cell, immutable after build()
   std::vector<char> has_normals_;                     // per cell: a sample carries a normal constraint
+  /** A point where two boundary curves of a patch meet, with the patch's side of each curve
+   *  there (in the patch's plane at the point, normal to the curve) and whether the patch's
+   *  angle there exceeds 180 degrees. */
+  struct PatchCorner {
+    int point = -1;
+    int curve[2] = {-1, -1};
+    Eigen::Vector3d side[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    bool reflex = false;
+  };
+  std::vector<std::vector<PatchCorner>> corners_;  // per cell (patches only), after build()
+  void findCorners(int patch);
 };
 
 }  // namespace pss
