@@ -426,6 +426,7 @@ TEST(ComplexRayFandisk, HitsLieOnTheMesh) {
       std::printf("ray %d: no hit (%s, %d steps); mesh t %.5g, cos %.3f, mesh point projects %.3g edges away onto cell %d (%s)\n", i,
                   toString(h.status), h.steps, tm, std::abs(d.dot((m.vertices.col(m.triangles(1, tri)) - m.vertices.col(m.triangles(0, tri))).cross(m.vertices.col(m.triangles(2, tri)) - m.vertices.col(m.triangles(0, tri))).normalized())),
                   (pm.point - (origin + tm * d)).norm() / edge, pm.cell, toString(pm.status));
+      std::printf("   origin %.17g %.17g %.17g d %.17g %.17g %.17g\n", origin.x(), origin.y(), origin.z(), d.x(), d.y(), d.z());
     }
     if (!h.hit()) continue;
     ++hits;
@@ -459,7 +460,8 @@ TEST(ComplexRayFandisk, HitsLieOnTheMesh) {
   // The projections of the vertices are within 0.36 edges for 99 % (test_mesh_complex): the hits
   // should be the same surface, in front, on nearly every ray. PSS_DEBUG_RAYS=1 lists the others.
   // Measured: 395 of 398 hit, all 395 within an edge; two of the misses graze the surface (the
-  // cosine to the mesh normal 0.13 and 0.03), one passes the most curved patch. Before the
+  // cosine to the mesh normal 0.13 and 0.03), one crosses the mesh 2.4e-4 from a sharp edge,
+  // outside the complex, whose curve lies that much inside the mesh's edge there. Before the
   // corners' sides and the reflex union (cell_complex.h), and with rays aimed at vertices:
   // 117 of 119, 114 within an edge.
   EXPECT_GE(hits, rays * 98 / 100);

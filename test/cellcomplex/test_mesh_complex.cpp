@@ -711,10 +711,42 @@ TEST(MeshComplex, FandiskCornersNeitherReachOutNorLeaveHoles) {
   std::printf("fandisk corners: %d of %zu queries within 0.9 h of a corner project, %d more than half an edge off the mesh; "
               "%ld points on the mesh: %d fail, %d land on another cell more than half an edge away\n",
               ok, corner_queries.size(), astray, long(on.cols()), failed, holes);
-  // Measured: 0 of 24576, and 0 of 38838 with 1 failure (before: 615 and 12).
+  // Measured: 0 of 24576, and 0 of 38838 with no failure (before: 615, and 12 with 1 failure).
   EXPECT_LE(astray, ok / 1000);
   EXPECT_LE(holes, int(on.cols() / 5000));
   EXPECT_LE(failed, int(on.cols() / 5000));
+}
+
+// A cube of 16 x 16 quads per face whose vertices carry noise of 0.05 edge lengths rounded off to
+// a 1e-3 grid (pss_bench complex's noisy cube): its faces are not quite planes, and at some
+// points next to an edge the inductive sweep cycled between two points 1e-9 h apart, above the
+// sweep tolerance, and failed (2 of the bench's 1538 queries). Every query near the surface must
+// project.
+TEST(MeshComplex, NoisyCubeQueriesAllConverge) {
+  Mesh m = cubeMesh(16);
+  std::mt19937 rng(14);
+  const double edge = 1.0 / 16;
+  std::uniform_real_distribution<double> u(-0.05 * edge, 0.05 * edge);
+  for (V3& p : m.v)
+    for (int k = 0; k < 3; ++k) p(k) = std::round((p(k) + u(rng)) * 1000.0) / 1000.0;
+  pss::CellComplex cc = pss::complexFromMesh(m.V(), m.T());
+  cc.build();
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int per_vertex = 6;
+  Eigen::Matrix3Xd q(3, Eigen::Index(m.v.size() * per_vertex));
+  for (std::size_t i = 0; i < m.v.size(); ++i)
+    for (int k = 0; k < per_vertex; ++k)
+      q.col(Eigen::Index(i * per_vertex + std::size_t(k))) = m.v[i] + 0.2 * edge * V3(g(rng), g(rng), g(rng)).normalized();
+  const std::vector<pss::CellProjection> r = cc.projectPoints(q);
+  int failed = 0, cycled = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    const pss::CellProjection& p = r[i];
+    failed += p.status != pss::PointStatus::Ok;
+    if (p.status != pss::PointStatus::Ok) std::printf("  failed: %s at %.17g %.17g %.17g\n", pss::toString(p.status), q(0, Eigen::Index(i)), q(1, Eigen::Index(i)), q(2, Eigen::Index(i)));
+    cycled += p.status == pss::PointStatus::NoConvergence;
+  }
+  std::printf("noisy cube: %ld queries, %d fail (%d no convergence)\n", long(q.cols()), failed, cycled);
+  EXPECT_EQ(failed, 0);
 }
 
 }  // namespace

@@ -287,7 +287,13 @@ bool CellComplex::Query::fitCell(int id, const Eigen::Vector3d& z, const std::ve
     gap = cell.dim == 1 ? eig.values(2) - eig.values(1) : eig.values(1) - eig.values(0);
     fit.dir = cell.dim == 1 ? eig.vectors.col(2) : eig.vectors.col(0);
   }
-  fit.degenerate = !(trace > 0.0) || !(gap > opt.eigen_gap * trace);
+  // A spread of the weighted points below 1e-7 h is one point: the covariance of a single
+  // sample (a curve at the rim of its support) is rounding noise of about 1e-34, whose
+  // eigenvectors passed the relative gap, and the curve projected onto a line in an arbitrary
+  // direction; its term, 0.17 from the curve and next to the query, pulled the patch it bounds
+  // (a noisy cube face failed). A pole's frame is set below.
+  const double min_trace = fit.pole >= 0 ? 0.0 : 1e-14 * h * h * fit.weight;
+  fit.degenerate = !(trace > min_trace) || !(gap > opt.eigen_gap * trace);
   if (pole_frame.squaredNorm() > 0.0) {
     // At the pole omega is infinite: the prescribed frame is the frame [recon: exact
     // interpolation of the constraint instead of a dominant but finite term].
@@ -597,6 +603,8 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
 
   Query query(*this);
   Eigen::Vector3d y = x;
+  Eigen::Vector3d before_last = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  int cycle_cell = -1;  // the cell landed on at the previous sweep
   for (int sweep = 1; sweep <= options_.max_sweeps; ++sweep) {
     query.newSweep(y);
     if (sweep > 1 && res.cell >= 0) {
@@ -669,8 +677,18 @@ CellProjection CellComplex::projectImpl(const Eigen::Vector3d& x, int only_cell)
     res.normal = e.normal;
     res.tangent = e.tangent;
     const double step = (e.point - y).norm();
+    const double h_landed = cells_[std::size_t(res.cell)].h;
+    // A two-cycle at the precision of the local solves: the sweep comes back to the point
+    // before last, which is less than 1e-7 h away. The fixed point is not unique at that
+    // precision there (the local fixed points are found to local_tolerance x h only, and the
+    // face's plane moves with the point): either point is the projection to that precision
+    // [recon; 2 of the 1538 noisy-cube bench queries cycled 1.1e-9 h apart and failed].
+    const bool two_cycle = sweep >= 3 && res.cell == cycle_cell && (e.point - before_last).norm() < options_.sweep_tolerance * h_landed &&
+                           step < 1e-7 * h_landed;
+    before_last = y;
+    cycle_cell = res.cell;
     y = e.point;
-    if (step < options_.sweep_tolerance * cells_[std::size_t(res.cell)].h) {
+    if (step < options_.sweep_tolerance * h_landed || two_cycle) {
       res.status = PointStatus::Ok;
       return res;
     }
