@@ -3,6 +3,7 @@ pss_add_module(cellcomplex
     src/cell_complex.cpp
     src/cell_projection.cpp
     src/mesh_complex.cpp
+    src/label_complex.cpp
     src/complex_mesh.cpp
     src/complex_ray.cpp
   DEPS pss::common)
