@@ -4,6 +4,7 @@
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/cellcomplex/complex_mesh.h>
 #include <pss/cellcomplex/complex_ray.h>
+#include <pss/cellcomplex/label_complex.h>
 #include <pss/cellcomplex/mesh_complex.h>
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
@@ -30,6 +31,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <set>
+#include <sstream>
 #include <limits>
 #include <string>
 #include <vector>
@@ -51,6 +55,8 @@ struct Settings {
   std::string command;          // build | project | mesh | render
   std::string input, query, output;
   pss::MeshComplexOptions mesh;  // -angle -corner_angle -h_factor
+  pss::LabelComplexOptions labels;    // build from a labelled cloud: -corner_angle -h_factor -meet
+  std::string label_field = "label";  // -label_field
   pss::tools::CameraSettings cam;  // render: -width -height -view -up -from -look_at -azimuth -elevation -fov
   bool cell_colours = false;       // render: -cells
   int threads = 0;
@@ -60,7 +66,9 @@ struct Settings {
 
 void printHelp() {
   const pss::MeshComplexOptions d;
+  const pss::LabelComplexOptions dl;
   print_info("Syntax is: %s build mesh.{off,ply} complex.ply [options]\n", kTool);
+  print_info("           %s build labelled.{pcd,ply} complex.ply [options]\n", kTool);
   print_info("           %s project complex.ply query.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
   print_info("           %s mesh complex.ply output.{ply,vtk,obj} [options]\n", kTool);
   print_info("           %s render complex.ply output.png [options]\n", kTool);
@@ -73,6 +81,13 @@ void printHelp() {
       "  the other edges are patches (2-cells). Each cell's support radius is -h_factor times\n"
       "  its mean edge length (at least that of the cells it bounds). Prints the cell counts\n"
       "  n0 / n1 / n2 and writes the cell-complex PLY (psc_version 1), atomically.\n"
+      "  build from a labelled cloud (a .pcd, or a .ply whose vertices have a -label_field\n"
+      "  property; PCL's PointXYZL calls it label): one patch per label; curves where two\n"
+      "  labels' points come within -meet spacings, fitted at the intersection of the two label\n"
+      "  surfaces (MLS planes of each label's own points, normals from the file or estimated per\n"
+      "  label); points where three or more labels meet, or where a curve turns by more than\n"
+      "  -corner_angle. Support radii are -h_factor times each cell's sample spacing. Points\n"
+      "  with non-finite coordinates are skipped; every label needs 10 points.\n"
       "  project: projects every point of the query cloud onto the complex (the inductive\n"
       "  projection, eq. 9.1) and writes one point per query point, in query order: x y z,\n"
       "  normal_x normal_y normal_z (a patch's unit normal; a curve's unit tangent; zero on a\n"
@@ -94,7 +109,13 @@ void printHelp() {
                           std::to_string(int(d.corner_angle_deg)));
   char hf[32];
   std::snprintf(hf, sizeof(hf), "%g", d.h_factor);
-  pss::tools::printOption("    -h_factor F      = build: support radius of a cell in its mean edge lengths", hf);
+  pss::tools::printOption(
+      "    -h_factor F      = build: support radius of a cell in its mean edge lengths (labelled cloud: spacings)", hf);
+  std::snprintf(hf, sizeof(hf), "%g", dl.meet_distance);
+  pss::tools::printOption(
+      "    -meet M          = build from labels: two labels meet where their points are closer than M spacings", hf);
+  pss::tools::printOption("    -label_field L   = build from labels: the field holding the label of each point",
+                          "label");
   print_info("    -cells           = render: colour each patch by its cell id (default: one colour)\n");
   print_info("  render camera:\n");
   pss::tools::CameraSettings::printHelp();
@@ -116,9 +137,16 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   parser.flag("-ascii", [&] { s.ascii = true; });
   parser.flag("-v", [&] { s.verbose = true; });
   parser.value("-angle", [&](const std::string& a, const std::string& v) { s.mesh.sharp_angle_deg = parseAngle(a, v, false); });
-  parser.value("-corner_angle",
-               [&](const std::string& a, const std::string& v) { s.mesh.corner_angle_deg = parseAngle(a, v, true); });
-  parser.value("-h_factor", [&](const std::string& a, const std::string& v) { s.mesh.h_factor = pss::tools::parsePositive(a, v); });
+  parser.value("-corner_angle", [&](const std::string& a, const std::string& v) {
+    s.mesh.corner_angle_deg = s.labels.corner_angle_deg = parseAngle(a, v, true);
+  });
+  parser.value("-h_factor", [&](const std::string& a, const std::string& v) {
+    s.mesh.h_factor = s.labels.h_factor = pss::tools::parsePositive(a, v);
+  });
+  parser.value("-meet", [&](const std::string& a, const std::string& v) {
+    s.labels.meet_distance = pss::tools::parsePositive(a, v);
+  });
+  parser.value("-label_field", [&](const std::string&, const std::string& v) { s.label_field = v; });
   parser.value("-threads", [&](const std::string& a, const std::string& v) { s.threads = pss::tools::parseIntAtLeast(a, v, 1); });
   parser.flag("-cells", [&] { s.cell_colours = true; });
   s.cam.addTo(parser);
@@ -131,7 +159,8 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     s.input = files[1];
     s.output = files[2];
     const std::string ei = pss::detail::lowerExtension(s.input), eo = pss::detail::lowerExtension(s.output);
-    if (ei != ".off" && ei != ".ply") throw UsageError("'" + s.input + "': the mesh must be .off or .ply");
+    if (ei != ".off" && ei != ".ply" && ei != ".pcd")
+      throw UsageError("'" + s.input + "': the input must be a mesh (.off, .ply) or a labelled cloud (.pcd, .ply)");
     if (eo != ".ply") throw UsageError("'" + s.output + "': the complex is written as .ply");
   } else if (s.command == "project") {
     if (files.size() != 4)
@@ -180,8 +209,108 @@ int countDim(const pss::CellComplex& cc, int dim) {
   return n;
 }
 
+/** Whether the vertex element of the PLY file \a path has a scalar property \a name (from
+ *  its header alone; false when it cannot be read, the mesh reader then names the problem). */
+bool plyVertexHas(const std::string& path, const std::string& name) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  bool in_vertex = false;
+  for (int n = 0; n < 10000 && std::getline(in, line); ++n) {
+    std::istringstream words(line);
+    std::string key, a, b;
+    words >> key >> a >> b;
+    if (key == "end_header") break;
+    if (key == "element") in_vertex = a == "vertex";
+    if (key == "property" && in_vertex && a != "list" && b == name) return true;
+  }
+  return false;
+}
+
+int runBuildFromLabels(const Settings& s) {
+  pcl::PCLPointCloud2 blob;
+  const pss::io::CloudFields f = pss::tools::loadInput(s.input, s.verbose, blob);
+  if (!f.has(s.label_field))
+    throw pss::InvalidInputError("'" + s.input + "' has no '" + s.label_field + "' field (it has: " + f.list() +
+                                 "); build takes a mesh (.off, .ply) or a cloud with a label per point");
+  const std::vector<double> x = pss::io::fieldValues(blob, "x"), y = pss::io::fieldValues(blob, "y"),
+                            z = pss::io::fieldValues(blob, "z"), l = pss::io::fieldValues(blob, s.label_field);
+  std::vector<double> nx, ny, nz;
+  if (f.has_normals) {
+    nx = pss::io::fieldValues(blob, "normal_x");
+    ny = pss::io::fieldValues(blob, "normal_y");
+    nz = pss::io::fieldValues(blob, "normal_z");
+  }
+  std::vector<std::size_t> keep;
+  bool normals_ok = f.has_normals;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (!(std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]))) continue;
+    if (!(std::isfinite(l[i]) && l[i] == std::floor(l[i]) && std::abs(l[i]) < 2147483647.0))
+      throw pss::InvalidInputError("'" + s.input + "': point " + std::to_string(i) + " has the label " +
+                                   pss::detail::formatNumber(l[i]) + " (expected an integer)");
+    if (normals_ok) {
+      const double n2 = nx[i] * nx[i] + ny[i] * ny[i] + nz[i] * nz[i];
+      normals_ok = std::isfinite(n2) && n2 > 0.0;
+    }
+    keep.push_back(i);
+  }
+  pss::tools::printSkipped(x.size() - keep.size());
+  Eigen::Matrix3Xd points(3, Eigen::Index(keep.size())), normals(3, normals_ok ? Eigen::Index(keep.size()) : 0);
+  std::vector<int> labels(keep.size());
+  std::set<int> distinct;
+  for (std::size_t k = 0; k < keep.size(); ++k) {
+    const std::size_t i = keep[k];
+    points.col(Eigen::Index(k)) = Eigen::Vector3d(x[i], y[i], z[i]);
+    if (normals_ok) normals.col(Eigen::Index(k)) = Eigen::Vector3d(nx[i], ny[i], nz[i]);
+    labels[k] = int(l[i]);
+    distinct.insert(labels[k]);
+  }
+  print_info("Labels: ");
+  print_value("%zu", distinct.size());
+  print_info(" distinct in field ");
+  print_value("%s", s.label_field.c_str());
+  print_info(", normals ");
+  print_value("%s\n", normals_ok      ? "from the file"
+                      : f.has_normals ? "estimated (the file's are not all finite and non-zero)"
+                                      : "estimated");
+  pss::LabelComplexOptions o = s.labels;
+  o.threads = s.threads;
+  pss::LabelComplexInfo info;
+  pss::CellComplex cc;
+  const double ms = pss::tools::runTimed(
+      kTool, [] { return std::string("building the complex from labels "); }, s.input,
+      [&] {
+        try {
+          cc = pss::complexFromLabels(points, labels, normals, o, &info);
+        } catch (const pss::InvalidInputError& e) {
+          throw pss::InvalidInputError("'" + s.input + "': " + pss::tools::messageOf(e));
+        }
+      });
+  print_info("Built the complex in ");
+  print_value("%g", ms);
+  print_info(" ms (");
+  print_value("%d", info.seeds - info.seeds_dropped);
+  print_info(" of ");
+  print_value("%d", info.seeds);
+  print_info(" curve seeds on an intersection): n0 = ");
+  print_value("%d", info.points);
+  print_info(" points, n1 = ");
+  print_value("%d", info.curves);
+  print_info(" curves, n2 = ");
+  print_value("%d", info.patches);
+  print_info(" patches\n");
+  pss::io::SaveCellComplexOptions so;
+  so.binary = !s.ascii;
+  TicToc tt;
+  tt.tic();
+  pss::io::saveCellComplex(s.output, cc, so);
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(cc.size()) + " cells");
+  return 0;
+}
+
 int runBuild(const Settings& s) {
   pss::tools::checkOutputPath(s.output);
+  const std::string ext = pss::detail::lowerExtension(s.input);
+  if (ext == ".pcd" || (ext == ".ply" && plyVertexHas(s.input, s.label_field))) return runBuildFromLabels(s);
   TicToc tt;
   tt.tic();
   const pss::io::TriangleMesh mesh = pss::io::loadTriangleMesh(s.input);

@@ -71,6 +71,32 @@ std::string header(std::size_t points) {
          "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(points) + "\nDATA ascii\n";
 }
 
+/** The unit cube's surface, an n x n grid per face at the cell centres, label = face id, as
+ *  ascii PCD with the fields x y z and \a field (uint); \a tweak may change the labels. */
+std::string labelledCubePcd(int n, const std::string& field = "label", int relabel_first = 0, bool nan_point = false) {
+  std::ostringstream body;
+  std::size_t count = 0;
+  for (int a = 0; a < 3; ++a)
+    for (int v = 0; v < 2; ++v)
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          double p[3];
+          p[a] = v;
+          p[(a + 1) % 3] = (i + 0.5) / n;
+          p[(a + 2) % 3] = (j + 0.5) / n;
+          const int label = count < std::size_t(relabel_first) ? 7 : 2 * a + v;
+          body << p[0] << ' ' << p[1] << ' ' << p[2] << ' ' << label << '\n';
+          ++count;
+        }
+  if (nan_point) {
+    body << "nan nan nan 3\n";
+    ++count;
+  }
+  return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z " + field + "\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH " +
+         std::to_string(count) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(count) +
+         "\nDATA ascii\n" + body.str();
+}
+
 class PssComplex : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
@@ -91,6 +117,26 @@ protected:
       put("cube_mesh.ply", ply.str());
     }
     put("garbage.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n");
+    put("cube_labels.pcd", labelledCubePcd(8, "label", 0, true));
+    put("cube_seg.pcd", labelledCubePcd(8, "seg"));
+    put("few_labels.pcd", labelledCubePcd(8, "label", 3));
+    {  // the labelled cube as an ascii PLY point cloud (x y z label)
+      std::istringstream pcd(labelledCubePcd(8));
+      std::string line, body;
+      std::size_t n = 0;
+      while (std::getline(pcd, line) && line.rfind("DATA", 0) != 0) {}
+      while (std::getline(pcd, line)) {
+        body += line + "\n";
+        ++n;
+      }
+      put("cube_labels.ply",
+          "ply\nformat ascii 1.0\nelement vertex " + std::to_string(n) +
+              "\nproperty float x\nproperty float y\nproperty float z\nproperty uint label\nend_header\n" + body);
+    }
+    {  // one label only
+      std::string one = labelledCubePcd(4, "label", 1000);
+      put("one_label.pcd", one);
+    }
     put("notoff.off", "PLY\n");
     // Query: near a face middle, near an edge, near a corner, far away, NaN.
     put("query.pcd", header(5) + "0.5 0.45 1.03\n1.02 0.5 1.02\n1.03 1.03 1.03\n9 9 9\nnan nan nan\n");
@@ -126,10 +172,19 @@ const BadCase kBadCases[] = {
     {"BadHFactor", "build cube.off OUT/c.ply -h_factor -1", "option -h_factor: -1 must be positive", 2},
     {"BuildMissingOutput", "build cube.off", "build expects an input mesh and an output complex", 2},
     {"BuildWrongExtension", "build cube.off OUT/c.pcd", "the complex is written as .ply", 2},
+    {"BuildInputWrongExtension", "build cube.obj OUT/c.ply",
+     "must be a mesh (.off, .ply) or a labelled cloud (.pcd, .ply)", 2},
+    {"LabelsMissingField", "build query.pcd OUT/c.ply", "'query.pcd' has no 'label' field (it has: x y z)", 1},
+    {"LabelsOneLabel", "build one_label.pcd OUT/c.ply",
+     "'one_label.pcd': complexFromLabels: the cloud has a single label (7)", 1},
+    {"LabelsTooFew", "build few_labels.pcd OUT/c.ply", "label 7 has 3 points", 1},
+    {"LabelsWrongField", "build cube_seg.pcd OUT/c.ply", "has no 'label' field (it has: x y z seg)", 1},
+    {"LabelsBadMeet", "build cube_labels.pcd OUT/c.ply -meet 0", "option -meet: 0 must be positive", 2},
     {"OutputDirectoryMissing", "build cube.off OUT/nodir/c.ply", "does not exist", 1},
     {"ProjectMissingComplex", "project nothere.ply query.pcd OUT/o.pcd", "nothere.ply", 1},
     {"ProjectInvalidComplex", "project bad_complex.ply query.pcd OUT/o.pcd", "bad_complex.ply", 1},
-    {"ProjectMissingQuery", "project bad_complex.ply", "project expects a complex, a query cloud and an output cloud", 2},
+    {"ProjectMissingQuery", "project bad_complex.ply", "project expects a complex, a query cloud and an output cloud",
+     2},
     {"UnknownOption", "build cube.off OUT/c.ply -frobnicate", "unknown option '-frobnicate'", 2},
     {"RenderWrongExtension", "render bad_complex.ply OUT/r.jpg", "the output must be a .png file", 2},
     {"RenderInvalidComplex", "render bad_complex.ply OUT/r.png", "bad_complex.ply", 1},
@@ -153,10 +208,26 @@ INSTANTIATE_TEST_SUITE_P(Table, PssComplexBadInput, ::testing::ValuesIn(kBadCase
 TEST_F(PssComplex, HelpListsTheOptionsWithTheirDefaults) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "mesh complex.ply output.{ply,vtk,obj}",
-                        "render complex.ply output.png", "-azimuth A", "-width W", "-cells", "-angle A",
-                        "(default: 30)", "-corner_angle C", "(default: 60)", "-h_factor F", "(default: 2.5)",
-                        "-threads N", "-ascii", "Exit status"})
+  for (const char* o : {"build mesh.{off,ply} complex.ply",
+                        "project complex.ply query.{pcd,ply}",
+                        "mesh complex.ply output.{ply,vtk,obj}",
+                        "render complex.ply output.png",
+                        "build labelled.{pcd,ply} complex.ply",
+                        "-meet M",
+                        "-label_field L",
+                        "(default: label)",
+                        "-azimuth A",
+                        "-width W",
+                        "-cells",
+                        "-angle A",
+                        "(default: 30)",
+                        "-corner_angle C",
+                        "(default: 60)",
+                        "-h_factor F",
+                        "(default: 2.5)",
+                        "-threads N",
+                        "-ascii",
+                        "Exit status"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
@@ -292,6 +363,29 @@ TEST_F(PssComplex, BuildsFromAPlyMesh) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("n0 = 8 points, n1 = 12 curves, n2 = 6 patches"), std::string::npos) << r.out;
   EXPECT_EQ(pss::io::loadCellComplex((out_ / "c.ply").string()).size(), 26);
+}
+
+TEST_F(PssComplex, BuildsFromALabelledCloud) {
+  // PCD with a NaN point (skipped) and the same cloud as a PLY: 8 / 12 / 6, corners exact.
+  for (const char* input : {"cube_labels.pcd", "cube_labels.ply"}) {
+    const Result r = run(std::string("build ") + input + " OUT/c.ply");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("n0 = 8 points, n1 = 12 curves, n2 = 6 patches"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("6 distinct in field label"), std::string::npos) << r.out;
+    if (std::string(input) == "cube_labels.pcd")
+      EXPECT_NE(r.out.find("Skipped 1 input points"), std::string::npos) << r.out;
+    const pss::CellComplex cc = pss::io::loadCellComplex((out_ / "c.ply").string());
+    ASSERT_EQ(cc.size(), 26);
+    for (const pss::Cell& c : cc.cells())
+      if (c.dim == 0)
+        for (int k = 0; k < 3; ++k)  // float file: to float precision
+          EXPECT_NEAR(std::min(std::abs(c.samples[0].position(k)), std::abs(c.samples[0].position(k) - 1.0)), 0.0,
+                      1e-6);
+  }
+  // Another field name.
+  const Result r = run("build cube_seg.pcd OUT/s.ply -label_field seg -h_factor 3");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("n0 = 8 points, n1 = 12 curves, n2 = 6 patches"), std::string::npos) << r.out;
 }
 
 TEST_F(PssComplex, AllPointsFailingIsAnErrorWithoutOutput) {

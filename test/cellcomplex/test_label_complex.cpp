@@ -2,6 +2,7 @@
 // cloud meet, on a cube (exact and noisy), a cylinder and the fandisk labelled by the patches
 // of its mesh complex; bad input.
 #include <pss/cellcomplex/label_complex.h>
+#include <pss/cellcomplex/label_complex_pcl.h>
 #include <pss/cellcomplex/mesh_complex.h>
 #include <pss/common/exceptions.h>
 #include <pss/io/triangle_mesh_io.h>
@@ -111,7 +112,8 @@ TEST(LabelComplex, CubeHasEightTwelveSixWithExactCornersAndEdges) {
     if (c.dim == 0) {
       int best = 0;
       for (int i = 1; i < 8; ++i)
-        if ((c.samples[0].position - cubeCorner(i)).norm() < (c.samples[0].position - cubeCorner(best)).norm()) best = i;
+        if ((c.samples[0].position - cubeCorner(i)).norm() < (c.samples[0].position - cubeCorner(best)).norm())
+          best = i;
       EXPECT_LT((c.samples[0].position - cubeCorner(best)).norm(), 1e-9);
       ++hit[std::size_t(best)];
     }
@@ -165,7 +167,8 @@ TEST(LabelComplex, NoisyCubeCornersEdgesAndNormalJump) {
   if (info.points != 8)
     for (int i = 0; i < info.points; ++i) {
       const V3 q = cc.cell(i).samples[0].position;
-      std::printf("  point %d at %.4f %.4f %.4f, %zu labels\n", i, q.x(), q.y(), q.z(), info.point_labels[std::size_t(i)].size());
+      std::printf("  point %d at %.4f %.4f %.4f, %zu labels\n", i, q.x(), q.y(), q.z(),
+                  info.point_labels[std::size_t(i)].size());
     }
   ASSERT_EQ(info.points, 8);
   ASSERT_EQ(info.curves, 12);
@@ -196,8 +199,9 @@ TEST(LabelComplex, NoisyCubeCornersEdgesAndNormalJump) {
         ++n_edge;
       }
   }
-  std::printf("noisy cube: corner error max %.3g sigma, curve sample error max %.3g sigma, mean %.3g sigma (%d samples)\n",
-              worst_corner / sigma, worst_edge / sigma, sum_edge / n_edge / sigma, n_edge);
+  std::printf(
+      "noisy cube: corner error max %.3g sigma, curve sample error max %.3g sigma, mean %.3g sigma (%d samples)\n",
+      worst_corner / sigma, worst_edge / sigma, sum_edge / n_edge / sigma, n_edge);
   EXPECT_LT(worst_corner, 5.0 * sigma);
   EXPECT_LT(worst_edge, 3.0 * sigma);
   EXPECT_LT(sum_edge / n_edge, 1.0 * sigma);
@@ -275,8 +279,9 @@ TEST(LabelComplex, CylinderHasTwoClosedCirclesAtTheBiasedRadius) {
   // neighbours are one-sided in v): the zero set moves further in, bounded here by 2 delta.
   for (const bool given : {true, false}) {
     pss::LabelComplexInfo info;
-    CellComplex cc = given ? pss::complexFromLabels(cloud.points, cloud.labels, cloud.normals, pss::LabelComplexOptions(), &info)
-                           : pss::complexFromLabels(cloud.points, cloud.labels, pss::LabelComplexOptions(), &info);
+    CellComplex cc =
+        given ? pss::complexFromLabels(cloud.points, cloud.labels, cloud.normals, pss::LabelComplexOptions(), &info)
+              : pss::complexFromLabels(cloud.points, cloud.labels, pss::LabelComplexOptions(), &info);
     std::printf("cylinder (%s normals): %d points, %d curves, %d patches; spacing side %.4g, caps %.4g %.4g\n",
                 given ? "given" : "estimated", info.points, info.curves, info.patches, info.spacing[0], info.spacing[1],
                 info.spacing[2]);
@@ -345,9 +350,10 @@ TEST(LabelComplex, FandiskLabelledByItsMeshPatches) {
   const auto t0 = std::chrono::steady_clock::now();
   CellComplex cc = pss::complexFromLabels(m.vertices, labels, pss::LabelComplexOptions(), &info);
   const double build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("fandisk from labels: %d points, %d curves, %d patches (mesh: %d / %d / %d) in %.0f ms; %d seeds, %d dropped\n",
-              info.points, info.curves, info.patches, mi.points, mi.curves, mi.patches, build_ms, info.seeds,
-              info.seeds_dropped);
+  std::printf(
+      "fandisk from labels: %d points, %d curves, %d patches (mesh: %d / %d / %d) in %.0f ms; %d seeds, %d dropped\n",
+      info.points, info.curves, info.patches, mi.points, mi.curves, mi.patches, build_ms, info.seeds,
+      info.seeds_dropped);
   // Measured: 22 / 33 / 12 against the mesh's 22 / 32 / 12. The one difference: near
   // (0.46, 0.23, -0.1) the flat side patch narrows to a sliver ~1.5 mean edges wide between
   // the crease to the curved bottom and the one to the back face, so those two labels come
@@ -370,9 +376,10 @@ TEST(LabelComplex, FandiskLabelledByItsMeshPatches) {
     }
   }
   std::sort(d.begin(), d.end());
-  std::printf("fandisk: %zu curve and point samples; distance to the sharp edges / mean edge %.4g: median %.3g, 95%% %.3g, "
-              "max %.3g\n",
-              d.size(), mean_edge, d[d.size() / 2], d[d.size() * 95 / 100], d.back());
+  std::printf(
+      "fandisk: %zu curve and point samples; distance to the sharp edges / mean edge %.4g: median %.3g, 95%% %.3g, "
+      "max %.3g\n",
+      d.size(), mean_edge, d[d.size() / 2], d[d.size() * 95 / 100], d.back());
   // Measured: median 0.013, 95 % 0.073, max 0.86 (a sample by the sliver above). The mesh's
   // creases are polylines of its vertices, the fitted curves the intersections of the MLS
   // fits of the two sides: a few hundredths of an edge apart, except at corners.
@@ -384,12 +391,13 @@ TEST(LabelComplex, FandiskLabelledByItsMeshPatches) {
   for (int i = 0; i < info.points; ++i) {
     if (info.point_labels[std::size_t(i)].size() < 3) continue;
     double best = 1e300;
-    for (int j = 0; j < mi.points; ++j) best = std::min(best, (cc.cell(i).samples[0].position - mc.cell(j).samples[0].position).norm());
+    for (int j = 0; j < mi.points; ++j)
+      best = std::min(best, (cc.cell(i).samples[0].position - mc.cell(j).samples[0].position).norm());
     dc.push_back(best / mean_edge);
   }
   std::sort(dc.begin(), dc.end());
-  std::printf("fandisk: %zu triple points; distance to the nearest mesh corner / mean edge: median %.3g, max %.3g\n", dc.size(),
-              dc[dc.size() / 2], dc.back());
+  std::printf("fandisk: %zu triple points; distance to the nearest mesh corner / mean edge: median %.3g, max %.3g\n",
+              dc.size(), dc[dc.size() / 2], dc.back());
   EXPECT_LT(dc[dc.size() / 2], 0.2);
   EXPECT_LT(dc.back(), 2.5);
   // The complex builds and reproduces the vertices: every 4th projected.
@@ -433,6 +441,41 @@ TEST(LabelComplex, SameComplexForAnyThreadCount) {
   }
 }
 
+TEST(LabelComplex, PclCloudsWithLabelsAndNormals) {
+  const Cloud cube = cubeCloud(10);
+  pcl::PointCloud<pcl::PointXYZL> xyzl;
+  pcl::PointCloud<pcl::PointXYZLNormal> withNormals;
+  for (Eigen::Index i = 0; i < cube.points.cols(); ++i) {
+    pcl::PointXYZL p;
+    p.getVector3fMap() = cube.points.col(i).cast<float>();
+    p.label = std::uint32_t(cube.labels[std::size_t(i)]);
+    xyzl.push_back(p);
+    pcl::PointXYZLNormal q;
+    q.getVector3fMap() = p.getVector3fMap();
+    q.getNormalVector3fMap() = cube.normals.col(i).cast<float>();
+    q.label = p.label;
+    withNormals.push_back(q);
+  }
+  for (int variant = 0; variant < 2; ++variant) {
+    pss::LabelComplexInfo info;
+    CellComplex cc = variant == 0 ? pss::complexFromLabels(xyzl, pss::LabelComplexOptions(), &info)
+                                  : pss::complexFromLabels(withNormals, pss::LabelComplexOptions(), &info);
+    EXPECT_EQ(info.points, 8);
+    EXPECT_EQ(info.curves, 12);
+    EXPECT_EQ(info.patches, 6);
+    EXPECT_EQ(info.labels, (std::vector<int>{0, 1, 2, 3, 4, 5}));
+    // Float coordinates of grid points: the planes are exact to float rounding.
+    for (int i = 0; i < info.points; ++i) {
+      double best = 1e300;
+      for (int k = 0; k < 8; ++k) best = std::min(best, (cc.cell(i).samples[0].position - cubeCorner(k)).norm());
+      EXPECT_LT(best, 1e-6);
+    }
+    // The patch samples carry the normals: the given ones, or estimated ones along them.
+    const pss::Cell& top = cc.cell(info.patch_cell[5]);
+    for (const pss::CellSample& p : top.samples) EXPECT_NEAR(std::abs(p.normal.z()), 1.0, 1e-6);
+  }
+}
+
 TEST(LabelComplex, BadInputNamesTheProblem) {
   const Cloud cube = cubeCloud(6);
   auto message = [](auto&& f) {
@@ -445,18 +488,22 @@ TEST(LabelComplex, BadInputNamesTheProblem) {
   };
   const pss::LabelComplexOptions o;
   std::vector<int> short_labels(cube.labels.begin(), cube.labels.end() - 1);
-  EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, short_labels, o); }).find("labels for"), std::string::npos);
+  EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, short_labels, o); }).find("labels for"),
+            std::string::npos);
   Eigen::Matrix3Xd bad = cube.points;
   bad(1, 17) = std::nan("");
-  EXPECT_NE(message([&] { pss::complexFromLabels(bad, cube.labels, o); }).find("point 17 is not finite"), std::string::npos);
+  EXPECT_NE(message([&] { pss::complexFromLabels(bad, cube.labels, o); }).find("point 17 is not finite"),
+            std::string::npos);
   std::vector<int> one(cube.labels.size(), 3);
   EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, one, o); }).find("single label (3)"), std::string::npos);
   std::vector<int> few = cube.labels;
   for (int i = 0; i < 5; ++i) few[std::size_t(i)] = 42;
-  EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, few, o); }).find("label 42 has 5 points"), std::string::npos);
+  EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, few, o); }).find("label 42 has 5 points"),
+            std::string::npos);
   Eigen::Matrix3Xd normals = cube.normals;
-  EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, cube.labels, Eigen::Matrix3Xd(normals.leftCols(4)), o); })
-                .find("4 normals for"),
+  EXPECT_NE(message([&] {
+              pss::complexFromLabels(cube.points, cube.labels, Eigen::Matrix3Xd(normals.leftCols(4)), o);
+            }).find("4 normals for"),
             std::string::npos);
   normals.col(3).setZero();
   EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, cube.labels, normals, o); }).find("normal 3 is zero"),
@@ -466,7 +513,8 @@ TEST(LabelComplex, BadInputNamesTheProblem) {
   EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, cube.labels, bo); }).find("h_factor"), std::string::npos);
   bo = o;
   bo.k_neighbors = 2;
-  EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, cube.labels, bo); }).find("k_neighbors"), std::string::npos);
+  EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, cube.labels, bo); }).find("k_neighbors"),
+            std::string::npos);
   bo = o;
   bo.min_crease_angle_deg = 95.0;
   EXPECT_NE(message([&] { pss::complexFromLabels(cube.points, cube.labels, bo); }).find("min_crease_angle_deg"),

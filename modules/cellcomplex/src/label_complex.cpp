@@ -164,8 +164,8 @@ public:
            "): a complex needs at least two labels meeting");
     for (const auto& [value, c] : count) {
       if (c < opt_.min_points)
-        fail("label " + std::to_string(value) + " has " + std::to_string(c) + " points (at least min_points = " +
-             std::to_string(opt_.min_points) + " are needed to fit its patch)");
+        fail("label " + std::to_string(value) + " has " + std::to_string(c) +
+             " points (at least min_points = " + std::to_string(opt_.min_points) + " are needed to fit its patch)");
       label_index_[value] = int(values_.size());
       values_.push_back(value);
     }
@@ -221,7 +221,8 @@ private:
       for (std::size_t i = 0; i < m.size(); ++i) dk[i] = (pos[std::size_t(*(g.end(i) - 1))] - pos[i]).norm();
       std::nth_element(dk.begin(), dk.begin() + std::ptrdiff_t(dk.size() / 2), dk.end());
       double s = dk[dk.size() / 2] * std::sqrt(kPi / double(k));
-      if (!(s > 0.0)) fail("label " + std::to_string(values_[std::size_t(l)]) + " has repeated points only (spacing 0)");
+      if (!(s > 0.0))
+        fail("label " + std::to_string(values_[std::size_t(l)]) + " has repeated points only (spacing 0)");
       spacing_[std::size_t(l)] = s;
       const bool given = N_.cols() > 0;
 #pragma omp parallel for schedule(static) num_threads(threads_)
@@ -252,7 +253,8 @@ private:
   }
 
   double pairSpacing(int pair) const {
-    return std::max(spacing_[std::size_t(pairs_[std::size_t(pair)][0])], spacing_[std::size_t(pairs_[std::size_t(pair)][1])]);
+    return std::max(spacing_[std::size_t(pairs_[std::size_t(pair)][0])],
+                    spacing_[std::size_t(pairs_[std::size_t(pair)][1])]);
   }
 
   /** Moves y to the intersection of the surfaces of \a labs (2: the line step; more: the
@@ -288,7 +290,8 @@ private:
         const double floor = (1.0 - cos_min) * e.values(2);
         V3 step = V3::Zero();
         for (int k = 0; k < 3; ++k)
-          if (e.values(k) > floor && e.values(k) > 0.0) step += e.vectors.col(k) * (e.vectors.col(k).dot(r) / e.values(k));
+          if (e.values(k) > floor && e.values(k) > 0.0)
+            step += e.vectors.col(k) * (e.vectors.col(k).dot(r) / e.values(k));
         next = y + step;
       }
       if (!next.allFinite()) return false;
@@ -380,7 +383,8 @@ private:
     }
     std::vector<Corner> found;
     for (const auto& [t, xs] : candidates) {
-      const double s = std::max({spacing_[std::size_t(t[0])], spacing_[std::size_t(t[1])], spacing_[std::size_t(t[2])]});
+      const double s =
+          std::max({spacing_[std::size_t(t[0])], spacing_[std::size_t(t[1])], spacing_[std::size_t(t[2])]});
       const double link = 2.0 * meet * s;
       // Single-linkage clusters (union-find).
       std::vector<int> parent(xs.size());
@@ -566,7 +570,8 @@ private:
     const std::size_t m = path.size();
     bool cyclic = m >= 4 && (path.front() - path.back()).norm() < r_link;
     for (int k : bound)
-      if (cyclic && distanceToSegment(corners_[std::size_t(k)].p, path.front(), path.back()) < 0.75 * r_clear) cyclic = false;
+      if (cyclic && distanceToSegment(corners_[std::size_t(k)].p, path.front(), path.back()) < 0.75 * r_clear)
+        cyclic = false;
 
     // Corners bound to this component, by split position along the path.
     std::vector<std::pair<double, int>> splits;
@@ -615,7 +620,8 @@ private:
         const V3 a = path[i] - path[(i + m - 2) % m], b = path[(i + 2) % m] - path[i];
         if (!(a.norm() > 0.0 && b.norm() > 0.0)) continue;
         bool near_corner = false;
-        for (const auto& sp : splits) near_corner = near_corner || (path[i] - corners_[std::size_t(sp.second)].p).norm() < r_bind;
+        for (const auto& sp : splits)
+          near_corner = near_corner || (path[i] - corners_[std::size_t(sp.second)].p).norm() < r_bind;
         if (!near_corner) turn[i] = -a.normalized().dot(b.normalized());  // > -cos_turn: sharper than the limit
       }
       std::vector<std::pair<double, int>> kinks;
@@ -770,7 +776,8 @@ private:
           dense.push_back(line.front());
           for (std::size_t j = 1; j < line.size(); ++j) {
             const int parts = std::max(1, int(std::ceil((line[j] - line[j - 1]).norm() / step)));
-            for (int q = 1; q <= parts; ++q) dense.push_back(line[j - 1] + (line[j] - line[j - 1]) * (double(q) / parts));
+            for (int q = 1; q <= parts; ++q)
+              dense.push_back(line[j - 1] + (line[j] - line[j - 1]) * (double(q) / parts));
           }
         }
         const detail::CellGrid near(dense, clear);
@@ -828,7 +835,8 @@ private:
       info->point_labels.assign(std::size_t(n0), {});
       for (std::size_t q = 0; q < corners_.size(); ++q)
         if (point_id[q] >= 0)
-          for (int l : corners_[q].labels) info->point_labels[std::size_t(point_id[q])].push_back(values_[std::size_t(l)]);
+          for (int l : corners_[q].labels)
+            info->point_labels[std::size_t(point_id[q])].push_back(values_[std::size_t(l)]);
       info->point_cell = point_cell;
       info->seeds = n_seeds_;
       info->seeds_dropped = n_dropped_;

@@ -68,12 +68,12 @@ namespace pss {
 
 /** \brief Options of complexFromLabels() (distances in units of the label spacing s). */
 struct LabelComplexOptions {
-  double h_factor = 2.5;           ///< h = h_factor x spacing of the cell (> 0)
-  int k_neighbors = 10;            ///< k of the spacing and of the PCA normals (>= 3)
-  int min_points = 10;             ///< fewest points per label (>= 4; fewer is an error)
-  double meet_distance = 2.0;      ///< labels meet where their points are closer than this (> 0)
-  double curve_spacing = 0.8;      ///< thinning distance of the curve samples (> 0; s is ~1.1 grid steps)
-  double patch_clearance = 0.75;   ///< patch samples keep this distance from the curves (>= 0)
+  double h_factor = 2.5;              ///< h = h_factor x spacing of the cell (> 0)
+  int k_neighbors = 10;               ///< k of the spacing and of the PCA normals (>= 3)
+  int min_points = 10;                ///< fewest points per label (>= 4; fewer is an error)
+  double meet_distance = 2.0;         ///< labels meet where their points are closer than this (> 0)
+  double curve_spacing = 0.8;         ///< thinning distance of the curve samples (> 0; s is ~1.1 grid steps)
+  double patch_clearance = 0.75;      ///< patch samples keep this distance from the curves (>= 0)
   double min_crease_angle_deg = 5.0;  ///< below this the two normals meet tangentially, in [0, 90)
   double corner_angle_deg = 60.0;  ///< a curve turning by more than this (in degrees) gets a 0-cell there, in (0, 180]
   int max_iterations = 50;         ///< cap of the curve and corner iterations (>= 1)
@@ -83,15 +83,16 @@ struct LabelComplexOptions {
 /** \brief What complexFromLabels() found. Label indices count the distinct labels in
  *  ascending order of their values. */
 struct LabelComplexInfo {
-  int points = 0, curves = 0, patches = 0;     ///< cell counts n0 / n1 / n2
-  std::vector<int> labels;                     ///< per label index: its value
-  std::vector<double> spacing;                 ///< per label index: its spacing s_L
-  std::vector<int> patch_cell;                 ///< per label index: its 2-cell
+  int points = 0, curves = 0, patches = 0;       ///< cell counts n0 / n1 / n2
+  std::vector<int> labels;                       ///< per label index: its value
+  std::vector<double> spacing;                   ///< per label index: its spacing s_L
+  std::vector<int> patch_cell;                   ///< per label index: its 2-cell
   std::vector<std::array<int, 2>> curve_labels;  ///< per 1-cell (id - n0): the two label values
-  std::vector<std::vector<int>> point_labels;  ///< per 0-cell: the label values meeting there (empty: a curve's free end)
-  std::vector<int> point_cell;                 ///< per input point: the 2-cell it is a sample of, -1 if dropped near a curve
-  int seeds = 0;                               ///< curve seeds tried
-  int seeds_dropped = 0;                       ///< seeds that did not converge onto an intersection
+  std::vector<std::vector<int>>
+      point_labels;             ///< per 0-cell: the label values meeting there (empty: a curve's free end)
+  std::vector<int> point_cell;  ///< per input point: the 2-cell it is a sample of, -1 if dropped near a curve
+  int seeds = 0;                ///< curve seeds tried
+  int seeds_dropped = 0;        ///< seeds that did not converge onto an intersection
 };
 
 /** \brief Builds a cell complex (validated, not built) from \a points (3 x N) with a label
