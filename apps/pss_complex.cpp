@@ -114,6 +114,10 @@ void printHelp() {
   std::snprintf(hf, sizeof(hf), "%g", dl.meet_distance);
   pss::tools::printOption(
       "    -meet M          = build from labels: two labels meet where their points are closer than M spacings", hf);
+  pss::tools::printOption(
+      "    -smooth P        = build from labels: passes of a majority vote over the nearest neighbours' labels "
+      "(cleans segmentation noise; erodes strips under ~2 spacings wide)",
+      std::to_string(dl.smoothing_passes));
   pss::tools::printOption("    -label_field L   = build from labels: the field holding the label of each point",
                           "label");
   print_info("    -cells           = render: colour each patch by its cell id (default: one colour)\n");
@@ -147,6 +151,9 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     s.labels.meet_distance = pss::tools::parsePositive(a, v);
   });
   parser.value("-label_field", [&](const std::string&, const std::string& v) { s.label_field = v; });
+  parser.value("-smooth", [&](const std::string& a, const std::string& v) {
+    s.labels.smoothing_passes = pss::tools::parseIntAtLeast(a, v, 0);
+  });
   parser.value("-threads", [&](const std::string& a, const std::string& v) { s.threads = pss::tools::parseIntAtLeast(a, v, 1); });
   parser.flag("-cells", [&] { s.cell_colours = true; });
   s.cam.addTo(parser);
@@ -291,7 +298,13 @@ int runBuildFromLabels(const Settings& s) {
   print_value("%d", info.seeds - info.seeds_dropped);
   print_info(" of ");
   print_value("%d", info.seeds);
-  print_info(" curve seeds on an intersection): n0 = ");
+  print_info(" curve seeds on an intersection");
+  if (o.smoothing_passes > 0) {
+    print_info(", ");
+    print_value("%d", info.relabelled);
+    print_info(" labels changed by the smoothing");
+  }
+  print_info("): n0 = ");
   print_value("%d", info.points);
   print_info(" points, n1 = ");
   print_value("%d", info.curves);

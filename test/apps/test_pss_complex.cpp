@@ -214,6 +214,7 @@ TEST_F(PssComplex, HelpListsTheOptionsWithTheirDefaults) {
                         "render complex.ply output.png",
                         "build labelled.{pcd,ply} complex.ply",
                         "-meet M",
+                        "-smooth P",
                         "-label_field L",
                         "(default: label)",
                         "-azimuth A",
@@ -383,9 +384,14 @@ TEST_F(PssComplex, BuildsFromALabelledCloud) {
                       1e-6);
   }
   // Another field name.
-  const Result r = run("build cube_seg.pcd OUT/s.ply -label_field seg -h_factor 3");
+  const Result r = run("build cube_seg.pcd OUT/s.ply -label_field seg -h_factor 3 -smooth 1");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("n0 = 8 points, n1 = 12 curves, n2 = 6 patches"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("0 labels changed by the smoothing"), std::string::npos) << r.out;
+  // The complex meshes.
+  const Result m = run("mesh OUT/s.ply OUT/m.ply");
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_TRUE(fs::exists(out_ / "m.ply"));
 }
 
 TEST_F(PssComplex, AllPointsFailingIsAnErrorWithoutOutput) {

@@ -422,6 +422,63 @@ TEST(LabelComplex, FandiskLabelledByItsMeshPatches) {
   EXPECT_LT(err[err.size() * 99 / 100], 0.5);
 }
 
+TEST(LabelComplex, SmoothingCleansMislabelledPointsNearTheEdges) {
+  // A segmentation's noise: 20 % of the points within 1.6 spacings of an edge take the label
+  // of the face across it.
+  const int n = 20;
+  Cloud cloud = cubeCloud(n);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int swapped = 0;
+  for (Eigen::Index i = 0; i < cloud.points.cols(); ++i) {
+    const V3 p = cloud.points.col(i);
+    const int a = cloud.labels[std::size_t(i)] / 2;
+    double best = 1e300;
+    int other = -1;
+    for (int b : {(a + 1) % 3, (a + 2) % 3})
+      for (int w = 0; w < 2; ++w)
+        if (std::abs(p(b) - w) < best) {
+          best = std::abs(p(b) - w);
+          other = 2 * b + w;
+        }
+    if (best < 1.6 / n && u(rng) < 0.2) {
+      cloud.labels[std::size_t(i)] = other;
+      ++swapped;
+    }
+  }
+  pss::LabelComplexOptions o;
+  pss::LabelComplexInfo raw, smooth;
+  const CellComplex a = pss::complexFromLabels(cloud.points, cloud.labels, o, &raw);
+  o.smoothing_passes = 2;
+  const CellComplex b = pss::complexFromLabels(cloud.points, cloud.labels, o, &smooth);
+  auto worst = [](const CellComplex& cc) {
+    double e = 0.0;
+    for (const pss::Cell& c : cc.cells())
+      if (c.dim < 2)
+        for (const pss::CellSample& p : c.samples) e = std::max(e, distanceToCubeEdges(p.position));
+    return e;
+  };
+  std::printf(
+      "%d of %ld labels swapped by an edge: without smoothing %d / %d / %d cells, curve error max %.3g s; "
+      "2 passes (%d changed): %d / %d / %d, curve error max %.3g s\n",
+      swapped, long(cloud.points.cols()), raw.points, raw.curves, raw.patches, worst(a) * n, smooth.relabelled,
+      smooth.points, smooth.curves, smooth.patches, worst(b) * n);
+  EXPECT_EQ(smooth.points, 8);
+  EXPECT_EQ(smooth.curves, 12);
+  EXPECT_EQ(smooth.patches, 6);
+  EXPECT_GT(smooth.relabelled, swapped / 2);
+  // The topology is restored, not the exact geometry: the mislabelled points the vote leaves
+  // (and the correct ones it flips next to them, near the crease the first rows of both faces
+  // are each other's nearest neighbours) lie up to 1.5 s off their label's plane and pull its
+  // fit; measured: curve samples within 1.3 s of the edges (without smoothing 1.4 s, and
+  // spurious cells). Bound 2 s (the band's width plus half a spacing).
+  EXPECT_LT(worst(b) * n, 2.0);
+  // The clean cube is left alone.
+  pss::LabelComplexInfo clean;
+  pss::complexFromLabels(cubeCloud(n).points, cubeCloud(n).labels, o, &clean);
+  EXPECT_EQ(clean.relabelled, 0);
+}
+
 TEST(LabelComplex, SameComplexForAnyThreadCount) {
   const Cloud cloud = cubeCloud(14, 0.2 / 14, 3);
   pss::LabelComplexOptions o1, o2;

@@ -59,23 +59,37 @@ public:
 
 private:
   Plane fitWith(const detail::CellGrid& grid, double h, const V3& y) const {
+    struct Entry {
+      int i;
+      double w;
+    };
+    std::vector<Entry> support;
+    const double inv2 = 1.0 / (h * h);
+    grid.forEachInBall(y, [&](int i, double d2) {
+      const double s = 1.0 - d2 * inv2;
+      const double w = s * s * s * s;
+      if (w > 0.0) support.push_back({i, w});
+    });
+    return fitWeighted(grid.points(), support, y);
+  }
+
+  template <typename Support>
+  Plane fitWeighted(const std::vector<V3>& p, const Support& support, const V3& y) const {
     Plane out;
     double W = 0.0;
     V3 m1 = V3::Zero();
     Eigen::Matrix3d nn = Eigen::Matrix3d::Zero();
     int count = 0;
-    const double inv2 = 1.0 / (h * h);
-    const std::vector<V3>& p = grid.points();
-    grid.forEachInBall(y, [&](int i, double d2) {
-      const double s = 1.0 - d2 * inv2;
-      const double w = s * s * s * s;
-      if (!(w > 0.0)) return;
+    for (std::size_t k = 0; k < support.size(); ++k) {
+      const double w = support[k].w;
+      if (!(w > 0.0)) continue;
+      const int i = support[k].i;
       const V3& n = normals_[std::size_t(i)];
       W += w;
       m1 += w * (p[std::size_t(i)] - y);
       nn.noalias() += w * n * n.transpose();
       ++count;
-    });
+    }
     if (count < 3 || !(W > 0.0)) return out;
     const SymmetricEigen3 e = eigenSymmetric3(nn / W);
     const double trace = e.values.sum();
@@ -157,26 +171,29 @@ public:
       if (!N.col(i).allFinite()) fail("normal " + std::to_string(i) + " is not finite");
       if (!(N.col(i).norm() > 0.0)) fail("normal " + std::to_string(i) + " is zero");
     }
+    threads_ = opt_.threads > 0 ? opt_.threads : omp_get_max_threads();
+    std::vector<int> given(labels);
+    if (opt_.smoothing_passes > 0) smoothLabels(given);
     std::map<int, int> count;
-    for (int l : labels) ++count[l];
+    for (int l : given) ++count[l];
     if (count.size() < 2)
       fail("the cloud has a single label (" + std::to_string(count.begin()->first) +
            "): a complex needs at least two labels meeting");
     for (const auto& [value, c] : count) {
       if (c < opt_.min_points)
-        fail("label " + std::to_string(value) + " has " + std::to_string(c) +
-             " points (at least min_points = " + std::to_string(opt_.min_points) + " are needed to fit its patch)");
+        fail("label " + std::to_string(value) + " has " + std::to_string(c) + " points" +
+             (relabelled_ > 0 ? " after the smoothing" : "") +
+             " (at least min_points = " + std::to_string(opt_.min_points) + " are needed to fit its patch)");
       label_index_[value] = int(values_.size());
       values_.push_back(value);
     }
     point_label_.resize(std::size_t(n));
     members_.resize(values_.size());
     for (Eigen::Index i = 0; i < n; ++i) {
-      const int l = label_index_[labels[std::size_t(i)]];
+      const int l = label_index_[given[std::size_t(i)]];
       point_label_[std::size_t(i)] = l;
       members_[std::size_t(l)].push_back(int(i));
     }
-    threads_ = opt_.threads > 0 ? opt_.threads : omp_get_max_threads();
   }
 
   CellComplex build(LabelComplexInfo* info) {
@@ -202,9 +219,50 @@ private:
     if (!(o.corner_angle_deg > 0.0 && o.corner_angle_deg <= 180.0)) fail("corner_angle_deg must be in (0, 180]");
     if (o.max_iterations < 1) fail("max_iterations must be at least 1");
     if (o.threads < 0) fail("threads must not be negative");
+    if (o.smoothing_passes < 0) fail("smoothing_passes must not be negative");
   }
 
   int labels() const { return int(values_.size()); }
+
+  /** Majority vote over each point and its k nearest neighbours (all labels), from the
+   *  labels of the previous pass: a point takes a label only when that label is strictly
+   *  more frequent than its own, ties to the smaller value. */
+  void smoothLabels(std::vector<int>& labels) {
+    std::vector<V3> pos(std::size_t(P_.cols()));
+    for (Eigen::Index i = 0; i < P_.cols(); ++i) pos[std::size_t(i)] = P_.col(i);
+    const int k = std::min(opt_.k_neighbors, int(pos.size()) - 1);
+    if (k < 1) return;
+    const NeighborGraph g = kNearestNeighborGraph(pos, k, threads_);
+    for (int pass = 0; pass < opt_.smoothing_passes; ++pass) {
+      std::vector<int> next(labels.size());
+      long long changed = 0;
+#pragma omp parallel for schedule(static) reduction(+ : changed) num_threads(threads_)
+      for (long long i = 0; i < (long long)labels.size(); ++i) {
+        std::vector<std::pair<int, int>> votes{{labels[std::size_t(i)], 1}};  // (label, count)
+        for (const int* j = g.begin(std::size_t(i)); j != g.end(std::size_t(i)); ++j) {
+          const int l = labels[std::size_t(*j)];
+          bool found = false;
+          for (auto& v : votes)
+            if (v.first == l) {
+              ++v.second;
+              found = true;
+            }
+          if (!found) votes.push_back({l, 1});
+        }
+        int best = labels[std::size_t(i)], best_count = votes[0].second;
+        for (const auto& v : votes)
+          if (v.second > best_count || (v.second == best_count && v.first < best && best != labels[std::size_t(i)])) {
+            best = v.first;
+            best_count = v.second;
+          }
+        next[std::size_t(i)] = best;
+        changed += best != labels[std::size_t(i)];
+      }
+      labels.swap(next);
+      relabelled_ += int(changed);
+      if (changed == 0) break;
+    }
+  }
 
   // Step 1: spacing, normals and surface per label.
   void perLabel() {
@@ -840,6 +898,7 @@ private:
       info->point_cell = point_cell;
       info->seeds = n_seeds_;
       info->seeds_dropped = n_dropped_;
+      info->relabelled = relabelled_;
     }
     return cc;
   }
@@ -861,7 +920,7 @@ private:
   std::vector<std::vector<V3>> samples_;   // per pair: thinned curve samples
   std::vector<Corner> corners_;
   std::vector<Piece> pieces_;
-  int n_seeds_ = 0, n_dropped_ = 0;
+  int n_seeds_ = 0, n_dropped_ = 0, relabelled_ = 0;
 };
 
 }  // namespace

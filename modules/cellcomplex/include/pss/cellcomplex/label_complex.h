@@ -5,6 +5,8 @@
  *  mesh_complex.h, math.md section 10).
  *
  *  Steps (all [recon]); s_L is the sample spacing of label L, distances below are in spacings:
+ *  0. optionally (smoothing_passes > 0) a majority vote of each point's k nearest neighbours
+ *     cleans isolated wrong labels;
  *  1. per label: its points; s_L = the median over its points of d_k sqrt(pi / k), d_k the
  *     distance to the k-th nearest point of the same label (k = k_neighbors; on a square grid
  *     of spacing s about 1.1 s, the mean edge length of its triangulation, as mesh_complex's
@@ -77,6 +79,11 @@ struct LabelComplexOptions {
   double min_crease_angle_deg = 5.0;  ///< below this the two normals meet tangentially, in [0, 90)
   double corner_angle_deg = 60.0;  ///< a curve turning by more than this (in degrees) gets a 0-cell there, in (0, 180]
   int max_iterations = 50;         ///< cap of the curve and corner iterations (>= 1)
+  /** Passes of label smoothing before anything else (0 = none): every point takes the
+   *  label held by strictly more of itself and its k_neighbors nearest points (all labels)
+   *  than its own, so that isolated mislabelled points near a boundary (a segmentation's
+   *  noise) do not pull the fits. It also erodes strips narrower than about two spacings. */
+  int smoothing_passes = 0;
   int threads = 0;                 ///< OpenMP threads, 0 = all; results do not depend on it
 };
 
@@ -93,6 +100,7 @@ struct LabelComplexInfo {
   std::vector<int> point_cell;  ///< per input point: the 2-cell it is a sample of, -1 if dropped near a curve
   int seeds = 0;                ///< curve seeds tried
   int seeds_dropped = 0;        ///< seeds that did not converge onto an intersection
+  int relabelled = 0;           ///< label changes made by the smoothing passes
 };
 
 /** \brief Builds a cell complex (validated, not built) from \a points (3 x N) with a label
