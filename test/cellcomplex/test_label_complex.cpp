@@ -47,7 +47,7 @@ Cloud fromLists(const std::vector<V3>& p, const std::vector<int>& l, const std::
 /** The unit cube's surface, an n x n grid per face at the cell centres (spacing 1 / n, no
  *  point on an edge), label = face id 0..5 (axis a = id / 2 at value id % 2); noise of
  *  standard deviation \a sigma along the face normal. */
-Cloud cubeCloud(int n, double sigma = 0.0, unsigned seed = 1) {
+Cloud cubeCloud(int n, double sigma = 0.0, unsigned seed = 1, int dense_face = -1) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, 1.0);
   std::vector<V3> p, nn;
@@ -55,12 +55,13 @@ Cloud cubeCloud(int n, double sigma = 0.0, unsigned seed = 1) {
   for (int a = 0; a < 3; ++a)
     for (int v = 0; v < 2; ++v) {
       const int b = (a + 1) % 3, c = (a + 2) % 3;
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
+      const int m = 2 * a + v == dense_face ? 2 * n : n;  // a face sampled twice as densely
+      for (int i = 0; i < m; ++i)
+        for (int j = 0; j < m; ++j) {
           V3 x, nrm = V3::Zero();
           x(a) = v;
-          x(b) = (i + 0.5) / n;
-          x(c) = (j + 0.5) / n;
+          x(b) = (i + 0.5) / m;
+          x(c) = (j + 0.5) / m;
           nrm(a) = v == 0 ? -1.0 : 1.0;
           if (sigma > 0.0) x += sigma * noise(rng) * nrm;
           p.push_back(x);
@@ -154,6 +155,27 @@ TEST(LabelComplex, CubeHasEightTwelveSixWithExactCornersAndEdges) {
       EXPECT_NEAR(f.point(b), t, 1e-9);
       EXPECT_NEAR(f.point(c), 0.4, 1e-9);
     }
+}
+
+TEST(LabelComplex, LabelsOfDifferentSpacing) {
+  // The top face twice as dense as the others: every pair is seeded from its denser label,
+  // the cells' supports follow their own spacing, the geometry stays exact.
+  const Cloud cloud = cubeCloud(10, 0.0, 1, 5);
+  pss::LabelComplexInfo info;
+  CellComplex cc = pss::complexFromLabels(cloud.points, cloud.labels, pss::LabelComplexOptions(), &info);
+  EXPECT_EQ(info.points, 8);
+  EXPECT_EQ(info.curves, 12);
+  EXPECT_EQ(info.patches, 6);
+  EXPECT_NEAR(info.spacing[5] / info.spacing[0], 0.5, 0.05);
+  EXPECT_NEAR(cc.cell(info.patch_cell[5]).h / cc.cell(info.patch_cell[0]).h, 0.5, 0.05);
+  for (const pss::Cell& c : cc.cells())
+    if (c.dim < 2)
+      for (const pss::CellSample& p : c.samples) EXPECT_LT(distanceToCubeEdges(p.position), 1e-9);
+  cc.build();
+  const CellProjection r = cc.project(V3(0.3, 1.02, 1.02));  // by the top face's edge y = 1
+  ASSERT_EQ(r.status, PointStatus::Ok);
+  EXPECT_EQ(r.dim, 1);
+  EXPECT_LT(distanceToCubeEdges(r.point), 1e-9);
 }
 
 TEST(LabelComplex, NoisyCubeCornersEdgesAndNormalJump) {
@@ -354,13 +376,13 @@ TEST(LabelComplex, FandiskLabelledByItsMeshPatches) {
       "fandisk from labels: %d points, %d curves, %d patches (mesh: %d / %d / %d) in %.0f ms; %d seeds, %d dropped\n",
       info.points, info.curves, info.patches, mi.points, mi.curves, mi.patches, build_ms, info.seeds,
       info.seeds_dropped);
-  // Measured: 22 / 33 / 12 against the mesh's 22 / 32 / 12. The one difference: near
-  // (0.46, 0.23, -0.1) the flat side patch narrows to a sliver ~1.5 mean edges wide between
-  // the crease to the curved bottom and the one to the back face, so those two labels come
-  // within meet_distance of each other; the labels see a triple point there (1.8 mean edges
-  // from the mesh's turning corner of that crease, which it replaces) and it also splits the
-  // curve along the back edge. The seeds dropped are pairs of nearly parallel sheets within
-  // meet_distance that do not intersect there (they run off).
+  // Measured: 21 / 31 / 12 against the mesh's 22 / 32 / 12. The one difference: the mesh's
+  // crease between the curved bottom and the flat side turns twice by more than 60 degrees
+  // (its 0-cells at (0.46, 0.225, -0.08) and (0.46, 0.164, -0.5)); the fitted curve turns
+  // sharply enough at the second only (a kink 0-cell 0.9 mean edges from the mesh's vertex),
+  // the first, where the flat side narrows to a sliver ~1.5 mean edges wide, is rounded over
+  // the chords of two curve samples. The seeds dropped are pairs of nearly parallel sheets
+  // within meet_distance that do not intersect there (the iteration runs off).
   EXPECT_EQ(info.patches, mi.patches);
   EXPECT_NEAR(info.points, mi.points, 2);
   EXPECT_NEAR(info.curves, mi.curves, 2);
@@ -380,12 +402,13 @@ TEST(LabelComplex, FandiskLabelledByItsMeshPatches) {
       "fandisk: %zu curve and point samples; distance to the sharp edges / mean edge %.4g: median %.3g, 95%% %.3g, "
       "max %.3g\n",
       d.size(), mean_edge, d[d.size() / 2], d[d.size() * 95 / 100], d.back());
-  // Measured: median 0.013, 95 % 0.073, max 0.86 (a sample by the sliver above). The mesh's
-  // creases are polylines of its vertices, the fitted curves the intersections of the MLS
-  // fits of the two sides: a few hundredths of an edge apart, except at corners.
+  // Measured: median 0.013, 95 % 0.073, max 0.27 (by the sliver above). The mesh's creases
+  // are polylines of its vertices, the fitted curves the intersections of the MLS fits of the
+  // two sides (bias of the curved patches, chords of the polyline): a few hundredths of an
+  // edge apart.
   EXPECT_LT(d[d.size() / 2], 0.05);
   EXPECT_LT(d[d.size() * 95 / 100], 0.2);
-  EXPECT_LT(d.back(), 1.5);
+  EXPECT_LT(d.back(), 0.6);
   // Corners where three labels meet lie on mesh corners.
   std::vector<double> dc;
   for (int i = 0; i < info.points; ++i) {
@@ -398,8 +421,8 @@ TEST(LabelComplex, FandiskLabelledByItsMeshPatches) {
   std::sort(dc.begin(), dc.end());
   std::printf("fandisk: %zu triple points; distance to the nearest mesh corner / mean edge: median %.3g, max %.3g\n",
               dc.size(), dc[dc.size() / 2], dc.back());
-  EXPECT_LT(dc[dc.size() / 2], 0.2);
-  EXPECT_LT(dc.back(), 2.5);
+  EXPECT_LT(dc[dc.size() / 2], 0.05);  // measured 0.015
+  EXPECT_LT(dc.back(), 0.3);           // measured 0.096
   // The complex builds and reproduces the vertices: every 4th projected.
   cc.build();
   Eigen::Matrix3Xd q(3, (m.vertices.cols() + 3) / 4);
@@ -480,8 +503,10 @@ TEST(LabelComplex, SmoothingCleansMislabelledPointsNearTheEdges) {
 }
 
 TEST(LabelComplex, SameComplexForAnyThreadCount) {
-  const Cloud cloud = cubeCloud(14, 0.2 / 14, 3);
+  // 64 x 64 per face: the per-label and per-seed loops run in parallel (from 4096 items).
+  const Cloud cloud = cubeCloud(64, 0.2 / 64, 3);
   pss::LabelComplexOptions o1, o2;
+  o1.smoothing_passes = o2.smoothing_passes = 1;
   o1.threads = 1;
   o2.threads = 2;
   const CellComplex a = pss::complexFromLabels(cloud.points, cloud.labels, o1);

@@ -224,6 +224,10 @@ private:
 
   int labels() const { return int(values_.size()); }
 
+  /** One thread for small work (a parallel region costs more than it saves there; the
+   *  results are the same for any thread count). */
+  int threadsFor(std::size_t items) const { return items < 4096 ? 1 : threads_; }
+
   /** Majority vote over each point and its k nearest neighbours (all labels), from the
    *  labels of the previous pass: a point takes a label only when that label is strictly
    *  more frequent than its own, ties to the smaller value. */
@@ -232,11 +236,11 @@ private:
     for (Eigen::Index i = 0; i < P_.cols(); ++i) pos[std::size_t(i)] = P_.col(i);
     const int k = std::min(opt_.k_neighbors, int(pos.size()) - 1);
     if (k < 1) return;
-    const NeighborGraph g = kNearestNeighborGraph(pos, k, threads_);
+    const NeighborGraph g = kNearestNeighborGraph(pos, k, threadsFor(pos.size()));
     for (int pass = 0; pass < opt_.smoothing_passes; ++pass) {
       std::vector<int> next(labels.size());
       long long changed = 0;
-#pragma omp parallel for schedule(static) reduction(+ : changed) num_threads(threads_)
+#pragma omp parallel for schedule(static) reduction(+ : changed) num_threads(threadsFor(labels.size()))
       for (long long i = 0; i < (long long)labels.size(); ++i) {
         std::vector<std::pair<int, int>> votes{{labels[std::size_t(i)], 1}};  // (label, count)
         for (const int* j = g.begin(std::size_t(i)); j != g.end(std::size_t(i)); ++j) {
@@ -274,7 +278,7 @@ private:
       std::vector<V3> pos(m.size());
       for (std::size_t i = 0; i < m.size(); ++i) pos[i] = P_.col(m[i]);
       const int k = std::min(opt_.k_neighbors, int(m.size()) - 1);
-      const NeighborGraph g = kNearestNeighborGraph(pos, k, threads_);
+      const NeighborGraph g = kNearestNeighborGraph(pos, k, threadsFor(pos.size()));
       std::vector<double> dk(m.size());
       for (std::size_t i = 0; i < m.size(); ++i) dk[i] = (pos[std::size_t(*(g.end(i) - 1))] - pos[i]).norm();
       std::nth_element(dk.begin(), dk.begin() + std::ptrdiff_t(dk.size() / 2), dk.end());
@@ -283,7 +287,7 @@ private:
         fail("label " + std::to_string(values_[std::size_t(l)]) + " has repeated points only (spacing 0)");
       spacing_[std::size_t(l)] = s;
       const bool given = N_.cols() > 0;
-#pragma omp parallel for schedule(static) num_threads(threads_)
+#pragma omp parallel for schedule(static) num_threads(threadsFor(m.size()))
       for (long long i = 0; i < (long long)m.size(); ++i) {
         V3 n = V3::Zero();
         if (given) {
@@ -304,10 +308,23 @@ private:
       for (std::size_t i = 0; i < m.size(); ++i) own[i] = normals_[std::size_t(m[i])];
       surfaces_.emplace_back(pos, std::move(own), opt_.h_factor * s);
     }
-    max_spacing_ = *std::max_element(spacing_.begin(), spacing_.end());
-    std::vector<V3> all(std::size_t(P_.cols()));
-    for (Eigen::Index i = 0; i < P_.cols(); ++i) all[std::size_t(i)] = P_.col(i);
-    global_ = std::make_unique<detail::CellGrid>(all, opt_.meet_distance * max_spacing_);
+    // Per label: its points in a grid of radius meet_distance x s_L and their box grown by
+    // that radius (each label is searched at its own scale: one sparse label does not make
+    // every query wide).
+    for (int l = 0; l < L; ++l) {
+      const std::vector<int>& m = members_[std::size_t(l)];
+      std::vector<V3> pos(m.size());
+      V3 lo = V3::Constant(kInf), hi = V3::Constant(-kInf);
+      for (std::size_t i = 0; i < m.size(); ++i) {
+        pos[i] = P_.col(m[i]);
+        lo = lo.cwiseMin(pos[i]);
+        hi = hi.cwiseMax(pos[i]);
+      }
+      const double r = opt_.meet_distance * spacing_[std::size_t(l)];
+      meet_grids_.push_back(std::make_unique<detail::CellGrid>(pos, r));
+      meet_lo_.push_back(lo - V3::Constant(r));
+      meet_hi_.push_back(hi + V3::Constant(r));
+    }
   }
 
   double pairSpacing(int pair) const {
@@ -370,19 +387,21 @@ private:
     for (Eigen::Index i = 0; i < n; ++i) {
       const int a = point_label_[std::size_t(i)];
       nearest.clear();
-      global_->forEachInBall(P_.col(i), [&](int j, double d2) {
-        const int b = point_label_[std::size_t(j)];
-        if (b == a) return;
-        const double r = meet * std::max(spacing_[std::size_t(a)], spacing_[std::size_t(b)]);
-        if (d2 >= r * r) return;
-        for (auto& e : nearest)
-          if (e.first == b) {
-            if (std::make_pair(d2, j) < e.second) e.second = {d2, j};
-            return;
-          }
-        nearest.push_back({b, {d2, j}});
-      });
-      std::sort(nearest.begin(), nearest.end());
+      const V3 x = P_.col(i);
+      // Label b is searched from the points of the denser label of the pair (ties: the
+      // smaller index), within meet_distance x the larger spacing: its own grid radius.
+      for (int b = 0; b < labels(); ++b) {
+        const double sa = spacing_[std::size_t(a)], sb = spacing_[std::size_t(b)];
+        if (b == a || sb < sa || (sb == sa && b < a)) continue;
+        if ((x.array() < meet_lo_[std::size_t(b)].array()).any() ||
+            (x.array() > meet_hi_[std::size_t(b)].array()).any())
+          continue;
+        std::pair<double, int> best(kInf, -1);
+        const std::vector<int>& mb = members_[std::size_t(b)];
+        meet_grids_[std::size_t(b)]->forEachInBall(
+            x, [&](int j, double d2) { best = std::min(best, std::make_pair(d2, mb[std::size_t(j)])); });
+        if (best.second >= 0) nearest.push_back({b, best});
+      }
       for (const auto& e : nearest) {
         const std::pair<int, int> key(std::min(a, e.first), std::max(a, e.first));
         auto [it, inserted] = pair_id.emplace(key, int(pairs_.size()));
@@ -392,7 +411,7 @@ private:
     }
     std::vector<V3> moved(seeds.size());
     std::vector<char> ok(seeds.size(), 0);
-#pragma omp parallel for schedule(dynamic, 64) num_threads(threads_)
+#pragma omp parallel for schedule(dynamic, 64) num_threads(threadsFor(seeds.size() * 16))
     for (long long k = 0; k < (long long)seeds.size(); ++k) {
       const int p = seeds[std::size_t(k)].first;
       const double s = pairSpacing(p);
@@ -423,15 +442,15 @@ private:
     std::map<std::array<int, 3>, std::vector<V3>> candidates;
     for (std::size_t p = 0; p < pairs_.size(); ++p) {
       const int a = pairs_[p][0], b = pairs_[p][1];
-      const double s = pairSpacing(int(p));
       for (const V3& x : samples_[p]) {
-        std::set<int> near;
-        global_->forEachInBall(x, [&](int j, double d2) {
-          const int c = point_label_[std::size_t(j)];
-          if (c == a || c == b) return;
-          const double r = meet * std::max(s, spacing_[std::size_t(c)]);
-          if (d2 < r * r) near.insert(c);
-        });
+        std::vector<int> near;
+        for (int c = 0; c < labels(); ++c) {
+          if (c == a || c == b) continue;
+          if ((x.array() < meet_lo_[std::size_t(c)].array()).any() ||
+              (x.array() > meet_hi_[std::size_t(c)].array()).any())
+            continue;
+          if (meet_grids_[std::size_t(c)]->anyInBall(x)) near.push_back(c);
+        }
         for (int c : near) {
           std::array<int, 3> t{a, b, c};
           std::sort(t.begin(), t.end());
@@ -912,10 +931,10 @@ private:
   std::vector<int> point_label_;
   std::vector<std::vector<int>> members_;
   std::vector<double> spacing_;
-  double max_spacing_ = 0.0;
   std::vector<V3> normals_;
   std::vector<LabelSurface> surfaces_;
-  std::unique_ptr<detail::CellGrid> global_;
+  std::vector<std::unique_ptr<detail::CellGrid>> meet_grids_;  // per label, radius meet_distance x s_L
+  std::vector<V3> meet_lo_, meet_hi_;                          // per label: its box grown by that radius
   std::vector<std::array<int, 2>> pairs_;  // label index pairs, smaller first
   std::vector<std::vector<V3>> samples_;   // per pair: thinned curve samples
   std::vector<Corner> corners_;

@@ -18,7 +18,9 @@
  *     at y, the centroid c(y) and normal n(y) (smallest eigenvector of the covariance) with
  *     weights theta(|y - p| / h_L), poly4, h_L = h_factor s_L (math.md section 2);
  *  2. curves: a point p of label A whose nearest point q of label B lies within
- *     meet_distance x max(s_A, s_B) seeds the pair (A, B) at (p + q) / 2. A seed moves to the
+ *     meet_distance x s_B seeds the pair (A, B) at (p + q) / 2, for s_A <= s_B (the denser
+ *     label's points seed; equal spacings: the smaller label index; every label is searched
+ *     at its own scale, so a sparse label does not widen every search). A seed moves to the
  *     intersection of the two label surfaces: at y both local planes (c_A(y), n_A(y)) and
  *     (c_B(y), n_B(y)) are fitted and y moves to the nearest point of their line of
  *     intersection, until the step is below 1e-12 h (one step on planes: exact creases; the
@@ -29,7 +31,7 @@
  *     is dropped. The curve samples are thinned greedily (seed order) to curve_spacing x s
  *     apart;
  *  3. corners: a curve sample of (A, B) with a point of a third label C within
- *     meet_distance x s is a candidate of the triple (A, B, C); the candidates of a triple are
+ *     meet_distance x s_C is a candidate of the triple (A, B, C); the candidates of a triple are
  *     clustered (links of 2 meet_distance x s) and each cluster moves to the intersection of
  *     the three surfaces (the least-squares point of the local planes, refitted until the
  *     step is below 1e-12 h); corners closer than one spacing are merged and refitted with
