@@ -14,9 +14,12 @@
  *     and its k same-label neighbours, so that no normal is smeared across a crease. A label
  *     with fewer than min_points points is an error (InvalidInputError naming it): a patch
  *     that small cannot be fitted, and silently dropping it would open a hole in the complex.
- *     The label surface used below is the point set surface of the label's points alone:
- *     at y, the centroid c(y) and normal n(y) (smallest eigenvector of the covariance) with
- *     weights theta(|y - p| / h_L), poly4, h_L = h_factor s_L (math.md section 2);
+ *     The label surface used below is the point set surface of the label's points alone
+ *     (math.md section 2): at y, the centroid c(y) with weights theta(|y - p| / h_L), poly4,
+ *     h_L = h_factor s_L, and the normal n(y) = the dominant eigenvector of the weighted
+ *     sum of n_i n_i^T of the points' normals (variant (b1): next to a crease the support is
+ *     a strip of a few rows, whose position covariance under noise is nearly that of a line);
+ *     where fewer than 3 points are within h_L (the tip of a narrow label) with 2 h_L;
  *  2. curves: a point p of label A whose nearest point q of label B lies within
  *     meet_distance x s_B seeds the pair (A, B) at (p + q) / 2, for s_A <= s_B (the denser
  *     label's points seed; equal spacings: the smaller label index; every label is searched
