@@ -208,27 +208,10 @@ INSTANTIATE_TEST_SUITE_P(Table, PssComplexBadInput, ::testing::ValuesIn(kBadCase
 TEST_F(PssComplex, HelpListsTheOptionsWithTheirDefaults) {
   const Result r = run("-h");
   EXPECT_EQ(r.code, 0);
-  for (const char* o : {"build mesh.{off,ply} complex.ply",
-                        "project complex.ply query.{pcd,ply}",
-                        "mesh complex.ply output.{ply,vtk,obj}",
-                        "render complex.ply output.png",
-                        "build labelled.{pcd,ply} complex.ply",
-                        "-meet M",
-                        "-smooth P",
-                        "-label_field L",
-                        "(default: label)",
-                        "-azimuth A",
-                        "-width W",
-                        "-cells",
-                        "-angle A",
-                        "(default: 30)",
-                        "-corner_angle C",
-                        "(default: 60)",
-                        "-h_factor F",
-                        "(default: 2.5)",
-                        "-threads N",
-                        "-ascii",
-                        "Exit status"})
+  for (const char* o : {"build mesh.{off,ply} complex.ply", "project complex.ply query.{pcd,ply}", "mesh complex.ply output.{ply,vtk,obj}",
+                        "render complex.ply output.png", "-azimuth A", "-width W", "-cells", "-angle A",
+                        "(default: 30)", "-corner_angle C", "(default: 60)", "-h_factor F", "(default: 2.5)",
+                        "-threads N", "-ascii", "Exit status"})
     EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
@@ -364,6 +347,14 @@ TEST_F(PssComplex, BuildsFromAPlyMesh) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("n0 = 8 points, n1 = 12 curves, n2 = 6 patches"), std::string::npos) << r.out;
   EXPECT_EQ(pss::io::loadCellComplex((out_ / "c.ply").string()).size(), 26);
+}
+
+TEST_F(PssComplex, HelpListsTheLabelledBuild) {
+  const Result r = run("-h");
+  EXPECT_EQ(r.code, 0);
+  for (const char* o : {"build labelled.{pcd,ply} complex.ply", "-meet M", "(default: 2)", "-smooth P", "(default: 0)",
+                        "-label_field L", "(default: label)"})
+    EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
 TEST_F(PssComplex, BuildsFromALabelledCloud) {
