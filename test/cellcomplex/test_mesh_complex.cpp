@@ -464,13 +464,12 @@ TEST(ComplexMesh, FandiskMeshStatistics) {
 
 namespace {
 
-TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) {
-  // 270 degrees of the unit cylinder, z in [0, 1] (36 x 8 quads): its normals turn by 270
-  // degrees, so it is a height field over no plane; its open boundary makes 4 corners, 4
-  // curves and 1 patch, one loop. Meshed in its meshless parametrisation it must stay a
-  // surface: every edge in at most two triangles, the open edges on the curves, the area and
-  // the normals the cylinder's up to the chords and the bias of the projection.
-  const int segments = 36, rows = 8;
+// 270 degrees of the unit cylinder, z in [0, 1] (segments x rows quads): its normals turn by
+// 270 degrees, so it is a height field over no plane; its open boundary makes 4 corners, 4
+// curves and 1 patch, one loop. Meshed in its meshless parametrisation it must stay a surface:
+// every edge in at most two triangles, the open edges on the curves, the area and the normals
+// the cylinder's up to the chords and the bias of the projection.
+void checkWrappedPatch(int segments, int rows) {
   const double span = 1.5 * kPi;
   Mesh m;
   for (int r = 0; r < rows; ++r)
@@ -516,8 +515,13 @@ TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) {
     over += e.second > 2;
     // An open edge must run along the boundary: both its vertices on curves or corners.
     if (e.second == 1 && (cc.cell(out.vertex_cell[std::size_t(e.first.first)]).dim == 2 ||
-                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
+                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2)) {
       ++open_inside;
+      if (std::getenv("PSS_DEBUG_OPEN")) {
+        const V3 a = out.vertices.col(e.first.first), b = out.vertices.col(e.first.second);
+        std::printf("  open edge at angle %.2f deg, z %.3f\n", std::atan2(0.5 * (a + b).y(), 0.5 * (a + b).x()) * 180 / kPi, 0.5 * (a + b).z());
+      }
+    }
   }
   std::printf(
       "wrapped patch: %ld triangles (input %zu), area %.4f (cylinder %.4f), worst radial offset %.4f, "
@@ -532,11 +536,20 @@ TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) {
   // the area is 1 - (7.5 deg)^2 / 24 = 0.9993 of the cylinder's, 1% less for the radius.
   // Without the flips on the surface the parametrisation's shear gave triangles across two
   // segments: normals off by 4.4 degrees on average, 8.8 at worst.
+  // The finer mesh has finer chords and a smaller bias: the same bounds hold.
   EXPECT_LT(mean_normal, 2.0);
   EXPECT_LT(worst_normal, 3.75 + 2.8);
   EXPECT_NEAR(area, span, 0.011 * span);
   EXPECT_LT(worst_radius, 0.01);
 }
+
+TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) { checkWrappedPatch(36, 8); }
+
+// The same with 21 371 vertices: the parametrisation's neighbour search is a grid search and the
+// Delaunay triangulation walks to its cavities (about a second here), so a
+// large steep patch is parametrised too (it fell back to the plane above 20 000 vertices when
+// the search was quadratic).
+TEST(ComplexMesh, LargeWrappedPatchMeshedInItsParametrisation) { checkWrappedPatch(300, 70); }
 
 }  // namespace
 
@@ -584,8 +597,13 @@ TEST(ComplexMesh, ConcaveBoundaryIsNotBridged) {
   for (const auto& e : uses) {
     over += e.second > 2;
     if (e.second == 1 && (cc.cell(out.vertex_cell[std::size_t(e.first.first)]).dim == 2 ||
-                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2))
+                          cc.cell(out.vertex_cell[std::size_t(e.first.second)]).dim == 2)) {
       ++open_inside;
+      if (std::getenv("PSS_DEBUG_OPEN")) {
+        const V3 a = out.vertices.col(e.first.first), b = out.vertices.col(e.first.second);
+        std::printf("  open edge at angle %.2f deg, z %.3f\n", std::atan2(0.5 * (a + b).y(), 0.5 * (a + b).x()) * 180 / kPi, 0.5 * (a + b).z());
+      }
+    }
   }
   std::printf(
       "L patch: %ld triangles, area %.12f, %d in the notch, %d over-used edges, %d open edges off the boundary\n",

@@ -9,9 +9,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <map>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -20,9 +22,11 @@ namespace {
 
 struct Tri {
   std::array<int, 3> v;
-  Eigen::Vector2d centre;
-  double r2;
+  std::array<int, 3> nb = {-1, -1, -1};  // the triangle across edge (v[k], v[k + 1]), -1 if none
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  double r2 = 0.0;
   bool alive = true;
+  bool flat = false;  // collinear corners: no circumcircle, never in a cavity, not output
 };
 
 bool circumcircle(const std::vector<Eigen::Vector2d>& p, const std::array<int, 3>& t, Eigen::Vector2d& c, double& r2) {
@@ -37,7 +41,13 @@ bool circumcircle(const std::vector<Eigen::Vector2d>& p, const std::array<int, 3
   return true;
 }
 
-/** Bowyer-Watson Delaunay triangulation of \a pts (counter-clockwise triangles). */
+/** Bowyer-Watson Delaunay triangulation of \a pts (counter-clockwise triangles), points
+ *  inserted in their order. The triangle holding a new point is found by walking across edges
+ *  from the last triangle made, and the cavity (the triangles whose circumcircle holds the
+ *  point) grows from it across edges; a walk that does not end, or a start whose circumcircle
+ *  does not hold the point, falls back to a scan of all triangles. About O(n sqrt n) for
+ *  points in a coherent order (a patch's samples) instead of the O(n^2) of scanning every
+ *  triangle for every point (a patch of 25 000 vertices took minutes). */
 std::vector<std::array<int, 3>> delaunay(std::vector<Eigen::Vector2d> pts) {
   const int n = int(pts.size());
   std::vector<std::array<int, 3>> out;
@@ -53,40 +63,111 @@ std::vector<std::array<int, 3>> delaunay(std::vector<Eigen::Vector2d> pts) {
   pts.push_back(mid + Eigen::Vector2d(20 * span, -20 * span));
   pts.push_back(mid + Eigen::Vector2d(0, 20 * span));
   std::vector<Tri> tris;
-  auto add = [&](int a, int b, int c) {
+  tris.reserve(std::size_t(8) * std::size_t(n) + 16);
+  const auto cross = [&](int a, int b, const Eigen::Vector2d& q) {
+    const Eigen::Vector2d ab = pts[std::size_t(b)] - pts[std::size_t(a)], aq = q - pts[std::size_t(a)];
+    return ab.x() * aq.y() - ab.y() * aq.x();
+  };
+  const auto make = [&](int a, int b, int c) {  // counter-clockwise (a, b, c)
     Tri t;
     t.v = {a, b, c};
-    const Eigen::Vector2d ab = pts[std::size_t(b)] - pts[std::size_t(a)], ac = pts[std::size_t(c)] - pts[std::size_t(a)];
-    if (ab.x() * ac.y() - ab.y() * ac.x() < 0) std::swap(t.v[1], t.v[2]);
-    if (!circumcircle(pts, t.v, t.centre, t.r2)) return;
+    t.flat = !circumcircle(pts, t.v, t.centre, t.r2);
     tris.push_back(t);
+    return int(tris.size()) - 1;
   };
-  add(n, n + 1, n + 2);
+  const auto inCircle = [&](const Tri& t, const Eigen::Vector2d& q) {
+    return !t.flat && (q - t.centre).squaredNorm() < t.r2 * (1.0 - 1e-12);
+  };
+  {
+    int a = n, b = n + 1, c = n + 2;
+    if (cross(a, b, pts[std::size_t(c)]) < 0) std::swap(b, c);
+    make(a, b, c);
+  }
+  int last = 0;
+  std::vector<int> cavity, stack;
+  std::vector<std::array<int, 3>> edges;  // boundary edges of the cavity: a, b, the triangle outside (-1: none)
+  std::vector<char> in_cavity;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector2d& q = pts[std::size_t(i)];
-    std::map<std::pair<int, int>, int> boundary;  // directed edges of the cavity
-    for (Tri& t : tris) {
-      if (!t.alive) continue;
-      if ((q - t.centre).squaredNorm() < t.r2 * (1.0 - 1e-12)) {
-        t.alive = false;
-        for (int k = 0; k < 3; ++k) {
-          const int a = t.v[std::size_t(k)], b = t.v[std::size_t((k + 1) % 3)];
-          auto it = boundary.find({b, a});
-          if (it != boundary.end()) boundary.erase(it);
-          else boundary[{a, b}] = 1;
+    // Locate: walk towards q across the edges it lies beyond.
+    int t = last;
+    if (!tris[std::size_t(t)].alive) t = -1;
+    for (std::size_t steps = 0; t >= 0; ++steps) {
+      if (steps > tris.size()) {
+        t = -1;
+        break;
+      }
+      const Tri& tr = tris[std::size_t(t)];
+      int next = -2;
+      for (int k = 0; k < 3; ++k)
+        if (cross(tr.v[std::size_t(k)], tr.v[std::size_t((k + 1) % 3)], q) < 0.0) {
+          next = tr.nb[std::size_t(k)];
+          break;
         }
+      if (next == -2) break;  // q is inside or on t
+      t = next;               // -1: outside the super-triangle (cannot happen)
+    }
+    if (t < 0 || !inCircle(tris[std::size_t(t)], q)) {
+      t = -1;
+      for (std::size_t k = 0; k < tris.size(); ++k)
+        if (tris[k].alive && inCircle(tris[k], q)) {
+          t = int(k);
+          break;
+        }
+      if (t < 0) continue;  // on no circumcircle (a duplicate point): skipped
+    }
+    // The cavity, grown across edges from t.
+    cavity.clear();
+    stack.assign(1, t);
+    in_cavity.resize(tris.size(), 0);
+    in_cavity[std::size_t(t)] = 1;
+    while (!stack.empty()) {
+      const int c = stack.back();
+      stack.pop_back();
+      cavity.push_back(c);
+      for (int k = 0; k < 3; ++k) {
+        const int o = tris[std::size_t(c)].nb[std::size_t(k)];
+        if (o < 0 || in_cavity[std::size_t(o)] || !inCircle(tris[std::size_t(o)], q)) continue;
+        in_cavity[std::size_t(o)] = 1;
+        stack.push_back(o);
       }
     }
-    for (const auto& e : boundary) add(e.first.first, e.first.second, i);
-    if (tris.size() > 4 * std::size_t(n) + 64) {  // compact
-      std::vector<Tri> keep;
-      for (const Tri& t : tris)
-        if (t.alive) keep.push_back(t);
-      tris.swap(keep);
+    edges.clear();
+    for (int c : cavity) {
+      const Tri& tr = tris[std::size_t(c)];
+      for (int k = 0; k < 3; ++k) {
+        const int o = tr.nb[std::size_t(k)];
+        if (o >= 0 && in_cavity[std::size_t(o)]) continue;
+        edges.push_back({tr.v[std::size_t(k)], tr.v[std::size_t((k + 1) % 3)], o});
+      }
     }
+    for (int c : cavity) {
+      tris[std::size_t(c)].alive = false;
+      in_cavity[std::size_t(c)] = 0;
+    }
+    // New triangles (a, b, q), in the order of their edges (a, b) as before.
+    std::sort(edges.begin(), edges.end());
+    const std::size_t first = tris.size();
+    for (const auto& e : edges) {
+      const int id = make(e[0], e[1], i);
+      tris[std::size_t(id)].nb[0] = e[2];
+      if (e[2] >= 0) {
+        Tri& o = tris[std::size_t(e[2])];
+        for (int k = 0; k < 3; ++k)
+          if (o.v[std::size_t(k)] == e[1] && o.v[std::size_t((k + 1) % 3)] == e[0]) o.nb[std::size_t(k)] = id;
+      }
+    }
+    // Among the new triangles: edge (b, q) of (a, b, q) borders (b, c, q), edge (q, a) borders (x, a, q).
+    for (std::size_t u = first; u < tris.size(); ++u)
+      for (std::size_t w = first; w < tris.size(); ++w) {
+        if (tris[w].v[0] == tris[u].v[1]) tris[u].nb[1] = int(w);
+        if (tris[w].v[1] == tris[u].v[0]) tris[u].nb[2] = int(w);
+      }
+    last = int(tris.size()) - 1;
+    in_cavity.resize(tris.size(), 0);
   }
   for (const Tri& t : tris)
-    if (t.alive && t.v[0] < n && t.v[1] < n && t.v[2] < n) out.push_back(t.v);
+    if (t.alive && !t.flat && t.v[0] < n && t.v[1] < n && t.v[2] < n) out.push_back(t.v);
   return out;
 }
 
@@ -190,14 +271,46 @@ bool floaterParameters(const std::vector<Eigen::Vector3d>& pts, std::size_t n_lo
     uv[k] = Eigen::Vector2d(std::cos(kTwoPi * arc[k] / total), std::sin(kTwoPi * arc[k] / total));
   const std::size_t m = n - n_loop;
   if (m == 0) return true;
-  // Nearest neighbours by brute force (the caller bounds the vertex count).
+  // The 8 nearest neighbours, from a uniform grid of cells about the loop's mean edge length,
+  // searched in shells of cells around the vertex's cell until the 8th candidate is nearer
+  // than every unvisited cell; candidates ordered by (squared distance, index), so the
+  // neighbours are those of a brute-force search.
   const int kNeighbours = 8;
   std::vector<std::vector<std::pair<int, double>>> adj(n);
   std::vector<std::pair<double, int>> cand;
+  Eigen::Vector3d lo = pts[0], hi = pts[0];
+  for (const auto& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  const double extent = (hi - lo).maxCoeff();
+  // About two vertices a cell on a surface; never more than 2^20 cells an axis.
+  const double cell = std::max({total / double(n_loop), extent / double(1 << 20), 1e-300});
+  const auto key = [&](long x, long y, long z) { return (std::uint64_t(x) << 42) | (std::uint64_t(y) << 21) | std::uint64_t(z); };
+  const auto coord = [&](const Eigen::Vector3d& p, int a) { return long(std::floor((p(a) - lo(a)) / cell)); };
+  std::unordered_map<std::uint64_t, std::vector<int>> grid;
+  long span[3];
+  for (int a = 0; a < 3; ++a) span[a] = coord(hi, a);
+  for (std::size_t j = 0; j < n; ++j) grid[key(coord(pts[j], 0), coord(pts[j], 1), coord(pts[j], 2))].push_back(int(j));
+  const long max_shell = std::max({span[0], span[1], span[2]}) + 1;
   for (std::size_t i = 0; i < n; ++i) {
     cand.clear();
-    for (std::size_t j = 0; j < n; ++j)
-      if (j != i) cand.emplace_back((pts[j] - pts[i]).squaredNorm(), int(j));
+    const long cx = coord(pts[i], 0), cy = coord(pts[i], 1), cz = coord(pts[i], 2);
+    const std::size_t want = std::min<std::size_t>(kNeighbours, n - 1);
+    for (long r = 0; r <= max_shell; ++r) {
+      for (long x = cx - r; x <= cx + r; ++x)
+        for (long y = cy - r; y <= cy + r; ++y)
+          for (long z = cz - r; z <= cz + r; ++z) {
+            if (std::max({std::abs(x - cx), std::abs(y - cy), std::abs(z - cz)}) != r) continue;  // the shell only
+            if (x < 0 || y < 0 || z < 0 || x > span[0] || y > span[1] || z > span[2]) continue;
+            const auto it = grid.find(key(x, y, z));
+            if (it == grid.end()) continue;
+            for (int j : it->second)
+              if (std::size_t(j) != i) cand.emplace_back((pts[std::size_t(j)] - pts[i]).squaredNorm(), j);
+          }
+      if (cand.size() >= want) {
+        std::nth_element(cand.begin(), cand.begin() + long(want - 1), cand.end());
+        const double reach = double(r) * cell;  // every unvisited vertex is at least this far
+        if (cand[want - 1].first <= reach * reach) break;
+      }
+    }
     const std::size_t k = std::min<std::size_t>(kNeighbours, cand.size());
     std::partial_sort(cand.begin(), cand.begin() + long(k), cand.end());
     for (std::size_t a = 0; a < k; ++a) {
@@ -385,9 +498,7 @@ ComplexMesh meshCellComplex(const CellComplex& cc) {
       std::sort(all.begin(), all.end());
       if (all != std::vector<int>(ids.begin(), ids.begin() + long(n_boundary))) loops.clear();
     }
-    // The parametrisation's neighbour search is quadratic: up to 20 000 vertices (0.4 s).
-    const std::size_t kMaxParametrised = 20000;
-    if (min_cos < kHeightFieldCos && loops.size() == 1 && ids.size() <= kMaxParametrised) {
+    if (min_cos < kHeightFieldCos && loops.size() == 1) {
       const std::vector<int>& loop = loops[0];
       {
         std::vector<int> order = loop;

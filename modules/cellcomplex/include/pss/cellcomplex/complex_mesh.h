@@ -13,8 +13,8 @@
  *  loops (chained at their end points), its centroid lies inside them in that plane (even-odd): a
  *  Delaunay triangle across a concave stretch of the boundary is not on the patch even where its
  *  centroid projects onto it. A patch steeper than 70 degrees over the better plane (somewhere an
- *  interior normal more than 70 degrees from its axis), bounded by one loop and of at most 20 000
- *  vertices is triangulated instead in a meshless parametrisation [Floater and Reimers 2001]: the
+ *  interior normal more than 70 degrees from its axis) and bounded by one loop is triangulated
+ *  instead in a meshless parametrisation [Floater and Reimers 2001]: the
  *  loop on the unit circle by chord length, every interior vertex the distance-weighted mean of
  *  its 8 nearest neighbours (a patch whose normals turn by more than 90 degrees, as one of the
  *  fandisk's), then edges flipped towards the Delaunay criterion measured on the surface. So a
