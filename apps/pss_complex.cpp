@@ -250,6 +250,23 @@ void printByDimension(const std::size_t count[3]) {
   print_info(" on points");
 }
 
+/** Prints ": n0 = P points, n1 = C curves, n2 = Q patches" and writes the complex atomically. */
+void printCountsAndSave(const Settings& s, const pss::CellComplex& cc, int n0, int n1, int n2) {
+  print_info(": n0 = ");
+  print_value("%d", n0);
+  print_info(" points, n1 = ");
+  print_value("%d", n1);
+  print_info(" curves, n2 = ");
+  print_value("%d", n2);
+  print_info(" patches\n");
+  pss::io::SaveCellComplexOptions so;
+  so.binary = !s.ascii;
+  TicToc tt;
+  tt.tic();
+  pss::io::saveCellComplex(s.output, cc, so);
+  pss::tools::printSaved(s.output, tt.toc(), std::to_string(cc.size()) + " cells");
+}
+
 int countDim(const pss::CellComplex& cc, int dim) {
   int n = 0;
   for (const pss::Cell& c : cc.cells()) n += c.dim == dim;
@@ -344,19 +361,8 @@ int runBuildFromLabels(const Settings& s) {
     print_value("%d", info.relabelled);
     print_info(" labels changed by the smoothing");
   }
-  print_info("): n0 = ");
-  print_value("%d", info.points);
-  print_info(" points, n1 = ");
-  print_value("%d", info.curves);
-  print_info(" curves, n2 = ");
-  print_value("%d", info.patches);
-  print_info(" patches\n");
-  pss::io::SaveCellComplexOptions so;
-  so.binary = !s.ascii;
-  TicToc tt;
-  tt.tic();
-  pss::io::saveCellComplex(s.output, cc, so);
-  pss::tools::printSaved(s.output, tt.toc(), std::to_string(cc.size()) + " cells");
+  print_info(")");
+  printCountsAndSave(s, cc, info.points, info.curves, info.patches);
   return 0;
 }
 
@@ -386,18 +392,8 @@ int runBuild(const Settings& s) {
   print_value("%g", s.mesh.sharp_angle_deg);
   print_info(" deg, ");
   print_value("%zu", info.sharp_edges.size());
-  print_info(" sharp edges): n0 = ");
-  print_value("%d", info.points);
-  print_info(" points, n1 = ");
-  print_value("%d", info.curves);
-  print_info(" curves, n2 = ");
-  print_value("%d", info.patches);
-  print_info(" patches\n");
-  pss::io::SaveCellComplexOptions so;
-  so.binary = !s.ascii;
-  tt.tic();
-  pss::io::saveCellComplex(s.output, cc, so);
-  pss::tools::printSaved(s.output, tt.toc(), std::to_string(cc.size()) + " cells");
+  print_info(" sharp edges)");
+  printCountsAndSave(s, cc, info.points, info.curves, info.patches);
   return 0;
 }
 
@@ -721,19 +717,8 @@ int runTrim(const Settings& s) {
   print_value("%d", info.outside_samples);
   print_info(" outside, ");
   print_value("%d", info.dropped_samples);
-  print_info(" on the curve (dropped); n0 = ");
-  print_value("%d", countDim(out, 0));
-  print_info(", n1 = ");
-  print_value("%d", countDim(out, 1));
-  print_info(", n2 = ");
-  print_value("%d", countDim(out, 2));
-  print_info("\n");
-  pss::io::SaveCellComplexOptions so;
-  so.binary = !s.ascii;
-  TicToc tt;
-  tt.tic();
-  pss::io::saveCellComplex(s.output, out, so);
-  pss::tools::printSaved(s.output, tt.toc(), std::to_string(out.size()) + " cells");
+  print_info(" on the curve (dropped)");
+  printCountsAndSave(s, out, countDim(out, 0), countDim(out, 1), countDim(out, 2));
   return 0;
 }
 

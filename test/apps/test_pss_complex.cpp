@@ -427,7 +427,7 @@ TEST_F(PssComplex, TrimsTheCubesTopFaceByACircle) {
   Result r = run("trim cube8.ply circle.pcd OUT/hole.ply -keep outside");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(pss::test::readFile(dir_ / "cube8.ply"), before);
-  EXPECT_NE(r.out.find("n0 = 8, n1 = 13, n2 = 6"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("n0 = 8 points, n1 = 13 curves, n2 = 6 patches"), std::string::npos) << r.out;
   const pss::CellComplex cube = pss::io::loadCellComplex((dir_ / "cube8.ply").string());
   pss::CellComplex hole = pss::io::loadCellComplex((out_ / "hole.ply").string());
   ASSERT_EQ(hole.size(), cube.size() + 1);
@@ -460,7 +460,7 @@ TEST_F(PssComplex, TrimsTheCubesTopFaceByACircle) {
   ASSERT_EQ(on_top.dim, 2);
   r = run("trim cube8.ply circle.pcd OUT/both.ply -keep both -patch " + std::to_string(on_top.cell));
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("n0 = 8, n1 = 13, n2 = 7"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("n0 = 8 points, n1 = 13 curves, n2 = 7 patches"), std::string::npos) << r.out;
 }
 
 }  // namespace

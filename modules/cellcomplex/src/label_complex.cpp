@@ -7,6 +7,7 @@
 #include <pss/common/symmetric_eigen.h>
 
 #include "cell_grid.h"
+#include "complex_assembly.h"
 
 #include <omp.h>
 
@@ -890,13 +891,7 @@ private:
       c.samples.emplace_back(corners_[q].p);
       c.h = opt_.h_factor * corners_[q].s;
     }
-    for (int k = 0; k < n1; ++k)
-      for (int b : cells[std::size_t(n0 + k)].boundary)
-        cells[std::size_t(b)].h = std::max(cells[std::size_t(b)].h, cells[std::size_t(n0 + k)].h);
-
-    CellComplex cc;
-    for (Cell& c : cells) cc.addCell(std::move(c));
-    cc.validate();
+    CellComplex cc = detail::assembleComplex(cells, n0, n1);
     if (info) {
       info->points = n0;
       info->curves = n1;

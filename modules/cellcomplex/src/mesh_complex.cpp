@@ -2,6 +2,8 @@
 #include <pss/cellcomplex/mesh_complex.h>
 #include <pss/common/exceptions.h>
 
+#include "complex_assembly.h"
+
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -345,13 +347,7 @@ private:
       for (int e : vertex_sharp[std::size_t(v)]) len += edgeLength(e);
       c.h = opt.h_factor * len / double(std::max<std::size_t>(1, vertex_sharp[std::size_t(v)].size()));
     }
-    for (int k = 0; k < n1; ++k)
-      for (int b : cells[std::size_t(n0 + k)].boundary)
-        cells[std::size_t(b)].h = std::max(cells[std::size_t(b)].h, cells[std::size_t(n0 + k)].h);
-
-    CellComplex cc;
-    for (Cell& c : cells) cc.addCell(std::move(c));
-    cc.validate();
+    CellComplex cc = detail::assembleComplex(cells, n0, n1);
 
     if (info) {
       info->points = n0;
