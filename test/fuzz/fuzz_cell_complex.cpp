@@ -9,12 +9,18 @@
 // per query: byte cell, byte sample, float dx dy dz (an offset in units of the cell's h,
 // clamped to [-2, 2]). Missing bytes read as zero.
 //
+// With flag bit 4, a closed polyline follows: byte cell (the cell to trim, any dimension),
+// byte points (3 + byte % 6), per point byte sample and float dx dy dz (an offset in units of
+// the cell's h, clamped to [-2, 2]); the cell is trimmed (trimPatch, keep = byte % 3, curve
+// spacing h / 4) and the result's curve samples are projected onto it.
+//
 // pss::InvalidInputError is the expected outcome of a complex that does not validate. A
 // crash, a sanitizer report, another exception, a hang, a projection with status Ok and a
 // non-finite point, or a mesh (meshCellComplex) with a vertex index out of range is a bug.
 #include <pss/cellcomplex/cell_complex.h>
 #include <pss/cellcomplex/complex_ray.h>
 #include <pss/cellcomplex/complex_mesh.h>
+#include <pss/cellcomplex/trim.h>
 #include <pss/common/exceptions.h>
 
 #include <pcl/console/print.h>
@@ -117,5 +123,37 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (Eigen::Index t = 0; t < m.triangles.cols(); ++t)
     for (int k = 0; k < 3; ++k)
       if (m.triangles(k, t) < 0 || m.triangles(k, t) >= m.vertices.cols()) std::abort();
+  if (flags & 16u) {
+    // Trimming: a closed polyline near a cell's samples. A refusal is InvalidInputError; a
+    // result is a built complex with one more curve whose samples project onto it finitely.
+    const int target = int(in.byte()) % cc.size();
+    const pss::Cell& cell = cc.cell(target);
+    const int np = 3 + int(in.byte() % 6);
+    Eigen::Matrix3Xd curve(3, np);
+    for (int k = 0; k < np; ++k) {
+      const pss::CellSample& s = cell.samples[in.byte() % cell.samples.size()];
+      Eigen::Vector3d off = in.vec();
+      for (int a = 0; a < 3; ++a) off(a) = std::isfinite(off(a)) ? std::clamp(off(a), -2.0, 2.0) : 0.0;
+      curve.col(k) = s.position + cell.h * off;
+    }
+    pss::TrimOptions to;
+    to.keep = pss::TrimKeep(in.byte() % 3);
+    to.spacing = cell.h / 4.0;
+    double length = 0.0;  // a curve of many samples is valid but slow: keep inputs fast
+    for (int k = 0; k < np; ++k) length += (curve.col((k + 1) % np) - curve.col(k)).norm();
+    if (!(length <= 400.0 * to.spacing)) return 0;
+    pss::TrimInfo info;
+    pss::CellComplex trimmed;
+    try {
+      trimmed = pss::trimPatch(cc, target, curve, to, &info);
+    } catch (const pss::InvalidInputError&) {
+      return 0;
+    }
+    if (!trimmed.built() || info.curve < 0 || info.curve >= trimmed.size() || trimmed.cell(info.curve).dim != 1) std::abort();
+    for (const pss::CellSample& s : trimmed.cell(info.curve).samples) {
+      const pss::CellProjection r = trimmed.project(s.position);
+      if (r.status == pss::PointStatus::Ok && !r.point.allFinite()) std::abort();
+    }
+  }
   return 0;
 }

@@ -90,8 +90,10 @@ SampledCurve projectCurve(const CellComplex& cc, int patch, const std::vector<V3
   SampledCurve out;
   for (int pass = 0; pass < 2; ++pass) {
     const double length = closedLength(poly);
-    const int n = std::max(8, int(std::lround(length / spacing)));
-    if (n > 10000000) fail("the curve is " + std::to_string(length) + " long, over 1e7 samples at spacing " + std::to_string(spacing));
+    const double count = length / spacing;
+    if (!(count <= 1e6))
+      fail("the curve is " + std::to_string(length) + " long: over a million samples at spacing " + std::to_string(spacing));
+    const int n = std::max(8, int(std::lround(count)));
     const std::vector<V3> samples = resampleClosed(poly, n);
     out.points.assign(samples.size(), V3::Zero());
     out.normals.assign(samples.size(), V3::Zero());

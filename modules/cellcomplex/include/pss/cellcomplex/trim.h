@@ -94,7 +94,8 @@ struct TrimInfo {
  *  in order; the last point joins the first), see trim.h. The input is not changed; the result
  *  is validated and built, with the options of \a complex.
  *  \throws InvalidInputError when \a patch is not a 2-cell of \a complex, the curve has fewer
- *  than 3 points, a non-finite point or no length, a curve sample does not land on the patch
+ *  than 3 points, a non-finite point or no length, would take over a million samples at the
+ *  spacing, a curve sample does not land on the patch
  *  (the curve leaves it, or lies outside every support), the patch's normal flips along the
  *  curve (a non-orientable strip), either side holds fewer than 3 samples, or the options are
  *  bad. A complex that is not built is built on a copy first. */
