@@ -110,6 +110,15 @@ public:
     }
   }
 
+  /** Whether \a points span at most kMax - 2 cells of edge \a h on every axis (a grid over
+   *  them finds every sample within h; beyond, far samples share the last cell). */
+  static bool fits(const std::vector<Eigen::Vector3d>& points, double h) {
+    if (points.empty()) return true;
+    Eigen::Vector3d lo = points.front(), hi = points.front();
+    for (const auto& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    return ((hi - lo) / h).maxCoeff() <= double(kMax - 2);
+  }
+
   /** Whether some sample lies within h of y. */
   bool anyInBall(const Eigen::Vector3d& y) const {
     bool any = false;
@@ -124,7 +133,9 @@ private:
   Eigen::Vector3d coordD(const Eigen::Vector3d& p) const { return (p - origin_) * inv_; }
   std::uint64_t keyOfCoords(const Eigen::Vector3d& g) const {
     long c[3];
-    for (int a = 0; a < 3; ++a) c[a] = std::min(kMax, std::max(0L, long(std::floor(g(a)))));
+    // Clamped as a double first: a coordinate beyond the range of long (a caller that did not
+    // bound the span, see fits()) must not overflow the conversion.
+    for (int a = 0; a < 3; ++a) c[a] = long(std::clamp(std::floor(g(a)), 0.0, double(kMax)));
     return pack(c[0], c[1], c[2]);
   }
   std::uint64_t keyFromPoint(const Eigen::Vector3d& p) const { return keyOfCoords(coordD(p)); }

@@ -186,6 +186,9 @@ CellComplex trimPatch(const CellComplex& complex, int patch, const Eigen::Ref<co
   // Step 3: the sides of the curve.
   const double r = std::max(2.0 * patch_spacing, 1.25 * s_used);
   const double w = 0.75 * r;
+  if (!detail::CellGrid::fits(ps, r) || !detail::CellGrid::fits(sc.points, 2.0 * w))
+    fail("patch " + std::to_string(patch) + " spans more than 2^21 neighbour radii (" + std::to_string(r) +
+         ") of its samples: its samples are too unevenly spread to split");
   const detail::CellGrid curve_grid(sc.points, 2.0 * w);
   const std::size_t n = ps.size();
   std::vector<int> nearest(n, -1);
