@@ -1,7 +1,8 @@
 # Command-line tools, PCL-tools style: one small main() per tool.
 # What the tools share: option parsing, help lines, progress, the support/surface option block.
-add_library(pss_tools STATIC tool_support.cpp support_options.cpp drawing.cpp camera_options.cpp projection_output.cpp)
-target_link_libraries(pss_tools PUBLIC pss::surface pss::io)
+add_library(pss_tools STATIC tool_support.cpp support_options.cpp drawing.cpp camera_options.cpp projection_output.cpp
+                      complex_tools.cpp)
+target_link_libraries(pss_tools PUBLIC pss::surface pss::io pss::cellcomplex)
 target_compile_options(pss_tools PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_executable(pss_project pss_project.cpp)

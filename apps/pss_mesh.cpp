@@ -9,6 +9,7 @@
 #include <pss/surface/pss_reconstruction.h>
 
 #include "support_options.h"
+#include "complex_tools.h"
 #include "tool_support.h"
 
 #include <pcl/console/print.h>
@@ -52,6 +53,7 @@ void printHelp() {
   help.normals_note = "; covariance has no sign and is refused";
   help.eps_text = "off-center limit ||c'|| < 1 - E, 0 <= E < 1";
   print_info("Syntax is: %s input.{pcd,ply} output.{ply,vtk,obj} [options]\n", kTool);
+  print_info("  (a cell-complex PLY of pss_complex is meshed as pss_complex mesh does, its sharp edges kept)\n");
   print_info(
       "  Meshes the point set surface of the input (Adamson & Alexa) by marching cubes over the\n"
       "  cells near the samples only. The mesh is welded (indexed, shared vertices), a 2-manifold\n"
@@ -286,6 +288,8 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const pss::io::Cloud
 }
 
 int runTool(const Settings& s) {
+  // A point-sampled cell complex (pss_complex build): its mesh with the sharp edges kept.
+  if (pss::tools::isCellComplexFile(s.input)) return pss::tools::meshComplexFile(kTool, s.input, s.output, s.ascii, s.verbose);
   return pss::tools::loadAndDispatch(s.input, s.output, s.verbose,
                                      [&](auto point, const pcl::PCLPointCloud2& blob, const pss::io::CloudFields& fields,
                                          const char* name) {

@@ -19,6 +19,7 @@
 #include "drawing.h"
 #include "camera_options.h"
 #include "support_options.h"
+#include "complex_tools.h"
 #include "tool_support.h"
 
 #include <pcl/console/print.h>
@@ -77,6 +78,7 @@ void printHelp() {
   pss::tools::SurfaceHelp help;
   help.eps_text = "off-center limit: valid iff ||c'(x)|| < 1 - E, 0 <= E < 1";
   print_info("Syntax is: %s input.{pcd,ply} output.png [options]\n", kTool);
+  print_info("  (a cell-complex PLY of pss_complex is ray-cast as pss_complex render does, with the camera options)\n");
   print_info(
       "  Ray-casts the point set surface of the input (Adamson & Alexa) and writes an 8-bit RGB\n"
       "  PNG: frontmost hits shaded by the exact surface normal (Lambert, two-sided, plus ambient;\n"
@@ -426,6 +428,9 @@ int run(const Settings& s, const pcl::PCLPointCloud2& blob, const char* type_nam
 }
 
 int runTool(const Settings& s) {
+  // A point-sampled cell complex (pss_complex build): its frontmost hits, as pss_complex render.
+  if (pss::tools::isCellComplexFile(s.input))
+    return pss::tools::renderComplexFile(kTool, s.input, s.output, s.cam, false, s.support.threads);
   Eigen::Vector4f origin = Eigen::Vector4f::Zero();
   Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
   return pss::tools::loadAndDispatch(

@@ -44,8 +44,9 @@ if(TARGET pss_distance)
 endif()
 if(TARGET pss_complex)
   pss_add_test(test_pss_complex test_pss_complex.cpp LIBS pss::io pss::surface)
-  target_compile_definitions(test_pss_complex PRIVATE PSS_COMPLEX_EXE="$<TARGET_FILE:pss_complex>")
-  add_dependencies(test_pss_complex pss_complex)
+  target_compile_definitions(test_pss_complex PRIVATE PSS_COMPLEX_EXE="$<TARGET_FILE:pss_complex>"
+                             PSS_RENDER_EXE="$<TARGET_FILE:pss_render>" PSS_MESH_EXE="$<TARGET_FILE:pss_mesh>")
+  add_dependencies(test_pss_complex pss_complex pss_render pss_mesh)
 endif()
 # pss_viewer offscreen (-screenshot), under xvfb-run -a when DISPLAY is not set.
 if(TARGET pss_viewer)

@@ -463,4 +463,23 @@ TEST_F(PssComplex, TrimsTheCubesTopFaceByACircle) {
   EXPECT_NE(r.out.find("n0 = 8 points, n1 = 13 curves, n2 = 7 patches"), std::string::npos) << r.out;
 }
 
+// pss_render and pss_mesh take a cell-complex file as well (issue 14): the same picture and
+// mesh as pss_complex render / mesh.
+TEST_F(PssComplex, RenderAndMeshToolsTakeAComplex) {
+  Result r = run("render cube8.ply OUT/c.png -width 64 -height 48 -azimuth 30 -elevation 20");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = pss::test::runTool(PSS_RENDER_EXE, dir_, out_, kData, "cube8.ply OUT/r.png -width 64 -height 48 -azimuth 30 -elevation 20");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(pss::test::readFile(out_ / "r.png"), pss::test::readFile(out_ / "c.png"));
+  r = run("mesh cube8.ply OUT/c_mesh.ply");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = pss::test::runTool(PSS_MESH_EXE, dir_, out_, kData, "cube8.ply OUT/m.ply");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const pss::io::TriangleMesh a = pss::io::loadTriangleMesh((out_ / "c_mesh.ply").string());
+  const pss::io::TriangleMesh b = pss::io::loadTriangleMesh((out_ / "m.ply").string());
+  EXPECT_EQ(a.triangles.cols(), 8 * 8 * 2 * 6);  // the 8 x 8 quads of every face, split
+  EXPECT_EQ(b.triangles, a.triangles);
+  EXPECT_EQ(b.vertices, a.vertices);
+}
+
 }  // namespace
