@@ -110,7 +110,6 @@ struct CellComplex::Query {
 
   const CellEval& eval(int id);
   CellEval evalCell(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm = nullptr);
-  CellEval evalCellFrom(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm);
   void gather(int id, const Eigen::Vector3d& z, std::vector<BoundaryTerm>& terms, bool warm = false);
   bool inSupport(int id, const Eigen::Vector3d& y, const std::vector<BoundaryTerm>& terms) const;
   bool fitCell(int id, const Eigen::Vector3d& z, const std::vector<BoundaryTerm>& terms, Fit& fit) const;
@@ -311,16 +310,6 @@ bool CellComplex::Query::inSupport(int id, const Eigen::Vector3d& y, const std::
 }
 
 CellEval CellComplex::Query::evalCell(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm) {
-  if (!warm) return evalCellFrom(id, y, nullptr);
-  // A warm start that fails where y is in the cell's support (the start, a curve's unrestricted
-  // Q^inf beyond its end point, can lie out of the samples' reach) is retried from y, so that a
-  // boundary term never drops out because of where its start came from.
-  CellEval e = evalCellFrom(id, y, warm);
-  if (e.valid || !e.in_support) return e;
-  return evalCellFrom(id, y, nullptr);
-}
-
-CellEval CellComplex::Query::evalCellFrom(int id, const Eigen::Vector3d& y, const Eigen::Vector3d* warm) {
   const Cell& cell = self.cells_[std::size_t(id)];
   const CellComplexOptions& opt = self.options_;
   CellEval out;

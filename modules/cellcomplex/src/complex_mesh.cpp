@@ -1,6 +1,7 @@
 // Meshing a cell complex so that its curves stay mesh polylines (complex_mesh.h).
 #include <pss/cellcomplex/complex_mesh.h>
 #include <pss/common/exceptions.h>
+#include <pss/common/neighbor_graph.h>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Sparse>
@@ -9,11 +10,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdint>
 #include <functional>
 #include <limits>
 #include <map>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -271,54 +270,17 @@ bool floaterParameters(const std::vector<Eigen::Vector3d>& pts, std::size_t n_lo
     uv[k] = Eigen::Vector2d(std::cos(kTwoPi * arc[k] / total), std::sin(kTwoPi * arc[k] / total));
   const std::size_t m = n - n_loop;
   if (m == 0) return true;
-  // The 8 nearest neighbours, from a uniform grid of cells about the loop's mean edge length,
-  // searched in shells of cells around the vertex's cell until the 8th candidate is nearer
-  // than every unvisited cell; candidates ordered by (squared distance, index), so the
-  // neighbours are those of a brute-force search.
-  const int kNeighbours = 8;
+  // The 8 nearest neighbours: the exact k-nearest-neighbour graph of the common module.
+  const int kNeighbours = int(std::min<std::size_t>(8, n - 1));
   std::vector<std::vector<std::pair<int, double>>> adj(n);
-  std::vector<std::pair<double, int>> cand;
-  Eigen::Vector3d lo = pts[0], hi = pts[0];
-  for (const auto& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-  const double extent = (hi - lo).maxCoeff();
-  // About two vertices a cell on a surface; never more than 2^20 cells an axis.
-  const double cell = std::max({total / double(n_loop), extent / double(1 << 20), 1e-300});
-  const auto key = [&](long x, long y, long z) { return (std::uint64_t(x) << 42) | (std::uint64_t(y) << 21) | std::uint64_t(z); };
-  const auto coord = [&](const Eigen::Vector3d& p, int a) { return long(std::floor((p(a) - lo(a)) / cell)); };
-  std::unordered_map<std::uint64_t, std::vector<int>> grid;
-  long span[3];
-  for (int a = 0; a < 3; ++a) span[a] = coord(hi, a);
-  for (std::size_t j = 0; j < n; ++j) grid[key(coord(pts[j], 0), coord(pts[j], 1), coord(pts[j], 2))].push_back(int(j));
-  const long max_shell = std::max({span[0], span[1], span[2]}) + 1;
-  for (std::size_t i = 0; i < n; ++i) {
-    cand.clear();
-    const long cx = coord(pts[i], 0), cy = coord(pts[i], 1), cz = coord(pts[i], 2);
-    const std::size_t want = std::min<std::size_t>(kNeighbours, n - 1);
-    for (long r = 0; r <= max_shell; ++r) {
-      for (long x = cx - r; x <= cx + r; ++x)
-        for (long y = cy - r; y <= cy + r; ++y)
-          for (long z = cz - r; z <= cz + r; ++z) {
-            if (std::max({std::abs(x - cx), std::abs(y - cy), std::abs(z - cz)}) != r) continue;  // the shell only
-            if (x < 0 || y < 0 || z < 0 || x > span[0] || y > span[1] || z > span[2]) continue;
-            const auto it = grid.find(key(x, y, z));
-            if (it == grid.end()) continue;
-            for (int j : it->second)
-              if (std::size_t(j) != i) cand.emplace_back((pts[std::size_t(j)] - pts[i]).squaredNorm(), j);
-          }
-      if (cand.size() >= want) {
-        std::nth_element(cand.begin(), cand.begin() + long(want - 1), cand.end());
-        const double reach = double(r) * cell;  // every unvisited vertex is at least this far
-        if (cand[want - 1].first <= reach * reach) break;
-      }
+  const NeighborGraph knn = kNearestNeighborGraph(pts, kNeighbours, 1);
+  for (std::size_t i = 0; i < n; ++i)
+    for (const int* it = knn.begin(i); it != knn.end(i); ++it) {
+      const int j = *it;
+      const double w = 1.0 / std::max((pts[std::size_t(j)] - pts[i]).norm(), 1e-300);
+      adj[i].emplace_back(j, w);
+      adj[std::size_t(j)].emplace_back(int(i), w);
     }
-    const std::size_t k = std::min<std::size_t>(kNeighbours, cand.size());
-    std::partial_sort(cand.begin(), cand.begin() + long(k), cand.end());
-    for (std::size_t a = 0; a < k; ++a) {
-      const double w = 1.0 / std::max(std::sqrt(cand[a].first), 1e-300);
-      adj[i].emplace_back(cand[a].second, w);
-      adj[std::size_t(cand[a].second)].emplace_back(int(i), w);
-    }
-  }
   std::vector<Eigen::Triplet<double>> trip;
   Eigen::MatrixX2d rhs = Eigen::MatrixX2d::Zero(long(m), 2);
   for (std::size_t i = n_loop; i < n; ++i) {

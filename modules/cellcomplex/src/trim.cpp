@@ -1,6 +1,7 @@
 // Trimming a patch by a closed curve drawn on it (seed Fig. 9.10); the steps are in trim.h.
 #include <pss/cellcomplex/trim.h>
 #include <pss/common/exceptions.h>
+#include <pss/common/neighbor_graph.h>
 
 #include "cell_grid.h"
 
@@ -48,18 +49,16 @@ double closedLength(const std::vector<V3>& poly) {
   return l;
 }
 
-/** Median distance from a sample to its nearest other sample within \a h (0 when none has one). */
-double medianSpacing(const std::vector<V3>& points, double h) {
+/** Median distance from a sample to its nearest other sample (0 for fewer than 2 samples or
+ *  all coincident). */
+double medianSpacing(const std::vector<V3>& points) {
   if (points.size() < 2) return 0.0;
-  const detail::CellGrid grid(points, h);
+  const NeighborGraph g = kNearestNeighborGraph(points, 1);
   std::vector<double> nn;
   nn.reserve(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
-    double best = std::numeric_limits<double>::infinity();
-    grid.forEachInBall(points[i], [&](int j, double d2) {
-      if (std::size_t(j) != i && d2 > 0.0) best = std::min(best, d2);
-    });
-    if (std::isfinite(best)) nn.push_back(std::sqrt(best));
+    const double d = (points[std::size_t(*g.begin(i))] - points[i]).norm();
+    if (d > 0.0) nn.push_back(d);
   }
   if (nn.empty()) return 0.0;
   std::nth_element(nn.begin(), nn.begin() + std::ptrdiff_t(nn.size() / 2), nn.end());
@@ -175,7 +174,7 @@ CellComplex trimPatch(const CellComplex& complex, int patch, const Eigen::Ref<co
   const Cell& pc = cc->cell(patch);
   std::vector<V3> ps(pc.samples.size());
   for (std::size_t i = 0; i < ps.size(); ++i) ps[i] = pc.samples[i].position;
-  double patch_spacing = medianSpacing(ps, pc.h);
+  double patch_spacing = medianSpacing(ps);
   if (!(patch_spacing > 0.0)) patch_spacing = pc.h / 2.5;
   const double s = options.spacing > 0.0 ? options.spacing : patch_spacing;
 
@@ -270,18 +269,31 @@ CellComplex trimPatch(const CellComplex& complex, int patch, const Eigen::Ref<co
   if (options.inside_hint.allFinite()) {
     inside = sideOfNearest(options.inside_hint).second;
   } else {
+    // The patch sample nearest to a sample of its boundary cells: within the patch's h through
+    // a grid (the patch's own samples reach its boundary), else by a scan.
     double best = std::numeric_limits<double>::infinity();
     int outside = 0;
-    for (int b = 0; b < cc->size(); ++b) {
-      if (!closure[std::size_t(b)]) continue;
-      for (const CellSample& q : cc->cell(b).samples) {
-        const auto hit = sideOfNearest(q.position);
-        if (hit.first < best) {
-          best = hit.first;
-          outside = hit.second;
+    const detail::CellGrid patch_grid(ps, pc.h);
+    for (int pass = 0; pass < 2 && outside == 0; ++pass)
+      for (int b = 0; b < cc->size(); ++b) {
+        if (!closure[std::size_t(b)]) continue;
+        for (const CellSample& q : cc->cell(b).samples) {
+          if (pass == 0) {
+            patch_grid.forEachInBall(q.position, [&](int i, double d2) {
+              if (side[std::size_t(i)] != 0 && d2 < best) {
+                best = d2;
+                outside = side[std::size_t(i)];
+              }
+            });
+          } else {
+            const auto hit = sideOfNearest(q.position);
+            if (hit.first < best) {
+              best = hit.first;
+              outside = hit.second;
+            }
+          }
         }
       }
-    }
     inside = outside != 0 ? -outside : (count_pos < count_neg ? 1 : -1);
   }
   if (inside == 0) inside = 1;
