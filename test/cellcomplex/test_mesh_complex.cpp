@@ -545,7 +545,7 @@ void checkWrappedPatch(int segments, int rows) {
 
 TEST(ComplexMesh, WrappedPatchMeshedInItsParametrisation) { checkWrappedPatch(36, 8); }
 
-// The same with 21 371 vertices: the parametrisation's neighbour search is a grid search and the
+// The same with 21 371 vertices: the parametrisation's neighbours come from the exact kNN graph and the
 // Delaunay triangulation walks to its cavities (about a second here), so a
 // large steep patch is parametrised too (it fell back to the plane above 20 000 vertices when
 // the search was quadratic).
