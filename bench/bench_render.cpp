@@ -144,6 +144,18 @@ void renderQuality(const std::string& name, const SurfaceSamples& samples, int w
       fixed_est += !differs(he, b[i], d);
       nearer += a[i].hit() && b[i].hit() && a[i].t < b[i].t;
       int& shown = a[i].hit() == b[i].hit() ? shown_depth : shown_hm;
+      if (shown < diagnose) {
+        // What the surface says at both hits: samples, total weight W and off-center value
+        // (isolated roots in the outermost shell of the supports have W << 1, math.md section 6).
+        auto at = [&](const RayHit& x) {
+          if (!x.hit()) return std::string("none");
+          const SurfaceEvaluation e = surface->evaluate(x.point);
+          char buf[96];
+          std::snprintf(buf, sizeof(buf), "neighbours %d W %.3g off-center %.3f", e.neighbors, e.weight_sum, e.off_center);
+          return std::string(buf);
+        };
+        std::printf("  at the hits: fast %s | ref %s\n", at(a[i]).c_str(), at(b[i]).c_str());
+      }
       if (shown++ < diagnose)
         std::printf("  pixel %zu %zu: cos fast %.3f ref %.3f fast %s t=%.9g seg=%d it=%d | ref %s t=%.9g | no_skip %s t=%.9g | bvh %s t=%.9g | "
                     "t_in %s t=%.9g\n",

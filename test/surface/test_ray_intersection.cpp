@@ -461,8 +461,47 @@ TEST(RayIntersection, FastPathAgreesWithReferenceOnTorusAndPlane) {
   expectAgreement("torus", build(globalSamples(pss::test::torus(20000, 1.0, 0.3, 0.0, 3), 0.1, false)), 64, 500, 2);
   // Plane patch: rays through the strip beyond the last sample row at the open boundary, where
   // the ray passes no cell plane near enough for an estimate (skip_far_runs), or the reference
-  // ends the boundary one march step earlier.
-  expectAgreement("plane patch", build(globalSamples(pss::test::planeGrid(-1, 1, -1, 1, 0.05), 0.2, false)), 64, 500, 4);
+  // ends the boundary one march step earlier (4 before the weight limit of min_valid_weight, 2 with it).
+  expectAgreement("plane patch", build(globalSamples(pss::test::planeGrid(-1, 1, -1, 1, 0.05), 0.2, false)), 64, 500, 2);
+}
+
+// The bounded surface's weight limit (SurfaceOptions::min_valid_weight, math.md section 6): in
+// the outermost shell of the supports of a noisy sphere (no sample normals), the covariance of
+// a few far samples gives an arbitrary normal, and f has isolated zeros that pass the
+// off-center limit: a halo of hits around the silhouette, up to one support off the sphere,
+// found by the reference march (pss_bench render: 473 of 262 144 pixels). With the limit no
+// valid hit lies further off the sphere than the noise and the smoothing bias allow; without
+// it (min_valid_weight 0) the halo is there, so this test can fail.
+TEST(RayIntersection, NoHitsInTheOutermostShellOfCovarianceSupports) {
+  const double h = 0.1, sigma = 0.006;  // 20 000 samples, spacing 0.025: the bench's sphere at half the density
+  const SurfaceSamples samples = globalSamples(pss::test::sphere(20000, 1.0, sigma, 5), h, false);
+  auto halo = [&](double min_valid_weight, int& hits) {
+    SurfaceOptions so;
+    so.min_valid_weight = min_valid_weight;
+    const auto surface = build(samples, so);
+    const pss::PinholeCamera cam = pss::PinholeCamera::orbit(Eigen::Vector3d::Zero(), 1.0, 30.0, 20.0, 160, 160);
+    RayIntersectionOptions ref_o;
+    ref_o.method = RayOperator::Marching;
+    std::vector<RayHit> fast, ref;
+    RayIntersection(surface).intersect(cam.rays(), fast);
+    RayIntersection(surface, ref_o).intersect(cam.rays(), ref);
+    int far = 0;
+    hits = 0;
+    for (const std::vector<RayHit>* v : {&fast, &ref})
+      for (const RayHit& r : *v) {
+        if (!r.hit()) continue;
+        ++hits;
+        far += std::abs(r.point.norm() - 1.0) > 0.25 * h;  // the bias is h^2 / (10 R) ~ 0.1 h, the noise 0.06 h
+      }
+    return far;
+  };
+  int hits_with = 0, hits_without = 0;
+  const int with = halo(SurfaceOptions().min_valid_weight, hits_with), without = halo(0.0, hits_without);
+  std::printf("[ measured ] noisy sphere 160 x 160, fast + reference: %d of %d hits more than h / 4 off the sphere "
+              "with the weight limit, %d of %d without\n", with, hits_with, without, hits_without);
+  EXPECT_GT(hits_with, 20000);
+  EXPECT_EQ(with, 0);
+  EXPECT_GT(without, 0);  // the halo this limit removes
 }
 
 // A thin double-sided sheet: two parallel squares 1.2 h apart, the hard case for frontmost
@@ -473,10 +512,10 @@ TEST(RayIntersection, FastPathAgreesWithReferenceOnThinSheet) {
   auto high = low;
   for (auto& p : high) p.z = static_cast<float>(1.2 * h);
   low += high;
-  // Measured: 68 of the 4096 pixels differ. The ones inspected lie near the boundary of the
+  // Measured: 60 of the 4096 pixels differ (68 before the weight limit of min_valid_weight). The ones inspected lie near the boundary of the
   // near square, where its surface reaches beyond its last sample row into cells without a
   // plane: the run's estimate is then the far square's, and the iteration lands there.
-  expectAgreement("thin sheet", build(globalSamples(low, h, false)), 64, 500, 70);
+  expectAgreement("thin sheet", build(globalSamples(low, h, false)), 64, 500, 60);
 }
 
 // The merged segments come in increasing t_in and do not overlap.

@@ -37,6 +37,9 @@ Eigen::Vector3d checkedOrigin(const SurfaceSamples& s, const SurfaceOptions& opt
   if (!(options.off_center_epsilon >= 0.0 && options.off_center_epsilon < 1.0))
     throw InvalidInputError("PointSetSurface: off_center_epsilon = " + formatNumber(options.off_center_epsilon) +
                             " must be in [0, 1)");
+  if (!(options.min_valid_weight >= 0.0 && std::isfinite(options.min_valid_weight)))
+    throw InvalidInputError("PointSetSurface: min_valid_weight = " + formatNumber(options.min_valid_weight) +
+                            " must be finite and not negative");
   if (!(options.curvature_step > 0.0))
     throw InvalidInputError("PointSetSurface: curvature_step = " + formatNumber(options.curvature_step) +
                             " must be positive");

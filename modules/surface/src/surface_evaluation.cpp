@@ -176,7 +176,11 @@ SurfaceEvaluation PointSetSurface::evaluateImpl(const Neighborhood& nb, const Ei
     const Eigen::Matrix3d C = fromSym(Eigen::Map<const Vec6>(a.C2)) - W * c * c.transpose();
     e.tangential_moment = std::max(C.trace() - nrm.dot(C * nrm), 0.0) / W;
   }
-  e.status = (options_.off_center_limit && !(e.off_center < 1.0 - options_.off_center_epsilon))
+  // The bounded surface (math.md section 6): the off-center limit (eq. 8.10) and, for
+  // covariance frames, the weight limit (SurfaceOptions::min_valid_weight).
+  const bool covariance_frame = normal_method_ == NormalMethod::Covariance;
+  e.status = (options_.off_center_limit && !(e.off_center < 1.0 - options_.off_center_epsilon)) ||
+                     (covariance_frame && W < options_.min_valid_weight)
                  ? PointStatus::OffCenter
                  : PointStatus::Ok;
   if (!grad) return e;

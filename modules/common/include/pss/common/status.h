@@ -9,7 +9,7 @@ namespace pss {
 enum class PointStatus : std::uint8_t {
   Ok = 0,         ///< converged; result valid
   OutOfDomain,    ///< x (or an iterate) outside the union of supports, or too few samples
-  OffCenter,      ///< fails the off-center limit ||c'(x)|| < 1 - eps (seed eq. 8.10)
+  OffCenter,      ///< not on the bounded surface: fails the off-center limit ||c'(x)|| < 1 - eps (seed eq. 8.10), or the weight limit of covariance frames (SurfaceOptions::min_valid_weight)
   NoConvergence,  ///< iteration limit reached without meeting the tolerance
   Degenerate,     ///< eigen-gap too small or vanishing gradient: frame undefined
   InvalidInput    ///< the query point itself is NaN or Inf

@@ -79,6 +79,14 @@ struct SurfaceOptions {
    *  else 4 (spherical supports reach past a boundary; variant (a) needs a plane's worth). */
   int min_neighbors = 0;
   double min_weight = 1e-8;     ///< total weight W(x) at or below this: outside the domain
+  /** Covariance normals only (no sample normals): a result whose total weight W(x) is below
+   *  this is not valid [recon], with status OffCenter, like one failing eq. 8.10 (f and n are
+   *  still defined there). The weights are at most 1 (a sample at x), so W < 0.2 is less than
+   *  one sample at 0.57 of its support radius (poly4): the outermost shell of the supports,
+   *  where the covariance of a few far samples gives an arbitrary normal and f has isolated
+   *  zeros that pass the off-center limit (a halo of false hits around silhouettes: measured
+   *  W <= 0.1 at those, W >= 3 on the sampled surfaces of pss_bench render). 0: off. */
+  double min_valid_weight = 0.2;
   bool off_center_limit = true;     ///< apply eq. 8.10 to results
   double off_center_epsilon = 0.15;  ///< eps of eq. 8.10: valid iff ||c'(x)|| < 1 - eps
   double eigen_gap = 1e-6;      ///< relative eigen-gap (of the trace) below which the frame is degenerate
