@@ -2,4 +2,5 @@ pss_add_module(tiles
   SOURCES
     src/tiling.cpp
     src/tile_processing.cpp
-  DEPS pss::surface pss::io pss::common)
+    src/tile_ellipsoids.cpp
+  DEPS pss::surface pss::ellipsoids pss::io pss::common)
