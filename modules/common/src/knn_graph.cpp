@@ -10,6 +10,8 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -67,18 +69,55 @@ void kNearestNeighborsByTree(const LargeVector<Eigen::Vector3d>& positions, int 
     for (int q = 0; q < n; ++q) sorted[q] = keyed[q].second;
   }
   const int m = static_cast<int>(sorted.size());
+  // The tree's float distances (relative to the mean) only propose candidates: the result is
+  // the k + 1 smallest (squared distance in double rounded up to float, index), the order of
+  // the grid search (grid_knn.cpp), whichever search answers a query. A candidate list is long
+  // enough when no sample left out can be nearer than its (k+1)-th: its tree distance is at
+  // least the list's last, and the float copy is off by at most `slack` (coordinates rounded
+  // to float relative to the mean, and the float sums of the tree).
+  float extent = 0.f;
+  for (float v : xyz) extent = std::max(extent, std::abs(v));
+  const double slack = 1e-6 * static_cast<double>(extent);
+  auto keyOf = [&](int i, int j) {
+    const double d2 = (positions[j] - positions[i]).squaredNorm();
+    const float f = static_cast<float>(d2);
+    std::uint32_t bits;
+    std::memcpy(&bits, &f, sizeof bits);
+    bits += static_cast<double>(f) < d2;  // the next float up
+    return static_cast<std::uint64_t>(bits) << 32 | static_cast<std::uint32_t>(j);
+  };
+  auto keyDistance = [](std::uint64_t key) {
+    const std::uint32_t bits = static_cast<std::uint32_t>(key >> 32);
+    float f;
+    std::memcpy(&f, &bits, sizeof f);
+    return std::sqrt(static_cast<double>(f));
+  };
 #pragma omp parallel num_threads(detail::threadCount(threads))
   {
-    std::vector<unsigned> idx(k + 1);
-    std::vector<float> d2(k + 1);
+    std::vector<unsigned> idx;
+    std::vector<float> d2;
+    std::vector<std::uint64_t> cand;
 #pragma omp for schedule(dynamic, 1024)
     for (int q = 0; q < m; ++q) {
       const int i = sorted[q];
-      const std::size_t found = tree.knnSearch(xyz.data() + 3 * static_cast<std::size_t>(i), k + 1, idx.data(), d2.data());
-      int* list = out.indices.data() + out.offsets[i];
-      int c = 0;
-      for (std::size_t j = 0; j < found && c < k; ++j)
-        if (static_cast<int>(idx[j]) != i) list[c++] = static_cast<int>(idx[j]);
+      for (int want = std::min(n, k + 9);; want = std::min(n, 2 * want)) {
+        idx.resize(want);
+        d2.resize(want);
+        const std::size_t found = tree.knnSearch(xyz.data() + 3 * static_cast<std::size_t>(i), want, idx.data(), d2.data());
+        cand.resize(found);
+        for (std::size_t j = 0; j < found; ++j) cand[j] = keyOf(i, static_cast<int>(idx[j]));
+        const std::size_t kk = std::min<std::size_t>(found, k + 1);
+        std::partial_sort(cand.begin(), cand.begin() + kk, cand.end());
+        const bool all = found < static_cast<std::size_t>(want) || want == n;
+        const double last = std::sqrt(static_cast<double>(d2[found - 1]));
+        if (!all && !(kk == static_cast<std::size_t>(k + 1) && keyDistance(cand[k]) * (1.0 + 1e-6) + slack < last - slack))
+          continue;
+        int* list = out.indices.data() + out.offsets[i];
+        int c = 0;
+        for (std::size_t j = 0; j < kk && c < k; ++j)
+          if (static_cast<int>(static_cast<std::uint32_t>(cand[j])) != i) list[c++] = static_cast<int>(static_cast<std::uint32_t>(cand[j]));
+        break;
+      }
     }
   }
 }
