@@ -4,9 +4,12 @@
 // byte for byte (pss::tiles, tile_processing.h); without mpirun it runs as one process.
 #include <pss/common/detail/util.h>
 #include <pss/common/exceptions.h>
+#include <pss/common/point_types.h>
+#include <pss/ellipsoids/covariance_ellipsoid_options.h>
 #include <pss/io/cloud_io.h>
 #include <pss/io/cloud_reader.h>
 #include <pss/surface/pss_projection.h>
+#include <pss/tiles/tile_ellipsoids.h>
 #include <pss/tiles/tile_processing.h>
 #include <pss/tiles/tiling.h>
 
@@ -64,7 +67,13 @@ struct Settings {
   std::size_t tile_points = 1000000;  // target of the automatic tile size
   std::size_t chunk = 1 << 16;  // points per read: a chunk and its conversions stay in the caches
   bool keep = false;
+  pss::CovarianceEllipsoidOptions ellipsoid_options;  // ellipsoids: pss_ellipsoids' options
+  int ellipsoid_k = 16;
 };
+
+// pss_tiles ellipsoids (tiles_ellipsoids.inc).
+void printEllipsoidsHelp();
+Settings parseEllipsoidsCommandLine(int argc, char** argv, bool& help);
 
 void printHelp() {
   pss::tools::SurfaceHelp help;
@@ -109,10 +118,12 @@ void printHelp() {
   print_value("%d", 1 << 16);
   print_info(")\n");
   print_info("    -keep_tiles      = keep the temporary directory and its tile files (for debugging)\n");
+  printEllipsoidsHelp();
   pss::tools::printHelpTail();
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
+  if (argc > 1 && std::string(argv[1]) == "ellipsoids") return parseEllipsoidsCommandLine(argc, argv, help);
   Settings s;
   pss::tools::OptionParser parser(kTool);
   s.support.addTo(parser);
@@ -135,7 +146,7 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   s.operation = files.front();
   files.erase(files.begin());
   if (s.operation != "project")
-    throw UsageError("unknown operation '" + s.operation + "' (this version tiles: project)");
+    throw UsageError("unknown operation '" + s.operation + "' (this version tiles: project, ellipsoids)");
   parser.requireInputAndOutput(files);
   s.support.check();
   s.input = files[0];
@@ -280,8 +291,11 @@ void writeFile(const std::string& path, const void* data, std::size_t bytes) {
   if (std::fclose(f) != 0 || !ok) throw pss::IOError("writing '" + path + "' failed (disk full?)");
 }
 
+TaskResult runEllipsoidsTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task);
+
 /** One task of a round, on any rank. */
 TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task) {
+  if (s.operation == "ellipsoids") return runEllipsoidsTask(s, plan, round, task);
   TaskResult res;
   try {
     // Fault injection for the tests: a failing rank (an error) and a crashing one (abort).
@@ -570,7 +584,7 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
               const std::vector<pss::tiles::TileRequest>& first, const pss::tiles::BucketOptions& bucket, int ranks,
               std::vector<TaskResult>& per_tile, std::vector<std::uint64_t>& piece_interior) {
   std::vector<pss::tiles::TileRequest> requests = first;
-  const char* what = round.phase == 1 ? "k-th neighbour distances" : "projection";
+  const char* what = round.phase == 1 ? "k-th neighbour distances" : round.phase == 4 ? "ellipsoids" : "projection";
   for (int pass = 0; !requests.empty(); ++pass) {
     if (pass >= 8) throw pss::InvalidInputError(std::string("the halos of the ") + what + " did not settle in 8 passes");
     pcl::console::TicToc tt;
@@ -783,7 +797,10 @@ struct OutputRecord {
   std::size_t step = 0;
 };
 
+OutputRecord ellipsoidOutputRecord();
+
 OutputRecord outputRecord(const Settings& s) {
+  if (s.operation == "ellipsoids") return ellipsoidOutputRecord();
   OutputRecord o;
   pcl::PointCloud<pcl::PointNormal> nan_point(1, 1);
   pcl::PointCloud<pcl::PrincipalCurvatures> nan_curv(1, 1);
@@ -1031,8 +1048,11 @@ extern "C" void removeTilesAndExit(int sig) {
   _exit(128 + sig);
 }
 
+#include "tiles_ellipsoids.inc"
+
 /** Rank 0's part of the run; returns the exit code. Workers are told to stop on failure. */
 int runRoot(const Settings& s, int ranks) {
+  if (s.operation == "ellipsoids") return runEllipsoidsRoot(s, ranks);
   pss::tools::checkOutputPath(s.output);
   raiseFileLimit();
   pcl::console::TicToc total;

@@ -62,3 +62,12 @@ if(TARGET pss_tiles_tool AND TARGET pss_project AND MPIEXEC_EXECUTABLE)
                                                     PSS_MPIRUN_EXE="${MPIEXEC_EXECUTABLE}")
   add_dependencies(test_pss_tiles pss_tiles_tool pss_project)
 endif()
+
+# pss_tiles ellipsoids against pss_ellipsoids, on 1 rank and under mpirun.
+if(TARGET pss_tiles_tool AND TARGET pss_ellipsoids_tool AND MPIEXEC_EXECUTABLE)
+  pss_add_test(test_pss_tiles_ellipsoids test_pss_tiles_ellipsoids.cpp LIBS pss::io)
+  target_compile_definitions(test_pss_tiles_ellipsoids PRIVATE PSS_TILES_EXE="$<TARGET_FILE:pss_tiles_tool>"
+                                                               PSS_ELLIPSOIDS_EXE="$<TARGET_FILE:pss_ellipsoids_tool>"
+                                                               PSS_MPIRUN_EXE="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(test_pss_tiles_ellipsoids pss_tiles_tool pss_ellipsoids_tool)
+endif()

@@ -56,11 +56,22 @@ std::vector<std::size_t> interiorOf(const std::vector<TilePoint>& points) {
   return interior;
 }
 
-/** The largest key in the tile's list of i: below it, the list holds every loaded point. */
-std::uint32_t lastKey(const NeighborGraph& g, std::size_t i, const Loaded& l) {
-  std::uint32_t m = 0;
-  for (const int* j = g.begin(i); j != g.end(i); ++j) m = std::max(m, distanceKey((l.p[*j] - l.p[i]).squaredNorm()));
-  return m;
+/** The neighbours of loaded point i in the whole cloud's order among all loaded points (a
+ *  scan): the first \a k, or (k < 0) every one up to the rank \a upto. Self excluded. */
+void scanNeighbors(std::size_t i, int k, const NeighborRank& upto, const std::vector<TilePoint>& points, const Loaded& l,
+                   std::vector<std::pair<NeighborRank, int>>& out) {
+  out.clear();
+  for (std::size_t q = 0; q < points.size(); ++q) {
+    if (q == i) continue;
+    const NeighborRank r = l.rank(i, q, points);
+    if (k >= 0 || r <= upto) out.push_back({r, static_cast<int>(q)});
+  }
+  auto less = [](const auto& x, const auto& y) { return x.first < y.first; };
+  if (k >= 0 && out.size() > static_cast<std::size_t>(k)) {
+    std::nth_element(out.begin(), out.begin() + (k - 1), out.end(), less);
+    out.resize(static_cast<std::size_t>(k));
+  }
+  std::sort(out.begin(), out.end(), less);
 }
 
 }  // namespace
@@ -89,31 +100,28 @@ TileKnnRanks knnRanksOfTile(const std::vector<TilePoint>& points, const TileGrid
   const int nthreads = detail::threadCount(threads);
   std::vector<double> need(m, 0.0);
   // The tile's kk nearest (its own tie order), re-ranked in the whole cloud's order: its first
-  // k are the whole cloud's when they all lie below the list's last key, else a longer list.
-  for (int kk = static_cast<int>(std::min<std::size_t>(n - 1, static_cast<std::size_t>(k) + 8));;) {
-    const NeighborGraph g = kNearestNeighborGraph(l.p, kk, threads);
-    int cut = 0;
-#pragma omp parallel num_threads(nthreads) reduction(+ : cut)
-    {
-      std::vector<std::pair<NeighborRank, int>> c(static_cast<std::size_t>(kk));
-#pragma omp for schedule(static)
-      for (std::int64_t a = 0; a < static_cast<std::int64_t>(m); ++a) {
-        const std::size_t i = interior[a];
-        const int* nb = g.begin(i);
-        for (int j = 0; j < kk; ++j) c[j] = {l.rank(i, nb[j], points), nb[j]};
-        std::uint32_t last_key = 0;
-        for (int j = 0; j < kk; ++j) last_key = std::max(last_key, c[j].first.key);
-        std::sort(c.begin(), c.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-        double d = 0.0;
-        for (int j = 0; j < k; ++j) d = std::max(d, (l.p[c[j].second] - l.p[i]).norm());  // as pss::setupSupports
-        out.kth[a] = d;
-        out.last[a] = c[k - 1].first;
-        need[a] = everything ? 0.0 : grid.haloFor(tile, l.p[i].x(), l.p[i].y(), d * (1.0 + kHaloSafety));
-        if (kk < static_cast<int>(n - 1) && c[k - 1].first.key >= last_key) ++cut;
-      }
+  // k are the whole cloud's when they all lie below the list's last key, else a scan of all.
+  const int kk = static_cast<int>(std::min<std::size_t>(n - 1, static_cast<std::size_t>(k) + 8));
+  const NeighborGraph g = kNearestNeighborGraph(l.p, kk, threads);
+#pragma omp parallel num_threads(nthreads)
+  {
+    std::vector<std::pair<NeighborRank, int>> c(static_cast<std::size_t>(kk));
+#pragma omp for schedule(dynamic, 256)
+    for (std::int64_t a = 0; a < static_cast<std::int64_t>(m); ++a) {
+      const std::size_t i = interior[a];
+      const int* nb = g.begin(i);
+      c.resize(static_cast<std::size_t>(kk));
+      for (int j = 0; j < kk; ++j) c[j] = {l.rank(i, nb[j], points), nb[j]};
+      std::uint32_t last_key = 0;
+      for (int j = 0; j < kk; ++j) last_key = std::max(last_key, c[j].first.key);
+      std::sort(c.begin(), c.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+      if (kk < static_cast<int>(n - 1) && c[k - 1].first.key >= last_key) scanNeighbors(i, k, NeighborRank(), points, l, c);
+      double d = 0.0;
+      for (int j = 0; j < k; ++j) d = std::max(d, (l.p[c[j].second] - l.p[i]).norm());  // as pss::setupSupports
+      out.kth[a] = d;
+      out.last[a] = c[k - 1].first;
+      need[a] = everything ? 0.0 : grid.haloFor(tile, l.p[i].x(), l.p[i].y(), d * (1.0 + kHaloSafety));
     }
-    if (cut == 0) break;
-    kk = static_cast<int>(std::min<std::size_t>(n - 1, 2 * static_cast<std::size_t>(kk)));
   }
   for (double v : need) out.needed_halo = std::max(out.needed_halo, v);
   return out;
@@ -148,39 +156,52 @@ TileEllipsoids ellipsoidsOfTile(const std::vector<TilePoint>& points, const std:
                             std::to_string(k + 1) + " (its radii or its halo are not those of the whole cloud)");
   const Loaded l(points, summary);
   const int nthreads = detail::threadCount(settings.options.threads);
-  // The tile's kk nearest of every loaded point: complete for j up to its rank ranks[j] when
-  // that lies below the list's last key (else a longer list).
-  int kk = static_cast<int>(std::min<std::size_t>(n - 1, static_cast<std::size_t>(k) + 8));
-  NeighborGraph g;
-  for (;;) {
-    g = kNearestNeighborGraph(l.p, kk, settings.options.threads);
-    if (kk == static_cast<int>(n - 1)) break;
-    int cut = 0;
-#pragma omp parallel for schedule(static) num_threads(nthreads) reduction(+ : cut)
-    for (std::int64_t j = 0; j < static_cast<std::int64_t>(n); ++j)
-      if (ranks[j].key >= lastKey(g, j, l)) ++cut;
-    if (cut == 0) break;
-    kk = static_cast<int>(std::min<std::size_t>(n - 1, 2 * static_cast<std::size_t>(kk)));
+  // L_j = { q : rank(j, q) <= ranks[j] }, the whole cloud's kNN(j) among the loaded points, in
+  // rank order: from the tile's kk nearest of j when its rank lies below the list's last key,
+  // else from a scan of all loaded points (ties of many equal distances).
+  const int kk = static_cast<int>(std::min<std::size_t>(n - 1, static_cast<std::size_t>(k) + 8));
+  const NeighborGraph g = kNearestNeighborGraph(l.p, kk, settings.options.threads);
+  std::vector<int> loff(n + 1, 0), lidx(n * static_cast<std::size_t>(k));
+  std::vector<int> count(n, 0);
+#pragma omp parallel num_threads(nthreads)
+  {
+    std::vector<std::pair<NeighborRank, int>> c;
+#pragma omp for schedule(dynamic, 256)
+    for (std::int64_t j = 0; j < static_cast<std::int64_t>(n); ++j) {
+      c.clear();
+      std::uint32_t last_key = 0;
+      for (const int* q = g.begin(j); q != g.end(j); ++q) {
+        const NeighborRank r = l.rank(j, *q, points);
+        last_key = std::max(last_key, r.key);
+        if (r <= ranks[j]) c.push_back({r, *q});
+      }
+      if (kk < static_cast<int>(n - 1) && ranks[j].key >= last_key) {
+        scanNeighbors(j, -1, ranks[j], points, l, c);
+      } else {
+        std::sort(c.begin(), c.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+      }
+      // At most k (the whole cloud has k up to the rank); more means ranks of another cloud.
+      count[j] = static_cast<int>(std::min<std::size_t>(c.size(), static_cast<std::size_t>(k) + 1));
+      for (int a = 0; a < std::min(count[j], k); ++a) lidx[j * static_cast<std::size_t>(k) + a] = c[a].second;
+    }
   }
+  for (std::size_t j = 0; j < n; ++j)
+    if (count[j] > k)
+      throw InvalidInputError(fn + "point " + std::to_string(points[j].index) +
+                              " has more than k neighbours up to its given rank (ranks not of the whole cloud)");
+  auto list = [&](std::size_t j) { return lidx.data() + j * static_cast<std::size_t>(k); };
   // The edges j -> q of the whole cloud's kNN graph that end in an interior q, reversed (CSR).
-  std::vector<unsigned char> edge(n * static_cast<std::size_t>(kk), 0);
-#pragma omp parallel for schedule(static) num_threads(nthreads)
-  for (std::int64_t j = 0; j < static_cast<std::int64_t>(n); ++j) {
-    const int* nb = g.begin(j);
-    for (int a = 0; a < kk; ++a)
-      edge[j * kk + a] = points[nb[a]].interior && l.rank(j, nb[a], points) <= ranks[j];
-  }
   std::vector<std::size_t> roff(n + 1, 0);
   for (std::size_t j = 0; j < n; ++j)
-    for (int a = 0; a < kk; ++a)
-      if (edge[j * kk + a]) ++roff[g.begin(j)[a] + 1];
+    for (int a = 0; a < count[j]; ++a)
+      if (points[list(j)[a]].interior) ++roff[list(j)[a] + 1];
   for (std::size_t q = 0; q < n; ++q) roff[q + 1] += roff[q];
   std::vector<int> rev(roff[n]);
   {
     std::vector<std::size_t> fill(roff.begin(), roff.end() - 1);
     for (std::size_t j = 0; j < n; ++j)
-      for (int a = 0; a < kk; ++a)
-        if (edge[j * kk + a]) rev[fill[g.begin(j)[a]]++] = static_cast<int>(j);
+      for (int a = 0; a < count[j]; ++a)
+        if (points[list(j)[a]].interior) rev[fill[list(j)[a]]++] = static_cast<int>(j);
   }
   out.points.resize(m);
   out.status.assign(m, EllipsoidStatus::Degenerate);
@@ -194,17 +215,13 @@ TileEllipsoids ellipsoidsOfTile(const std::vector<TilePoint>& points, const std:
 #pragma omp for schedule(dynamic, 256)
     for (std::int64_t a = 0; a < static_cast<std::int64_t>(m); ++a) {
       const std::size_t i = interior[a];
-      // kNN(i) in the whole cloud's order (the search's lists are sorted by rank).
-      own.clear();
-      for (const int* q = g.begin(i); q != g.end(i); ++q) {
-        const NeighborRank r = l.rank(i, *q, points);
-        if (r <= ranks[i]) own.push_back({r, *q});
-      }
-      if (own.size() != static_cast<std::size_t>(k)) {
+      // kNN(i) in the whole cloud's order: all k loaded (the halo check).
+      if (count[i] != k) {
         ++misfit;
         continue;
       }
-      std::sort(own.begin(), own.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+      own.clear();
+      for (int b = 0; b < k; ++b) own.push_back({NeighborRank(), list(i)[b]});
       // extra(i): the reverse neighbours kNN(i) lacks, in the whole cloud's working order.
       extra.clear();
       if (settings.options.symmetrize)
