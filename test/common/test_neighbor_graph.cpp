@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <utility>
 #include <string>
@@ -214,5 +215,45 @@ TEST(KNearestNeighborGraph, ExactWithASparseBackground) {
   for (const auto& p : pss::test::sphere(15000, 1.0, 0.002, 5)) pts.emplace_back(p.x, p.y, p.z);
   for (int i = 0; i < 3000; ++i) pts.emplace_back(rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-20, 20));
   expectExactKnn(pts, 16, 11);
+}
+
+// Every path of the search (grid, scan, k-d tree) returns the same lists: the k smallest
+// (squared distance rounded up to float, working index), sorted, so that ties come out as
+// documented (pss_tiles reproduces them per tile). A sparse background on a lattice with every
+// point doubled (a tie at distance 0 and many equal distances) goes to the k-d tree.
+TEST(KNearestNeighborGraph, TiesAreBrokenByTheWorkingIndexOnEveryPath) {
+  std::vector<Eigen::Vector3d> pts;
+  for (const auto& p : pss::test::sphere(15000, 1.0, 0.002, 5)) pts.emplace_back(p.x, p.y, p.z);
+  for (int i = 0; i < 14; ++i)
+    for (int j = 0; j < 14; ++j)
+      for (int l = 0; l < 14; ++l)
+        if ((i + j + l) % 2 == 0)
+          for (int twin = 0; twin < 2; ++twin) pts.emplace_back(-24.0 + 3.5 * i, -24.0 + 3.5 * j, -24.0 + 3.5 * l);
+  const int k = 8;
+  const pss::MortonOrder mo = pss::mortonOrder(pts);
+  const pss::NeighborGraph g = pss::kNearestNeighborGraph(mo, k, 2);
+  const int n = static_cast<int>(pts.size());
+  auto key = [](double d2, int j) {
+    const float f = static_cast<float>(d2);
+    std::uint32_t bits;
+    std::memcpy(&bits, &f, sizeof bits);
+    bits += static_cast<double>(f) < d2;
+    return static_cast<std::uint64_t>(bits) << 32 | static_cast<std::uint32_t>(j);
+  };
+  std::vector<std::uint64_t> all;
+  std::size_t wrong = 0, checked = 0;
+  for (int w = 0; w < n; ++w) {
+    if (mo.sorted[w].norm() < 2.0 && w % 13 != 0) continue;  // every background point, some of the sphere
+    all.clear();
+    for (int j = 0; j < n; ++j)
+      if (j != w) all.push_back(key((mo.sorted[j] - mo.sorted[w]).squaredNorm(), j));
+    std::partial_sort(all.begin(), all.begin() + k, all.end());
+    std::vector<int> want(k), got(g.begin(w), g.end(w));
+    for (int a = 0; a < k; ++a) want[a] = static_cast<int>(static_cast<std::uint32_t>(all[a]));
+    wrong += got != want;
+    ++checked;
+  }
+  EXPECT_GT(checked, 2700u);
+  EXPECT_EQ(wrong, 0u);
 }
 }  // namespace
