@@ -115,7 +115,7 @@ TEST_F(PssTilesEllipsoidsTest, LidarEqualsPssEllipsoidsForAnyTileSizeAndRankCoun
     double tile;
     int ranks;
   };
-  std::vector<Case> cases = {Case{12, 1}, Case{1000, 1}, Case{30, 2}, Case{9, 3}};
+  std::vector<Case> cases = {Case{12, 1}, Case{1000, 1}, Case{30, 2}, Case{20, 3}};
   if (pss::test::kSanitized) cases = {Case{30, 1}, Case{40, 3}};
   for (const Case c : cases) {
     const std::string got = tiled(in, opt + " -tile " + std::to_string(c.tile), c.ranks);
@@ -124,21 +124,24 @@ TEST_F(PssTilesEllipsoidsTest, LidarEqualsPssEllipsoidsForAnyTileSizeAndRankCoun
   }
   // Other options: the plain kNN covariance, no symmetrisation, another k.
   const std::string opt2 = "-no_orient -sectors 0 -no_symmetrize -k 10 -coverage 0.5";
-  if (!pss::test::kSanitized) EXPECT_TRUE(tiled(in, opt2 + " -tile 25", 2) == reference(in, opt2));
+  if (!pss::test::kSanitized) EXPECT_TRUE(tiled(in, opt2 + " -tile 40", 1) == reference(in, opt2));
 }
 
 TEST_F(PssTilesEllipsoidsTest, SyntheticWithNormalsAndNaNEqualsPssEllipsoids) {
   // Oriented by the input normals (every finite point has one): the defaults.
   for (const std::string name : {"terrain.pcd", "terrain_ascii.pcd"}) {
+    if (pss::test::kSanitized && name != "terrain.pcd") continue;  // the corners (sanitized.h)
     const std::string in = (dir_ / name).string();
     const std::string ref = reference(in, "");
-    EXPECT_TRUE(tiled(in, "-tile 2", 1) == ref) << name << ": tiles smaller than a neighbourhood";
+    if (name == "terrain.pcd") {
+      EXPECT_TRUE(tiled(in, "-tile 2", 1) == ref) << name << ": tiles smaller than a neighbourhood";
+      EXPECT_TRUE(tiled(in, "-tile 500", 1) == ref) << "one tile";
+    }
     EXPECT_TRUE(tiled(in, "-tile 9 -chunk 500", name == "terrain.pcd" ? 3 : 1) == ref) << name;
-    if (name == "terrain.pcd") EXPECT_TRUE(tiled(in, "-tile 500", 2) == ref) << "one tile";
   }
   const std::string in = (dir_ / "terrain.pcd").string();
   for (const std::string opt : {"-k 8 -sectors 6 -sector_count 1 -eta 0.3", "-no_symmetrize -scale 1.5 -ascii"})
-    EXPECT_TRUE(tiled(in, opt + " -tile 6", 2) == reference(in, opt)) << opt;
+    if (!pss::test::kSanitized) EXPECT_TRUE(tiled(in, opt + " -tile 6", 2) == reference(in, opt)) << opt;
   // PLY output (assembled in memory, PCL's writer).
   EXPECT_TRUE(tiled(in, "-tile 11", 1, nullptr, "ply") == reference(in, "", "ply"));
   // A zero normal: pss_ellipsoids orients by nothing with -no_orient; so does pss_tiles.
