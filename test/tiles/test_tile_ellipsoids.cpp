@@ -216,6 +216,28 @@ TEST(TileEllipsoidsTest, InteriorEllipsoidsEqualTheWholeCloudsBitForBit) {
   }
 }
 
+TEST(TileEllipsoidsTest, ExactOnALatticeFullOfTies) {
+  // A cubic lattice: the 8 nearest end inside a shell of 12 equal distances for every point,
+  // so the tiles' lists are cut in ties everywhere (longer lists, not a scan per point).
+  std::vector<TilePoint> c;
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j)
+      for (int l = 0; l < 10; ++l) {
+        TilePoint p;
+        p.index = c.size();
+        p.x = 100.0f + 0.5f * i, p.y = 200.0f + 0.5f * j, p.z = 0.5f * l;
+        p.nx = 0.f, p.ny = 0.f, p.nz = 1.f;
+        c.push_back(p);
+      }
+  pss::tiles::TileEllipsoidSettings st;
+  st.k = 8;
+  st.options.orient = false;
+  st.options.threads = 1;
+  const Passes r = tiled(c, 1.6, st, wholeCloud(c, st.k, st.options, false));
+  EXPECT_EQ(r.compared, c.size());
+  EXPECT_EQ(r.differing, 0u);
+}
+
 TEST(TileEllipsoidsTest, ReverseNeighboursNeedTheSupportHalos) {
   // The outlier is a neighbour of edge points (they are among its k nearest) from tiles away:
   // with plain halos their N_i lack it, and the halo check cannot see that (the precondition

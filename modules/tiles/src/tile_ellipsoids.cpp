@@ -74,6 +74,35 @@ void scanNeighbors(std::size_t i, int k, const NeighborRank& upto, const std::ve
   std::sort(out.begin(), out.end(), less);
 }
 
+/** The tile's kNN graph (self excluded) of kk >= k + 8 neighbours: longer while more than a
+ *  few of the points \a which have a list that \a cut (j, its keys) says is cut inside a tie at
+ *  their rank (lattices, where the scans of all points would be quadratic); the few left are
+ *  scanned by the caller. */
+template <class Cut>
+NeighborGraph tileGraph(const Loaded& l, int k, int threads, const std::vector<std::size_t>& which, Cut cut, int& kk) {
+  const std::size_t n = l.p.size();
+  kk = static_cast<int>(std::min<std::size_t>(n - 1, static_cast<std::size_t>(k) + 8));
+  const int nthreads = detail::threadCount(threads);
+  for (;;) {
+    NeighborGraph g = kNearestNeighborGraph(l.p, kk, threads);
+    if (kk == static_cast<int>(n - 1)) return g;
+    std::int64_t cuts = 0;
+#pragma omp parallel num_threads(nthreads) reduction(+ : cuts)
+    {
+      std::vector<std::uint32_t> keys;
+#pragma omp for schedule(static)
+      for (std::int64_t a = 0; a < static_cast<std::int64_t>(which.size()); ++a) {
+        const std::size_t j = which[a];
+        keys.clear();
+        for (const int* q = g.begin(j); q != g.end(j); ++q) keys.push_back(distanceKey((l.p[*q] - l.p[j]).squaredNorm()));
+        cuts += cut(j, keys) ? 1 : 0;
+      }
+    }
+    if (cuts <= std::max<std::int64_t>(64, static_cast<std::int64_t>(which.size() / 100))) return g;
+    kk = static_cast<int>(std::min<std::size_t>(n - 1, 2 * static_cast<std::size_t>(kk)));
+  }
+}
+
 }  // namespace
 
 TileKnnRanks knnRanksOfTile(const std::vector<TilePoint>& points, const TileGrid& grid, int tile, double halo, int k,
@@ -101,8 +130,14 @@ TileKnnRanks knnRanksOfTile(const std::vector<TilePoint>& points, const TileGrid
   std::vector<double> need(m, 0.0);
   // The tile's kk nearest (its own tie order), re-ranked in the whole cloud's order: its first
   // k are the whole cloud's when they all lie below the list's last key, else a scan of all.
-  const int kk = static_cast<int>(std::min<std::size_t>(n - 1, static_cast<std::size_t>(k) + 8));
-  const NeighborGraph g = kNearestNeighborGraph(l.p, kk, threads);
+  int kk = 0;
+  const NeighborGraph g = tileGraph(l, k, threads, interior,
+                                    [k](std::size_t, std::vector<std::uint32_t>& keys) {
+                                      const std::uint32_t last = *std::max_element(keys.begin(), keys.end());
+                                      std::nth_element(keys.begin(), keys.begin() + (k - 1), keys.end());
+                                      return keys[k - 1] >= last;
+                                    },
+                                    kk);
 #pragma omp parallel num_threads(nthreads)
   {
     std::vector<std::pair<NeighborRank, int>> c(static_cast<std::size_t>(kk));
@@ -159,8 +194,14 @@ TileEllipsoids ellipsoidsOfTile(const std::vector<TilePoint>& points, const std:
   // L_j = { q : rank(j, q) <= ranks[j] }, the whole cloud's kNN(j) among the loaded points, in
   // rank order: from the tile's kk nearest of j when its rank lies below the list's last key,
   // else from a scan of all loaded points (ties of many equal distances).
-  const int kk = static_cast<int>(std::min<std::size_t>(n - 1, static_cast<std::size_t>(k) + 8));
-  const NeighborGraph g = kNearestNeighborGraph(l.p, kk, settings.options.threads);
+  std::vector<std::size_t> all(n);
+  for (std::size_t j = 0; j < n; ++j) all[j] = j;
+  int kk = 0;
+  const NeighborGraph g = tileGraph(l, k, settings.options.threads, all,
+                                    [&ranks](std::size_t j, const std::vector<std::uint32_t>& keys) {
+                                      return ranks[j].key >= *std::max_element(keys.begin(), keys.end());
+                                    },
+                                    kk);
   std::vector<int> loff(n + 1, 0), lidx(n * static_cast<std::size_t>(k));
   std::vector<int> count(n, 0);
 #pragma omp parallel num_threads(nthreads)
