@@ -2,4 +2,5 @@ pss_add_module(tiles
   SOURCES
     src/tiling.cpp
     src/tile_processing.cpp
+    src/tile_mesh.cpp
   DEPS pss::surface pss::io pss::common)

@@ -1,1 +1,2 @@
 pss_add_test(test_tiles test_tiles.cpp LIBS pss::tiles pss::io)
+pss_add_test(test_tile_mesh test_tile_mesh.cpp LIBS pss::tiles pss::io)

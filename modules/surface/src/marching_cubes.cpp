@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <parallel/algorithm>
 #include <string>
@@ -86,7 +87,15 @@ struct Chunk {
   std::vector<Ref> triangles;  // three refs per triangle
   std::vector<Eigen::Vector3d> centres;
   std::size_t skipped = 0;
+  bool keyed = false;            // fill the two below (a region's run)
+  std::vector<Key> triangle_cell;  // per triangle: its cell
+  std::vector<Key> centre_cell;    // per centre: its cell
 };
+
+/** The need of a region's halo check at x (0 without a region). */
+double needAt(const MarchingCubesRegion* region, const Eigen::Vector3d& x, double reach) {
+  return region && region->need ? region->need(x, reach) : 0.0;
+}
 
 /** The lattice of the band: corner (i, j, k) at lo + cell (i - B, j - B, k - B), so that
  *  dilated indices stay >= 0. */
@@ -106,7 +115,7 @@ struct Lattice {
 
 /** Validates the options and anchors and sets up the lattice (messages in the order users see). */
 Lattice checkedLattice(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
-                       const MarchingCubesOptions& o) {
+                       const MarchingCubesOptions& o, const MarchingCubesRegion* region) {
   const char* fn = "meshPointSetSurface";
   if (!(o.cell_size > 0.0) || !std::isfinite(o.cell_size))
     throw InvalidInputError(std::string(fn) + ": cell_size = " + std::to_string(o.cell_size) + " must be positive");
@@ -136,6 +145,13 @@ Lattice checkedLattice(const PointSetSurface& surface, const std::vector<Eigen::
       ++finite;
     }
   if (finite == 0) throw InvalidInputError(std::string(fn) + ": no finite anchor point");
+  // A part of a larger run: that run's lattice and its checks.
+  std::size_t checked = finite;
+  if (region) {
+    lo = region->lo;
+    hi = region->hi;
+    checked = region->finite;
+  }
   // The iso surface lies |iso_level| off the zero set: widen the band by as many cells.
   const double iso_cells = std::ceil(std::abs(o.iso_level) / cell);
   if (!(iso_cells <= 64.0))
@@ -148,8 +164,8 @@ Lattice checkedLattice(const PointSetSurface& surface, const std::vector<Eigen::
     throw InvalidInputError(std::string(fn) + ": cell_size = " + std::to_string(cell) + " gives " +
                             std::to_string(extent) + " cells along an axis; at most 2^20 are supported");
   const int side = 2 * band + 1;
-  if (double(finite) * side * side * side > double(o.max_cells))
-    throw InvalidInputError(std::string(fn) + ": the band may hold " + std::to_string(finite * side * side * side) +
+  if (double(checked) * side * side * side > double(o.max_cells))
+    throw InvalidInputError(std::string(fn) + ": the band may hold " + std::to_string(checked * side * side * side) +
                             " cells, more than max_cells = " + std::to_string(o.max_cells));
   lat.lo = lo;
   lat.band = band;
@@ -192,6 +208,17 @@ std::vector<Key> bandCells(const std::vector<Eigen::Vector3d>& anchors, const La
   return cells;
 }
 
+/** The cells whose centre \a owns accepts (their order kept). */
+void keepOwnedCells(std::vector<Key>& cells, const Lattice& lat, const std::function<bool(const Eigen::Vector3d&)>& owns) {
+  if (!owns) return;
+  std::size_t w = 0;
+  for (Key key : cells) {
+    const Eigen::Vector3d centre = lat.cornerPosition(key) + Eigen::Vector3d::Constant(0.5 * lat.cell);
+    if (owns(centre)) cells[w++] = key;
+  }
+  cells.resize(w);
+}
+
 /** Corners of the cells, each once: sorted, unique keys. */
 std::vector<Key> cellCorners(const std::vector<Key>& cells, int threads) {
   std::vector<Key> corners(cells.size() * 8);
@@ -210,7 +237,7 @@ std::vector<Key> cellCorners(const std::vector<Key>& cells, int threads) {
 
 /** g - iso at every corner, NaN when invalid (math.md section 11). */
 std::vector<double> cornerValues(const PointSetSurface& surface, const std::vector<Key>& corners, const Lattice& lat,
-                                 const MarchingCubesOptions& o, int threads) {
+                                 const MarchingCubesOptions& o, int threads, MarchingCubesRegion* region) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> value(corners.size(), nan);  // g - iso, NaN when invalid
   // Eq. 8.10 is a condition on surface points, where f = 0. A corner sits up to sqrt(3) cells
@@ -218,11 +245,14 @@ std::vector<double> cornerValues(const PointSetSurface& surface, const std::vect
   // global h), which would cut holes into a closed surface. So a corner that fails the limit
   // is judged by its foot on its local plane, x + f(x) n(x): on the surface both agree, near a
   // boundary the foot fails as well. One more evaluation, for those corners only.
-  auto cornerValue = [&](const Eigen::Vector3d& x) {
+  std::vector<double> need(region ? corners.size() : 0, 0.0);
+  auto cornerValue = [&](const Eigen::Vector3d& x, std::int64_t t) {
     const SurfaceEvaluation e = surface.evaluate(x);
+    if (region) need[t] = needAt(region, x, 0.0);
     if (!e.defined() || !std::isfinite(e.value)) return nan;
     if (e.status == PointStatus::OffCenter) {
       const Eigen::Vector3d foot = x + e.value * e.normal;
+      if (region) need[t] = std::max(need[t], needAt(region, foot, 0.0));
       if (!surface.evaluate(foot).ok()) return nan;
     }
     return -e.value - o.iso_level;
@@ -231,9 +261,10 @@ std::vector<double> cornerValues(const PointSetSurface& surface, const std::vect
     const std::int64_t m = static_cast<std::int64_t>(corners.size());
 #pragma omp parallel for schedule(dynamic, 512) num_threads(threads)
     for (std::int64_t t = 0; t < m; ++t) {
-      value[t] = cornerValue(lat.cornerPosition(corners[t]));
+      value[t] = cornerValue(lat.cornerPosition(corners[t]), t);
     }
   }
+  for (double v : need) region->needed = std::max(region->needed, v);
   return value;
 }
 
@@ -302,7 +333,8 @@ void faceSegments(const std::array<double, 8>& g, std::array<int, 12>& next) {
 
 /** Closes the face segments \a next of a cell into loops and triangulates them into \a out. */
 void triangulateLoops(const std::array<int, 12>& next, const std::array<std::int64_t, 8>& idx,
-                      const CornerField& field, Chunk& out) {
+                      const CornerField& field, Key cell, Chunk& out) {
+  const std::size_t first = out.triangles.size();
   const CubeTables& T = tables();
   auto position = [&](int e) {
     return field.edgeVertex(idx[T.edge_lower[e]], idx[T.edge_upper[e]], T.edge_axis[e]);
@@ -353,6 +385,7 @@ void triangulateLoops(const std::array<int, 12>& next, const std::array<std::int
       Eigen::Vector3d centre = Eigen::Vector3d::Zero();
       for (int i = 0; i < k; ++i) centre += position(loop[i]);
       out.centres.push_back(centre / k);
+      if (out.keyed) out.centre_cell.push_back(cell);
       const Ref cref = -static_cast<Ref>(out.centres.size());
       for (int i = 0; i < k; ++i) {
         out.triangles.push_back(cref);
@@ -361,11 +394,12 @@ void triangulateLoops(const std::array<int, 12>& next, const std::array<std::int
       }
     }
   }
+  if (out.keyed) out.triangle_cell.resize(out.triangle_cell.size() + (out.triangles.size() - first) / 3, cell);
 }
 
 /** The triangles of every cell, in a fixed number of contiguous chunks concatenated in order:
  *  the same mesh for any thread count. */
-std::vector<Chunk> triangulateCells(const std::vector<Key>& cells, const CornerField& field, int threads) {
+std::vector<Chunk> triangulateCells(const std::vector<Key>& cells, const CornerField& field, int threads, bool keyed) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const std::vector<double>& value = field.value;
   const std::int64_t ncell = static_cast<std::int64_t>(cells.size());
@@ -374,6 +408,7 @@ std::vector<Chunk> triangulateCells(const std::vector<Key>& cells, const CornerF
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (std::int64_t ch = 0; ch < nchunk; ++ch) {
     Chunk& out = chunks[ch];
+    out.keyed = keyed;
     const std::int64_t begin = ncell * ch / nchunk, end = ncell * (ch + 1) / nchunk;
     for (std::int64_t t = begin; t < end; ++t) {
       const Eigen::Array3i c = decode(cells[t]);
@@ -394,7 +429,7 @@ std::vector<Chunk> triangulateCells(const std::vector<Key>& cells, const CornerF
       if (negatives == 0 || negatives == 8) continue;
       std::array<int, 12> next;
       faceSegments(g, next);
-      triangulateLoops(next, idx, field, out);
+      triangulateLoops(next, idx, field, cells[t], out);
     }
   }
   return chunks;
@@ -402,7 +437,7 @@ std::vector<Chunk> triangulateCells(const std::vector<Key>& cells, const CornerF
 
 /** Weld: one vertex per grid edge in use, numbered in edge order, then the centre vertices. */
 IndexedMesh weld(const std::vector<Chunk>& chunks, const CornerField& field, MarchingCubesStats& stats,
-                 int threads) {
+                 int threads, MarchingCubesKeys* keys) {
   const std::vector<Key>& corners = field.corners;
   std::vector<std::int32_t> vertex_of(corners.size() * 3, -1);
   for (const Chunk& ch : chunks) {
@@ -444,18 +479,42 @@ IndexedMesh weld(const std::vector<Chunk>& chunks, const CornerField& field, Mar
       mesh.triangles.emplace_back(index(ch.triangles[i]), index(ch.triangles[i + 1]), index(ch.triangles[i + 2]));
     centre_base += ch.centres.size();
   }
+  if (keys) {
+    // Edge vertices: their lower corner and axis; centres: their cell and rank in it.
+    keys->key.resize(mesh.vertices.size());
+    keys->sub.resize(mesh.vertices.size());
+    for (std::size_t t = 0; t < nedge; ++t) {
+      keys->key[t] = corners[static_cast<std::size_t>(edge_ids[t] / 3)];
+      keys->sub[t] = static_cast<std::uint32_t>(edge_ids[t] % 3);
+    }
+    std::size_t v = nedge;
+    Key previous = 0;
+    std::uint32_t rank = 0;
+    keys->triangle_cell.clear();
+    keys->triangle_cell.reserve(ntri);
+    for (const Chunk& ch : chunks) {
+      for (Key cell : ch.centre_cell) {
+        rank = (v > nedge && cell == previous) ? rank + 1 : 0;
+        previous = cell;
+        keys->key[v] = cell;
+        keys->sub[v++] = 3 + rank;
+      }
+      keys->triangle_cell.insert(keys->triangle_cell.end(), ch.triangle_cell.begin(), ch.triangle_cell.end());
+    }
+  }
   return mesh;
 }
 
 /** Exact normals, or the projection (which gives them too), per vertex. */
 void vertexNormals(const PointSetSurface& surface, const MarchingCubesOptions& o, IndexedMesh& mesh,
-                   MarchingCubesStats& stats, int threads) {
+                   MarchingCubesStats& stats, int threads, MarchingCubesRegion* region) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   mesh.normals.assign(mesh.vertices.size(), Eigen::Vector3d::Constant(nan));
   ProjectionOptions popt = o.projection;
   popt.compute_curvature = false;
   popt.compute_normal = true;
   std::vector<unsigned char> failed(mesh.vertices.size(), 0);
+  std::vector<double> need(region ? mesh.vertices.size() : 0, 0.0);
   {
     const std::int64_t m = static_cast<std::int64_t>(mesh.vertices.size());
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
@@ -463,6 +522,7 @@ void vertexNormals(const PointSetSurface& surface, const MarchingCubesOptions& o
       Eigen::Vector3d& x = mesh.vertices[t];
       if (o.project_vertices) {
         const ProjectionResult r = surface.project(x, popt);
+        if (region) need[t] = needAt(region, x, std::isfinite(r.reach) ? r.reach : HUGE_VAL);
         if (r.ok() && r.normal.allFinite()) {
           x = r.point;
           mesh.normals[t] = r.normal;  // oriented like n(q): outward
@@ -471,6 +531,7 @@ void vertexNormals(const PointSetSurface& surface, const MarchingCubesOptions& o
         failed[t] = 1;
       }
       const SurfaceEvaluation e = surface.evaluate(x, true);
+      if (region) need[t] = std::max(need[t], needAt(region, x, 0.0));
       const double len = e.gradient.norm();
       if (e.defined() && std::isfinite(len) && len > 0.0)
         mesh.normals[t] = -e.gradient / len;
@@ -479,30 +540,49 @@ void vertexNormals(const PointSetSurface& surface, const MarchingCubesOptions& o
     }
   }
   for (unsigned char f : failed) stats.projection_failures += f;
+  for (double v : need) region->needed = std::max(region->needed, v);
+}
+
+}  // namespace
+
+namespace {
+
+IndexedMesh meshImpl(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
+                     const MarchingCubesOptions& o, MarchingCubesStats* stats_out, MarchingCubesRegion* region,
+                     MarchingCubesKeys* keys) {
+  const Lattice lat = checkedLattice(surface, anchors, o, region);
+  const int threads = detail::threadCount(o.threads);
+  MarchingCubesStats stats;
+  std::vector<Key> cells = bandCells(anchors, lat, threads);
+  if (region) keepOwnedCells(cells, lat, region->owns);
+  stats.cells = cells.size();
+  const std::vector<Key> corners = cellCorners(cells, threads);
+  stats.corners = corners.size();
+  const std::vector<double> value = cornerValues(surface, corners, lat, o, threads, region);
+  for (double v : value)
+    if (std::isnan(v)) ++stats.invalid_corners;
+  const CornerField field{corners, value, lat};
+  std::vector<Chunk> chunks = triangulateCells(cells, field, threads, keys != nullptr);
+  IndexedMesh mesh = weld(chunks, field, stats, threads, keys);
+  chunks.clear();
+  chunks.shrink_to_fit();
+  vertexNormals(surface, o, mesh, stats, threads, region);
+  if (stats_out) *stats_out = stats;
+  return mesh;
 }
 
 }  // namespace
 
 IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
                                 const MarchingCubesOptions& o, MarchingCubesStats* stats_out) {
-  const Lattice lat = checkedLattice(surface, anchors, o);
-  const int threads = detail::threadCount(o.threads);
-  MarchingCubesStats stats;
-  const std::vector<Key> cells = bandCells(anchors, lat, threads);
-  stats.cells = cells.size();
-  const std::vector<Key> corners = cellCorners(cells, threads);
-  stats.corners = corners.size();
-  const std::vector<double> value = cornerValues(surface, corners, lat, o, threads);
-  for (double v : value)
-    if (std::isnan(v)) ++stats.invalid_corners;
-  const CornerField field{corners, value, lat};
-  std::vector<Chunk> chunks = triangulateCells(cells, field, threads);
-  IndexedMesh mesh = weld(chunks, field, stats, threads);
-  chunks.clear();
-  chunks.shrink_to_fit();
-  vertexNormals(surface, o, mesh, stats, threads);
-  if (stats_out) *stats_out = stats;
-  return mesh;
+  return meshImpl(surface, anchors, o, stats_out, nullptr, nullptr);
+}
+
+IndexedMesh meshPointSetSurfaceRegion(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
+                                      const MarchingCubesOptions& o, MarchingCubesRegion& region,
+                                      MarchingCubesKeys& keys, MarchingCubesStats* stats_out) {
+  region.needed = 0.0;
+  return meshImpl(surface, anchors, o, stats_out, &region, &keys);
 }
 
 }  // namespace pss

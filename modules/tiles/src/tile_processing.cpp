@@ -28,11 +28,17 @@ std::uint32_t distanceKey(double d2) {
 
 TileKnn kthDistancesOfTile(const std::vector<TilePoint>& points, const TileGrid& grid, int tile, double halo, int k,
                            const CloudSummary& summary, int threads) {
+  return kthDistancesOfTile(points, grid, tile, halo, k, summary, Eigen::Vector3d::Zero(), false, threads);
+}
+
+TileKnn kthDistancesOfTile(const std::vector<TilePoint>& points, const TileGrid& grid, int tile, double halo, int k,
+                           const CloudSummary& summary, const Eigen::Vector3d& origin, bool last, int threads) {
   if (k < 1) throw InvalidInputError("pss::tiles::kthDistancesOfTile: k must be at least 1");
   TileKnn out;
   const std::size_t n = points.size();
   std::vector<Eigen::Vector3d> p(n);
-  for (std::size_t i = 0; i < n; ++i) p[i] = Eigen::Vector3d(points[i].x, points[i].y, points[i].z);
+  for (std::size_t i = 0; i < n; ++i) p[i] = Eigen::Vector3d(points[i].x, points[i].y, points[i].z) - origin;
+  const Eigen::Vector3d box_lo = summary.lo - origin;
   const bool everything = grid.coversAll(tile, halo, summary.lo, summary.hi);
   std::vector<std::size_t> interior;
   for (std::size_t i = 0; i < n; ++i)
@@ -76,15 +82,22 @@ TileKnn kthDistancesOfTile(const std::vector<TilePoint>& points, const TileGrid&
       const int* nb = g.begin(i);
       for (int j = 0; j < kk; ++j) {
         const double d2 = (p[nb[j]] - p[i]).squaredNorm();
-        c[j] = {distanceKey(d2), mortonKey(p[nb[j]], summary.lo, fine), points[nb[j]].index, nb[j]};
+        c[j] = {distanceKey(d2), mortonKey(p[nb[j]], box_lo, fine), points[nb[j]].index, nb[j]};
       }
       // The tile's list is the kk smallest by key: complete below the key of its last entry.
       const std::uint32_t last_key = c[kk - 1].key;
       std::sort(c.begin(), c.end());
       double d = 0.0;
-      for (int j = 0; j < k; ++j) d = std::max(d, (p[c[j].j] - p[i]).norm());  // as pss::setupSupports
+      if (last)
+        d = (p[c[k - 1].j] - p[i]).norm();  // as pss::medianSampleSpacing
+      else
+        for (int j = 0; j < k; ++j) d = std::max(d, (p[c[j].j] - p[i]).norm());  // as pss::setupSupports
       out.kth[a] = d;
-      if (!everything) need[a] = grid.haloFor(tile, p[i].x(), p[i].y(), d * (1.0 + kHaloSafety));
+      if (!everything) {
+        double dmax = d;
+        for (int j = 0; j < k; ++j) dmax = std::max(dmax, (p[c[j].j] - p[i]).norm());
+        need[a] = grid.haloFor(tile, double(points[i].x), double(points[i].y), dmax * (1.0 + kHaloSafety));
+      }
       // Samples beyond the list may share the k-th's key and come first in the whole's order.
       if (kk < static_cast<int>(n - 1) && c[k - 1].key == last_key) ambiguous[a] = 1;
     }

@@ -28,6 +28,8 @@
 #include <Eigen/StdVector>
 
 #include <cstddef>
+#include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace pss {
@@ -60,6 +62,36 @@ struct MarchingCubesStats {
   std::size_t projection_failures = 0;  ///< vertices whose projection failed (left at the interpolated position)
 };
 
+
+/** \brief A part of a larger marching-cubes run (tiled meshing, pss::tiles): the lattice of the
+ *  whole run (its anchors' box and count) and the cells of that lattice this part meshes.
+ *  With it, meshPointSetSurface puts its grid at the whole run's origin, keeps the cells of
+ *  its band whose centre \a owns accepts, and reports every vertex and triangle by its key in
+ *  the whole run's lattice, so that parts which together own every cell merge into the whole
+ *  run's mesh (same vertices, same triangles, same order: see MarchingCubesKeys). Every
+ *  point where the surface is evaluated is passed to \a need with the distance its result
+ *  may reach (0 for an evaluation, ProjectionResult::reach for a projection); the largest
+ *  value it returns is stored in needed. */
+struct MarchingCubesRegion {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();  ///< smallest finite anchor coordinates of the whole run
+  Eigen::Vector3d hi = Eigen::Vector3d::Zero();  ///< largest finite anchor coordinates of the whole run
+  std::size_t finite = 0;                         ///< finite anchors of the whole run (the max_cells check)
+  std::function<bool(const Eigen::Vector3d& centre)> owns;  ///< the cells kept, by their centre (empty: all)
+  std::function<double(const Eigen::Vector3d& x, double reach)> need;  ///< called concurrently; may be empty
+  double needed = 0.0;  ///< out: the largest value of need
+};
+
+/** \brief The keys of a part's mesh in the whole run's lattice (see MarchingCubesRegion).
+ *  Vertex v lies on the grid edge from corner key[v] along axis sub[v] (sub < 3), or is the
+ *  (sub - 3)-th centre vertex of cell key[v]. The whole run numbers the edge vertices by
+ *  (key, sub), then the centre vertices by (cell key, sub); its triangles run by cell key,
+ *  those of one cell in the order the part gives them. */
+struct MarchingCubesKeys {
+  std::vector<std::uint64_t> key;             ///< per vertex
+  std::vector<std::uint32_t> sub;             ///< per vertex
+  std::vector<std::uint64_t> triangle_cell;   ///< per triangle: the key of its cell
+};
+
 /** \brief The zero set (or the iso_level set) of g = -f as a welded triangle mesh.
  *  The surface must have a consistently signed f: NormalMethod::OrientedAverage, or
  *  InputNormals with oriented input normals.
@@ -72,5 +104,12 @@ struct MarchingCubesStats {
  *  anchor, or a band beyond 2^20 cells per axis or max_cells */
 IndexedMesh meshPointSetSurface(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
                                 const MarchingCubesOptions& options, MarchingCubesStats* stats = nullptr);
+
+/** \brief meshPointSetSurface for a part of a larger run (tiled meshing): the cells of
+ *  \a region only, keyed in \a keys. The surface must give the whole run's values at every
+ *  point the part evaluates (region.need tells where). */
+IndexedMesh meshPointSetSurfaceRegion(const PointSetSurface& surface, const std::vector<Eigen::Vector3d>& anchors,
+                                      const MarchingCubesOptions& options, MarchingCubesRegion& region,
+                                      MarchingCubesKeys& keys, MarchingCubesStats* stats = nullptr);
 
 }  // namespace pss

@@ -51,6 +51,14 @@ struct TileKnn {
 TileKnn kthDistancesOfTile(const std::vector<TilePoint>& points, const TileGrid& grid, int tile, double halo, int k,
                            const CloudSummary& summary, int threads = 0);
 
+/** \brief kthDistancesOfTile with the distances taken in coordinates relative to \a origin
+ *  (p - origin in double, as pss::SupportSetup::relative_coordinates and
+ *  pss::medianSampleSpacing search: PSSReconstruction's radii and cell size). With \a last,
+ *  the distance to the k-th neighbour in the search's order (pss::medianSampleSpacing's d_8)
+ *  instead of the largest of the k distances (pss::setupSupports' d_k). */
+TileKnn kthDistancesOfTile(const std::vector<TilePoint>& points, const TileGrid& grid, int tile, double halo, int k,
+                           const CloudSummary& summary, const Eigen::Vector3d& origin, bool last, int threads = 0);
+
 /** \brief How projectTile builds the surface and projects. */
 struct TileProjectionSettings {
   /** The surface options, with frame enabled and set from the whole cloud (its box, its
