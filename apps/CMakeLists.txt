@@ -13,7 +13,7 @@ install(TARGETS pss_project RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # pss_tiles (target pss_tiles_tool; pss_tiles is the module library): tiled processing on MPI.
 find_package(MPI COMPONENTS C)
 if(MPI_C_FOUND AND TARGET pss_tiles)
-  add_executable(pss_tiles_tool pss_tiles.cpp)
+  add_executable(pss_tiles_tool pss_tiles.cpp tiles_mesh.cpp)
   set_target_properties(pss_tiles_tool PROPERTIES OUTPUT_NAME pss_tiles)
   target_link_libraries(pss_tiles_tool PRIVATE pss_tools pss::tiles pss::io MPI::MPI_C)
   target_compile_options(pss_tiles_tool PRIVATE -Wall -Wextra -Wno-unused-parameter)

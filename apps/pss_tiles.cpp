@@ -6,12 +6,14 @@
 #include <pss/common/exceptions.h>
 #include <pss/io/cloud_io.h>
 #include <pss/io/cloud_reader.h>
+#include <pss/io/mesh_io.h>
 #include <pss/surface/pss_projection.h>
 #include <pss/tiles/tile_processing.h>
 #include <pss/tiles/tiling.h>
 
 #include "projection_output.h"
 #include "support_options.h"
+#include "tiles_mesh.h"
 #include "tool_support.h"
 
 #include <pcl/common/io.h>
@@ -64,12 +66,14 @@ struct Settings {
   std::size_t tile_points = 1000000;  // target of the automatic tile size
   std::size_t chunk = 1 << 16;  // points per read: a chunk and its conversions stay in the caches
   bool keep = false;
+  pss::tools::TilesMeshOptions mesh;  // pss_tiles mesh: pss_mesh's options (tiles_mesh.h)
 };
 
 void printHelp() {
   pss::tools::SurfaceHelp help;
   help.select_scale = false;
   print_info("Syntax is: [mpirun -np N] %s project input.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
+  print_info("       or: [mpirun -np N] %s mesh input.{pcd,ply} output.{ply,vtk,obj} [options]\n", kTool);
   print_info(
       "  Tiled, out-of-core pss_project: rank 0 reads the input in chunks (binary and ascii PCD;\n"
       "  binary_compressed PCD and PLY are read whole) and cuts it into square columns in x and y\n"
@@ -81,7 +85,15 @@ void printHelp() {
       "  Exact (and accepted) here: -radius R or -k K supports, with -no_bias_correction or\n"
       "  input normals (the bias field without normals is global); radii chosen from the data\n"
       "  (pss_project's default) and the file's own radius / ellipsoid supports are refused.\n"
-      "  Without mpirun it runs as one process. A failing rank fails the run: no output file.\n");
+      "  Without mpirun it runs as one process. A failing rank fails the run: no output file.\n"
+      "  mesh: tiled pss_mesh, the same mesh (same vertices bit for bit, same triangles, same\n"
+      "  order) for any tile size and rank count: every tile meshes the cells it owns of the whole\n"
+      "  cloud's cell grid (cells by their centre's column), its halo checked against every point\n"
+      "  where it evaluates or projects; the seams are welded by grid-edge keys. Needs input\n"
+      "  normals (an input without them gets normals oriented over the whole cloud in pss_mesh);\n"
+      "  -orient is refused. -radius R or -k K. The cell size from the data (the default) is\n"
+      "  the median spacing over all tiles. Memory: one tile's surface per rank, and the whole\n"
+      "  mesh on rank 0 while it welds and writes it (the merge is not out of core yet).\n");
   print_info("  where options are pss_project's:\n");
   pss::tools::printSupportHelp(help);
   print_info("    -operator OP     = simple | almost | orthogonal (default: ");
@@ -99,6 +111,7 @@ void printHelp() {
   pss::tools::printThreadsHelp();
   print_info("    -drop_failed     = leave failed (NaN) points out of the output\n");
   print_info("    -ascii           = write ascii instead of binary\n");
+  pss::tools::printTilesMeshHelp();
   print_info("  and the tiling's:\n");
   print_info("    -tile S          = tile edge in x and y, in the cloud's units (default: about ");
   print_value("%d", 1000000);
@@ -129,20 +142,40 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     s.chunk = static_cast<std::size_t>(pss::tools::parseIntAtLeast(a, v, 1));
   });
   pss::tools::addProjectionOptions(parser, s.projection);
+  pss::tools::addTilesMeshOptions(parser, s.mesh);
   std::vector<std::string> files = parser.parse(argc, argv, help);
   if (help) return s;
-  if (files.empty()) throw UsageError("missing the operation (project)");
+  if (files.empty()) throw UsageError("missing the operation (project or mesh)");
   s.operation = files.front();
   files.erase(files.begin());
-  if (s.operation != "project")
-    throw UsageError("unknown operation '" + s.operation + "' (this version tiles: project)");
+  if (s.operation != "project" && s.operation != "mesh")
+    throw UsageError("unknown operation '" + s.operation + "' (this version tiles: project, mesh)");
   parser.requireInputAndOutput(files);
   s.support.check();
   s.input = files[0];
   s.output = files[1];
-  pss::tools::requireCloudPaths({&s.input, &s.output});
+  if (s.operation == "mesh") {
+    const pss::ProjectionOptions d;
+    if (s.drop_failed || !s.projection.compute_curvature || s.projection.method != d.method ||
+        s.projection.max_iterations != d.max_iterations || s.projection.tolerance != d.tolerance)
+      throw UsageError("options -drop_failed -no_curvature -operator -max_iterations -tolerance are pss_project's, not mesh's");
+    if (s.support.surface.normal_method == pss::NormalMethod::Covariance)
+      throw UsageError("option -normals covariance has no consistent sign; marching cubes needs oriented normals");
+    pss::tools::checkTilesMeshOptions(s.mesh);
+    s.mesh.mesh.bias_correction = s.bias_correction;
+    pss::tools::requireCloudPaths({&s.input});
+    try {
+      pss::io::meshFormatFromPath(s.output);
+    } catch (const pcl::PCLException&) {
+      throw UsageError("output '" + s.output + "': unknown extension (expected .ply, .vtk or .obj)");
+    }
+  } else {
+    if (s.mesh.mesh_option) throw UsageError("options -grid_res -cell -iso -project -band -orient -normal_k -orient_k are mesh's, not project's");
+    pss::tools::requireCloudPaths({&s.input, &s.output});
+  }
   if (!(s.support.radius > 0.0) && !s.support.k_given)
-    throw UsageError("pass -radius R or -k K: radii chosen from the data (pss_project's default) are not tiled yet");
+    throw UsageError(std::string("pass -radius R or -k K: radii chosen from the data (") +
+                     (s.operation == "mesh" ? "pss_mesh" : "pss_project") + "'s default) are not tiled yet");
   return s;
 }
 
@@ -162,6 +195,8 @@ struct Plan {
   int pad = 0;
   unsigned long long points = 0;  // points in the input
   char dir[4096] = {0};  // the temporary directory
+  unsigned long long finite = 0;  // finite points (mesh: the max_cells check)
+  double first[3] = {0, 0, 0};    // the first finite point (mesh: the origin of its neighbour searches)
 };
 
 /** One round: cmd 1 = run the tasks of a phase (1 = k-th distances, 2 = projection), 2 = cut
@@ -173,6 +208,9 @@ struct RoundHeader {
   int tasks = 0;
   int pad = 0;
   double typical = 0, min_radius = 0, max_radius = 0;
+  double cell = 0;  // mesh (phase 4): the cell size
+  int band = 0;     // mesh (phase 4): the band as PSSReconstruction widens it
+  int pad2 = 0;
 };
 
 struct Task {
@@ -262,11 +300,15 @@ pss::tiles::CloudSummary summaryOf(const Plan& p) {
   pss::tiles::CloudSummary s;
   s.lo = Eigen::Vector3d(p.lo[0], p.lo[1], p.lo[2]);
   s.hi = Eigen::Vector3d(p.hi[0], p.hi[1], p.hi[2]);
+  s.finite = p.finite;
+  s.first = Eigen::Vector3d(p.first[0], p.first[1], p.first[2]);
   return s;
 }
 
 std::string knnPath(const std::string& dir, int tile) { return dir + "/knn_" + std::to_string(tile) + ".bin"; }
 std::string partPath(const std::string& dir, int tile) { return dir + "/part_" + std::to_string(tile) + ".bin"; }
+std::string spacingPath(const std::string& dir, int tile) { return dir + "/spacing_" + std::to_string(tile) + ".bin"; }
+std::string meshPartPath(const std::string& dir, int tile) { return dir + "/mesh_" + std::to_string(tile) + ".bin"; }
 std::string ownerPath(const std::string& dir, int piece) { return dir + "/owners." + std::to_string(piece) + ".bin"; }
 std::string slicePath(const std::string& dir, int piece) { return dir + "/slice." + std::to_string(piece) + ".bin"; }
 void removeTile(const Plan& plan, int tile) {
@@ -291,9 +333,14 @@ TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round
     const pss::tiles::TileGrid grid = gridOf(plan);
     const pss::tiles::CloudSummary summary = summaryOf(plan);
     const std::vector<pss::tiles::TilePoint> pts = pss::tiles::readTile(plan.dir, task.tile, plan.pieces);
-    if (round.phase == 1) {
-      const pss::tiles::TileKnn r =
-          pss::tiles::kthDistancesOfTile(pts, grid, task.tile, task.halo, s.support.k, summary, s.support.threads);
+    if (round.phase == 1 || round.phase == 3) {
+      // mesh: in coordinates relative to the first point, as PSSReconstruction searches; phase
+      // 3: the median spacing's d_8 (pss::medianSampleSpacing).
+      const bool mesh = s.operation == "mesh";
+      const int k = round.phase == 3 ? 8 : s.support.k;
+      const pss::tiles::TileKnn r = pss::tiles::kthDistancesOfTile(
+          pts, grid, task.tile, task.halo, k, summary, mesh ? summary.first : Eigen::Vector3d::Zero(), round.phase == 3,
+          s.support.threads);
       if (r.ambiguous > 0)
         throw pss::InvalidInputError("tile " + std::to_string(task.tile) + ": " + std::to_string(r.ambiguous) +
                                      " points have a k-th neighbour tied with another at a different distance "
@@ -303,7 +350,42 @@ TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round
         res.needed = r.needed_halo;
         return res;
       }
-      writeFile(knnPath(plan.dir, task.tile), r.kth.data(), r.kth.size() * sizeof(double));
+      writeFile(round.phase == 3 ? spacingPath(plan.dir, task.tile) : knnPath(plan.dir, task.tile), r.kth.data(),
+                r.kth.size() * sizeof(double));
+      return res;
+    }
+    if (round.phase == 4) {
+      pss::tiles::TileMeshSettings ms;
+      ms.surface = s.support.surface;
+      ms.surface.bias_correction = s.mesh.mesh.bias_correction && s.mesh.mesh.mesh.iso_level == 0.0;
+      ms.surface.threads = s.support.threads;
+      ms.surface.frame.enabled = true;
+      ms.surface.frame.lo = summary.lo;
+      ms.surface.frame.hi = summary.hi;
+      ms.surface.frame.typical_radius = round.typical;
+      ms.surface.frame.min_radius = round.min_radius;
+      ms.surface.frame.max_radius = round.max_radius;
+      ms.mesh = s.mesh.mesh.mesh;
+      ms.mesh.band = round.band;
+      ms.mesh.cell_size = round.cell;
+      if (ms.surface.bias_correction) ms.mesh.project_vertices = true;
+      ms.mesh.threads = s.support.threads;
+      ms.radius = s.support.radius;
+      ms.normals = plan.normals != 0;
+      const pss::tiles::TileMesh m = pss::tiles::meshTile(pts, grid, task.tile, task.halo, ms, summary);
+      if (m.needed_halo > task.halo) {
+        res.code = 1;
+        res.needed = m.needed_halo;
+        return res;
+      }
+      pss::tools::writeMeshPart(meshPartPath(plan.dir, task.tile), m);
+      // counts: cells, skipped cells, projection failures, centre vertices
+      res.counts[0] = static_cast<long long>(m.stats.cells);
+      res.counts[1] = static_cast<long long>(m.stats.skipped_cells);
+      res.counts[2] = static_cast<long long>(m.stats.projection_failures);
+      res.counts[3] = static_cast<long long>(m.stats.invalid_corners);
+      res.counts[4] = static_cast<long long>(m.stats.corners);
+      res.counts[5] = 1;  // a part was written
       return res;
     }
     pss::tiles::TileProjectionSettings ts;
@@ -570,7 +652,10 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
               const std::vector<pss::tiles::TileRequest>& first, const pss::tiles::BucketOptions& bucket, int ranks,
               std::vector<TaskResult>& per_tile, std::vector<std::uint64_t>& piece_interior) {
   std::vector<pss::tiles::TileRequest> requests = first;
-  const char* what = round.phase == 1 ? "k-th neighbour distances" : "projection";
+  const char* what = round.phase == 1   ? "k-th neighbour distances"
+                     : round.phase == 3 ? "sample spacing"
+                     : round.phase == 4 ? "meshing"
+                                        : "projection";
   for (int pass = 0; !requests.empty(); ++pass) {
     if (pass >= 8) throw pss::InvalidInputError(std::string("the halos of the ") + what + " did not settle in 8 passes");
     pcl::console::TicToc tt;
@@ -579,7 +664,8 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
     std::vector<Task> tasks;
     std::vector<std::uint64_t> task_points;
     for (std::size_t r = 0; r < requests.size(); ++r) {
-      if (b.interior[r] == 0) {
+      // A tile without points of its own may still own cells of the mesh near its border.
+      if (b.interior[r] == 0 && (round.phase != 4 || b.loaded[r] == 0)) {
         removeTile(plan, requests[r].tile);
         continue;
       }
@@ -1031,6 +1117,136 @@ extern "C" void removeTilesAndExit(int sig) {
   _exit(128 + sig);
 }
 
+/** Rank 0, pss_tiles mesh after the radii: the cell size (from the options, or the median
+ *  spacing over all tiles: phase 3), the meshing of every tile's cells (phase 4) and the
+ *  welded mesh written (tiles_mesh.h). */
+void runMeshPhases(const Settings& s, const Plan& plan, pss::io::CloudChunkReader& reader, pss::tiles::BucketOptions bucket,
+                   int ranks, std::vector<TaskResult>& per_tile, std::vector<std::uint64_t>& piece_interior,
+                   const pss::tiles::CloudSummary& summary, double spacing_guess, double typical, double rmin, double rmax) {
+  const pss::PSSReconstructionOptions& m = s.mesh.mesh;
+  const int tiles = plan.nx * plan.ny;
+  double cell = 0.0;
+  int spacing_band = 0;
+  const char* how = "";
+  if (m.mesh.cell_size > 0.0) {
+    cell = m.mesh.cell_size;
+    how = "-cell";
+  } else if (m.grid_resolution > 0) {
+    cell = (summary.hi - summary.lo).maxCoeff() / m.grid_resolution;
+    how = "-grid_res";
+  } else {
+    // PSSReconstruction: cell_scale x the median spacing d_8 sqrt(pi / 8) (pss::medianSampleSpacing).
+    double spacing = 0.0;
+    if (summary.finite > 8) {
+      RoundHeader round;
+      round.phase = 3;
+      std::vector<pss::tiles::TileRequest> first;
+      const double guess = 2.0 * spacing_guess * std::sqrt(8.0 / M_PI);
+      for (int t = 0; t < tiles; ++t) first.push_back({t, guess});
+      pss::tiles::BucketOptions b = bucket;
+      b.support_halo = false;
+      b.radii_path.clear();
+      runPhase(s, plan, round, reader, first, b, ranks, per_tile, piece_interior);
+      // The distances of all points in one file (their order does not matter for a median).
+      const std::string all = std::string(plan.dir) + "/spacing.bin";
+      {
+        std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(all.c_str(), "wb"), &std::fclose);
+        if (!out) throw pss::IOError("cannot write '" + all + "'");
+        for (int t = 0; t < tiles; ++t) {
+          const std::string path = spacingPath(plan.dir, t);
+          if (!std::filesystem::exists(path)) continue;
+          streamDoubles(path, [&](const double* v, std::size_t n) {
+            if (std::fwrite(v, sizeof(double), n, out.get()) != n) throw pss::IOError("writing '" + all + "' failed (disk full?)");
+          });
+          std::remove(path.c_str());
+        }
+        if (std::fflush(out.get()) != 0) throw pss::IOError("writing '" + all + "' failed (disk full?)");
+      }
+      spacing = selectFinite(all, summary.finite / 2) * std::sqrt(3.14159265358979323846 / 8);
+      std::remove(all.c_str());
+    }
+    cell = m.cell_scale * spacing;
+    how = "median spacing";
+    if (!(cell > 0.0)) {
+      cell = 0.5 * m.cell_scale * typical;  // coincident samples
+      how = "half the typical radius";
+    } else {
+      spacing_band = static_cast<int>(std::ceil(2.0 / m.cell_scale - 1e-9));
+    }
+  }
+  const int band = std::min(8, std::max(m.mesh.band, spacing_band));
+  print_info("Cells: edge ");
+  print_value("%g", cell);
+  print_info(" (%s), band ", how);
+  print_value("%d\n", band);
+  RoundHeader round;
+  round.phase = 4;
+  round.typical = typical, round.min_radius = rmin, round.max_radius = rmax;
+  round.cell = cell;
+  round.band = band;
+  bucket.support_halo = true;
+  bucket.radius = s.support.radius;
+  bucket.margin = 0.1 * typical;  // PointSetSurface's neighbourhood margin
+  {
+    // First guess: the band of the cells and one typical radius of drift.
+    const double iso_cells = std::ceil(std::abs(m.mesh.iso_level) / cell);
+    const double halo = (band + iso_cells + 1.5) * cell + typical;
+    std::vector<pss::tiles::TileRequest> first;
+    for (int t = 0; t < tiles; ++t) first.push_back({t, halo});
+    for (TaskResult& r : per_tile) r = TaskResult();
+    runPhase(s, plan, round, reader, first, bucket, ranks, per_tile, piece_interior);
+  }
+  long long cells = 0, skipped = 0, failures = 0, parts = 0;
+  std::vector<std::string> paths;
+  for (int t = 0; t < tiles; ++t) {
+    const TaskResult& r = per_tile[t];
+    cells += r.counts[0], skipped += r.counts[1], failures += r.counts[2];
+    if (r.counts[5]) {
+      paths.push_back(meshPartPath(plan.dir, t));
+      ++parts;
+    }
+  }
+  pcl::console::TicToc tt;
+  tt.tic();
+  pss::tools::TilesMeshSummary sum;
+  try {
+    sum = pss::tools::writeTilesMesh(paths, s.output, s.ascii, s.verbose);
+  } catch (const pss::InvalidInputError& e) {
+    throw pss::InvalidInputError("'" + s.input + "': " + e.what());
+  }
+  for (const std::string& p : paths) std::remove(p.c_str());
+  const double output_ms = tt.toc();
+  g_times.output += output_ms / 1000.0;
+  print_info("Meshed ");
+  print_value("%lld", cells);
+  print_info(" cells (");
+  print_value("%lld", skipped);
+  print_info(" skipped) in ");
+  print_value("%lld", parts);
+  print_info(" tiles: ");
+  print_value("%zu", sum.vertices);
+  print_info(" vertices, ");
+  print_value("%zu", sum.triangles);
+  print_info(" triangles, ");
+  if (sum.boundary_edges == 0) {
+    print_value("closed");
+  } else {
+    print_value("%zu", sum.boundary_edges);
+    print_info(" boundary edges");
+  }
+  if (sum.over_edges > 0) {
+    print_info(", ");
+    print_value("%zu", sum.over_edges);
+    print_info(" edges in more than two triangles");
+  }
+  print_info("\n");
+  if (failures > 0) {
+    print_value("%lld", failures);
+    print_info(" vertex projections failed (counted per tile: seam vertices in each) and stay at their interpolated position\n");
+  }
+  pss::tools::printSaved(s.output, output_ms, "welded on rank 0");
+}
+
 /** Rank 0's part of the run; returns the exit code. Workers are told to stop on failure. */
 int runRoot(const Settings& s, int ranks) {
   pss::tools::checkOutputPath(s.output);
@@ -1066,13 +1282,15 @@ int runRoot(const Settings& s, int ranks) {
   if (s.support.k_given && !(summary.finite > static_cast<std::uint64_t>(s.support.k)))
     throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(summary.finite) + " finite points; -k " +
                                  std::to_string(s.support.k) + " needs at least " + std::to_string(s.support.k + 1));
+  if (s.operation == "mesh") pss::tools::checkTilesMeshInput(summary.all_normals, summary.finite, s.input);
   if (s.bias_correction && !summary.all_normals)
     throw pss::InvalidInputError("bias correction without sample normals uses a field of the whole cloud that tiles "
                                  "cannot reproduce yet: pass -no_bias_correction (or give the input normals)");
 
   Plan plan;
   plan.normals = summary.all_normals ? 1 : 0;
-  for (int d = 0; d < 3; ++d) plan.lo[d] = summary.lo(d), plan.hi[d] = summary.hi(d);
+  for (int d = 0; d < 3; ++d) plan.lo[d] = summary.lo(d), plan.hi[d] = summary.hi(d), plan.first[d] = summary.first(d);
+  plan.finite = summary.finite;
   const Eigen::Vector3d ext = summary.hi - summary.lo;
   // Typical spacing on a 2.5-d cloud: sqrt(area / points).
   const double area = std::max(ext.x() * ext.y(), 1e-300);
@@ -1144,6 +1362,27 @@ int runRoot(const Settings& s, int ranks) {
     print_info(", ");
     print_value("%g", rmax);
     print_info("]\n");
+  }
+  if (s.operation == "mesh") {
+    runMeshPhases(s, plan, *reader, bucket, ranks, per_tile, piece_interior, summary, spacing, typical, rmin, rmax);
+    print_info("Time by stage: summary ");
+    print_value("%.2f", g_times.summary);
+    print_info(" s, tiling ");
+    print_value("%.2f", g_times.tiling);
+    print_info(" s, tiles ");
+    print_value("%.2f", g_times.tasks);
+    print_info(" s on %d rank%s, output ", ranks, ranks == 1 ? "" : "s");
+    print_value("%.2f", g_times.output);
+    print_info(" s; total ");
+    print_value("%.2f", total.toc() / 1000.0);
+    print_info(" s\n");
+    std::signal(SIGTERM, SIG_DFL);
+    std::signal(SIGINT, SIG_DFL);
+    g_tmpdir[0] = '\0';
+    round = RoundHeader();
+    round.cmd = 0;
+    bcastQuietly(&round, sizeof(round));
+    return 0;
   }
   // Phase 2: the projection, support halos; first guess of the drift: one typical radius.
   round = RoundHeader();

@@ -62,3 +62,11 @@ if(TARGET pss_tiles_tool AND TARGET pss_project AND MPIEXEC_EXECUTABLE)
                                                     PSS_MPIRUN_EXE="${MPIEXEC_EXECUTABLE}")
   add_dependencies(test_pss_tiles pss_tiles_tool pss_project)
 endif()
+# pss_tiles mesh against pss_mesh, on 1 rank and under mpirun.
+if(TARGET pss_tiles_tool AND TARGET pss_mesh AND MPIEXEC_EXECUTABLE)
+  pss_add_test(test_pss_tiles_mesh test_pss_tiles_mesh.cpp LIBS pss::io)
+  target_compile_definitions(test_pss_tiles_mesh PRIVATE PSS_TILES_EXE="$<TARGET_FILE:pss_tiles_tool>"
+                                                         PSS_MESH_EXE="$<TARGET_FILE:pss_mesh>"
+                                                         PSS_MPIRUN_EXE="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(test_pss_tiles_mesh pss_tiles_tool pss_mesh)
+endif()

@@ -170,9 +170,9 @@ TEST_F(PssTilesTest, BadInputFailsWithOneLineAndNoOutput) {
     }
   }
   // An unknown operation.
-  const ToolResult r = runTool(kTiles, dir_, dir_, PSS_DATA_DIR, "mesh '" + in + "' OUT/x.pcd -radius 3");
+  const ToolResult r = runTool(kTiles, dir_, dir_, PSS_DATA_DIR, "frobnicate '" + in + "' OUT/x.pcd -radius 3");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("unknown operation 'mesh'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("unknown operation 'frobnicate'"), std::string::npos) << r.err;
 }
 
 TEST_F(PssTilesTest, FailingOrCrashingRankFailsTheRunWithoutOutput) {

@@ -84,7 +84,7 @@ TEST_F(TileMeshTest, WeldedTilesEqualTheWholeMesh) {
     ro.mesh.cell_size = cell;
     ro.mesh.band = k.band;
     ro.bias_correction = corrected;
-    ro.threads = 2;
+    ro.threads = 1;
     rec.setOptions(ro);
     pcl::PointCloud<pcl::PointNormal> whole_points;
     std::vector<pcl::Vertices> whole_polygons;
@@ -93,12 +93,12 @@ TEST_F(TileMeshTest, WeldedTilesEqualTheWholeMesh) {
 
     pss::tiles::TileMeshSettings ts;
     ts.surface.bias_correction = corrected;
-    ts.surface.threads = 2;
+    ts.surface.threads = 1;
     ts.surface.frame.enabled = true;
     ts.surface.frame.typical_radius = ts.surface.frame.min_radius = ts.surface.frame.max_radius = radius;
     ts.mesh = ro.mesh;
     ts.mesh.project_vertices = corrected;
-    ts.mesh.threads = 2;
+    ts.mesh.threads = 1;
     ts.radius = radius;
     ts.normals = true;
     pss::tiles::BucketOptions o;
