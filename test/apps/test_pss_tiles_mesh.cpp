@@ -13,6 +13,7 @@
 #include <pcl/point_types.h>
 
 #include <cmath>
+#include <limits>
 #include <map>
 
 namespace {
@@ -37,7 +38,7 @@ protected:
   static void SetUpTestSuite() {
     dir_ = pss::test::makeScratchDir("pss_tiles_mesh_tool");
     // A torus (R = 1, r = 0.4) on a jittered parameter grid with outward normals, off the
-    // origin, as a binary PCD (read in chunks, cut by every rank under mpirun).
+    // origin, with NaN points, as a binary PCD (read in chunks, cut by every rank under mpirun).
     pcl::PointCloud<pcl::PointNormal> c;
     const int nu = 72, nv = 24;
     for (int i = 0; i < nu; ++i)
@@ -52,6 +53,9 @@ protected:
         q.curvature = 0.0f;
         c.push_back(q);
       }
+    // NaN points, the first among them: the searches' origin is the first finite point.
+    for (int k : {0, 500}) c[k].x = c[k].y = c[k].z = std::numeric_limits<float>::quiet_NaN();
+    c.is_dense = false;
     pss::io::saveCloud((dir_ / "torus.pcd").string(), c, true);
   }
   static void TearDownTestSuite() { std::filesystem::remove_all(dir_); }
