@@ -175,8 +175,10 @@ Lattice checkedLattice(const PointSetSurface& surface, const std::vector<Eigen::
   return lat;
 }
 
-/** Cells holding an anchor, dilated by the band: sorted, unique Morton keys. */
-std::vector<Key> bandCells(const std::vector<Eigen::Vector3d>& anchors, const Lattice& lat, int threads) {
+/** Cells holding an anchor, dilated by the band (those \a owns accepts, when given): sorted,
+ *  unique Morton keys. */
+std::vector<Key> bandCells(const std::vector<Eigen::Vector3d>& anchors, const Lattice& lat, int threads,
+                           const MarchingCubesRegion* region) {
   const Eigen::Vector3d& lo = lat.lo;
   const double cell = lat.cell;
   const int band = lat.band, B = lat.B, side = lat.side;
@@ -189,8 +191,23 @@ std::vector<Key> bandCells(const std::vector<Eigen::Vector3d>& anchors, const La
       occupied.push_back(encode(std::int64_t(std::floor(g.x())) + B, std::int64_t(std::floor(g.y())) + B,
                                 std::int64_t(std::floor(g.z())) + B));
     }
-  __gnu_parallel::sort(occupied.begin(), occupied.end());
+  // The sorts on the options' threads (by default they take all cores: costly per tile).
+  __gnu_parallel::sort(occupied.begin(), occupied.end(), __gnu_parallel::default_parallel_tag(threads));
   occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
+  const std::function<bool(const Eigen::Vector3d&)> owns = region ? region->owns : nullptr;
+  if (owns) {
+    // A region's: drop the anchor cells whose dilation has no centre in its bound.
+    std::size_t w = 0;
+    for (Key key : occupied) {
+      const Eigen::Vector3d c = lat.cornerPosition(key);
+      const double reach = (band + 0.5) * cell;
+      bool near = true;
+      for (int d = 0; d < 2; ++d)
+        near = near && c[d] + 0.5 * cell + reach >= region->owned_lo[d] && c[d] + 0.5 * cell - reach <= region->owned_hi[d];
+      if (near) occupied[w++] = key;
+    }
+    occupied.resize(w);
+  }
   std::vector<Key> cells(occupied.size() * side * side * side);
   {
     const std::int64_t m = static_cast<std::int64_t>(occupied.size());
@@ -203,21 +220,21 @@ std::vector<Key> bandCells(const std::vector<Eigen::Vector3d>& anchors, const La
           for (int dx = -band; dx <= band; ++dx) cells[w++] = encode(c.x() + dx, c.y() + dy, c.z() + dz);
     }
   }
-  __gnu_parallel::sort(cells.begin(), cells.end());
+  if (owns) {
+    // A region's cells only (by their centre), dropped before the sort.
+    const Key none = ~Key(0);
+    const std::int64_t m = static_cast<std::int64_t>(cells.size());
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (std::int64_t t = 0; t < m; ++t)
+      if (!owns(lat.cornerPosition(cells[t]) + Eigen::Vector3d::Constant(0.5 * lat.cell))) cells[t] = none;
+    cells.erase(std::remove(cells.begin(), cells.end(), none), cells.end());
+  }
+  __gnu_parallel::sort(cells.begin(), cells.end(), __gnu_parallel::default_parallel_tag(threads));
   cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
   return cells;
 }
 
-/** The cells whose centre \a owns accepts (their order kept). */
-void keepOwnedCells(std::vector<Key>& cells, const Lattice& lat, const std::function<bool(const Eigen::Vector3d&)>& owns) {
-  if (!owns) return;
-  std::size_t w = 0;
-  for (Key key : cells) {
-    const Eigen::Vector3d centre = lat.cornerPosition(key) + Eigen::Vector3d::Constant(0.5 * lat.cell);
-    if (owns(centre)) cells[w++] = key;
-  }
-  cells.resize(w);
-}
+
 
 /** Corners of the cells, each once: sorted, unique keys. */
 std::vector<Key> cellCorners(const std::vector<Key>& cells, int threads) {
@@ -230,7 +247,7 @@ std::vector<Key> cellCorners(const std::vector<Key>& cells, int threads) {
       for (int q = 0; q < 8; ++q) corners[8 * t + q] = encode(c.x() + (q & 1), c.y() + ((q >> 1) & 1), c.z() + (q >> 2));
     }
   }
-  __gnu_parallel::sort(corners.begin(), corners.end());
+  __gnu_parallel::sort(corners.begin(), corners.end(), __gnu_parallel::default_parallel_tag(threads));
   corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
   return corners;
 }
@@ -553,8 +570,7 @@ IndexedMesh meshImpl(const PointSetSurface& surface, const std::vector<Eigen::Ve
   const Lattice lat = checkedLattice(surface, anchors, o, region);
   const int threads = detail::threadCount(o.threads);
   MarchingCubesStats stats;
-  std::vector<Key> cells = bandCells(anchors, lat, threads);
-  if (region) keepOwnedCells(cells, lat, region->owns);
+  const std::vector<Key> cells = bandCells(anchors, lat, threads, region);
   stats.cells = cells.size();
   const std::vector<Key> corners = cellCorners(cells, threads);
   stats.corners = corners.size();

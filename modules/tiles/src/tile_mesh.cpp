@@ -45,6 +45,14 @@ TileMesh meshTile(const std::vector<TilePoint>& points, const TileGrid& grid, in
   region.hi = summary.hi;
   region.finite = static_cast<std::size_t>(summary.finite);
   region.owns = [&](const Eigen::Vector3d& c) { return grid.tileOf(c.x(), c.y()) == tile; };
+  {
+    // The column, a cell wider (rounding); unbounded past the grid's border tiles (tileOf clamps).
+    double xlo, xhi, ylo, yhi;
+    grid.cell(tile, xlo, xhi, ylo, yhi);
+    const int i = tile % grid.nx, j = tile / grid.nx;
+    region.owned_lo = Eigen::Vector2d(i == 0 ? -HUGE_VAL : xlo - cell, j == 0 ? -HUGE_VAL : ylo - cell);
+    region.owned_hi = Eigen::Vector2d(i == grid.nx - 1 ? HUGE_VAL : xhi + cell, j == grid.ny - 1 ? HUGE_VAL : yhi + cell);
+  }
   if (!everything)
     region.need = [&](const Eigen::Vector3d& x, double reach) {
       return grid.haloFor(tile, x.x(), x.y(), reach * (1.0 + kHaloSafety) + slack);

@@ -27,6 +27,7 @@
 #include <Eigen/Core>
 #include <Eigen/StdVector>
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -77,6 +78,10 @@ struct MarchingCubesRegion {
   Eigen::Vector3d hi = Eigen::Vector3d::Zero();  ///< largest finite anchor coordinates of the whole run
   std::size_t finite = 0;                         ///< finite anchors of the whole run (the max_cells check)
   std::function<bool(const Eigen::Vector3d& centre)> owns;  ///< the cells kept, by their centre (empty: all)
+  /** A loose bound of owns, for speed: no cell whose centre has x or y outside
+   *  [owned_lo, owned_hi] is owned (infinite: no bound). */
+  Eigen::Vector2d owned_lo = Eigen::Vector2d::Constant(-HUGE_VAL);
+  Eigen::Vector2d owned_hi = Eigen::Vector2d::Constant(HUGE_VAL);  ///< see owned_lo
   std::function<double(const Eigen::Vector3d& x, double reach)> need;  ///< called concurrently; may be empty
   double needed = 0.0;  ///< out: the largest value of need
 };
