@@ -5,6 +5,8 @@
 #include <pss/io/cloud_io.h>
 #include <pss/io/cloud_reader.h>
 #include <pss/surface/pss_reconstruction.h>
+#include <pss/surface/scale_selection.h>
+#include <pss/surface/support_setup.h>
 #include <pss/tiles/tile_mesh.h>
 #include <pss/tiles/tiling.h>
 
@@ -14,7 +16,9 @@
 
 #include <pcl/point_types.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstring>
 #include <map>
 #include <utility>
@@ -158,6 +162,64 @@ TEST_F(TileMeshTest, WeldedTilesEqualTheWholeMesh) {
       EXPECT_EQ(open, 0u) << "the torus must stay closed";
       EXPECT_EQ(over, 0u);
     }
+  }
+}
+
+TEST_F(TileMeshTest, RadiiAndSpacingInRelativeCoordinatesEqualTheWholeCloud) {
+  // PSSReconstruction's per-point radii (its search relative to the first sample) and its
+  // default cell's median spacing (d_8 of pss::medianSampleSpacing), from tiles.
+  pcl::PointCloud<pcl::PointNormal> c = torus();
+  for (int k : {0, 77}) c[k].x = c[k].y = c[k].z = std::numeric_limits<float>::quiet_NaN();  // first finite: 1
+  c.is_dense = false;
+  pss::io::saveCloud(path("t.pcd"), c, true);
+  pss::SupportSetup setup;
+  setup.k = 12;
+  setup.relative_coordinates = true;
+  pss::SampleExtraction ex;
+  const pss::SurfaceSamples whole = pss::setupSupports(c, nullptr, setup, ex);
+  std::vector<double> radius_of(c.size(), -1.0);
+  for (std::size_t s = 0; s < ex.kept.size(); ++s) radius_of[ex.kept[s]] = whole.radii[s];
+  const double spacing = pss::medianSampleSpacing(whole.positions, 1);
+  for (double size : {0.5, 10.0}) {
+    pss::io::CloudChunkReader reader(path("t.pcd"));
+    const pss::tiles::CloudSummary summary = pss::tiles::summarizeCloud(reader, 1 << 20);
+    ASSERT_EQ(summary.first, whole.positions.front());
+    const pss::tiles::TileGrid grid = pss::tiles::TileGrid::cover(summary.lo, summary.hi, size);
+    std::vector<pss::tiles::TileRequest> req;
+    for (int t = 0; t < grid.count(); ++t) req.push_back({t, 0.05});
+    std::vector<double> d8;
+    std::size_t radii = 0;
+    int widened = 0;
+    for (int pass = 0; pass < 8 && !req.empty(); ++pass) {
+      pss::tiles::bucketPoints(reader, grid, req, dir_.string(), pss::tiles::BucketOptions());
+      std::vector<pss::tiles::TileRequest> again;
+      for (const auto& q : req) {
+        const std::vector<TilePoint> pts = pss::tiles::readTile(dir_.string(), q.tile);
+        const pss::tiles::TileKnn r12 =
+            pss::tiles::kthDistancesOfTile(pts, grid, q.tile, q.halo, 12, summary, summary.first, false, 1);
+        const pss::tiles::TileKnn r8 =
+            pss::tiles::kthDistancesOfTile(pts, grid, q.tile, q.halo, 8, summary, summary.first, true, 1);
+        EXPECT_EQ(r12.ambiguous + r8.ambiguous, 0u);
+        const double need = std::max(r12.needed_halo, r8.needed_halo);
+        if (need > q.halo) {
+          again.push_back({q.tile, need * 1.05});
+          ++widened;
+          continue;
+        }
+        for (std::size_t a = 0; a < r12.index.size(); ++a) {
+          EXPECT_EQ(1.5 * r12.kth[a], radius_of[r12.index[a]]) << "point " << r12.index[a];  // eq. 8.5, bit for bit
+          ++radii;
+        }
+        d8.insert(d8.end(), r8.kth.begin(), r8.kth.end());
+      }
+      req = again;
+    }
+    ASSERT_TRUE(req.empty());
+    if (grid.count() > 1) EXPECT_GT(widened, 0);
+    EXPECT_EQ(radii, ex.kept.size());
+    ASSERT_EQ(d8.size(), ex.kept.size());
+    std::nth_element(d8.begin(), d8.begin() + d8.size() / 2, d8.end());
+    EXPECT_EQ(d8[d8.size() / 2] * std::sqrt(3.14159265358979323846 / 8), spacing) << "size " << size;
   }
 }
 
