@@ -165,6 +165,68 @@ TEST_F(TileMeshTest, WeldedTilesEqualTheWholeMesh) {
   }
 }
 
+TEST_F(TileMeshTest, TilesThatFailTheHaloCheckAreReallyWrong) {
+  // Tiles cut with plain 1 cm halos (not support halos) lack samples that their seam corners
+  // depend on: the check must flag them, and their parts, used anyway, must not give the
+  // whole mesh (so the check guards real errors, and the comparison above can fail).
+  const pcl::PointCloud<pcl::PointNormal>::Ptr cloud(new pcl::PointCloud<pcl::PointNormal>(torus()));
+  pss::io::saveCloud(path("t.pcd"), *cloud, true);
+  const double radius = 0.3, cell = 0.09;
+  pss::PSSReconstruction<pcl::PointNormal> rec;
+  rec.setInputCloud(cloud);
+  rec.setSearchRadius(radius);
+  pss::PSSReconstructionOptions ro;
+  ro.mesh.cell_size = cell;
+  ro.bias_correction = false;
+  ro.threads = 1;
+  rec.setOptions(ro);
+  pcl::PointCloud<pcl::PointNormal> whole_points;
+  std::vector<pcl::Vertices> whole_polygons;
+  rec.reconstruct(whole_points, whole_polygons);
+  pss::io::CloudChunkReader reader(path("t.pcd"));
+  const pss::tiles::CloudSummary summary = pss::tiles::summarizeCloud(reader, 1 << 20);
+  const pss::tiles::TileGrid grid = pss::tiles::TileGrid::cover(summary.lo, summary.hi, 0.7);
+  pss::tiles::TileMeshSettings s;
+  s.surface.threads = 1;
+  s.surface.frame.enabled = true;
+  s.surface.frame.lo = summary.lo;
+  s.surface.frame.hi = summary.hi;
+  s.surface.frame.typical_radius = s.surface.frame.min_radius = s.surface.frame.max_radius = radius;
+  s.mesh = ro.mesh;
+  s.mesh.threads = 1;
+  s.radius = radius;
+  s.normals = true;
+  pss::tiles::BucketOptions o;
+  o.normals = true;  // plain halos
+  std::vector<pss::tiles::TileRequest> req;
+  for (int t = 0; t < grid.count(); ++t) req.push_back({t, 0.01});
+  pss::tiles::bucketPoints(reader, grid, req, dir_.string(), o);
+  std::vector<pss::tiles::TileMeshPart> parts;
+  int flagged = 0;
+  for (const auto& q : req) {
+    const pss::tiles::TileMesh m =
+        pss::tiles::meshTile(pss::tiles::readTile(dir_.string(), q.tile), grid, q.tile, q.halo, s, summary);
+    flagged += m.needed_halo > q.halo;
+    parts.push_back(pss::tiles::partOf(m));
+  }
+  EXPECT_GT(flagged, 0);
+  std::vector<float> xyz;
+  std::vector<std::int32_t> tri;
+  bool differs = false;
+  try {
+    pss::tiles::mergeTileMeshes(parts, xyz, tri);
+    differs = xyz.size() != 6 * whole_points.size() || tri.size() != 3 * whole_polygons.size();
+    for (std::size_t v = 0; !differs && v < whole_points.size(); ++v) {
+      const pcl::PointNormal& p = whole_points[v];
+      const float w[6] = {p.x, p.y, p.z, p.normal_x, p.normal_y, p.normal_z};
+      differs = std::memcmp(w, &xyz[6 * v], sizeof w) != 0;
+    }
+  } catch (const pss::InvalidInputError&) {
+    differs = true;  // seam vertices that disagree
+  }
+  EXPECT_TRUE(differs);
+}
+
 TEST_F(TileMeshTest, RadiiAndSpacingInRelativeCoordinatesEqualTheWholeCloud) {
   // PSSReconstruction's per-point radii (its search relative to the first sample) and its
   // default cell's median spacing (d_8 of pss::medianSampleSpacing), from tiles.
