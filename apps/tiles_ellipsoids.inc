@@ -142,9 +142,9 @@ std::vector<pss::tiles::NeighborRank> readRanks(const std::string& dir, const st
   return out;
 }
 
-/** One task of the ellipsoids' rounds (phase 1: the k-th neighbours, 4: the ellipsoids; in
- *  phase 4 round.pad = 1: orient by the input normals), on any rank. Phase 1 reports in
- *  counts[0] the interior points without a usable normal, phase 4 the points by
+/** One task of the ellipsoids' rounds (phase 1: the k-th neighbours, 5: the ellipsoids; in
+ *  phase 5 round.pad = 1: orient by the input normals), on any rank. Phase 1 reports in
+ *  counts[0] the interior points without a usable normal, phase 5 the points by
  *  pss::EllipsoidStatus; `needed` is the halo the tile needed. */
 TaskResult runEllipsoidsTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task) {
   TaskResult res;
@@ -339,10 +339,10 @@ int runEllipsoidsRoot(const Settings& s, int ranks) {
   radii_time.tic();
   mergeKnnRanks(dir.path(), grid.count(), plan.pieces, summary);
   g_times.radii = radii_time.toc() / 1000.0;
-  // Phase 4: the ellipsoids, support halos of d_k; first halo the one phase 1 needed (the
+  // Phase 5: the ellipsoids, support halos of d_k; first halo the one phase 1 needed (the
   // same check on kNN(i)).
   round = RoundHeader();
-  round.phase = 4;
+  round.phase = 5;
   round.pad = by_normals ? 1 : 0;
   bucket.support_halo = true;
   bucket.radius = 0.0;

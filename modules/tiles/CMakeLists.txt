@@ -3,4 +3,5 @@ pss_add_module(tiles
     src/tiling.cpp
     src/tile_processing.cpp
     src/tile_ellipsoids.cpp
+    src/tile_mesh.cpp
   DEPS pss::surface pss::ellipsoids pss::io pss::common)
