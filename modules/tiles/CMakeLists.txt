@@ -2,4 +2,6 @@ pss_add_module(tiles
   SOURCES
     src/tiling.cpp
     src/tile_processing.cpp
-  DEPS pss::surface pss::io pss::common)
+    src/tile_ellipsoids.cpp
+    src/tile_mesh.cpp
+  DEPS pss::surface pss::ellipsoids pss::io pss::common)
