@@ -3,7 +3,7 @@
 // --allow-run-as-root), on the bundled LIDAR tile and a synthetic terrain; bad input and a
 // failing or crashing rank fail the run with no output and no tile directory left.
 #include "support/sanitized.h"
-#include "tool_test_support.h"
+#include "tiles_test_support.h"
 
 #include <pss/io/cloud_io.h>
 
@@ -34,27 +34,7 @@ protected:
     pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/samp11-utm.pcd", blob);
     pss::io::saveCloud((dir_ / "samp11.pcd").string(), blob);
     // A synthetic terrain with a building, organized 70 x 50, with normals and NaN points.
-    std::mt19937 rng(11);
-    std::uniform_real_distribution<double> jitter(-0.3, 0.3);
-    std::normal_distribution<double> noise(0.0, 0.02);
-    pcl::PointCloud<pcl::PointNormal> t(70, 50);
-    for (int j = 0; j < 50; ++j)
-      for (int i = 0; i < 70; ++i) {
-        const double x = i + jitter(rng), y = j + jitter(rng);
-        double z = 2.0 * std::sin(x / 7.0) * std::cos(y / 5.0);
-        Eigen::Vector3d n(-2.0 / 7.0 * std::cos(x / 7.0) * std::cos(y / 5.0),
-                          2.0 / 5.0 * std::sin(x / 7.0) * std::sin(y / 5.0), 1.0);
-        if (x > 20 && x < 35 && y > 15 && y < 30) z = 8.0, n = Eigen::Vector3d(0, 0, 1);
-        n.normalize();
-        pcl::PointNormal& p = t.at(i, j);
-        p.x = static_cast<float>(1000.0 + x);
-        p.y = static_cast<float>(2000.0 + y);
-        p.z = static_cast<float>(z + noise(rng));
-        p.normal_x = static_cast<float>(n.x()), p.normal_y = static_cast<float>(n.y()), p.normal_z = static_cast<float>(n.z());
-        p.curvature = 0.f;
-      }
-    for (int k : {3, 777, 3000}) t[k].x = t[k].y = t[k].z = std::numeric_limits<float>::quiet_NaN();
-    t.is_dense = false;
+    const pcl::PointCloud<pcl::PointNormal> t = pss::test::syntheticTerrain(70, 50, 11, {3, 777, 3000});
     pss::io::saveCloud((dir_ / "terrain.pcd").string(), t, true);
     pss::io::saveCloud((dir_ / "terrain_ascii.pcd").string(), t, false);
   }
@@ -77,19 +57,8 @@ protected:
     // Ranks bring the parallelism under mpirun: one thread each (the output does not depend on it).
     const std::string args =
         "project '" + input + "' '" + out.string() + "' " + options + (ranks > 1 ? " -threads 1" : "");
-    // Under mpirun, OpenMPI loads and unloads its plugins (dlopen), and LeakSanitizer reports
-    // their allocations at exit against unknown or unrelated modules, so the sanitizer pass
-    // checks leaks only in the runs without mpirun (ASAN_OPTIONS is ignored elsewhere).
-    const std::string mpi_env = env + " ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\"";
-    ToolResult r = ranks == 1 ? runTool(kTiles, dir_, out.parent_path(), PSS_DATA_DIR, args, env)
-                              : runTool(kMpirun, dir_, out.parent_path(), PSS_DATA_DIR,
-                                        "--allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " '" +
-                                            kTiles + "' " + args,
-                                        mpi_env);
+    ToolResult r = pss::test::runTiles(kTiles, kMpirun, dir_, out.parent_path(), args, ranks, env);
     if (result) *result = r;
-    // The tile directory is gone, whatever happened.
-    for (const auto& e : std::filesystem::directory_iterator(out.parent_path()))
-      EXPECT_EQ(e.path().filename().string().find(".pss_tiles."), std::string::npos) << e.path();
     const std::string bytes = readFile(out);
     std::filesystem::remove_all(out.parent_path());
     if (!result) EXPECT_EQ(r.code, 0) << r.err;

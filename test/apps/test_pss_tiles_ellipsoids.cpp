@@ -5,7 +5,7 @@
 // propagation, unusable normals, too large k, collinear input) and a failing tile fail the run
 // with one line and no output.
 #include "support/sanitized.h"
-#include "tool_test_support.h"
+#include "tiles_test_support.h"
 
 #include <pss/io/cloud_io.h>
 
@@ -36,27 +36,7 @@ protected:
     pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/samp11-utm.pcd", blob);
     pss::io::saveCloud((dir_ / "samp11.pcd").string(), blob);  // binary: read in chunks
     // A terrain with a building, organized 60 x 40, with normals and NaN points.
-    std::mt19937 rng(3);
-    std::uniform_real_distribution<double> jitter(-0.3, 0.3);
-    std::normal_distribution<double> noise(0.0, 0.02);
-    pcl::PointCloud<pcl::PointNormal> t(60, 40);
-    for (int j = 0; j < 40; ++j)
-      for (int i = 0; i < 60; ++i) {
-        const double x = i + jitter(rng), y = j + jitter(rng);
-        double z = 2.0 * std::sin(x / 7.0) * std::cos(y / 5.0);
-        Eigen::Vector3d n(-2.0 / 7.0 * std::cos(x / 7.0) * std::cos(y / 5.0),
-                          2.0 / 5.0 * std::sin(x / 7.0) * std::sin(y / 5.0), 1.0);
-        if (x > 20 && x < 35 && y > 15 && y < 30) z = 8.0, n = Eigen::Vector3d(0, 0, 1);
-        n.normalize();
-        pcl::PointNormal& p = t.at(i, j);
-        p.x = static_cast<float>(1000.0 + x);
-        p.y = static_cast<float>(2000.0 + y);
-        p.z = static_cast<float>(z + noise(rng));
-        p.normal_x = static_cast<float>(n.x()), p.normal_y = static_cast<float>(n.y()), p.normal_z = static_cast<float>(n.z());
-        p.curvature = 0.f;
-      }
-    for (int k : {3, 777, 2000}) t[k].x = t[k].y = t[k].z = std::numeric_limits<float>::quiet_NaN();
-    t.is_dense = false;
+    pcl::PointCloud<pcl::PointNormal> t = pss::test::syntheticTerrain(60, 40, 3, {3, 777, 2000});
     pss::io::saveCloud((dir_ / "terrain.pcd").string(), t, true);
     pss::io::saveCloud((dir_ / "terrain_ascii.pcd").string(), t, false);
     // One zero normal: the estimation then orients by nothing (or MST propagation).
@@ -86,16 +66,8 @@ protected:
                     const std::string& ext = "pcd", const std::string& env = "") {
     const std::filesystem::path out = pss::test::freshTestDir(dir_) / ("tiled." + ext);
     const std::string args = "ellipsoids '" + input + "' '" + out.string() + "' " + options + " -threads 1";
-    // LeakSanitizer only without mpirun (see test_pss_tiles.cpp).
-    const std::string mpi_env = env + " ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\"";
-    ToolResult r = ranks == 1 ? runTool(kTiles, dir_, out.parent_path(), PSS_DATA_DIR, args, env)
-                              : runTool(kMpirun, dir_, out.parent_path(), PSS_DATA_DIR,
-                                        "--allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " '" +
-                                            kTiles + "' " + args,
-                                        mpi_env);
+    ToolResult r = pss::test::runTiles(kTiles, kMpirun, dir_, out.parent_path(), args, ranks, env);
     if (result) *result = r;
-    for (const auto& e : std::filesystem::directory_iterator(out.parent_path()))
-      EXPECT_EQ(e.path().filename().string().find(".pss_tiles."), std::string::npos) << e.path();
     const std::string bytes = readFile(out);
     std::filesystem::remove_all(out.parent_path());
     if (!result) EXPECT_EQ(r.code, 0) << r.err;

@@ -4,7 +4,7 @@
 // and the bundled sphere scan; closed models stay closed; refused cases fail with one line and
 // no output.
 #include "support/sanitized.h"
-#include "tool_test_support.h"
+#include "tiles_test_support.h"
 
 #include <pss/io/cloud_io.h>
 
@@ -79,16 +79,8 @@ protected:
     // One thread: the output does not depend on it, and OpenMP's waits cost more than these
     // small tiles' work on a loaded machine.
     const std::string args = "mesh '" + input + "' '" + out.string() + "' " + options + " -threads 1";
-    // LeakSanitizer off under mpirun (see test_pss_tiles.cpp).
-    const std::string mpi_env = env + " ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\"";
-    ToolResult r = ranks == 1 ? runTool(kTiles, dir_, out.parent_path(), PSS_DATA_DIR, args, env)
-                              : runTool(kMpirun, dir_, out.parent_path(), PSS_DATA_DIR,
-                                        "--allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " '" +
-                                            kTiles + "' " + args,
-                                        mpi_env);
+    ToolResult r = pss::test::runTiles(kTiles, kMpirun, dir_, out.parent_path(), args, ranks, env);
     if (result) *result = r;
-    for (const auto& e : std::filesystem::directory_iterator(out.parent_path()))
-      EXPECT_EQ(e.path().filename().string().find(".pss_tiles."), std::string::npos) << e.path();
     const std::string bytes = readFile(out);
     std::filesystem::remove_all(out.parent_path());
     if (!result) {
