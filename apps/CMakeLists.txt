@@ -15,7 +15,7 @@ find_package(MPI COMPONENTS C)
 if(MPI_C_FOUND AND TARGET pss_tiles)
   add_executable(pss_tiles_tool pss_tiles.cpp tiles_mesh.cpp)
   set_target_properties(pss_tiles_tool PROPERTIES OUTPUT_NAME pss_tiles)
-  target_link_libraries(pss_tiles_tool PRIVATE pss_tools pss::tiles pss::ellipsoids pss::io MPI::MPI_C)
+  target_link_libraries(pss_tiles_tool PRIVATE pss_tools pss::tiles pss::ellipsoids pss::reduction pss::floaters pss::io MPI::MPI_C)
   target_compile_options(pss_tiles_tool PRIVATE -Wall -Wextra -Wno-unused-parameter)
   target_compile_definitions(pss_tiles_tool PRIVATE OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)  # the C API only
   install(TARGETS pss_tiles_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -6,9 +6,11 @@
 #include <pss/common/exceptions.h>
 #include <pss/common/point_types.h>
 #include <pss/ellipsoids/covariance_ellipsoid_options.h>
+#include <pss/floaters/floater_resampling.h>
 #include <pss/io/cloud_io.h>
 #include <pss/io/cloud_reader.h>
 #include <pss/io/mesh_io.h>
+#include <pss/reduction/proxy_reduction.h>
 #include <pss/surface/pss_projection.h>
 #include <pss/tiles/tile_ellipsoids.h>
 #include <pss/tiles/tile_processing.h>
@@ -22,6 +24,7 @@
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/console/time.h>
+#include <pcl/kdtree/kdtree_flann.h>
 
 #include <malloc.h>
 #include <mpi.h>
@@ -72,7 +75,17 @@ struct Settings {
   pss::CovarianceEllipsoidOptions ellipsoid_options;  // ellipsoids: pss_ellipsoids' options
   int ellipsoid_k = 16;
   pss::tools::TilesMeshOptions mesh;  // pss_tiles mesh: pss_mesh's options (tiles_mesh.h)
+  pss::ProxyReductionOptions reduction;  // reduce: pss_reduce's options (tiles_reduce.inc)
+  int reduce_target = 0;                 // reduce: -target (0: not given)
+  double reduce_ratio = 0.0;             // reduce: -ratio (0: not given)
+  double reduce_halo = 0.0;              // reduce / resample: -halo (0: from the math)
+  pss::FloaterOptions floaters;          // resample: pss_resample's options
 };
+
+// pss_tiles reduce and resample (tiles_reduce.inc).
+constexpr double kTilesReduceRatio = 0.01;  // pss_reduce's default -ratio
+void printReduceHelp();
+Settings parseReduceCommandLine(int argc, char** argv, bool& help);
 
 // pss_tiles ellipsoids (tiles_ellipsoids.inc).
 void printEllipsoidsHelp();
@@ -132,11 +145,14 @@ void printHelp() {
   print_info(")\n");
   print_info("    -keep_tiles      = keep the temporary directory and its tile files (for debugging)\n");
   printEllipsoidsHelp();
+  printReduceHelp();
   pss::tools::printHelpTail();
 }
 
 Settings parseCommandLine(int argc, char** argv, bool& help) {
   if (argc > 1 && std::string(argv[1]) == "ellipsoids") return parseEllipsoidsCommandLine(argc, argv, help);
+  if (argc > 1 && (std::string(argv[1]) == "reduce" || std::string(argv[1]) == "resample"))
+    return parseReduceCommandLine(argc, argv, help);
   Settings s;
   pss::tools::OptionParser parser(kTool);
   s.support.addTo(parser);
@@ -156,11 +172,11 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
   pss::tools::addTilesMeshOptions(parser, s.mesh);
   std::vector<std::string> files = parser.parse(argc, argv, help);
   if (help) return s;
-  if (files.empty()) throw UsageError("missing the operation (project, ellipsoids or mesh)");
+  if (files.empty()) throw UsageError("missing the operation (project, ellipsoids, mesh, reduce or resample)");
   s.operation = files.front();
   files.erase(files.begin());
   if (s.operation != "project" && s.operation != "mesh")
-    throw UsageError("unknown operation '" + s.operation + "' (this version tiles: project, ellipsoids, mesh)");
+    throw UsageError("unknown operation '" + s.operation + "' (this version tiles: project, ellipsoids, mesh, reduce, resample)");
   parser.requireInputAndOutput(files);
   s.support.check();
   s.input = files[0];
@@ -334,10 +350,12 @@ void writeFile(const std::string& path, const void* data, std::size_t bytes) {
 }
 
 TaskResult runEllipsoidsTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task);
+TaskResult runReduceTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task);
 
 /** One task of a round, on any rank. */
 TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task) {
   if (s.operation == "ellipsoids") return runEllipsoidsTask(s, plan, round, task);
+  if (s.operation == "reduce" || s.operation == "resample") return runReduceTask(s, plan, round, task);
   TaskResult res;
   try {
     // Fault injection for the tests: a failing rank (an error) and a crashing one (abort).
@@ -670,6 +688,9 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
                      : round.phase == 3 ? "sample spacing"
                      : round.phase == 4 ? "meshing"
                      : round.phase == 5 ? "ellipsoids"
+                     : round.phase == 6 ? "reduction"
+                     : round.phase == 7 ? "nearest spacing"
+                     : round.phase == 8 ? "floaters"
                                         : "projection";
   for (int pass = 0; !requests.empty(); ++pass) {
     if (pass >= 8) throw pss::InvalidInputError(std::string("the halos of the ") + what + " did not settle in 8 passes");
@@ -1136,6 +1157,7 @@ extern "C" void removeTilesAndExit(int sig) {
 }
 
 #include "tiles_ellipsoids.inc"
+#include "tiles_reduce.inc"
 
 /** Rank 0, pss_tiles mesh after the radii: the cell size (from the options, or the median
  *  spacing over all tiles: phase 3), the meshing of every tile's cells (phase 4) and the
@@ -1270,6 +1292,7 @@ void runMeshPhases(const Settings& s, const Plan& plan, pss::io::CloudChunkReade
 /** Rank 0's part of the run; returns the exit code. Workers are told to stop on failure. */
 int runRoot(const Settings& s, int ranks) {
   if (s.operation == "ellipsoids") return runEllipsoidsRoot(s, ranks);
+  if (s.operation == "reduce" || s.operation == "resample") return runReduceRoot(s, ranks);
   pss::tools::checkOutputPath(s.output);
   raiseFileLimit();
   pcl::console::TicToc total;
