@@ -210,7 +210,8 @@ TaskResult runReduceTask(const Settings& s, const Plan& plan, const RoundHeader&
     std::snprintf(res.message, sizeof(res.message), "tile %d: %s", task.tile, pss::tools::messageOf(e).c_str());
   } catch (const std::exception& e) {
     res.code = 2;
-    std::snprintf(res.message, sizeof(res.message), "tile %d: %s", task.tile, e.what());
+    const std::string what = e.what();
+    std::snprintf(res.message, sizeof(res.message), "%s%s", what.rfind("tile ", 0) == 0 ? "" : ("tile " + std::to_string(task.tile) + ": ").c_str(), what.c_str());
   }
   return res;
 }
@@ -244,6 +245,8 @@ void printReduceHelp() {
   print_info("    -support_scale (%g), -seed (%llu), the input surface's -radius / -k (16) / -radius_scale / -normals /\n",
              f.support_scale, static_cast<unsigned long long>(f.seed));
   print_info("    -kernel / -eps / -no_off_center, -threads\n");
+  print_info("    -halo H          = the tiles' halo (default: reduce 3 region radii of the global target,\n"
+             "                       sqrt(area / (pi target)); resample 3 spacings at the lfs 4 lfs_min or lfs_max if smaller)\n");
   print_info("  and -ascii, and the tiling's -tile, -tmpdir, -chunk, -keep_tiles as above\n");
 }
 
@@ -523,7 +526,7 @@ int runReduceRoot(const Settings& s, int ranks) {
     print_value("%g", lfs_min);
     print_info(", ");
     print_value("%g", lfs_max);
-    const double halo = s.reduce_halo > 0.0 ? s.reduce_halo : 3.0 * s.floaters.rho * 4.0 * lfs_min;
+    const double halo = s.reduce_halo > 0.0 ? s.reduce_halo : 3.0 * s.floaters.rho * std::min(lfs_max, 4.0 * lfs_min);
     print_info("] (the whole cloud's), rho ");
     print_value("%g", s.floaters.rho);
     print_info(", halo ");

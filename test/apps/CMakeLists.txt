@@ -72,6 +72,17 @@ if(TARGET pss_tiles_tool AND TARGET pss_ellipsoids_tool AND MPIEXEC_EXECUTABLE)
   add_dependencies(test_pss_tiles_ellipsoids pss_tiles_tool pss_ellipsoids_tool)
 endif()
 
+# pss_tiles reduce / resample against pss_reduce / pss_resample (closeness, measured), 1 to 3 ranks.
+if(TARGET pss_tiles_tool AND TARGET pss_reduce AND TARGET pss_resample AND TARGET pss_project AND MPIEXEC_EXECUTABLE)
+  pss_add_test(test_pss_tiles_reduce test_pss_tiles_reduce.cpp LIBS pss::io)
+  target_compile_definitions(test_pss_tiles_reduce PRIVATE PSS_TILES_EXE="$<TARGET_FILE:pss_tiles_tool>"
+                                                           PSS_REDUCE_EXE="$<TARGET_FILE:pss_reduce>"
+                                                           PSS_RESAMPLE_EXE="$<TARGET_FILE:pss_resample>"
+                                                           PSS_PROJECT_EXE="$<TARGET_FILE:pss_project>"
+                                                           PSS_MPIRUN_EXE="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(test_pss_tiles_reduce pss_tiles_tool pss_reduce pss_resample pss_project)
+endif()
+
 # pss_tiles mesh against pss_mesh, on 1 rank and under mpirun.
 if(TARGET pss_tiles_tool AND TARGET pss_mesh AND MPIEXEC_EXECUTABLE)
   pss_add_test(test_pss_tiles_mesh test_pss_tiles_mesh.cpp LIBS pss::io)
