@@ -9,25 +9,27 @@
 // parts are merged by tile, then in the module's order. The result depends on the tile size,
 // never on the rank count or the threads.
 //
-// Halos, from the math (each checked per kept output after the run; a tile that needed more is
-// cut again wider, as the exact operations do):
-//  - reduce (phase 6): a proxy is fitted to its region and the regions next to it (the refit),
-//    and its region is flooded from the kNN graph around it: what decides a proxy lies within
-//    about two region radii of its centre, and its tangential half-axis a1 covers its region
-//    (a1 >= region radius x -overlap). A kept proxy at (x, y) needs every point within 2 a1:
-//    halo >= grid.haloFor(tile, x, y, 2 a1). First guess: 3 region radii of the global target,
-//    sqrt(area / (pi target)).
+// Halos, from the math (fixed, or -halo; after the run every kept output's reach is compared
+// with the halo and those beyond it are counted and reported, not widened: the largest
+// proxies and the floaters of flat parts, lfs up to half the diagonal, reach across the cloud):
+//  - reduce (phase 6): a proxy is flooded from the kNN graph around it and refitted to its
+//    region and the regions next to it: what decides a proxy lies within about two region
+//    radii of its centre. Halo: 3 region radii of the global target, sqrt(area / (pi target)),
+//    so that a proxy at the border of the interior has its region and the ring around it.
+//    Reach of a kept proxy: 2 a1 (its tangential half-axis covers its region).
 //  - resample (phase 8): the repulsion of a floater is Gaussian with sigma = d / 2 (d = rho x
 //    lfs, its spacing), negligible beyond 3 sigma = 1.5 d; the artificial border of a tile's
 //    surface disturbs the packing about one more spacing inwards, and the lfs Lipschitz bound
-//    and the input surface's supports reach less far. A kept floater needs 3 d:
-//    halo >= grid.haloFor(tile, x, y, 3 d), d = radius / support_scale. First guess 3 rho x
-//    4 lfs_min.
+//    and the input surface's supports reach less far. Halo: 3 d at the lfs min(lfs_max,
+//    4 lfs_min) (the median lfs of samp11 is 3.3 lfs_min). Reach of a kept floater: 3 d.
+//  - phase 7 (the nearest spacing) is exact: its halo is checked per point and widened.
 // Global parameters (the whole cloud's, never a tile's):
 //  - reduce: the target count (-target, or -ratio x the finite points; default 1 %) is the
 //    whole cloud's; each tile gets target x (its loaded points / finite points), so that the
-//    proxy density, and thus the count it keeps, follows the whole run's. -error is global as
-//    it is (a per-region bound).
+//    proxy density follows the whole run's, then once more scaled so that its interior keeps
+//    its share, target x (interior / finite) (the tile's cut border draws proxies from the
+//    interior: without it samp11 in 3 x 7 tiles kept 12 % too few). -error is global as it
+//    is (a per-region bound).
 //  - resample: lfs_min (default 2 x the median sample spacing: here the median over every
 //    finite point's distance to its nearest other point, duplicates left out, found in a first
 //    pass, phase 7, exact per point; pss_resample takes that median over a seeded subset of
@@ -226,8 +228,8 @@ void printReduceHelp() {
       "  module on its interior and a halo and keeps the outputs whose position lies in its column;\n"
       "  the parts are merged by tile, then in the module's order. NOT byte for byte the untiled\n"
       "  output (both are global optimisations): it depends on the tile size, never on the rank\n"
-      "  or thread count. Halos: 2 x a1 around every kept proxy, 3 spacings around every kept\n"
-      "  floater, checked after the run (a tile that needed more is cut again wider). Global\n"
+      "  or thread count. Halos (-halo): 3 region radii of the target proxies; 3 floater spacings\n"
+      "  at the lfs min(lfs_max, 4 lfs_min); outputs reaching beyond are counted. Global\n"
       "  parameters come from the whole cloud: the target count (each tile its share by points),\n"
       "  lfs_min (2 x the median nearest-neighbour spacing, a first pass) and lfs_max (half the\n"
       "  bounding-box diagonal). Refused: -labels, inputs with their own radius / ellipsoid fields.\n");
@@ -395,6 +397,16 @@ double mergeSpacing(const std::string& dir, int tiles) {
   return med;
 }
 
+/** A warning when the tiles are not much larger than their halo: each tile then owns only a
+ *  few outputs, and rounding its share and its border's pull move the count and the quality
+ *  (samp11 reduced in tiles of 23 m with a 17.5 m halo: +31 % proxies). */
+void warnSmallTiles(const pss::tiles::TileGrid& grid, double halo) {
+  if (grid.count() > 1 && grid.size < 2.0 * halo)
+    print_warn("[%s] warning: tiles of edge %g are smaller than 2 halos (%g): the output count and its quality drift "
+               "from the untiled run's; use larger tiles\n",
+               kTool, grid.size, 2.0 * halo);
+}
+
 /** Rank 0's part of pss_tiles reduce and resample; returns the exit code. */
 int runReduceRoot(const Settings& s, int ranks) {
   const bool reduce = s.operation == "reduce";
@@ -495,6 +507,7 @@ int runReduceRoot(const Settings& s, int ranks) {
     const double halo = s.reduce_halo > 0.0 ? s.reduce_halo : 3.0 * region;
     print_info(" proxies over the whole cloud (each tile its share by points), halo ");
     print_value("%g\n", halo);
+    warnSmallTiles(grid, halo);
     std::vector<pss::tiles::TileRequest> first;
     for (int t = 0; t < grid.count(); ++t) first.push_back({t, halo});
     runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile, piece_interior);
@@ -531,6 +544,7 @@ int runReduceRoot(const Settings& s, int ranks) {
     print_value("%g", s.floaters.rho);
     print_info(", halo ");
     print_value("%g\n", halo);
+    warnSmallTiles(grid, halo);
     round = RoundHeader();
     round.phase = 8;
     round.min_radius = lfs_min;

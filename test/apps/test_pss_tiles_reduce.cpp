@@ -232,9 +232,9 @@ TEST_F(PssTilesReduceTest, ReduceIsCloseToPssReduce) {
 TEST_F(PssTilesReduceTest, ResampleIsCloseToPssResample) {
   if (pss::test::kSanitized) GTEST_SKIP() << "the floaters take too long under the sanitizers";
   compare("samp11 every 3rd point (LIDAR, 12670 points)", "resample", kResample, (dir_ / "samp11_third.pcd").string(),
-          "-rho 0.6 -initial 1000 -lfs_max 8", 80.0);
+          "-rho 0.8 -initial 1000 -lfs_max 8", 80.0);
   compare("terrain (5400 points, normals)", "resample", kResample, (dir_ / "terrain.pcd").string(),
-          "-rho 0.6 -initial 1000 -lfs_max 5", 30.0);
+          "-rho 0.8 -initial 500 -lfs_max 5", 30.0);
 }
 
 TEST_F(PssTilesReduceTest, RefusedAndBadInputFailWithOneLineAndNoOutput) {
