@@ -11,7 +11,7 @@
 //    [ measured ] lines, asserted within 1.25 x Delta and 5 % of the count of the untiled run;
 //  - refused and bad input: one line, non-zero exit, no output.
 #include "support/sanitized.h"
-#include "tool_test_support.h"
+#include "tiles_test_support.h"
 
 #include <pss/common/point_types.h>
 #include <pss/io/cloud_io.h>
@@ -54,27 +54,8 @@ protected:
     pcl::PointCloud<pcl::PointXYZ> third;
     for (std::size_t i = 0; i < lidar.size(); i += 3) third.push_back(lidar[i]);
     pss::io::saveCloud((dir_ / "samp11_third.pcd").string(), third, true);
-    // A terrain with a building and a ridge, 90 x 60, with normals and NaN points.
-    std::mt19937 rng(5);
-    std::uniform_real_distribution<double> jitter(-0.3, 0.3);
-    std::normal_distribution<double> noise(0.0, 0.02);
-    pcl::PointCloud<pcl::PointNormal> t(90, 60);
-    for (int j = 0; j < 60; ++j)
-      for (int i = 0; i < 90; ++i) {
-        const double x = i + jitter(rng), y = j + jitter(rng);
-        double z = 2.0 * std::sin(x / 7.0) * std::cos(y / 5.0);
-        Eigen::Vector3d n(-2.0 / 7.0 * std::cos(x / 7.0) * std::cos(y / 5.0), 2.0 / 5.0 * std::sin(x / 7.0) * std::sin(y / 5.0), 1.0);
-        if (x > 30 && x < 50 && y > 20 && y < 40) z = 8.0, n = Eigen::Vector3d(0, 0, 1);
-        n.normalize();
-        pcl::PointNormal& p = t.at(i, j);
-        p.x = static_cast<float>(1000.0 + x);
-        p.y = static_cast<float>(2000.0 + y);
-        p.z = static_cast<float>(z + noise(rng));
-        p.normal_x = static_cast<float>(n.x()), p.normal_y = static_cast<float>(n.y()), p.normal_z = static_cast<float>(n.z());
-        p.curvature = 0.f;
-      }
-    for (int k : {3, 777, 2000}) t[k].x = t[k].y = t[k].z = std::numeric_limits<float>::quiet_NaN();
-    t.is_dense = false;
+    // A terrain with a building, 90 x 60, with normals and NaN points.
+    const pcl::PointCloud<pcl::PointNormal> t = pss::test::syntheticTerrain(90, 60, 5, {3, 777, 2000}, 30, 50, 20, 40);
     pss::io::saveCloud((dir_ / "terrain.pcd").string(), t, true);
     // Own supports: refused.
     pcl::PointCloud<pss::PointRadius> r;
@@ -100,15 +81,8 @@ protected:
                     ToolResult* result = nullptr, const std::filesystem::path& keep = {}, const std::string& env = "") {
     const std::filesystem::path out = pss::test::freshTestDir(dir_) / "tiled.pcd";
     const std::string args = op + " '" + input + "' '" + out.string() + "' " + options + " -threads 1";
-    const std::string mpi_env = env + " ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\"";
-    ToolResult r = ranks == 1 ? runTool(kTiles, dir_, out.parent_path(), PSS_DATA_DIR, args, env)
-                              : runTool(kMpirun, dir_, out.parent_path(), PSS_DATA_DIR,
-                                        "--allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " '" + kTiles +
-                                            "' " + args,
-                                        mpi_env);
+    ToolResult r = pss::test::runTiles(kTiles, kMpirun, dir_, out.parent_path(), args, ranks, env);
     if (result) *result = r;
-    for (const auto& e : std::filesystem::directory_iterator(out.parent_path()))
-      EXPECT_EQ(e.path().filename().string().find(".pss_tiles."), std::string::npos) << e.path();
     const std::string bytes = readFile(out);
     if (!keep.empty() && !bytes.empty()) std::filesystem::copy_file(out, keep, std::filesystem::copy_options::overwrite_existing);
     std::filesystem::remove_all(out.parent_path());

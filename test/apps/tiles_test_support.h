@@ -20,11 +20,12 @@
 namespace pss {
 namespace test {
 
-/** A terrain with a building (a flat roof 8 m up), organized \a width x \a height on a jittered
- *  1 m grid off the origin (x from 1000, y from 2000), with its analytic normals, 2 cm noise and
- *  NaN points at \a nan_points. */
+/** A terrain with a building (a flat roof 8 m up over [bx0, bx1] x [by0, by1] of the grid),
+ *  organized \a width x \a height on a jittered 1 m grid off the origin (x from 1000, y from
+ *  2000), with its analytic normals, 2 cm noise and NaN points at \a nan_points. */
 inline pcl::PointCloud<pcl::PointNormal> syntheticTerrain(int width, int height, unsigned seed,
-                                                          std::initializer_list<int> nan_points) {
+                                                          std::initializer_list<int> nan_points, double bx0 = 20,
+                                                          double bx1 = 35, double by0 = 15, double by1 = 30) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> jitter(-0.3, 0.3);
   std::normal_distribution<double> noise(0.0, 0.02);
@@ -35,7 +36,7 @@ inline pcl::PointCloud<pcl::PointNormal> syntheticTerrain(int width, int height,
       double z = 2.0 * std::sin(x / 7.0) * std::cos(y / 5.0);
       Eigen::Vector3d n(-2.0 / 7.0 * std::cos(x / 7.0) * std::cos(y / 5.0), 2.0 / 5.0 * std::sin(x / 7.0) * std::sin(y / 5.0),
                         1.0);
-      if (x > 20 && x < 35 && y > 15 && y < 30) z = 8.0, n = Eigen::Vector3d(0, 0, 1);
+      if (x > bx0 && x < bx1 && y > by0 && y < by1) z = 8.0, n = Eigen::Vector3d(0, 0, 1);
       n.normalize();
       pcl::PointNormal& p = t.at(i, j);
       p.x = static_cast<float>(1000.0 + x);
