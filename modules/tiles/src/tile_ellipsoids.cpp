@@ -8,6 +8,8 @@
 #include <pss/common/neighbor_graph.h>
 #include <pss/tiles/tile_processing.h>
 
+#include "tile_samples.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -18,14 +20,7 @@ namespace pss {
 namespace tiles {
 namespace {
 
-/** The neighbour search's key of a squared distance: rounded up to float (grid_knn.cpp). */
-std::uint32_t distanceKey(double d2) {
-  const float f = static_cast<float>(d2);
-  std::uint32_t bits;
-  std::memcpy(&bits, &f, 4);
-  if (static_cast<double>(f) < d2) ++bits;
-  return bits;
-}
+using internal::distanceKey;
 
 /** The loaded points in double (as the estimation converts them) and their Morton keys in the
  *  whole cloud's box (pss::mortonOrder: its corner, 2^-20 of its largest extent). */

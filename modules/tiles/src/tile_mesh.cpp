@@ -3,6 +3,8 @@
 
 #include <pss/common/exceptions.h>
 
+#include "tile_samples.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -18,24 +20,7 @@ TileMesh meshTile(const std::vector<TilePoint>& points, const TileGrid& grid, in
   const std::size_t n = points.size();
   if (n == 0) return out;
   // The samples as pss::setupSupports and pss::samplesFromCloud give them (see projectTile).
-  SurfaceSamples samples;
-  samples.positions.resize(n);
-  for (std::size_t i = 0; i < n; ++i) samples.positions[i] = Eigen::Vector3d(points[i].x, points[i].y, points[i].z);
-  if (settings.normals) {
-    samples.normals.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d v(points[i].nx, points[i].ny, points[i].nz);
-      samples.normals[i] = v / v.norm();
-    }
-  }
-  if (settings.radius > 0.0) {
-    samples.mode = SupportMode::Global;
-    samples.radius = settings.radius;
-  } else {
-    samples.mode = SupportMode::PerPoint;
-    samples.radii.resize(n);
-    for (std::size_t i = 0; i < n; ++i) samples.radii[i] = points[i].radius;
-  }
+  const SurfaceSamples samples = internal::samplesOfTile(points, settings.normals, settings.radius);
   const PointSetSurface surface(samples, settings.surface);
   const bool everything = grid.coversAll(tile, halo, summary.lo, summary.hi);
   const double cell = settings.mesh.cell_size;

@@ -7,6 +7,8 @@
 #include <pss/common/neighbor_graph.h>
 #include <pss/surface/pss_projection.h>
 
+#include "tile_samples.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -15,14 +17,7 @@ namespace pss {
 namespace tiles {
 namespace {
 
-/** The neighbour search's key of a squared distance: rounded up to float (grid_knn.cpp). */
-std::uint32_t distanceKey(double d2) {
-  const float f = static_cast<float>(d2);
-  std::uint32_t bits;
-  std::memcpy(&bits, &f, 4);
-  if (static_cast<double>(f) < d2) ++bits;
-  return bits;
-}
+using internal::distanceKey;
 
 }  // namespace
 
@@ -113,25 +108,7 @@ TileProjection projectTile(const std::vector<TilePoint>& points, const TileGrid&
                            const TileProjectionSettings& settings, const CloudSummary& summary) {
   TileProjection out;
   const std::size_t n = points.size();
-  SurfaceSamples samples;
-  samples.positions.resize(n);
-  for (std::size_t i = 0; i < n; ++i) samples.positions[i] = Eigen::Vector3d(points[i].x, points[i].y, points[i].z);
-  if (settings.normals) {
-    samples.normals.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      // pss::samplesFromCloud's unit normal.
-      const Eigen::Vector3d v(points[i].nx, points[i].ny, points[i].nz);
-      samples.normals[i] = v / v.norm();
-    }
-  }
-  if (settings.radius > 0.0) {
-    samples.mode = SupportMode::Global;
-    samples.radius = settings.radius;
-  } else {
-    samples.mode = SupportMode::PerPoint;
-    samples.radii.resize(n);
-    for (std::size_t i = 0; i < n; ++i) samples.radii[i] = points[i].radius;
-  }
+  SurfaceSamples samples = internal::samplesOfTile(points, settings.normals, settings.radius);
   std::vector<std::size_t> interior;
   for (std::size_t i = 0; i < n; ++i)
     if (points[i].interior) interior.push_back(i);
