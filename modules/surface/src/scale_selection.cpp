@@ -1,4 +1,5 @@
 #include "pss/surface/scale_selection.h"
+#include "pss/surface/scale_selection_graph.h"
 
 #include <pss/common/exceptions.h>
 #include <pss/common/neighbor_graph.h>
@@ -83,8 +84,7 @@ KernelMoments kernelDiscMoments(Kernel kernel) {
   return m;
 }
 
-ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const ScaleSelectionOptions& o, int threads,
-                            const std::string& fn) {
+ScaleNeighborCounts scaleNeighborCounts(const ScaleSelectionOptions& o, std::size_t n, const std::string& fn) {
   if (o.neighbors < 12) throw InvalidInputError(fn + ": scale selection neighbors = " + std::to_string(o.neighbors) + " must be at least 12");
   if (o.noise_neighbors < 8 || o.noise_neighbors > o.neighbors)
     throw InvalidInputError(fn + ": scale selection noise_neighbors = " + std::to_string(o.noise_neighbors) +
@@ -100,22 +100,55 @@ ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const
     throw InvalidInputError(fn + ": scale selection residual_bias must be in (0, 1] (or 0: automatic)");
   if (!(o.lipschitz > 0.0) || !std::isfinite(o.lipschitz))
     throw InvalidInputError(fn + ": scale selection lipschitz must be positive");
-  const std::size_t n = positions.size();
   if (n < static_cast<std::size_t>(kScaleSelectionMinPoints))
     throw InvalidInputError(fn + ": scale selection needs at least " + std::to_string(kScaleSelectionMinPoints) +
                             " points, got " + std::to_string(n) + " (give a radius or k)");
   // On small clouds every neighbourhood shrinks in proportion.
+  ScaleNeighborCounts c;
   const int K = std::min<int>(o.neighbors, static_cast<int>(n) - 1);
   const double shrink = double(K) / o.neighbors;
   const int Kn = std::max(8, std::min(K, static_cast<int>(std::lround(o.noise_neighbors * shrink))));
   const int Km = std::max(3, std::min(K, static_cast<int>(std::lround(o.min_neighbors * shrink))));
-  const int nthreads = threads > 0 ? threads : omp_get_max_threads();
-  const NeighborGraph g = kNearestNeighborGraph(positions, K, nthreads);
+  c.K = K, c.Kn = Kn, c.Km = Km;
+  return c;
+}
 
+ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const ScaleSelectionOptions& o, int threads,
+                            const std::string& fn) {
+  const std::size_t n = positions.size();
+  const ScaleNeighborCounts counts = scaleNeighborCounts(o, n, fn);
+  const int nthreads = threads > 0 ? threads : omp_get_max_threads();
+  const NeighborGraph g = kNearestNeighborGraph(positions, counts.K, nthreads);
+  ScaleSelection s;
+  scaleRadiiOnGraph(positions, g, counts, o, nthreads, s);
+  std::vector<double>& h = s.radii;
+  const int K = counts.K;
+  // Duplicated points (all K neighbours at distance 0) get the median radius.
+  std::vector<double> pos;
+  pos.reserve(n);
+  for (double v : h)
+    if (v > 0.0 && std::isfinite(v)) pos.push_back(v);
+  const double med = medianOf(pos);
+  if (!(med > 0.0))
+    throw InvalidInputError(fn + ": more than half of the points coincide with their " + std::to_string(K) +
+                            " nearest neighbours");
+  for (double& v : h)
+    if (!(v > 0.0) || !std::isfinite(v)) v = med;
+  s.median = med;
+  s.min = *std::min_element(s.radii.begin(), s.radii.end());
+  s.max = *std::max_element(s.radii.begin(), s.radii.end());
+  return s;
+}
+
+void scaleRadiiOnGraph(const std::vector<Eigen::Vector3d>& positions, const NeighborGraph& g,
+                       const ScaleNeighborCounts& counts, const ScaleSelectionOptions& o, int threads,
+                       ScaleSelection& s) {
+  const std::size_t n = positions.size();
+  const int K = counts.K, Kn = counts.Kn, Km = counts.Km;
+  const int nthreads = threads > 0 ? threads : omp_get_max_threads();
   const KernelMoments km = kernelDiscMoments(o.kernel);
   const double a = km.second_moment_per_axis, c = km.variance_factor;
   const double gamma = o.residual_bias > 0.0 ? o.residual_bias : 1.0;
-  ScaleSelection s;
   s.radii.assign(n, 0.0);
   s.noise.assign(n, std::numeric_limits<double>::quiet_NaN());
   s.curvature.assign(n, std::numeric_limits<double>::quiet_NaN());
@@ -194,7 +227,7 @@ ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const
     for (std::size_t i = 0; i < n; ++i)
       if (s.curvature[i] > 0.0) h[i] = std::max(hmin[i], std::min(h[i], o.max_scale_curvature / s.curvature[i]));
   // Rate limit h_i <= h_j + L d_ij over the K neighbours (Jacobi passes: thread-independent).
-  for (int pass = 0; pass < 32; ++pass) {
+  for (int pass = 0; pass < kScaleRateLimitPasses; ++pass) {
     int changed = 0;
 #pragma omp parallel for num_threads(nthreads) schedule(static, 256) reduction(+ : changed)
     for (std::ptrdiff_t ii = 0; ii < static_cast<std::ptrdiff_t>(n); ++ii) {
@@ -208,22 +241,7 @@ ScaleSelection selectScales(const std::vector<Eigen::Vector3d>& positions, const
     h.swap(next);
     if (!changed) break;
   }
-  // Duplicated points (all K neighbours at distance 0) get the median radius.
-  std::vector<double> pos;
-  pos.reserve(n);
-  for (double v : h)
-    if (v > 0.0 && std::isfinite(v)) pos.push_back(v);
-  const double med = medianOf(pos);
-  if (!(med > 0.0))
-    throw InvalidInputError(fn + ": more than half of the points coincide with their " + std::to_string(K) +
-                            " nearest neighbours");
-  for (double& v : h)
-    if (!(v > 0.0) || !std::isfinite(v)) v = med;
   s.radii = std::move(h);
-  s.median = med;
-  s.min = *std::min_element(s.radii.begin(), s.radii.end());
-  s.max = *std::max_element(s.radii.begin(), s.radii.end());
-  return s;
 }
 
 double medianSampleSpacing(const std::vector<Eigen::Vector3d>& positions, int threads) {
