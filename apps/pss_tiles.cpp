@@ -10,8 +10,10 @@
 #include <pss/io/cloud_reader.h>
 #include <pss/io/mesh_io.h>
 #include <pss/surface/pss_projection.h>
+#include <pss/surface/scale_selection_graph.h>
 #include <pss/tiles/tile_ellipsoids.h>
 #include <pss/tiles/tile_processing.h>
+#include <pss/tiles/tile_scales.h>
 #include <pss/tiles/tiling.h>
 
 #include "projection_output.h"
@@ -184,9 +186,8 @@ Settings parseCommandLine(int argc, char** argv, bool& help) {
     if (s.mesh.mesh_option) throw UsageError("options -grid_res -cell -iso -project -band -orient -normal_k -orient_k are mesh's, not project's");
     pss::tools::requireCloudPaths({&s.input, &s.output});
   }
-  if (!(s.support.radius > 0.0) && !s.support.k_given)
-    throw UsageError(std::string("pass -radius R or -k K: radii chosen from the data (") +
-                     (s.operation == "mesh" ? "pss_mesh" : "pss_project") + "'s default) are not tiled yet");
+  if (!(s.support.radius > 0.0) && !s.support.k_given && s.operation == "mesh")
+    throw UsageError("pass -radius R or -k K: radii chosen from the data (pss_mesh's default) are not tiled yet for mesh");
   return s;
 }
 
@@ -335,6 +336,12 @@ void writeFile(const std::string& path, const void* data, std::size_t bytes) {
 
 TaskResult runEllipsoidsTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task);
 
+// pss_tiles project with radii chosen from the data (tiles_scales.cpp).
+pss::ScaleSelectionOptions scaleOptions(const Settings& s);
+std::vector<double> tileScales(const Settings& s, const std::vector<pss::tiles::TilePoint>& pts,
+                               const pss::tiles::TileGrid& grid, const Task& task, const pss::tiles::CloudSummary& summary,
+                               TaskResult& res);
+
 /** One task of a round, on any rank. */
 TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task) {
   if (s.operation == "ellipsoids") return runEllipsoidsTask(s, plan, round, task);
@@ -366,6 +373,12 @@ TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round
       }
       writeFile(round.phase == 3 ? spacingPath(plan.dir, task.tile) : knnPath(plan.dir, task.tile), r.kth.data(),
                 r.kth.size() * sizeof(double));
+      return res;
+    }
+    if (round.phase == 6) {
+      // project without -radius or -k: the radii chosen from the data (tiles_scales.cpp).
+      const std::vector<double> radii = tileScales(s, pts, grid, task, summary, res);
+      if (res.code == 0) writeFile(knnPath(plan.dir, task.tile), radii.data(), radii.size() * sizeof(double));
       return res;
     }
     if (round.phase == 4) {
@@ -670,6 +683,7 @@ void runPhase(const Settings& s, const Plan& plan, RoundHeader round, pss::io::C
                      : round.phase == 3 ? "sample spacing"
                      : round.phase == 4 ? "meshing"
                      : round.phase == 5 ? "ellipsoids"
+                     : round.phase == 6 ? "radii chosen from the data"
                                         : "projection";
   for (int pass = 0; !requests.empty(); ++pass) {
     if (pass >= 8) throw pss::InvalidInputError(std::string("the halos of the ") + what + " did not settle in 8 passes");
@@ -808,6 +822,9 @@ double selectFinite(const std::string& path, std::uint64_t rank) {
 void mergeRadii(const Settings& s, const std::string& dir, int tiles, int pieces, const pss::tiles::CloudSummary& summary,
                 double& typical, double& rmin, double& rmax) {
   const std::string radii_path = dir + "/radii.bin";
+  // Radii chosen from the data (the tiles wrote h_i): only the positive ones count for the
+  // median that the zero ones get (pss::selectScales); else h_i = radius_scale x d_i.
+  const bool selected = !s.support.k_given;
   const double scale = s.support.support.radius_scale;
   const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::uint32_t> own(1 << 16);
@@ -830,7 +847,7 @@ void mergeRadii(const Settings& s, const std::string& dir, int tiles, int pieces
         }
         double d;
         knn.read(static_cast<int>(own[i]), &d, sizeof d);
-        const double r = scale * d;
+        const double r = selected ? (d > 0.0 ? d : inf) : scale * d;
         buf[i] = std::isfinite(r) ? r : inf;
         ++owned;
         if (std::isfinite(r)) ++finite;
@@ -844,6 +861,10 @@ void mergeRadii(const Settings& s, const std::string& dir, int tiles, int pieces
   for (int t = 0; t < tiles; ++t) std::remove(knnPath(dir, t).c_str());
   // Duplicated points give d_k = 0: they get the median radius of the finite ones.
   const double med = finite > 0 ? selectFinite(radii_path, finite / 2) : 0.0;
+  if (!(med > 0.0) && selected)
+    throw pss::InvalidInputError("pss_tiles: more than half of the points coincide with their " +
+                                 std::to_string(pss::scaleNeighborCounts(scaleOptions(s), summary.finite).K) +
+                                 " nearest neighbours");
   if (!(med > 0.0))
     throw pss::InvalidInputError("pss_tiles: more than half of the points coincide with their k = " +
                                  std::to_string(s.support.k) + " nearest neighbours");
@@ -1136,6 +1157,7 @@ extern "C" void removeTilesAndExit(int sig) {
 }
 
 #include "tiles_ellipsoids.inc"
+#include "tiles_scales.inc"
 
 /** Rank 0, pss_tiles mesh after the radii: the cell size (from the options, or the median
  *  spacing over all tiles: phase 3), the meshing of every tile's cells (phase 4) and the
@@ -1304,6 +1326,8 @@ int runRoot(const Settings& s, int ranks) {
     throw pss::InvalidInputError("'" + s.input + "' has only " + std::to_string(summary.finite) + " finite points; -k " +
                                  std::to_string(s.support.k) + " needs at least " + std::to_string(s.support.k + 1));
   if (s.operation == "mesh") pss::tools::checkTilesMeshInput(summary.all_normals, summary.finite, s.input);
+  const bool selected = !(s.support.radius > 0.0) && !s.support.k_given;  // radii chosen from the data
+  if (selected) pss::scaleNeighborCounts(scaleOptions(s), summary.finite, "pss_tiles");  // selectScales' checks
   if (s.bias_correction && !summary.all_normals)
     throw pss::InvalidInputError("bias correction without sample normals uses a field of the whole cloud that tiles "
                                  "cannot reproduce yet: pass -no_bias_correction (or give the input normals)");
@@ -1360,12 +1384,15 @@ int runRoot(const Settings& s, int ranks) {
   std::vector<std::uint64_t> piece_interior;  // points owned, pieces x tiles
   RoundHeader round;
   double rmax = s.support.radius, rmin = s.support.radius, typical = s.support.radius;
-  if (s.support.k_given) {
-    // Phase 1: the k-th neighbour distances; halo first guess 2 x the k-th distance of a uniform disc.
+  if (s.support.k_given || selected) {
+    // Phase 1: the k-th neighbour distances; halo first guess 2 x the k-th distance of a uniform
+    // disc. Phase 6 (radii chosen from the data): (max_scale + 2) x the K-th distance (tile_scales.h).
     std::vector<pss::tiles::TileRequest> first;
-    const double guess = 2.0 * spacing * std::sqrt(double(s.support.k) / M_PI);
+    const pss::ScaleSelectionOptions so = scaleOptions(s);
+    const double guess = selected ? (so.max_scale / so.lipschitz + 2.0) * spacing * std::sqrt(double(so.neighbors) / M_PI)
+                                  : 2.0 * spacing * std::sqrt(double(s.support.k) / M_PI);
     for (int t = 0; t < grid.count(); ++t) first.push_back({t, guess});
-    round.phase = 1;
+    round.phase = selected ? 6 : 1;
     runPhase(s, plan, round, *reader, first, bucket, ranks, per_tile, piece_interior);
     pcl::console::TicToc radii_time;
     radii_time.tic();
@@ -1373,9 +1400,14 @@ int runRoot(const Settings& s, int ranks) {
     g_times.radii = radii_time.toc() / 1000.0;
     bucket.radii_path = dir.path() + "/radii.bin";
     print_info("Per-point radii ");
-    print_value("%g", s.support.support.radius_scale);
-    print_info(" x distance to neighbour ");
-    print_value("%d", s.support.k);
+    if (selected) {
+      print_value("chosen from the data");
+      print_info(" (noise against curvature)");
+    } else {
+      print_value("%g", s.support.support.radius_scale);
+      print_info(" x distance to neighbour ");
+      print_value("%d", s.support.k);
+    }
     print_info(": median ");
     print_value("%g", typical);
     print_info(", range [");
@@ -1460,7 +1492,7 @@ int runRoot(const Settings& s, int ranks) {
   print_info(" s, tiles ");
   print_value("%.2f", g_times.tasks);
   print_info(" s on %d rank%s", ranks, ranks == 1 ? "" : "s");
-  if (s.support.k_given) {
+  if (s.support.k_given || selected) {
     print_info(", radii ");
     print_value("%.2f", g_times.radii);
     print_info(" s");

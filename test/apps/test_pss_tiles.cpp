@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <pcl/conversions.h>
 #include <pcl/point_types.h>
 
 #include <cmath>
@@ -33,6 +34,16 @@ protected:
     pcl::PCLPointCloud2 blob;
     pss::io::loadCloud(std::string(PSS_DATA_DIR) + "/samp11-utm.pcd", blob);
     pss::io::saveCloud((dir_ / "samp11.pcd").string(), blob);
+    {
+      // Its first 6000 points and a cloud too small for radii chosen from
+      // the data (12 points, selectScales takes 13).
+      pcl::PointCloud<pcl::PointXYZ> all, part, tiny;
+      pcl::fromPCLPointCloud2(blob, all);
+      for (std::size_t i = 0; i < 6000 && i < all.size(); ++i) part.push_back(all[i]);
+      for (std::size_t i = 0; i < 12; ++i) tiny.push_back(all[i * 100]);
+      pss::io::saveCloud((dir_ / "samp11_part.pcd").string(), part, true);
+      pss::io::saveCloud((dir_ / "tiny.pcd").string(), tiny, true);
+    }
     // A synthetic terrain with a building, organized 70 x 50, with normals and NaN points.
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> jitter(-0.3, 0.3);
@@ -151,15 +162,17 @@ TEST_F(PssTilesTest, BadInputFailsWithOneLineAndNoOutput) {
     std::string input, options, expect;
     int code;
   };
-  for (const Bad& b : {Bad{in, "-no_bias_correction", "pass -radius R or -k K", 2},
+  for (const Bad& b : {Bad{(dir_ / "tiny.pcd").string(), "-no_bias_correction", "needs at least 13 points, got 12", 1},
                        Bad{in, "-radius 3 -no_bias_correction -tile 0", "must be positive", 2},
                        Bad{(dir_ / "missing.pcd").string(), "-radius 3", "does not exist", 1},
                        Bad{in, "-radius 3", "pass -no_bias_correction", 1},
                        Bad{in, "-k 40000 -no_bias_correction", "needs at least 40001", 1},
                        Bad{in, "-radius 0.01 -no_bias_correction -tile 50", "all 38010 points failed", 1}}) {
     for (int ranks : {1, 2}) {
-      if (ranks == 2 && b.code == 2 && b.expect != "pass -radius R or -k K") continue;  // mpirun is slow to start
-      if (ranks == 2 && b.code == 1 && b.expect != "pass -no_bias_correction" && b.expect != "all 38010 points failed") continue;
+      if (ranks == 2 && b.code == 2) continue;  // mpirun is slow to start
+      if (ranks == 2 && b.code == 1 && b.expect != "pass -no_bias_correction" && b.expect != "all 38010 points failed" &&
+          b.expect != "needs at least 13 points, got 12")
+        continue;
       ToolResult r;
       const std::string got = tiled(b.input, b.options, ranks, &r);
       EXPECT_EQ(r.code, b.code) << b.options << " on " << ranks << " ranks: " << r.err;
@@ -173,6 +186,39 @@ TEST_F(PssTilesTest, BadInputFailsWithOneLineAndNoOutput) {
   const ToolResult r = runTool(kTiles, dir_, dir_, PSS_DATA_DIR, "frobnicate '" + in + "' OUT/x.pcd -radius 3");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("unknown operation 'frobnicate'"), std::string::npos) << r.err;
+}
+
+TEST_F(PssTilesTest, LidarDefaultRadiiEqualPssProjectForAnyTileSizeAndRankCount) {
+  // Radii chosen from the data (no -radius, no -k: pss_project's default), on the first 6000
+  // points of the LIDAR tile (sparse: d_64 is several metres): tiles far smaller than the halos
+  // the radii need (the halo check widens them), to one tile holding everything.
+  const std::string in = (dir_ / "samp11_part.pcd").string();
+  const std::string opt = "-no_bias_correction -no_curvature -operator simple";
+  const std::string ref = reference(in, opt);
+  ASSERT_GT(ref.size(), 6000u * 16u);
+  struct Case {
+    double tile;
+    int ranks;
+  };
+  std::vector<Case> cases = {Case{15, 1}, Case{30, 2}, Case{20, 3}, Case{1000, 1}};
+  if (pss::test::kSanitized) cases = {Case{20, 3}, Case{1000, 1}};
+  for (const Case c : cases) {
+    const std::string got = tiled(in, opt + " -tile " + std::to_string(c.tile), c.ranks);
+    EXPECT_TRUE(got == ref) << "tile " << c.tile << ", " << c.ranks << " ranks: " << got.size() << " vs " << ref.size()
+                            << " bytes";
+  }
+}
+
+TEST_F(PssTilesTest, SyntheticDefaultRadiiWithNormalsEqualPssProject) {
+  // Radii chosen from the data and the bias correction from the sample normals (both
+  // pss_project's defaults), NaN points, organized input.
+  const std::string in = (dir_ / "terrain.pcd").string();
+  const std::string ref = reference(in, "");
+  std::vector<std::pair<double, int>> cases = {{6, 1}, {17, 2}, {9, 3}, {1000, 1}};
+  if (pss::test::kSanitized) cases = {{9, 3}, {1000, 1}};
+  for (const auto& c : cases)
+    EXPECT_TRUE(tiled(in, "-tile " + std::to_string(c.first), c.second) == ref) << "tile " << c.first << ", " << c.second
+                                                                                 << " ranks";
 }
 
 TEST_F(PssTilesTest, FailingOrCrashingRankFailsTheRunWithoutOutput) {
