@@ -82,7 +82,7 @@ Settings parseEllipsoidsCommandLine(int argc, char** argv, bool& help);
 
 void printHelp() {
   pss::tools::SurfaceHelp help;
-  help.select_scale = false;
+  help.select_scale = true;  // project's default (mesh needs -radius or -k)
   print_info("Syntax is: [mpirun -np N] %s project input.{pcd,ply} output.{pcd,ply} [options]\n", kTool);
   print_info("       or: [mpirun -np N] %s mesh input.{pcd,ply} output.{ply,vtk,obj} [options]\n", kTool);
   print_info(
@@ -92,17 +92,20 @@ void printHelp() {
       "  and rank 0 merges the parts in input order. The output is byte for byte that of\n"
       "  pss_project with the same options, for any tile size and rank count: every halo is\n"
       "  checked per point against the math (support reach + drift of the projection; the k-th\n"
-      "  neighbour distance for -k) and a tile that needs more is cut again with a wider one.\n"
-      "  Exact (and accepted) here: -radius R or -k K supports, with -no_bias_correction or\n"
-      "  input normals (the bias field without normals is global); radii chosen from the data\n"
-      "  (pss_project's default) and the file's own radius / ellipsoid supports are refused.\n"
+      "  neighbour distance for -k; for radii chosen from the data, the neighbour lists within\n"
+      "  2 x d_64 of a point, the reach of the rate limit) and a tile that needs more is cut\n"
+      "  again with a wider one. Exact (and accepted) here: -radius R, -k K, or neither (radii\n"
+      "  chosen from the data, pss_project's default: median over all tiles), with\n"
+      "  -no_bias_correction or input normals (the bias field without normals is global); the\n"
+      "  file's own radius / ellipsoid supports are refused.\n"
       "  Without mpirun it runs as one process. A failing rank fails the run: no output file.\n"
       "  mesh: tiled pss_mesh, the same mesh (same vertices bit for bit, same triangles, same\n"
       "  order) for any tile size and rank count: every tile meshes the cells it owns of the whole\n"
       "  cloud's cell grid (cells by their centre's column), its halo checked against every point\n"
       "  where it evaluates or projects; the seams are welded by grid-edge keys. Needs input\n"
       "  normals (an input without them gets normals oriented over the whole cloud in pss_mesh);\n"
-      "  -orient is refused. -radius R or -k K. The cell size from the data (the default) is\n"
+      "  -orient is refused. -radius R or -k K (mesh: no radii chosen from the data yet). The\n"
+      "  cell size from the data (the default) is\n"
       "  the median spacing over all tiles. Memory: one tile's surface per rank, and the whole\n"
       "  mesh on rank 0 while it welds and writes it (the merge is not out of core yet).\n");
   print_info("  where options are pss_project's:\n");

@@ -68,6 +68,11 @@ protected:
     t.is_dense = false;
     pss::io::saveCloud((dir_ / "terrain.pcd").string(), t, true);
     pss::io::saveCloud((dir_ / "terrain_ascii.pcd").string(), t, false);
+    // The terrain with 30 copies of one point: 31 coincide (radii chosen from the data: zero
+    // before the median of all positive radii).
+    pcl::PointCloud<pcl::PointNormal> d = t;
+    for (int c = 0; c < 30; ++c) d.push_back(t[1234]);
+    pss::io::saveCloud((dir_ / "terrain_dup.pcd").string(), d, true);
   }
   static void TearDownTestSuite() { std::filesystem::remove_all(dir_); }
 
@@ -219,6 +224,22 @@ TEST_F(PssTilesTest, SyntheticDefaultRadiiWithNormalsEqualPssProject) {
   for (const auto& c : cases)
     EXPECT_TRUE(tiled(in, "-tile " + std::to_string(c.first), c.second) == ref) << "tile " << c.first << ", " << c.second
                                                                                  << " ranks";
+}
+
+TEST_F(PssTilesTest, DuplicatedPointsGetTheMedianRadiusOfAllTiles) {
+  const std::string in = (dir_ / "terrain_dup.pcd").string();
+  const std::string opt = "-no_bias_correction -no_curvature";
+  const std::string ref = reference(in, opt);
+  EXPECT_TRUE(tiled(in, opt + " -tile 9", 2) == ref);
+  if (!pss::test::kSanitized) EXPECT_TRUE(tiled(in, opt + " -tile 1000", 1) == ref);
+}
+
+TEST_F(PssTilesTest, HelpSaysTheDefaultRadiiAreTiled) {
+  const ToolResult r = runTool(kTiles, dir_, dir_, PSS_DATA_DIR, "-h");
+  EXPECT_EQ(r.code, 0);
+  const std::string all = r.out + r.err;
+  EXPECT_NE(all.find("or neither (radii\n  chosen from the data"), std::string::npos) << all;
+  EXPECT_NE(all.find("the 10th and 2 x that to the 64th"), std::string::npos) << all;  // the selection's defaults
 }
 
 TEST_F(PssTilesTest, FailingOrCrashingRankFailsTheRunWithoutOutput) {
