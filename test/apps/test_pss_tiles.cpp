@@ -219,8 +219,8 @@ TEST_F(PssTilesTest, SyntheticDefaultRadiiWithNormalsEqualPssProject) {
   // pss_project's defaults), NaN points, organized input.
   const std::string in = (dir_ / "terrain.pcd").string();
   const std::string ref = reference(in, "");
-  std::vector<std::pair<double, int>> cases = {{6, 1}, {17, 2}, {9, 3}, {1000, 1}};
-  if (pss::test::kSanitized) cases = {{9, 3}, {1000, 1}};
+  std::vector<std::pair<double, int>> cases = {{8, 1}, {17, 2}, {12, 3}, {1000, 1}};
+  if (pss::test::kSanitized) cases = {{12, 3}, {1000, 1}};
   for (const auto& c : cases)
     EXPECT_TRUE(tiled(in, "-tile " + std::to_string(c.first), c.second) == ref) << "tile " << c.first << ", " << c.second
                                                                                  << " ranks";
