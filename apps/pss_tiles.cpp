@@ -1180,6 +1180,36 @@ extern "C" void removeTilesAndExit(int sig) {
   _exit(128 + sig);
 }
 
+/** Rank 0, at the end of a run that succeeded: the time by stage (with the radii stage's when
+ *  \a radii names it), the signal handlers and the temporary directory released, and the
+ *  workers told that the run is done. Returns the exit code 0. */
+int finishRoot(int ranks, double total_s, const char* radii) {
+  print_info("Time by stage: summary ");
+  print_value("%.2f", g_times.summary);
+  print_info(" s, tiling ");
+  print_value("%.2f", g_times.tiling);
+  print_info(" s, tiles ");
+  print_value("%.2f", g_times.tasks);
+  print_info(" s on %d rank%s", ranks, ranks == 1 ? "" : "s");
+  if (radii) {
+    print_info(", %s ", radii);
+    print_value("%.2f", g_times.radii);
+    print_info(" s");
+  }
+  print_info(", output ");
+  print_value("%.2f", g_times.output);
+  print_info(" s; total ");
+  print_value("%.2f", total_s);
+  print_info(" s\n");
+  std::signal(SIGTERM, SIG_DFL);
+  std::signal(SIGINT, SIG_DFL);
+  g_tmpdir[0] = '\0';
+  RoundHeader round;
+  round.cmd = 0;
+  bcastQuietly(&round, sizeof(round));
+  return 0;
+}
+
 #include "tiles_ellipsoids.inc"
 #include "tiles_reduce.inc"
 #include "tiles_scales.inc"
@@ -1444,24 +1474,7 @@ int runRoot(const Settings& s, int ranks) {
   }
   if (s.operation == "mesh") {
     runMeshPhases(s, plan, *reader, bucket, ranks, per_tile, piece_interior, summary, spacing, typical, rmin, rmax);
-    print_info("Time by stage: summary ");
-    print_value("%.2f", g_times.summary);
-    print_info(" s, tiling ");
-    print_value("%.2f", g_times.tiling);
-    print_info(" s, tiles ");
-    print_value("%.2f", g_times.tasks);
-    print_info(" s on %d rank%s, output ", ranks, ranks == 1 ? "" : "s");
-    print_value("%.2f", g_times.output);
-    print_info(" s; total ");
-    print_value("%.2f", total.toc() / 1000.0);
-    print_info(" s\n");
-    std::signal(SIGTERM, SIG_DFL);
-    std::signal(SIGINT, SIG_DFL);
-    g_tmpdir[0] = '\0';
-    round = RoundHeader();
-    round.cmd = 0;
-    bcastQuietly(&round, sizeof(round));
-    return 0;
+    return finishRoot(ranks, total.toc() / 1000.0, nullptr);
   }
   // Phase 2: the projection, support halos; first guess of the drift: one typical radius.
   round = RoundHeader();
@@ -1511,30 +1524,7 @@ int runRoot(const Settings& s, int ranks) {
                                  breakdown + ")" + (domain ? "; the support is too small (raise -radius or -k)" : ""));
   }
   writeOutput(s, plan, fields, piece_interior, static_cast<std::uint64_t>(ok));
-  print_info("Time by stage: summary ");
-  print_value("%.2f", g_times.summary);
-  print_info(" s, tiling ");
-  print_value("%.2f", g_times.tiling);
-  print_info(" s, tiles ");
-  print_value("%.2f", g_times.tasks);
-  print_info(" s on %d rank%s", ranks, ranks == 1 ? "" : "s");
-  if (s.support.k_given || selected) {
-    print_info(", radii ");
-    print_value("%.2f", g_times.radii);
-    print_info(" s");
-  }
-  print_info(", output ");
-  print_value("%.2f", g_times.output);
-  print_info(" s; total ");
-  print_value("%.2f", total.toc() / 1000.0);
-  print_info(" s\n");
-  std::signal(SIGTERM, SIG_DFL);
-  std::signal(SIGINT, SIG_DFL);
-  g_tmpdir[0] = '\0';
-  round = RoundHeader();
-  round.cmd = 0;
-  bcastQuietly(&round, sizeof(round));
-  return 0;
+  return finishRoot(ranks, total.toc() / 1000.0, s.support.k_given || selected ? "radii" : nullptr);
 }
 
 /** Ranks > 0: follow rank 0's rounds until it says done or failed. */

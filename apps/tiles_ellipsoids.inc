@@ -375,24 +375,5 @@ int runEllipsoidsRoot(const Settings& s, int ranks) {
     print_info(" input points with non-finite coordinates\n");
   }
   writeOutput(s, plan, fields, piece_interior, summary.finite);
-  print_info("Time by stage: summary ");
-  print_value("%.2f", g_times.summary);
-  print_info(" s, tiling ");
-  print_value("%.2f", g_times.tiling);
-  print_info(" s, tiles ");
-  print_value("%.2f", g_times.tasks);
-  print_info(" s on %d rank%s, ranks ", ranks, ranks == 1 ? "" : "s");
-  print_value("%.2f", g_times.radii);
-  print_info(" s, output ");
-  print_value("%.2f", g_times.output);
-  print_info(" s; total ");
-  print_value("%.2f", total.toc() / 1000.0);
-  print_info(" s\n");
-  std::signal(SIGTERM, SIG_DFL);
-  std::signal(SIGINT, SIG_DFL);
-  g_tmpdir[0] = '\0';
-  round = RoundHeader();
-  round.cmd = 0;
-  bcastQuietly(&round, sizeof(round));
-  return 0;
+  return finishRoot(ranks, total.toc() / 1000.0, "k-th neighbour ranks");
 }
