@@ -362,6 +362,19 @@ std::vector<double> tileScales(const Settings& s, const std::vector<pss::tiles::
                                const pss::tiles::TileGrid& grid, const Task& task, const pss::tiles::CloudSummary& summary,
                                TaskResult& res);
 
+/** The whole cloud's frame of a tile's surface (pss::SurfaceFrame): its box and the radii of
+ *  the round, so that a tile's surface values are the whole cloud's bit for bit. */
+pss::SurfaceFrame frameOf(const pss::tiles::CloudSummary& summary, const RoundHeader& round) {
+  pss::SurfaceFrame f;
+  f.enabled = true;
+  f.lo = summary.lo;
+  f.hi = summary.hi;
+  f.typical_radius = round.typical;
+  f.min_radius = round.min_radius;
+  f.max_radius = round.max_radius;
+  return f;
+}
+
 /** One task of a round, on any rank. */
 TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round, const Task& task) {
   if (s.operation == "ellipsoids") return runEllipsoidsTask(s, plan, round, task);
@@ -407,12 +420,7 @@ TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round
       ms.surface = s.support.surface;
       ms.surface.bias_correction = s.mesh.mesh.bias_correction && s.mesh.mesh.mesh.iso_level == 0.0;
       ms.surface.threads = s.support.threads;
-      ms.surface.frame.enabled = true;
-      ms.surface.frame.lo = summary.lo;
-      ms.surface.frame.hi = summary.hi;
-      ms.surface.frame.typical_radius = round.typical;
-      ms.surface.frame.min_radius = round.min_radius;
-      ms.surface.frame.max_radius = round.max_radius;
+      ms.surface.frame = frameOf(summary, round);
       ms.mesh = s.mesh.mesh.mesh;
       ms.mesh.band = round.band;
       ms.mesh.cell_size = round.cell;
@@ -440,12 +448,7 @@ TaskResult runTask(const Settings& s, const Plan& plan, const RoundHeader& round
     ts.surface = s.support.surface;
     ts.surface.bias_correction = s.bias_correction;
     ts.surface.threads = s.support.threads;
-    ts.surface.frame.enabled = true;
-    ts.surface.frame.lo = summary.lo;
-    ts.surface.frame.hi = summary.hi;
-    ts.surface.frame.typical_radius = round.typical;
-    ts.surface.frame.min_radius = round.min_radius;
-    ts.surface.frame.max_radius = round.max_radius;
+    ts.surface.frame = frameOf(summary, round);
     ts.projection = s.projection;
     ts.radius = s.support.radius;
     ts.normals = plan.normals != 0;
